@@ -1,0 +1,232 @@
+"""Sketch-based bend (paper 5.1).
+
+The reference curve R and the target curve T lie in one sketch plane (normal n, in-plane
+basis e1, e2). A vertex v with parameter s hangs on the reference point vr = R(s); it moves to
+
+    v' = T(vt) Rot(theta(s)) T(-vr) v                                  (eq. 6)
+
+with vt = T(s) and theta(s) the rotation about n that takes the reference's direction at s to
+the target's. Directions come from signed exterior turning angles phi_i (their sum is the
+total turning angle, eq. 1); inside a segment the turning angle is blended linearly between
+the segment midpoints (eq. 2-4), so theta is continuous, and theta(0) is the global rotation
+between the first segments (eq. 5). The rigid part moves with its virtual vertex; the static
+part is never written.
+
+``bend_precomputation`` does the per-stroke work (skinning, frames); ``bend_solve`` is the
+cheap drag update (target -> positions).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .polyline import arc_length_parameters, point_at
+from .region_of_interest import Region
+from .skinning import closest_point_parameters
+
+
+def turning_angles(C2) -> np.ndarray:
+    """Signed exterior turning angles at the interior nodes of a planar polyline.
+
+    Parameters
+    ----------
+    C2 : (k, 2) float array
+
+    Returns
+    -------
+    phi : (k-2,) float array
+        In (-pi, pi]; positive turns from e1 towards e2.
+    """
+    d = np.diff(np.asarray(C2, dtype=np.float64), axis=0)
+    a = np.arctan2(d[:, 1], d[:, 0])
+    return np.angle(np.exp(1j * np.diff(a)))
+
+
+def total_turning_angle(C2) -> float:
+    """Total turning angle (eq. 1) of a planar polyline ``C2`` (k, 2)."""
+    return float(turning_angles(C2).sum())
+
+
+def segment_directions(C2, phi=None) -> np.ndarray:
+    """Unwrapped direction angle of each segment: the first segment's angle plus the running
+    sum of turning angles ``phi`` (``turning_angles(C2)`` unless given)."""
+    d = np.diff(np.asarray(C2, dtype=np.float64), axis=0)
+    a0 = np.arctan2(d[0, 1], d[0, 0])
+    if phi is None:
+        phi = turning_angles(C2)
+    return a0 + np.concatenate([[0.0], np.cumsum(phi)])
+
+
+def blended_direction(C2, s, t=None, alpha=None) -> np.ndarray:
+    """Direction angle of a planar polyline at parameters ``s``, blended linearly between
+    segment midpoints (eq. 2-4) and constant before the first and after the last midpoint.
+
+    Parameters
+    ----------
+    C2 : (k, 2) float array
+    s : (n,) float array
+    t : (k,) float array, optional
+        Node parameters, ``arc_length_parameters(C2)``.
+    alpha : (k-1,) float array, optional
+        Segment directions, ``segment_directions(C2)``.
+
+    Returns
+    -------
+    a : (n,) float array
+    """
+    if t is None:
+        t = arc_length_parameters(C2)
+    if alpha is None:
+        alpha = segment_directions(C2)
+    mid = 0.5 * (t[:-1] + t[1:])
+    return np.interp(s, mid, alpha)
+
+
+@dataclass
+class SketchPlane:
+    """The sketch plane: a point, the in-plane basis e1 (screen right), e2 (screen down) and
+    the normal n = e1 x e2 (the viewing direction)."""
+
+    origin: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    n: np.ndarray
+
+    def coords(self, X) -> np.ndarray:
+        """(k, 2) in-plane coordinates of points ``X`` (k, 3)."""
+        D = np.asarray(X, dtype=np.float64) - self.origin
+        return np.column_stack([D @ self.e1, D @ self.e2])
+
+
+@dataclass
+class BendData:
+    """What ``bend_precomputation`` keeps for ``bend_solve``.
+
+    Attributes
+    ----------
+    V : (n, 3) float array
+        Rest positions (not copied; never written).
+    C : (k, 3) float array
+        Reference curve.
+    plane : SketchPlane
+    region : Region
+    idx : (r,) int array
+        Region vertices.
+    s : (r,) float array
+        Their parameters.
+    vr : (r, 3) float array
+        Their reference points R(s).
+    d1, d2 : (r,) float arrays
+        In-plane components of v - vr.
+    a_ref : (r,) float array
+        Blended reference direction at s.
+    rigid : (g,) int array
+        Rigid vertices.
+    s_rigid : float
+        Parameter of the virtual vertex (nan without a rigid part).
+    """
+
+    V: np.ndarray
+    C: np.ndarray
+    plane: SketchPlane
+    region: Region
+    idx: np.ndarray
+    s: np.ndarray
+    vr: np.ndarray
+    d1: np.ndarray
+    d2: np.ndarray
+    a_ref: np.ndarray
+    rigid: np.ndarray
+    s_rigid: float
+
+    @property
+    def C2(self):
+        return self.plane.coords(self.C)
+
+
+def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
+    """Per-stroke precomputation: skin the region to the reference curve (paper 4.3).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+        Vertex positions.
+    C : (k, 3) float array
+        Reference curve on the sketch plane.
+    plane : SketchPlane
+    region : Region
+        From ``region_of_interest``.
+
+    Returns
+    -------
+    BendData
+    """
+    V = np.asarray(V, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    C2 = plane.coords(C)
+    t = arc_length_parameters(C)
+    idx = region.region
+    s = closest_point_parameters(V[idx], C)
+    vr = point_at(C, s, t)
+    D = V[idx] - vr
+    a_ref = blended_direction(C2, s, arc_length_parameters(C2))
+    s_rigid = np.nan
+    rigid = region.rigid
+    if region.virtual_vertex is not None and len(rigid):
+        s_rigid = float(closest_point_parameters(region.virtual_vertex[None], C)[0])
+    return BendData(V, C, plane, region, idx, s, vr, D @ plane.e1, D @ plane.e2, a_ref,
+                    rigid, s_rigid)
+
+
+def bend_solve(data: BendData, T, phi=None) -> np.ndarray:
+    """The drag update: positions for the target curve ``T``.
+
+    Parameters
+    ----------
+    data : BendData
+    T : (j, 3) float array
+        Target curve on the sketch plane, starting where the reference starts.
+    phi : (j-2,) float array, optional
+        Turning angles to use for the target instead of its own (turning offsets, morph).
+
+    Returns
+    -------
+    U : (n, 3) float array
+        Deformed positions; static rows are bitwise copies of ``data.V``.
+    """
+    T = np.asarray(T, dtype=np.float64)
+    pl = data.plane
+    T2 = pl.coords(T)
+    tt = arc_length_parameters(T)
+    tt2 = arc_length_parameters(T2)
+    alpha_t = segment_directions(T2, phi)
+    U = data.V.copy()
+    if len(data.idx):
+        theta = blended_direction(T2, data.s, tt2, alpha_t) - data.a_ref
+        vt = point_at(T, data.s, tt)
+        cm1 = np.cos(theta) - 1.0
+        sn = np.sin(theta)
+        r1 = cm1 * data.d1 - sn * data.d2
+        r2 = sn * data.d1 + cm1 * data.d2
+        U[data.idx] += (vt - data.vr) + r1[:, None] * pl.e1 + r2[:, None] * pl.e2
+    if len(data.rigid):
+        sg = np.array([data.s_rigid])
+        C2 = data.C2
+        th = float(blended_direction(T2, sg, tt2, alpha_t)[0]
+                   - blended_direction(C2, sg, arc_length_parameters(C2))[0])
+        vr_g = point_at(data.C, sg)[0]
+        vt_g = point_at(T, sg, tt)[0]
+        U[data.rigid] = data.V[data.rigid] + rigid_displacement(data.V[data.rigid], vr_g, vt_g,
+                                                                 th, pl)
+    return U
+
+
+def rigid_displacement(X, vr, vt, theta, plane: SketchPlane) -> np.ndarray:
+    """Displacement of points ``X`` (g, 3) under T(vt) Rot(theta about n) T(-vr), written so that
+    theta = 0 and vt = vr give exactly zero."""
+    c1 = np.cos(theta) - 1.0
+    sn = np.sin(theta)
+    e1, e2 = plane.e1, plane.e2
+    M = c1 * (np.outer(e1, e1) + np.outer(e2, e2)) + sn * (np.outer(e2, e1) - np.outer(e1, e2))
+    return (X - vr) @ M.T + (vt - vr)

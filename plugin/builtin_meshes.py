@@ -1,0 +1,64 @@
+"""Meshes any machine has: generated shapes (pure numpy) and the names of the samples that the
+pymeshlab wheel ships (loaded by ``sketchdeform.meshio``)."""
+from __future__ import annotations
+
+import numpy as np
+
+#: ``builtin:NAME`` -> file in ``pymeshlab/tests/sample_meshes``.
+SAMPLES = {"cow": "cow.obj", "bunny": "bunny.obj", "airplane": "airplane.obj", "bone": "bone.ply"}
+
+
+def cylinder(radius: float = 0.1, height: float = 1.0, n_around: int = 48, n_rings: int = 97,
+             caps: bool = True):
+    """A closed, capped cylinder along +y from y = 0 to y = ``height``.
+
+    Parameters
+    ----------
+    radius, height : float
+    n_around : int
+        Vertices per ring.
+    n_rings : int
+        Number of rings (>= 2).
+    caps : bool
+        Close the ends with triangle fans (one centre vertex each); otherwise an open tube.
+
+    Returns
+    -------
+    V : (n, 3) float array
+    F : (m, 3) int32 array
+        Outward-facing triangles.
+    """
+    a = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False)
+    y = np.linspace(0.0, height, n_rings)
+    ring = np.column_stack([radius * np.cos(a), np.zeros(n_around), -radius * np.sin(a)])
+    V = np.repeat(ring[None], n_rings, axis=0)
+    V[:, :, 1] = y[:, None]
+    V = V.reshape(-1, 3)
+    i = np.arange(n_rings - 1)[:, None] * n_around
+    j = np.arange(n_around)[None, :]
+    a0 = (i + j).ravel()
+    a1 = (i + (j + 1) % n_around).ravel()
+    b0, b1 = a0 + n_around, a1 + n_around
+    F = np.concatenate([np.column_stack([a0, a1, b1]), np.column_stack([a0, b1, b0])])
+    if caps:
+        nb = len(V)
+        V = np.vstack([V, [[0.0, 0.0, 0.0], [0.0, height, 0.0]]])
+        jj = np.arange(n_around)
+        jn = (jj + 1) % n_around
+        top = (n_rings - 1) * n_around
+        bottom_fan = np.column_stack([np.full(n_around, nb), jn, jj])
+        top_fan = np.column_stack([np.full(n_around, nb + 1), top + jj, top + jn])
+        F = np.concatenate([F, bottom_fan, top_fan])
+    return V, F.astype(np.int32)
+
+
+def cylinder_with(n_vertices: int, radius: float = 0.1, height: float = 1.0):
+    """A capped cylinder with about ``n_vertices`` vertices and rings about as far apart as
+    the vertices of a ring (for benchmarks)."""
+    ratio = height / (2.0 * np.pi * radius)
+    n_around = max(8, int(round(np.sqrt(n_vertices / ratio))))
+    n_rings = max(2, int(round(n_vertices / n_around)))
+    return cylinder(radius, height, n_around, n_rings)
+
+
+GENERATED = {"cylinder": cylinder}

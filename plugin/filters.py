@@ -1,0 +1,146 @@
+"""PyMeshLab filters: bound onto ``pymeshlab.MeshSet`` by ``import sketchdeform``.
+
+Named the way pymeshlab names its own (``verb_target_method``): ``apply_coord_*`` changes the
+current mesh's coordinates in place, ``compute_*`` adds attributes or selections. Each filter
+computes its whole result before it touches the MeshSet, so a bad input raises
+:class:`SketchFilterError` (a ``pymeshlab.PyMeshLabException``) and leaves the mesh as it was.
+
+PyMeshLab has no setter for vertex positions, so a filter hands its result over as custom
+per-vertex scalar attributes and copies them with pymeshlab's own ``compute_coord_by_function``
+(exact: muparser works in double precision). PyMeshLab cannot remove custom attributes;
+their names start with ``sketchdeform_`` and mesh savers do not write them.
+"""
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+
+from .camera import Camera
+from .errors import SketchDeformError
+from .meshio import check_mesh
+from .region_of_interest import REGION, RIGID
+from .session import parse_camera, read_session, stroke_points
+from .sketch import run_operations, sketch_bend, sketch_bend_precomputation
+
+
+class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
+    """Raised by the sketchdeform filters; a ``pymeshlab.PyMeshLabException`` and a
+    ``SketchDeformError``. The message names the problem and the fix."""
+
+
+_names = itertools.count()
+
+
+def _camera(camera) -> Camera:
+    if isinstance(camera, Camera):
+        return camera
+    if isinstance(camera, dict):
+        return parse_camera(camera, "camera")
+    if hasattr(camera, "intrinsic") and hasattr(camera, "extrinsic"):   # Open3D parameters
+        intr = camera.intrinsic
+        return Camera(intr.width, intr.height, np.asarray(intr.intrinsic_matrix),
+                      np.asarray(camera.extrinsic))
+    raise SketchFilterError("camera: give a sketchdeform.Camera, a dict in the stroke-session "
+                            "camera form, or open3d PinholeCameraParameters")
+
+
+def _current(ms):
+    if ms.mesh_number() == 0:
+        raise SketchFilterError("the MeshSet has no mesh; load one first (load_new_mesh)")
+    m = ms.current_mesh()
+    try:
+        V, F = check_mesh(m.vertex_matrix(), m.face_matrix(), "current mesh")
+    except SketchDeformError as e:
+        raise SketchFilterError(str(e)) from None
+    return m, V, F
+
+
+def _scalar(m, values, tag):
+    name = f"sketchdeform_{next(_names)}_{tag}"
+    m.add_vertex_custom_scalar_attribute(np.ascontiguousarray(values, dtype=np.float64), name)
+    return name
+
+
+def set_vertex_positions(ms, U):
+    """Replace the current mesh's vertex positions by ``U`` (n, 3), in place (same layer)."""
+    m = ms.current_mesh()
+    U = np.asarray(U, dtype=np.float64)
+    names = [_scalar(m, U[:, k], "xyz"[k]) for k in range(3)]
+    ms.compute_coord_by_function(x=names[0], y=names[1], z=names[2])
+
+
+def _guard(fn):
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except SketchFilterError:
+            raise
+        except SketchDeformError as e:
+            raise SketchFilterError(str(e)) from None
+    wrapper.__name__ = fn.__name__
+    wrapper.__qualname__ = fn.__qualname__
+    wrapper.__doc__ = fn.__doc__
+    return wrapper
+
+
+@_guard
+def apply_coord_sketch_bend(self, reference, target, camera, smooth: bool = True,
+                            refine: bool = False):
+    """Bend the current mesh the way ``reference`` would bend into ``target`` (paper 5.1).
+
+    Parameters
+    ----------
+    reference, target : (k, 2) array-like
+        Raw screen strokes in pixels of ``camera`` (filtered as in paper 4.1).
+    camera : Camera, dict or open3d.camera.PinholeCameraParameters
+        The view the strokes were drawn in.
+    smooth, refine : bool
+        Reserved for paper 5.4 / 5.5 (not applied by this version).
+    """
+    _, V, F = _current(self)
+    ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
+    tgt = stroke_points(np.asarray(target, float).tolist(), "target")
+    U = sketch_bend(V, F, _camera(camera), ref, tgt)
+    set_vertex_positions(self, U)
+
+
+@_guard
+def compute_selection_sketch_region(self, reference, camera):
+    """Select the region of interest of a reference stroke (paper 4.2) and write each vertex's
+    parameter s into vertex quality (paper 4.3, Fig. 3): s in [0, 1] on the region, 0 on the
+    static part, 1 on the rigid part. The region's vertices and the faces all of whose
+    vertices are in it are selected; the coordinates do not change."""
+    m, V, F = _current(self)
+    ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
+    pre = sketch_bend_precomputation(V, F, _camera(camera), ref)
+    q = np.zeros(len(V))
+    q[pre.region.labels == RIGID] = 1.0
+    q[pre.region.region] = pre.s
+    sel = (pre.region.labels == REGION).astype(np.float64)
+    qn, sn = _scalar(m, q, "s"), _scalar(m, sel, "sel")
+    self.compute_scalar_by_function_per_vertex(q=qn)
+    self.compute_selection_by_condition_per_vertex(condselect=f"{sn} > 0.5")
+    self.compute_selection_transfer_vertex_to_face(inclusive=True)
+
+
+@_guard
+def apply_sketch_session(self, path):
+    """Replay the operations of a stroke-session file on the current mesh (its ``mesh`` key is
+    not used: the session's strokes are applied to whatever mesh is current)."""
+    _, V, F = _current(self)
+    session = read_session(Path(path))
+    results = run_operations(V, F, session.operations)
+    if results:
+        set_vertex_positions(self, results[-1])
+
+
+FILTERS = (apply_coord_sketch_bend, compute_selection_sketch_region, apply_sketch_session)
+
+
+def bind():
+    """Bind the filters onto ``pymeshlab.MeshSet`` (idempotent)."""
+    for f in FILTERS:
+        setattr(pymeshlab.MeshSet, f.__name__, f)

@@ -1,0 +1,81 @@
+"""Mesh input and output through pymeshlab (an adapter: the kernels never import it)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .builtin_meshes import GENERATED, SAMPLES
+from .errors import MeshError
+
+
+def sample_mesh_dir() -> Path:
+    """``pymeshlab/tests/sample_meshes`` of the installed wheel."""
+    import pymeshlab
+    return Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes"
+
+
+def builtin_names():
+    return sorted(set(SAMPLES) | set(GENERATED))
+
+
+def load_mesh(spec: str):
+    """Vertices and faces of ``builtin:NAME`` or of a mesh file pymeshlab loads.
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+    F : (m, 3) int32 array
+    """
+    if spec.startswith("builtin:"):
+        name = spec[len("builtin:"):]
+        if name in GENERATED:
+            return GENERATED[name]()
+        if name in SAMPLES:
+            spec = str(sample_mesh_dir() / SAMPLES[name])
+        else:
+            raise MeshError(f"mesh: unknown builtin {name!r}; use one of "
+                            f"{', '.join('builtin:' + n for n in builtin_names())}")
+    import pymeshlab
+    if not Path(spec).is_file():
+        raise MeshError(f"mesh: no such file {spec!r}; give a path relative to the session file "
+                        f"or a builtin:NAME")
+    ms = pymeshlab.MeshSet()
+    try:
+        ms.load_new_mesh(spec)
+    except pymeshlab.PyMeshLabException as e:
+        raise MeshError(f"mesh: pymeshlab cannot load {spec!r} ({e}); give a mesh file "
+                        f"(ply, obj, off, stl, ...)") from None
+    m = ms.current_mesh()
+    return check_mesh(m.vertex_matrix(), m.face_matrix(), spec)
+
+
+def check_mesh(V, F, name="mesh"):
+    """Checked float64 vertices and int32 faces."""
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F)
+    if V.ndim != 2 or V.shape[1] != 3 or len(V) == 0:
+        raise MeshError(f"{name}: needs vertices, an (n, 3) array; got shape {V.shape}")
+    if F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
+        raise MeshError(f"{name}: needs triangle faces, an (m, 3) array; got shape {F.shape} "
+                        f"(a point cloud cannot be deformed by sketching)")
+    if not np.all(np.isfinite(V)):
+        raise MeshError(f"{name}: vertex coordinates contain NaN or infinite numbers")
+    if F.min() < 0 or F.max() >= len(V):
+        raise MeshError(f"{name}: face indices out of range")
+    return V, F.astype(np.int32, copy=False)
+
+
+def save_mesh(path, V, F):
+    """Write a mesh in any format pymeshlab saves (chosen by the file extension)."""
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),
+                               face_matrix=np.asarray(F, np.int32)))
+    try:
+        ms.save_current_mesh(str(path))
+    except pymeshlab.PyMeshLabException as e:
+        raise MeshError(f"{path}: pymeshlab cannot save this ({e}); use an extension such as "
+                        f".ply, .obj, .off or .stl") from None
+    return Path(path)

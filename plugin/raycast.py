@@ -1,0 +1,163 @@
+"""Ray casting against the mesh: a thin adapter over Open3D's ``RaycastingScene``.
+
+Only the triangles whose screen-space bounding box contains one of the query pixels can be
+hit by the rays through those pixels, so the scene is built from those triangles alone (an
+exact cull for a pinhole camera; triangles reaching behind the camera are always kept). That
+keeps a stroke's ray cast cheap on million-triangle meshes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .camera import Camera
+
+
+def _open3d():
+    try:
+        import open3d as o3d
+    except ImportError as e:  # pragma: no cover - open3d is a dependency
+        raise ImportError("ray casting needs open3d: pip install open3d "
+                          "(on Debian also: apt-get install libusb-1.0-0)") from e
+    return o3d
+
+
+def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
+    """Faces whose projected bounding box (padded by ``pad`` pixels) contains a point of ``P``.
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    F : (m, 3) int array
+    camera : Camera
+    P : (k, 2) float array
+        Screen points.
+
+    Returns
+    -------
+    f : (c,) int array
+    """
+    X, z = camera.project(V)
+    near = z <= 1e-9 * max(1.0, float(np.abs(z).max()) if len(z) else 1.0)
+    Xf = X[F]                                              # (m, 3, 2)
+    lo = Xf.min(axis=1) - pad
+    hi = Xf.max(axis=1) + pad
+    behind = near[F].any(axis=1)
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    blo, bhi = P.min(axis=0), P.max(axis=0)
+    keep = behind | ((lo[:, 0] <= bhi[0]) & (hi[:, 0] >= blo[0]) &
+                     (lo[:, 1] <= bhi[1]) & (hi[:, 1] >= blo[1]))
+    f = np.flatnonzero(keep)
+    if len(P) > 1 and len(f):
+        # A stroke's bounding box can be large: keep faces that contain some point's pixel.
+        inside = np.zeros(len(f), dtype=bool)
+        for i0 in range(0, len(P), 64):                    # chunks of stroke points
+            q = P[i0:i0 + 64]
+            inside |= np.any((lo[f, None, 0] <= q[None, :, 0]) & (hi[f, None, 0] >= q[None, :, 0])
+                             & (lo[f, None, 1] <= q[None, :, 1]) & (hi[f, None, 1] >= q[None, :, 1]),
+                             axis=1)
+        f = f[inside | behind[f]]
+    return f
+
+
+def _scene(V, F):
+    o3d = _open3d()
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(V, dtype=np.float32)),
+                        o3d.core.Tensor(np.ascontiguousarray(F, dtype=np.uint32)))
+    return scene
+
+
+def _rays(camera, P):
+    O, D = camera.rays(P)
+    return np.ascontiguousarray(np.hstack([O, D]), dtype=np.float32)
+
+
+def first_hits(V, F, camera: Camera, P) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest hit of the ray through each screen point.
+
+    Returns
+    -------
+    t : (k,) float array
+        Distance along the unit ray to the nearest hit (inf on a miss).
+    face : (k,) int array
+        Index into ``F`` of the face hit (-1 on a miss).
+    """
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    f = candidate_faces(V, F, camera, P)
+    if len(f) == 0:
+        return np.full(len(P), np.inf), np.full(len(P), -1)
+    o3d = _open3d()
+    ans = _scene(V, F[f]).cast_rays(o3d.core.Tensor(_rays(camera, P)))
+    t = ans["t_hit"].numpy().astype(np.float64)
+    pid = ans["primitive_ids"].numpy().astype(np.int64)
+    hit = np.isfinite(t)
+    face = np.where(hit, f[np.where(hit, pid, 0)], -1)
+    return np.where(hit, t, np.inf), face
+
+
+def first_hit_point(V, F, camera: Camera, Q):
+    """The first stroke point (in drawing order) whose ray hits the model, and where.
+
+    Returns
+    -------
+    i : int
+        Index into ``Q`` of that point, or -1 when no ray hits.
+    X : (3,) float array or None
+        The hit point, refined in float64 on the hit triangle's plane.
+    """
+    Q = np.asarray(Q, dtype=np.float64)
+    for part in (slice(0, 1), slice(0, len(Q))):          # usually the first point hits
+        t, face = first_hits(V, F, camera, Q[part])
+        hit = np.flatnonzero(face >= 0)
+        if len(hit):
+            i = int(hit[0])
+            return i, _refine(V, F[face[i]], camera, Q[i])
+    return -1, None
+
+
+def all_hits(V, F, camera: Camera, P):
+    """Every hit of the ray through each screen point (Open3D ``list_intersections``), sorted by
+    distance, duplicates (a ray through a shared edge) merged.
+
+    Returns
+    -------
+    hits : list of (t (h,) float array, face (h,) int array, front (h,) bool array)
+        One entry per screen point; ``front`` is True where the ray enters the surface
+        (faces oriented outwards).
+    """
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    f = candidate_faces(V, F, camera, P)
+    out = []
+    if len(f) == 0:
+        return [(np.zeros(0), np.zeros(0, int), np.zeros(0, bool)) for _ in range(len(P))]
+    o3d = _open3d()
+    rays = _rays(camera, P)
+    ans = _scene(V, F[f]).list_intersections(o3d.core.Tensor(rays))
+    split = ans["ray_splits"].numpy()
+    T = ans["t_hit"].numpy().astype(np.float64)
+    pid = f[ans["primitive_ids"].numpy().astype(np.int64)]
+    Fn = np.cross(V[F[pid, 1]] - V[F[pid, 0]], V[F[pid, 2]] - V[F[pid, 0]])
+    rid = np.repeat(np.arange(len(P)), np.diff(split))
+    front = np.einsum("ij,ij->i", Fn, rays[rid, 3:].astype(np.float64)) < 0
+    scale = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    for r in range(len(P)):                               # per stroke node, not per vertex
+        sl = slice(split[r], split[r + 1])
+        t, fr, fc = T[sl], front[sl], pid[sl]
+        o = np.argsort(t, kind="stable")
+        t, fr, fc = t[o], fr[o], fc[o]
+        keep = np.ones(len(t), bool)
+        keep[1:] = (np.diff(t) > 1e-6 * scale) | (fr[1:] != fr[:-1])
+        out.append((t[keep], fc[keep], fr[keep]))
+    return out
+
+
+def _refine(V, tri, camera, q):
+    """Float64 intersection of the ray through ``q`` with the plane of triangle ``tri``."""
+    O, D = camera.rays(q[None])
+    a, b, c = V[tri]
+    nrm = np.cross(b - a, c - a)
+    den = float(D[0] @ nrm)
+    if den == 0.0:
+        return O[0]
+    t = float((a - O[0]) @ nrm) / den
+    return O[0] + t * D[0]

@@ -1,0 +1,156 @@
+"""Flat-shaded off-screen rendering with moderngl on EGL (an adapter: kernels never import it).
+
+Everything but rasterization happens on the CPU in float64: face normals, a head-light shade
+per face, and the projection of the session's own camera to clip coordinates (so strokes drawn
+over the image land exactly where they were drawn). The GPU gets a non-indexed triangle list
+and draws it with no MSAA, no blending and no sRGB framebuffer. One standalone context serves
+the whole process (a second current context breaks the first one's objects).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .camera import Camera
+
+_CTX = None
+_PROG = None
+
+BACKGROUND = (1.0, 1.0, 1.0, 1.0)
+BASE_COLOR = np.array([0.80, 0.78, 0.72])
+
+_VS = """
+#version 330
+in vec4 in_clip;
+in vec3 in_color;
+out vec3 v_color;
+void main() { gl_Position = in_clip; v_color = in_color; }
+"""
+_FS = """
+#version 330
+in vec3 v_color;
+out vec4 f_color;
+void main() { f_color = vec4(v_color, 1.0); }
+"""
+
+
+def context():
+    """The process's moderngl standalone EGL context (created on first use)."""
+    global _CTX, _PROG
+    if _CTX is None:
+        try:
+            import moderngl
+        except ImportError as e:  # pragma: no cover - a dependency
+            raise ImportError("rendering needs moderngl: pip install moderngl") from e
+        try:
+            _CTX = moderngl.create_standalone_context(backend="egl")
+        except Exception as e:  # pragma: no cover - depends on the machine
+            raise RuntimeError(
+                "no EGL OpenGL context could be created; install Mesa's EGL driver "
+                "(Debian: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) or the NVIDIA "
+                f"driver ({e})") from e
+        _PROG = _CTX.program(vertex_shader=_VS, fragment_shader=_FS)
+    return _CTX
+
+
+def renderer_name() -> str:
+    """GL_RENDERER of the context, e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)'."""
+    return context().info["GL_RENDERER"]
+
+
+def backend_name() -> str:
+    """A short, path-safe name of the rendering backend: 'llvmpipe', 'nvidia', ..."""
+    r = renderer_name().lower()
+    for key in ("llvmpipe", "softpipe", "nvidia", "amd", "radeon", "intel"):
+        if key in r:
+            return key
+    return "".join(c if c.isalnum() else "-" for c in r.split("(")[0].strip()) or "unknown"
+
+
+def clip_coordinates(X, camera: Camera, near: float, far: float) -> np.ndarray:
+    """(n, 4) OpenGL clip coordinates of world points for the pinhole ``camera``."""
+    Xc = np.asarray(X, dtype=np.float64) @ camera.R.T + camera.E[:3, 3]
+    K, w, h = camera.K, camera.width, camera.height
+    x, y, z = Xc[:, 0], Xc[:, 1], Xc[:, 2]
+    out = np.empty((len(Xc), 4))
+    out[:, 0] = (2.0 * K[0, 0] / w) * x + (2.0 * K[0, 1] / w) * y + (2.0 * K[0, 2] / w - 1.0) * z
+    out[:, 1] = -(2.0 * K[1, 1] / h) * y + (1.0 - 2.0 * K[1, 2] / h) * z
+    out[:, 2] = (far + near) / (far - near) * z - 2.0 * far * near / (far - near)
+    out[:, 3] = z
+    return out
+
+
+def face_normals(V, F) -> np.ndarray:
+    """(m, 3) unit face normals in float64 (zero for degenerate faces)."""
+    V = np.asarray(V, dtype=np.float64)
+    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    L = np.linalg.norm(N, axis=1, keepdims=True)
+    return np.divide(N, L, out=np.zeros_like(N), where=L > 0)
+
+
+def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
+           background=BACKGROUND) -> np.ndarray:
+    """Render a flat-shaded mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    F : (m, 3) int array
+    camera : Camera
+    vertex_colors : (n, 3) float array, optional
+        Per-vertex RGB in [0, 1], interpolated inside faces; else ``face_colors`` or a neutral
+        grey.
+    face_colors : (m, 3) float array, optional
+
+    Returns
+    -------
+    image : (height, width, 4) uint8 array
+        RGBA, row 0 at the top.
+    """
+    ctx = context()
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    eye = camera.eye
+    N = face_normals(V, F)
+    cen = V[F].mean(axis=1)
+    to_eye = eye - cen
+    to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-300)
+    shade = 0.18 + 0.82 * np.abs(np.einsum("ij,ij->i", N, to_eye))     # two-sided head-light
+    if vertex_colors is not None:
+        col = np.asarray(vertex_colors, np.float64)[F] * shade[:, None, None]
+    else:
+        fc = BASE_COLOR[None] if face_colors is None else np.asarray(face_colors, np.float64)
+        col = np.broadcast_to((fc * shade[:, None])[:, None, :], (len(F), 3, 3))
+    depth = (V - eye) @ camera.forward
+    span = float(np.ptp(depth)) if len(depth) else 1.0
+    far = float(depth.max()) + 0.05 * span + 1e-6
+    near = max(float(depth.min()) - 0.05 * span, far * 1e-4)
+    clip = clip_coordinates(V, camera, near, far)[F].reshape(-1, 4).astype(np.float32)
+    colors = np.ascontiguousarray(col.reshape(-1, 3), dtype=np.float32)
+    data = np.hstack([clip, colors]).astype(np.float32)
+    w, h = camera.width, camera.height
+    fbo = ctx.simple_framebuffer((w, h), components=4)
+    fbo.use()
+    ctx.enable(ctx.DEPTH_TEST)
+    ctx.disable(ctx.BLEND)
+    ctx.disable(ctx.CULL_FACE)
+    fbo.clear(*background, depth=1.0)
+    vbo = ctx.buffer(data.tobytes())
+    vao = ctx.vertex_array(_PROG, [(vbo, "4f 3f", "in_clip", "in_color")])
+    vao.render()
+    ctx.finish()
+    img = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(h, w, 4)
+    img = img[::-1].copy()
+    vao.release()
+    vbo.release()
+    fbo.release()
+    return img
+
+
+def s_colors(s) -> np.ndarray:
+    """(n, 3) colour ramp for parameters s: blue at 0, red at 1 (the paper's Fig. 3)."""
+    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)[:, None]
+    blue = np.array([0.15, 0.30, 0.95])
+    green = np.array([0.20, 0.85, 0.30])
+    red = np.array([0.95, 0.15, 0.10])
+    lo = blue + (green - blue) * np.clip(2 * s, 0, 1)
+    return np.where(s < 0.5, lo, green + (red - green) * np.clip(2 * s - 1, 0, 1))

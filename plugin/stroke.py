@@ -1,0 +1,74 @@
+"""Stroke filtering (paper 4.1): an averaging filter, then segments shorter than 5 px merged."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import tolerances as tol
+from .errors import StrokeError
+
+
+def filtered_stroke(P, merge_px: float = tol.MERGE_PX,
+                    half_width: int = tol.AVERAGING_HALF_WIDTH, name: str = "stroke") -> np.ndarray:
+    """Filter a raw screen stroke the way the paper does.
+
+    Parameters
+    ----------
+    P : (k, 2) float array
+        Raw screen samples in pixels, in drawing order.
+    merge_px : float
+        Segments shorter than this (pixels) are merged with their neighbours.
+    half_width : int
+        Half-width of the averaging window; the end points are kept as drawn.
+    name : str
+        How the stroke is named in error messages.
+
+    Returns
+    -------
+    Q : (j, 2) float array
+        Filtered stroke, j >= 2, consecutive points at least ``merge_px`` apart except that the
+        last point is always the stroke's (averaged) last point.
+
+    Raises
+    ------
+    StrokeError
+        Fewer than two distinct points, or non-finite coordinates.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 2:
+        raise StrokeError(f"{name}: expected a list of [x, y] screen points, got shape {P.shape}")
+    if not np.all(np.isfinite(P)):
+        raise StrokeError(f"{name}: contains NaN or infinite coordinates; give finite pixels")
+    # Drop exact repeats (a mouse that did not move between samples).
+    keep = np.ones(len(P), dtype=bool)
+    keep[1:] = np.any(np.abs(np.diff(P, axis=0)) > tol.DISTINCT_PX, axis=1)
+    P = P[keep]
+    if len(P) < 2:
+        raise StrokeError(f"{name}: needs at least two distinct points; draw a longer stroke")
+    # Averaging filter: a moving mean over 2*h+1 samples, window shrunk near the ends so the
+    # end points stay where they were drawn.
+    h = int(half_width)
+    if h > 0 and len(P) > 2:
+        c = np.vstack([np.zeros((1, 2)), np.cumsum(P, axis=0)])
+        i = np.arange(len(P))
+        w = np.minimum(np.minimum(i, len(P) - 1 - i), h)
+        A = (c[i + w + 1] - c[i - w]) / (2 * w + 1)[:, None]
+    else:
+        A = P.copy()
+    # Merge short segments: walk the stroke keeping a point once it is merge_px from the last
+    # kept one. The walk is over stroke samples (hundreds), not over mesh vertices.
+    kept = [0]
+    last = A[0]
+    for j in range(1, len(A)):
+        if np.hypot(*(A[j] - last)) >= merge_px:
+            kept.append(j)
+            last = A[j]
+    end = len(A) - 1
+    if kept[-1] != end:
+        if len(kept) > 1:
+            kept[-1] = end       # fold the short tail into the last segment
+        else:
+            kept.append(end)
+    Q = A[kept]
+    if len(Q) < 2 or np.hypot(*(Q[-1] - Q[0])) <= tol.DISTINCT_PX:
+        raise StrokeError(f"{name}: needs at least two distinct points; draw a longer stroke")
+    return Q
