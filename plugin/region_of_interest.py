@@ -25,7 +25,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import tolerances as tol
 from .errors import RegionError
+from .polyline import arc_length_parameters, point_at
 
 STATIC, REGION, RIGID = 0, 1, 2
 
@@ -66,6 +68,13 @@ class PlaneLoops:
 
     def loop_points(self, label: int) -> np.ndarray:
         return self.points[self.point_loop == label] if label >= 0 else self.points[:0]
+
+    def loop_size(self, label: int) -> float:
+        """Largest distance of a loop's crossing points from their centroid (0 if none)."""
+        X = self.loop_points(label)
+        if len(X) == 0:
+            return 0.0
+        return float(np.linalg.norm(X - X.mean(axis=0), axis=1).max())
 
 
 @dataclass
@@ -169,12 +178,7 @@ def region_of_interest(V, F, C) -> Region:
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     C = np.asarray(C, dtype=np.float64)
-    p0, p1 = C[0], C[-1]
-    n0 = _unit(C[1] - C[0])
-    n1 = _unit(C[-1] - C[-2])
-    loops0 = plane_loops(V, F, p0, n0)
-    loops1 = plane_loops(V, F, p1, n1)
-    l0, l1 = loops0.nearest(p0), loops1.nearest(p1)
+    (p0, n0, loops0, l0), (p1, n1, loops1, l1) = end_cuts(V, F, C)
     f0, f1 = loops0.loop_faces(l0), loops1.loop_faces(l1)
 
     cut = np.zeros(len(F), dtype=bool)
@@ -209,7 +213,11 @@ def region_of_interest(V, F, C) -> Region:
             "the cut at the end of the reference stroke does not separate the mesh (the "
             "surface goes around it, e.g. a handle or a hole); end the stroke where a cut "
             "across the limb separates its tip, or past the tip")
-    isG &= ~isS
+    if np.any(isS & isG):
+        raise RegionError(
+            "the part beyond the end of the reference stroke is connected to the part before its "
+            "start (around a handle or a hole), so it can neither stay nor move rigidly; draw "
+            "the stroke along a limb, or past its tip")
     labels = np.full(len(V), STATIC, dtype=np.int8)
     labels[isR[comp]] = REGION
     labels[isG[comp]] = RIGID
@@ -220,6 +228,49 @@ def region_of_interest(V, F, C) -> Region:
     if np.any(labels == RIGID):
         vv = loops1.loop_points(l1).mean(axis=0)
     return Region(labels, f0, f1, vv)
+
+
+def curve_frame(C, s, t=None):
+    """Point and unit tangent of the polyline ``C`` at parameter ``s`` (the tangent of the
+    segment holding s; at the ends, of the end segments)."""
+    if t is None:
+        t = arc_length_parameters(C)
+    j = int(np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(C) - 2))
+    return point_at(C, np.array([s]), t)[0], _unit(C[j + 1] - C[j])
+
+
+def end_cuts(V, F, C):
+    """The cuts at both ends of the curve: for each end, (point, normal, PlaneLoops, label).
+
+    The normal points along the curve (into the region at the start, out of it at the end).
+    A loop that is far larger than the limb's cross-section in the middle of the curve
+    (``tol.LOOP_SIZE_RATIO``) slices the body rather than the limb (a stroke begun at the
+    armpit); the cut then moves along the curve, in steps of ``tol.LOOP_SEARCH_STEP``, to
+    the first loop that fits the limb, and what lies before it stays on the end's side.
+    """
+    t = arc_length_parameters(C)
+    pm, nm = curve_frame(C, 0.5, t)
+    mid = plane_loops(V, F, pm, nm)
+    size_mid = mid.loop_size(mid.nearest(pm))
+    cuts = []
+    for sign, s_end in ((1.0, 0.0), (-1.0, 1.0)):
+        best = None
+        steps = np.arange(0.0, tol.LOOP_SEARCH_MAX + 1e-12, tol.LOOP_SEARCH_STEP)
+        for k, ds in enumerate(steps):
+            s = s_end + sign * ds
+            p, n = (C[0], _unit(C[1] - C[0])) if s == 0.0 else \
+                (C[-1], _unit(C[-1] - C[-2])) if s == 1.0 else curve_frame(C, s, t)
+            loops = plane_loops(V, F, p, n)
+            lab = loops.nearest(p)
+            if k == 0:
+                best = (p, n, loops, lab)
+            if lab < 0 or size_mid == 0.0:
+                break
+            if loops.loop_size(lab) <= tol.LOOP_SIZE_RATIO * size_mid:
+                best = (p, n, loops, lab)
+                break
+        cuts.append(best)
+    return cuts
 
 
 def _vertex_components(n, F) -> np.ndarray:

@@ -19,3 +19,12 @@ CLOSEST_POINT_CHUNK = 16384
 
 #: Relative tolerance used by tests and checks of "unchanged" geometry (times the diagonal).
 GEOMETRY_RTOL = 1e-9
+
+#: A cut loop at an end of the stroke counts as slicing the body (rather than the limb) when it
+#: is more than this many times the size of the limb's cross-section in the middle of the
+#: stroke; the cut then moves along the stroke to the first loop that fits the limb.
+LOOP_SIZE_RATIO = 2.5
+
+#: Step (in s) of that search along the stroke, and how far in it goes.
+LOOP_SEARCH_STEP = 0.025
+LOOP_SEARCH_MAX = 0.45

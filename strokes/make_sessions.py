@@ -1,0 +1,68 @@
+"""Regenerate the recorded sessions in this folder (a record of how they were drawn).
+
+The strokes are sampled every ~3 px along hand-placed paths, rounded to whole pixels, the
+way mouse events arrive. Run: python strokes/make_sessions.py
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).parent
+
+
+def path(*pts, step=3.0):
+    """Whole-pixel samples about ``step`` px apart along line segments and arcs.
+
+    Each item is (x, y) or ("arc", cx, cy, r, a0_deg, a1_deg)."""
+    out = []
+    for p in pts:
+        if p[0] == "arc":
+            _, cx, cy, r, a0, a1 = p
+            n = max(2, int(abs(np.radians(a1 - a0)) * r / step))
+            a = np.radians(np.linspace(a0, a1, n))
+            seg = np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+        else:
+            seg = np.array([p], float)
+        if out:
+            a, b = out[-1][-1], seg[0]
+            n = max(1, int(np.hypot(*(b - a)) / step))
+            out.append(a + (b - a) * np.linspace(0, 1, n + 1)[1:, None])
+        out.append(seg)
+    P = np.vstack(out)
+    P = np.round(P).astype(int)
+    keep = np.concatenate([[True], np.any(np.diff(P, axis=0) != 0, axis=1)])
+    return P[keep].tolist()
+
+
+def write(name, mesh, camera, operations, morph=None):
+    d = {"format": "sketchdeform-strokes", "version": 1, "mesh": mesh, "camera": camera,
+         "operations": operations}
+    if morph:
+        d["morph"] = morph
+    text = json.dumps(d, indent=1)
+    (HERE / f"{name}.strokes.json").write_text(text + "\n")
+
+
+cow_cam = {"width": 800, "height": 600, "eye": [2.2, -0.05, 0.0], "target": [0.0, -0.05, 0.0],
+           "up": [0.0, 1.0, 0.0], "fov_y": 40.0}
+write("cow_leg", "builtin:cow", cow_cam, [
+    {"type": "bend",
+     "reference": path((325, 418), (323, 470), (320, 516)),
+     "target": path((325, 418), ("arc", 245, 418, 80, 0, 60), (260, 490))}],
+    morph={"operation": 0, "frames": [0.0, 0.25, 0.5, 0.75, 1.0]})
+
+cyl_cam = {"width": 600, "height": 600, "eye": [0.0, 0.5, 3.0], "target": [0.0, 0.5, 0.0],
+           "up": [0.0, 1.0, 0.0], "fov_y": 30.0}
+write("cylinder_letter_j", "builtin:cylinder", cyl_cam, [
+    {"type": "bend",
+     "reference": path((300, 128), (300, 300), (300, 500)),
+     "target": path((300, 128), (300, 310), ("arc", 240, 310, 60, 0, 180))}],
+    morph={"operation": 0, "frames": [0.0, 0.5, 1.0]})
+
+bunny_cam = {"width": 800, "height": 600, "eye": [0.3118795, 0.2411075, 1.9075685],
+             "target": [0.3118795, 0.2411075, 0.3075685], "up": [0.0, 1.0, 0.0], "fov_y": 30.0}
+write("bunny_ear", "builtin:bunny", bunny_cam, [
+    {"type": "bend",
+     "reference": path((303, 150), (350, 128), (408, 108)),
+     "target": path((303, 150), ("arc", 303, 50, 100, 90, 10))}])

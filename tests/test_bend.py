@@ -1,0 +1,149 @@
+"""Invariants of the bend (paper 5.1), on a generated cylinder and on the cow."""
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial.distance import pdist
+
+from conftest import STROKES, diag, rotation_about, screen_line
+from sketchdeform.bend import (SketchPlane, bend_precomputation, bend_solve, blended_direction,
+                               total_turning_angle, turning_angles)
+from sketchdeform.polyline import point_at
+from sketchdeform.region_of_interest import region_of_interest
+from sketchdeform.session import read_session
+from sketchdeform.sketch import (sketch_bend_precomputation, sketch_bend_solve, target_of)
+
+
+def cow_leg():
+    return read_session(STROKES / "cow_leg.strokes.json").operations[0]
+
+
+def rotate_screen(P, angle):
+    P = np.asarray(P, float)
+    c, s = np.cos(angle), np.sin(angle)
+    return P[0] + (P - P[0]) @ np.array([[c, s], [-s, c]])
+
+
+def test_turning_angles():
+    C2 = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])       # two left... quarter turns
+    assert np.allclose(turning_angles(C2), [np.pi / 2, np.pi / 2])
+    assert np.isclose(total_turning_angle(C2), np.pi)
+    a = blended_direction(C2, np.array([0.0, 1 / 6, 1 / 3, 0.5, 1.0]))
+    assert np.allclose(a, [0, 0, np.pi / 4, np.pi / 2, np.pi])  # blended between midpoints
+
+
+@pytest.mark.parametrize("mesh", ["cyl", "cow"])
+def test_target_equal_to_reference_changes_nothing(mesh, request, front_camera):
+    V, F = request.getfixturevalue(mesh)
+    if mesh == "cow":
+        op = cow_leg()
+        cam, ref = op.camera, op.reference
+    else:
+        cam, ref = front_camera, screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1])
+    pre = sketch_bend_precomputation(V, F, cam, ref)
+    U = sketch_bend_solve(pre, ref)
+    assert len(pre.region.region) > 0
+    assert np.array_equal(U, V)
+
+
+@pytest.mark.parametrize("angle", [0.3, -1.1, 2.5, np.pi])
+@pytest.mark.parametrize("mesh", ["cyl", "cow"])
+def test_rotated_target_rotates_region_and_rigid_part(mesh, angle, request, front_camera):
+    V, F = request.getfixturevalue(mesh)
+    if mesh == "cow":
+        op = cow_leg()
+        cam, ref = op.camera, op.reference
+    else:
+        cam, ref = front_camera, screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1])
+    pre = sketch_bend_precomputation(V, F, cam, ref)
+    tgt = rotate_screen(ref, angle)
+    U = sketch_bend_solve(pre, tgt)
+    assert len(target_of(pre, tgt)) == len(pre.C)           # same filtering of both strokes
+    Rm = rotation_about(cam.forward, angle)                  # screen +angle: right -> down
+    moved = np.concatenate([pre.region.region, pre.region.rigid])
+    assert len(pre.region.rigid) > 0
+    expect = (V[moved] - pre.C[0]) @ Rm.T + pre.C[0]
+    assert np.abs(U[moved] - expect).max() <= 1e-9 * diag(V)
+    st = pre.region.static
+    assert U[st].tobytes() == V[st].tobytes()                # static: bitwise
+
+
+def test_rigid_part_keeps_pairwise_distances(cow):
+    V, F = cow
+    op = cow_leg()
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    U = sketch_bend_solve(pre, op.target)
+    g = pre.region.rigid
+    assert len(g) > 3
+    assert np.abs(pdist(U[g]) - pdist(V[g])).max() <= 1e-12 * diag(V)
+    assert not np.allclose(U[g], V[g])                      # and it did move
+
+
+def test_points_on_the_reference_map_onto_the_target(cyl):
+    V, F = cyl
+    C = np.array([[0.0, 0.2, 0.1], [0.0, 0.5, 0.1], [0.0, 0.8, 0.1]])
+    plane = SketchPlane(C[0], np.array([1.0, 0, 0]), np.array([0, -1.0, 0]), np.array([0, 0, -1.0]))
+    region = region_of_interest(V, F, C)
+    q = np.linspace(0, 1, 101)
+    X = point_at(C, q)
+    T = np.array([[0.0, 0.2, 0.1], [0.1, 0.45, 0.1], [0.35, 0.6, 0.1], [0.5, 0.62, 0.1]])
+    # Put the curve's own points in as extra "vertices" of the region.
+    Vx = np.vstack([V, X])
+    labels = np.concatenate([region.labels, np.ones(len(X), np.int8)])
+    region.labels = labels
+    data = bend_precomputation(Vx, C, plane, region)
+    U = bend_solve(data, T)
+    assert np.abs(U[len(V):] - point_at(T, q)).max() < 1e-12
+
+
+def test_region_is_the_leg_only(cow):
+    V, F = cow
+    op = cow_leg()
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    U = sketch_bend_solve(pre, op.target)
+    moved = np.flatnonzero(np.any(U != V, axis=1))
+    # The near front leg: x > 0, z > 0 (head side), below the belly.
+    P = V[moved]
+    assert np.all(P[:, 0] > 0.05) and np.all(P[:, 2] > 0.05) and np.all(P[:, 1] < -0.25)
+    assert set(moved) == set(pre.region.region) | set(pre.region.rigid)
+
+
+@pytest.mark.parametrize("y0", [-0.28, -0.2, -0.1])
+def test_a_stroke_from_the_armpit_drags_no_body(cow, y0):
+    """A stroke begun high up at the armpit or above: the plane at its start then slices the
+    body; only the leg moves, nothing of the other legs or the body."""
+    V, F = cow
+    op = cow_leg()
+    cam = op.camera
+    ref = screen_line(cam, [0.16, y0, 0.2], [0.16, -0.58, 0.2])
+    pre = sketch_bend_precomputation(V, F, cam, ref)
+    tgt = rotate_screen(ref, 0.6)
+    U = sketch_bend_solve(pre, tgt)
+    moved = np.any(U != V, axis=1)
+    assert 50 < moved.sum() < 200
+    P = V[moved]
+    assert np.all(P[:, 0] > 0.0) and np.all(P[:, 2] > 0.05)  # this leg's side and end
+    assert np.all(P[:, 1] < -0.2)                            # nothing of the back
+
+
+def test_reversed_stroke_keeps_the_foot_static(cow):
+    """Drawn from the hoof up: the start side (the hoof end) is static, the end side rigid."""
+    V, F = cow
+    op = cow_leg()
+    ref = op.reference[::-1]
+    pre = sketch_bend_precomputation(V, F, op.camera, ref)
+    st = pre.region.static
+    hoof = np.flatnonzero(V[:, 1] < -0.58)
+    near = hoof[(V[hoof, 0] > 0) & (V[hoof, 2] > 0)]
+    assert len(near) and np.all(np.isin(near, st))
+    assert len(pre.region.rigid) > len(V) // 2                # the body moves rigidly
+
+
+def test_inputs_not_modified(cyl, front_camera):
+    V, F = cyl
+    V0 = V.copy()
+    ref = screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1])
+    r0 = ref.copy()
+    pre = sketch_bend_precomputation(V, F, front_camera, ref)
+    sketch_bend_solve(pre, rotate_screen(ref, 0.5))
+    assert np.array_equal(V, V0) and np.array_equal(ref, r0)

@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+
+from sketchdeform.builtin_meshes import cylinder
+from sketchdeform.errors import RegionError
+from sketchdeform.region_of_interest import (REGION, RIGID, STATIC, plane_loops,
+                                             region_of_interest)
+
+
+def test_cylinder_parts(cyl):
+    V, F = cyl
+    C = np.array([[0.0, 0.3, 0.1], [0.0, 0.5, 0.1], [0.0, 0.7, 0.1]])
+    r = region_of_interest(V, F, C)
+    y = V[:, 1]
+    # Static below the start cut, rigid above the end cut, region between; only the
+    # vertices next to the cuts (one ring spacing) can go either way.
+    h = 1.0 / 64 + 1e-12
+    assert np.all(r.labels[y < 0.3 - h] == STATIC)
+    assert np.all(r.labels[y > 0.7 + h] == RIGID)
+    assert np.all(r.labels[(y > 0.3 + h) & (y < 0.7 - h)] == REGION)
+    assert np.allclose(r.virtual_vertex[[0, 2]], 0, atol=1e-9)
+    assert abs(r.virtual_vertex[1] - 0.7) < h
+
+
+def test_sides_follow_stroke_direction(cyl):
+    V, F = cyl
+    C = np.array([[0.0, 0.7, 0.1], [0.0, 0.5, 0.1], [0.0, 0.3, 0.1]])   # drawn downwards
+    r = region_of_interest(V, F, C)
+    y = V[:, 1]
+    assert np.all(r.labels[y > 0.72] == STATIC) and np.all(r.labels[y < 0.28] == RIGID)
+
+
+def test_end_plane_meeting_nothing_means_no_rigid_part(cyl):
+    V, F = cyl
+    C = np.array([[0.0, 0.3, 0.1], [0.0, 0.8, 0.1], [0.0, 1.2, 0.1]])
+    r = region_of_interest(V, F, C)
+    assert r.virtual_vertex is None and not np.any(r.labels == RIGID)
+    assert np.all(r.labels[V[:, 1] > 0.32] == REGION)
+
+
+def test_nearest_loop_wins_and_other_limbs_stay_static():
+    # Two legs side by side: both planes cut both legs; only the stroke's leg deforms.
+    V1, F1 = cylinder(0.1, 1.0, 24, 33)
+    V2 = V1 + [0.5, 0.0, 0.0]
+    V = np.vstack([V1, V2])
+    F = np.vstack([F1, F1 + len(V1)])
+    C = np.array([[0.5, 0.2, 0.1], [0.5, 0.8, 0.1]])
+    r = region_of_interest(V, F, C)
+    assert plane_loops(V, F, C[0], [0, 1, 0]).count == 2
+    assert np.all(r.labels[: len(V1)] == STATIC)
+    assert np.any(r.labels[len(V1):] == REGION) and np.any(r.labels[len(V1):] == RIGID)
+
+
+def test_leg_from_the_body():
+    # A body (wide cylinder lying along x) with two legs hanging from it; the start cut at
+    # the leg top slices only legs; a stroke down the left leg deforms it and nothing else.
+    body_V, body_F = cylinder(0.3, 2.0, 40, 41)
+    body_V = body_V[:, [1, 0, 2]] + [-1.0, 1.0, 0.0]          # along x, at height 1
+    legs = []
+    for x in (-0.6, 0.6):
+        lv, lf = cylinder(0.1, 0.9, 24, 37, caps=True)
+        legs.append((lv + [x, 0.0, 0.0], lf))
+    # Legs only touch the body (separate components): the body must not move either way.
+    V = np.vstack([body_V] + [l[0] for l in legs])
+    F = np.vstack([body_F, legs[0][1] + len(body_V), legs[1][1] + len(body_V) + len(legs[0][0])])
+    C = np.array([[-0.6, 0.6, 0.1], [-0.6, 0.3, 0.1], [-0.6, 0.05, 0.1]])
+    r = region_of_interest(V, F, C)
+    nb, nl = len(body_V), len(legs[0][0])
+    assert np.all(r.labels[:nb] == STATIC)
+    assert np.all(r.labels[nb + nl:] == STATIC)
+    assert np.all(r.labels[nb:nb + nl][legs[0][0][:, 1] < 0.55] != STATIC)
+
+
+def test_cut_that_does_not_separate_is_an_error():
+    # A torus: a short stroke along the tube; each cut alone leaves the surface connected, and
+    # the parts before and after the stroke are one piece around the hole.
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    ms.create_torus(hradius=1.0, vradius=0.3, hsubdiv=48, vsubdiv=16)
+    V, F = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+    C = np.array([[0.0, 1.0, 0.0], [0.2, 1.0, 0.0]])
+    with pytest.raises(RegionError, match="around a handle or a hole"):
+        region_of_interest(V, F, C)
+
+
+def test_input_not_modified(cyl):
+    V, F = cyl
+    V0, F0 = V.copy(), F.copy()
+    region_of_interest(V, F, np.array([[0.0, 0.3, 0.1], [0.0, 0.7, 0.1]]))
+    assert np.array_equal(V, V0) and np.array_equal(F, F0)

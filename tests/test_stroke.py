@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from sketchdeform.errors import StrokeError
+from sketchdeform.stroke import filtered_stroke
+
+
+def test_end_points_kept_and_segments_merged():
+    rng = np.random.default_rng(0)
+    P = np.cumsum(rng.uniform(0.5, 2.0, size=(200, 2)), axis=0)
+    Q = filtered_stroke(P)
+    assert np.allclose(Q[0], P[0]) and np.allclose(Q[-1], P[-1])
+    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    assert np.all(seg[:-1] >= 5.0)          # only the folded tail may be shorter... it is not:
+    assert seg[-1] > 0
+
+
+def test_averaging_smooths_jitter():
+    x = np.arange(0, 300, 2.0)
+    y = 100 + 3.0 * (-1.0) ** np.arange(len(x))       # +-3 px zig-zag tremor
+    Q = filtered_stroke(np.column_stack([x, y]), merge_px=0.0)
+    assert np.abs(Q[1:-1, 1] - 100).max() < 1.01        # averaging of 3 samples: +-1 px
+
+
+def test_repeated_samples_dropped():
+    P = [[0, 0], [0, 0], [0, 0], [10, 0], [10, 0], [20, 0]]
+    Q = filtered_stroke(P)
+    assert len(Q) >= 2 and np.allclose(Q[-1], [20, 0])
+
+
+@pytest.mark.parametrize("P", [[[5, 5]], [[5, 5], [5, 5], [5, 5]], []])
+def test_too_few_distinct_points(P):
+    with pytest.raises(StrokeError, match="at least two distinct points"):
+        filtered_stroke(np.array(P, float).reshape(-1, 2))
+
+
+def test_non_finite():
+    with pytest.raises(StrokeError, match="NaN or infinite"):
+        filtered_stroke([[0, 0], [np.nan, 3]])
+
+
+def test_input_not_modified():
+    P = np.array([[0.0, 0.0], [3.0, 4.0], [9.0, 4.0], [20.0, 8.0]])
+    P0 = P.copy()
+    filtered_stroke(P)
+    assert np.array_equal(P, P0)
