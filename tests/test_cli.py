@@ -1,0 +1,94 @@
+"""The command line: real subprocesses, real files."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import STROKES
+from sketchdeform.meshio import load_mesh
+from sketchdeform.session import read_session
+from sketchdeform.sketch import run_operations
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "sketchdeform.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def test_apply_writes_the_result(tmp_path):
+    out = tmp_path / "bent.ply"
+    r = run("apply", STROKES / "cow_leg.strokes.json", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "wrote" in r.stdout and out.is_file()
+    U, F = load_mesh(str(out))
+    V, F0 = load_mesh("builtin:cow")
+    expect = run_operations(V, F0, read_session(STROKES / "cow_leg.strokes.json").operations)[-1]
+    assert np.array_equal(F, F0) and np.allclose(U, expect, atol=1e-12)
+
+
+def test_apply_with_mesh_override(tmp_path):
+    mesh = tmp_path / "cow.obj"
+    V, F = load_mesh("builtin:cow")
+    from sketchdeform.meshio import save_mesh
+    save_mesh(mesh, V, F)
+    r = run("apply", STROKES / "cow_leg.strokes.json", "-o", tmp_path / "o.off", "--mesh", mesh)
+    assert r.returncode == 0, r.stderr and (tmp_path / "o.off").is_file()
+
+
+def bad_sessions(tmp_path):
+    good = json.loads((STROKES / "cow_leg.strokes.json").read_text())
+    cases = {}
+
+    def case(name, fn):
+        d = json.loads(json.dumps(good))
+        fn(d)
+        cases[name] = d
+
+    case("miss", lambda d: d["operations"][0].update(reference=[[5, 5], [40, 8], [80, 12]]))
+    case("short", lambda d: d["operations"][0].update(reference=[[5, 5]]))
+    case("camera", lambda d: d["camera"].update(fov_y=0))
+    case("spline", lambda d: d["operations"][0].update(turning_offset=[[0.5, 0], [0.2, 1]]))
+    case("type", lambda d: d["operations"].append({"type": "explode"}))
+    case("morph", lambda d: d.update(morph={"operation": 3, "frames": [0.5]}))
+    case("mesh", lambda d: d.update(mesh="builtin:teapot"))
+    case("file", lambda d: d.update(mesh="nowhere.ply"))
+    paths = {}
+    for k, d in cases.items():
+        p = tmp_path / f"{k}.strokes.json"
+        p.write_text(json.dumps(d))
+        paths[k] = p
+    nan = tmp_path / "nan.strokes.json"
+    nan.write_text(json.dumps(good).replace("40.0", "NaN", 1))
+    paths["nan"] = nan
+    return paths
+
+
+KEYS = {"miss": "operations[0].reference: no point of the stroke hits the model",
+        "short": "operations[0].reference", "camera": "camera", "spline": "turning_offset",
+        "type": "operations[1].type", "morph": "morph.operation", "mesh": "unknown builtin 'teapot'",
+        "file": "nowhere.ply", "nan": "NaN"}
+
+
+@pytest.mark.parametrize("case", sorted(KEYS))
+def test_bad_input_exit_2_one_line_no_output(case, tmp_path):
+    p = bad_sessions(tmp_path)[case]
+    out = tmp_path / "out.ply"
+    r = run("apply", p, "-o", out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = [l for l in r.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and lines[0].startswith("sketchdeform: error:"), r.stderr
+    assert KEYS[case] in lines[0]
+    assert "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_demo(tmp_path):
+    r = run("demo", "-o", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "demo" / "cow_bent.ply").is_file()
+    assert (tmp_path / "demo" / "cow_input.ply").is_file()
+    U, _ = load_mesh(str(tmp_path / "demo" / "cow_bent.ply"))
+    V, _ = load_mesh(str(tmp_path / "demo" / "cow_input.ply"))
+    assert 50 < np.sum(np.any(np.abs(U - V) > 1e-9, axis=1)) < 400
