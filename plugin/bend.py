@@ -117,6 +117,8 @@ class BendData:
         Their parameters.
     vr : (r, 3) float array
         Their reference points R(s).
+    Vr : (r, 3) float array
+        Their rest positions (a contiguous copy, so the update reads no scattered rows).
     d1, d2 : (r,) float arrays
         In-plane components of v - vr.
     a_ref : (r,) float array
@@ -134,6 +136,7 @@ class BendData:
     idx: np.ndarray
     s: np.ndarray
     vr: np.ndarray
+    Vr: np.ndarray
     d1: np.ndarray
     d2: np.ndarray
     a_ref: np.ndarray
@@ -175,7 +178,7 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
     rigid = region.rigid
     if region.virtual_vertex is not None and len(rigid):
         s_rigid = float(closest_point_parameters(region.virtual_vertex[None], C)[0])
-    return BendData(V, C, plane, region, idx, s, vr, D @ plane.e1, D @ plane.e2, a_ref,
+    return BendData(V, C, plane, region, idx, s, vr, V[idx], D @ plane.e1, D @ plane.e2, a_ref,
                     rigid, s_rigid)
 
 
@@ -203,13 +206,25 @@ def bend_solve(data: BendData, T, phi=None) -> np.ndarray:
     alpha_t = segment_directions(T2, phi)
     U = data.V.copy()
     if len(data.idx):
-        theta = blended_direction(T2, data.s, tt2, alpha_t) - data.a_ref
-        vt = point_at(T, data.s, tt)
-        cm1 = np.cos(theta) - 1.0
-        sn = np.sin(theta)
-        r1 = cm1 * data.d1 - sn * data.d2
-        r2 = sn * data.d1 + cm1 * data.d2
-        U[data.idx] += (vt - data.vr) + r1[:, None] * pl.e1 + r2[:, None] * pl.e2
+        s = data.s
+        theta = blended_direction(T2, s, tt2, alpha_t)
+        theta -= data.a_ref
+        cm1 = np.cos(theta)
+        cm1 -= 1.0
+        sn = np.sin(theta, out=theta)
+        r1 = cm1 * data.d1
+        r1 -= sn * data.d2
+        r2 = sn * data.d1
+        r2 += cm1 * data.d2
+        disp = np.empty_like(data.Vr)
+        for k in range(3):                    # three coordinates, each a vectorized pass
+            col = np.interp(s, tt, T[:, k])   # vt = T(s), column k
+            col -= data.vr[:, k]
+            col += r1 * pl.e1[k]
+            col += r2 * pl.e2[k]
+            disp[:, k] = col
+        disp += data.Vr
+        U[data.idx] = disp
     if len(data.rigid):
         sg = np.array([data.s_rigid])
         C2 = data.C2

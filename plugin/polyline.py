@@ -40,12 +40,10 @@ def point_at(C, s, t=None) -> np.ndarray:
     C = np.asarray(C, dtype=np.float64)
     if t is None:
         t = arc_length_parameters(C)
-    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
-    j = np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(C) - 2)
-    span = t[j + 1] - t[j]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        a = np.where(span > 0, (s - t[j]) / np.where(span > 0, span, 1.0), 0.0)
-    return C[j] + a[:, None] * (C[j + 1] - C[j])
+    s = np.asarray(s, dtype=np.float64)
+    # np.interp per coordinate: the same arithmetic as the bend's drag update uses, so a
+    # target equal to the reference gives bitwise equal points.
+    return np.column_stack([np.interp(s, t, C[:, k]) for k in range(C.shape[1])])
 
 
 def length(C) -> float:

@@ -24,6 +24,10 @@ def _open3d():
 def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
     """Faces whose projected bounding box (padded by ``pad`` pixels) contains a point of ``P``.
 
+    A face is out when all three of its vertices lie beyond the same side of the query
+    window (Cohen-Sutherland outcodes); vertices at or behind the camera plane get no
+    outcode, so faces reaching behind the camera are always kept.
+
     Parameters
     ----------
     V : (n, 3) float array
@@ -37,26 +41,26 @@ def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
     f : (c,) int array
     """
     X, z = camera.project(V)
-    near = z <= 1e-9 * max(1.0, float(np.abs(z).max()) if len(z) else 1.0)
-    Xf = X[F]                                              # (m, 3, 2)
-    lo = Xf.min(axis=1) - pad
-    hi = Xf.max(axis=1) + pad
-    behind = near[F].any(axis=1)
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
-    blo, bhi = P.min(axis=0), P.max(axis=0)
-    keep = behind | ((lo[:, 0] <= bhi[0]) & (hi[:, 0] >= blo[0]) &
-                     (lo[:, 1] <= bhi[1]) & (hi[:, 1] >= blo[1]))
-    f = np.flatnonzero(keep)
+    f = _window_faces(X, z, F, P.min(axis=0) - pad, P.max(axis=0) + pad)
     if len(P) > 1 and len(f):
-        # A stroke's bounding box can be large: keep faces that contain some point's pixel.
-        inside = np.zeros(len(f), dtype=bool)
-        for i0 in range(0, len(P), 64):                    # chunks of stroke points
-            q = P[i0:i0 + 64]
-            inside |= np.any((lo[f, None, 0] <= q[None, :, 0]) & (hi[f, None, 0] >= q[None, :, 0])
-                             & (lo[f, None, 1] <= q[None, :, 1]) & (hi[f, None, 1] >= q[None, :, 1]),
-                             axis=1)
-        f = f[inside | behind[f]]
+        # A long stroke's window is large: keep faces whose box holds some point's window.
+        Ff = F[f]
+        keep = np.zeros(len(f), dtype=bool)
+        for q in P:                                         # stroke points, not vertices
+            keep |= _window_faces(X, z, Ff, q - pad, q + pad, mask=True)
+        f = f[keep]
     return f
+
+
+def _window_faces(X, z, F, lo, hi, mask=False):
+    with np.errstate(invalid="ignore"):
+        code = ((X[:, 0] < lo[0]).astype(np.uint8) | ((X[:, 0] > hi[0]) << 1).astype(np.uint8)
+                | ((X[:, 1] < lo[1]) << 2).astype(np.uint8)
+                | ((X[:, 1] > hi[1]) << 3).astype(np.uint8))
+    code[~(z > 0)] = 0
+    out = (code[F[:, 0]] & code[F[:, 1]] & code[F[:, 2]]) == 0
+    return out if mask else np.flatnonzero(out)
 
 
 def _scene(V, F):

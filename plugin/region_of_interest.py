@@ -125,10 +125,11 @@ def plane_loops(V, F, p, n) -> PlaneLoops:
     -------
     PlaneLoops
     """
-    sd = (V - p) @ n
+    sd = V @ n
+    sd -= float(np.dot(p, n))
     side = sd >= 0.0
-    fs = side[F]
-    crossing = fs.any(axis=1) & ~fs.all(axis=1)
+    a0 = side[F[:, 0]]
+    crossing = (a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]])
     cf = np.flatnonzero(crossing)
     if len(cf) == 0:
         return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf)

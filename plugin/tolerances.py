@@ -15,7 +15,7 @@ AVERAGING_HALF_WIDTH = 1
 DISTINCT_PX = 1e-9
 
 #: Rows per chunk in the closest-point-on-polyline kernel (keeps the N x K work in cache).
-CLOSEST_POINT_CHUNK = 16384
+CLOSEST_POINT_CHUNK = 2048
 
 #: Relative tolerance used by tests and checks of "unchanged" geometry (times the diagonal).
 GEOMETRY_RTOL = 1e-9
