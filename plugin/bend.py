@@ -182,7 +182,7 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
                     rigid, s_rigid)
 
 
-def bend_solve(data: BendData, T, phi=None) -> np.ndarray:
+def bend_solve(data: BendData, T, phi=None, theta=None) -> np.ndarray:
     """The drag update: positions for the target curve ``T``.
 
     Parameters
@@ -191,7 +191,10 @@ def bend_solve(data: BendData, T, phi=None) -> np.ndarray:
     T : (j, 3) float array
         Target curve on the sketch plane, starting where the reference starts.
     phi : (j-2,) float array, optional
-        Turning angles to use for the target instead of its own (turning offsets, morph).
+        Turning angles to use for the target instead of its own (turning offsets).
+    theta : callable, optional
+        ``theta(s) -> (n,) float array``, the rotation field to use instead of the one from
+        the target's directions (the morph's in-between rotations).
 
     Returns
     -------
@@ -207,11 +210,15 @@ def bend_solve(data: BendData, T, phi=None) -> np.ndarray:
     U = data.V.copy()
     if len(data.idx):
         s = data.s
-        theta = blended_direction(T2, s, tt2, alpha_t)
-        theta -= data.a_ref
-        cm1 = np.cos(theta)
+        if theta is None:
+            th = blended_direction(T2, s, tt2, alpha_t)
+            th -= data.a_ref
+        else:
+            th = np.array(theta(s), dtype=np.float64)
+        theta_v = th
+        cm1 = np.cos(theta_v)
         cm1 -= 1.0
-        sn = np.sin(theta, out=theta)
+        sn = np.sin(theta_v, out=theta_v)
         r1 = cm1 * data.d1
         r1 -= sn * data.d2
         r2 = sn * data.d1
@@ -228,13 +235,31 @@ def bend_solve(data: BendData, T, phi=None) -> np.ndarray:
     if len(data.rigid):
         sg = np.array([data.s_rigid])
         C2 = data.C2
-        th = float(blended_direction(T2, sg, tt2, alpha_t)[0]
-                   - blended_direction(C2, sg, arc_length_parameters(C2))[0])
+        if theta is None:
+            th = float(blended_direction(T2, sg, tt2, alpha_t)[0]
+                       - blended_direction(C2, sg, arc_length_parameters(C2))[0])
+        else:
+            th = float(np.asarray(theta(sg))[0])
         vr_g = point_at(data.C, sg)[0]
         vt_g = point_at(T, sg, tt)[0]
         U[data.rigid] = data.V[data.rigid] + rigid_displacement(data.V[data.rigid], vr_g, vt_g,
                                                                  th, pl)
     return U
+
+
+def rotation_field(data: BendData, T):
+    """theta(s) of the bend into ``T``: blended target direction minus reference direction,
+    on the branch where the global rotation theta(0) lies in [-pi, pi] (what the morph turns
+    through)."""
+    T2 = data.plane.coords(T)
+    C2 = data.C2
+    tt2, alpha_t = arc_length_parameters(T2), segment_directions(T2)
+    tr2, alpha_r = arc_length_parameters(C2), segment_directions(C2)
+    alpha_t = alpha_t - 2 * np.pi * np.round((alpha_t[0] - alpha_r[0]) / (2 * np.pi))
+
+    def theta(s):
+        return blended_direction(T2, s, tt2, alpha_t) - blended_direction(C2, s, tr2, alpha_r)
+    return theta
 
 
 def rigid_displacement(X, vr, vt, theta, plane: SketchPlane) -> np.ndarray:

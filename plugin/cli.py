@@ -1,6 +1,7 @@
 """The ``sketchdeform`` command line.
 
     sketchdeform apply SESSION.strokes.json -o OUT.ply [--mesh PATH]
+    sketchdeform render SESSION.strokes.json -o DIR [--gif] [--mesh PATH]
     sketchdeform demo [-o DIR]
 
 Bad input gets a one-line message that names the problem and the fix, exit code 2, and no
@@ -28,6 +29,12 @@ def _parser():
     a.add_argument("-o", "--output", required=True,
                    help="output mesh; any format pymeshlab saves (.ply, .obj, .off, .stl, ...)")
     a.add_argument("--mesh", help="use this mesh instead of the session's 'mesh'")
+    r = sub.add_parser("render", help="render a session's frames (input, each operation, "
+                                      "morph) to PNGs")
+    r.add_argument("session", help="a *.strokes.json file")
+    r.add_argument("-o", "--output", required=True, help="folder for the PNGs")
+    r.add_argument("--gif", action="store_true", help="also write the morph as an animated GIF")
+    r.add_argument("--mesh", help="use this mesh instead of the session's 'mesh'")
     d = sub.add_parser("demo", help="bend a leg of the pymeshlab cow from a recorded session")
     d.add_argument("-o", "--output", default="sketchdeform-demo",
                    help="folder for the demo's files (default: ./sketchdeform-demo)")
@@ -65,6 +72,43 @@ def _save(save_mesh, out, U, F):
         raise
 
 
+def _render(args):
+    from .frames import session_frames
+    from .meshio import load_mesh
+    from .render import render, renderer_name
+    from .session import read_session
+    from .views import before_after_png, draw_strokes, region_image, save_png
+    session = read_session(args.session)
+    V, F = load_mesh(args.mesh if args.mesh else session.mesh_path())
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    frames = session_frames(session, V, F)
+    print(f"rendering {len(frames)} frame(s) with {renderer_name()}")
+    morph = []
+    for k, fr in enumerate(frames, 1):
+        img = render(fr.U, F, fr.camera)
+        save_png(img, out / f"{fr.name}.png")
+        if fr.name.startswith("op"):
+            before_after_png(fr.before, fr.U, F, fr.op, out / f"{fr.name}_before_after.png")
+            save_png(draw_strokes(render(fr.before, F, fr.camera), fr.op),
+                     out / f"{fr.name}_strokes.png")
+            if fr.pre is not None:
+                save_png(region_image(fr.before, F, fr.camera, fr.pre), out / f"{fr.name}_region.png")
+        if fr.name.startswith("morph"):
+            morph.append(img)
+        print(f"  [{k}/{len(frames)}] {out / (fr.name + '.png')}", flush=True)
+    if args.gif:
+        if not morph:
+            raise SketchDeformError("--gif: the session has no 'morph'; add "
+                                    '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
+        from PIL import Image
+        ims = [Image.fromarray(m).convert("RGB") for m in morph]
+        ims = ims + ims[-2:0:-1]                 # there and back
+        ims[0].save(out / "morph.gif", save_all=True, append_images=ims[1:], duration=120,
+                    loop=0)
+        print(f"  {out / 'morph.gif'}")
+
+
 def _demo(args):
     from .meshio import load_mesh, save_mesh
     from .session import read_session
@@ -78,12 +122,9 @@ def _demo(args):
     save_mesh(out / "cow_input.ply", V, F)
     save_mesh(out / "cow_bent.ply", U, F)
     written = ["cow_input.ply", "cow_bent.ply"]
-    try:
-        from .views import before_after_png
-        before_after_png(V, U, F, session.operations[0], out / "cow_before_after.png")
-        written.append("cow_before_after.png")
-    except ImportError:
-        pass
+    from .views import before_after_png
+    before_after_png(V, U, F, session.operations[0], out / "cow_before_after.png")
+    written.append("cow_before_after.png")
     moved = int((U != V).any(axis=1).sum())
     print(f"sketchdeform demo: bent the cow's front leg from {path.name} "
           f"({moved} of {len(V)} vertices moved)")
@@ -96,7 +137,7 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always")
-            {"apply": _apply, "demo": _demo}[args.command](args)
+            {"apply": _apply, "render": _render, "demo": _demo}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2

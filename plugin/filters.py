@@ -137,7 +137,29 @@ def apply_sketch_session(self, path):
         set_vertex_positions(self, results[-1])
 
 
-FILTERS = (apply_coord_sketch_bend, compute_selection_sketch_region, apply_sketch_session)
+@_guard
+def generate_sketch_morph_frames(self, reference, target, camera, frames=(0.0, 0.25, 0.5, 0.75, 1.0)):
+    """Add one mesh layer per morph frame (paper 6.1) of the bend of the current mesh from
+    ``reference`` into ``target``; the current mesh itself is not changed."""
+    from .morph import morph_frame
+    from .sketch import target_of
+    m, V, F = _current(self)
+    ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
+    tgt = stroke_points(np.asarray(target, float).tolist(), "target")
+    fr = np.asarray(frames, dtype=np.float64).ravel()
+    if len(fr) == 0 or np.any(~np.isfinite(fr)) or np.any((fr < 0) | (fr > 1)):
+        raise SketchFilterError("frames: give fractions in [0, 1] (0 the input, 1 the full bend)")
+    pre = sketch_bend_precomputation(V, F, _camera(camera), ref)
+    T = target_of(pre, tgt)
+    Us = [morph_frame(pre.data, T, a) for a in fr]     # all computed before any layer is added
+    base = m.label() or "mesh"
+    for a, U in zip(fr, Us):
+        self.add_mesh(pymeshlab.Mesh(vertex_matrix=U, face_matrix=F),
+                      mesh_name=f"{base}_morph_{a:.3f}", set_as_current=False)
+
+
+FILTERS = (apply_coord_sketch_bend, compute_selection_sketch_region, apply_sketch_session,
+           generate_sketch_morph_frames)
 
 
 def bind():

@@ -89,6 +89,24 @@ def test_demo(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "demo" / "cow_bent.ply").is_file()
     assert (tmp_path / "demo" / "cow_input.ply").is_file()
+    assert (tmp_path / "demo" / "cow_before_after.png").is_file()
     U, _ = load_mesh(str(tmp_path / "demo" / "cow_bent.ply"))
     V, _ = load_mesh(str(tmp_path / "demo" / "cow_input.ply"))
     assert 50 < np.sum(np.any(np.abs(U - V) > 1e-9, axis=1)) < 400
+
+
+def test_render_with_gif(tmp_path):
+    out = tmp_path / "r"
+    r = run("render", STROKES / "cylinder_letter_j.strokes.json", "-o", out, "--gif")
+    assert r.returncode == 0, r.stderr
+    assert "rendering" in r.stdout and "[1/" in r.stdout
+    for name in ("input.png", "op0_bend.png", "op0_bend_before_after.png", "op0_bend_region.png",
+                 "morph0_0.500.png", "morph.gif"):
+        assert (out / name).is_file(), name
+    from PIL import Image
+    assert Image.open(out / "morph.gif").n_frames >= 3
+
+
+def test_render_gif_without_morph(tmp_path):
+    r = run("render", STROKES / "bunny_ear.strokes.json", "-o", tmp_path / "r", "--gif")
+    assert r.returncode == 2 and "morph" in r.stderr

@@ -1,0 +1,60 @@
+"""Replay a stroke session into images and geometry fingerprints."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from sketchdeform.frames import session_frames
+from sketchdeform.meshio import load_mesh
+from sketchdeform.render import render
+from sketchdeform.session import read_session
+from sketchdeform.views import draw_strokes, region_image, side_by_side
+
+
+def fingerprint(U, F, diag) -> dict:
+    """Small geometry summary of a frame: counts, bounding box, centroid, volume, and a hash of
+    the positions rounded at 1e-6 of the input's diagonal."""
+    U = np.asarray(U, dtype=np.float64)
+    a, b, c = U[F[:, 0]], U[F[:, 1]], U[F[:, 2]]
+    vol = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+    q = np.round(U / (1e-6 * diag)).astype(np.int64)
+    return {"vertices": int(len(U)), "faces": int(len(F)),
+            "bbox_min": U.min(axis=0).tolist(), "bbox_max": U.max(axis=0).tolist(),
+            "centroid": U.mean(axis=0).tolist(), "volume": vol,
+            "hash": hashlib.sha256(q.tobytes()).hexdigest()[:16]}
+
+
+def case_images(path, perturb=None):
+    """Images and fingerprints of every frame of the session at ``path``.
+
+    Parameters
+    ----------
+    perturb : callable, optional
+        ``perturb(frame) -> U``: a deliberate change (for the harness's own self-test).
+
+    Returns
+    -------
+    images : dict name -> (h, w, 4) uint8
+    geometry : dict name -> fingerprint
+    """
+    session = read_session(path)
+    V, F = load_mesh(session.mesh_path())
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    images, geometry = {}, {}
+    for fr in session_frames(session, V, F):
+        U = fr.U if perturb is None else perturb(fr)
+        geometry[fr.name] = fingerprint(U, F, diag)
+        img = render(U, F, fr.camera)
+        images[fr.name] = img
+        if fr.op is not None and fr.name.startswith("op"):
+            before = render(fr.before, F, fr.camera)
+            images[fr.name + "_strokes"] = draw_strokes(before, fr.op)
+            images[fr.name + "_before_after"] = side_by_side(draw_strokes(before, fr.op), img)
+            if fr.pre is not None:
+                images[fr.name + "_region"] = region_image(fr.before, F, fr.camera, fr.pre)
+    for name, img in images.items():
+        if not np.any(img[..., :3] != img[0, 0, :3]):
+            raise AssertionError(f"{Path(path).name}: frame {name} rendered blank")
+    return images, geometry

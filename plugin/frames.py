@@ -1,0 +1,48 @@
+"""The frames of a stroke session: the input, the result after each operation, and the morph's
+in-between frames. Pure geometry (no rendering): the command line's ``render`` and the
+harness draw them."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .morph import morph_frame
+from .sketch import run_operation, sketch_bend_precomputation, target_of
+
+
+@dataclass
+class Frame:
+    """One frame: a name (file-safe), positions, the camera to view them in, and the operation
+    it shows (None for the input)."""
+
+    name: str
+    U: np.ndarray
+    camera: object
+    op: object = None
+    op_index: int | None = None
+    before: np.ndarray | None = None
+    pre: object = None
+
+
+def session_frames(session, V, F) -> list:
+    """All frames of ``session`` applied to (V, F), in order."""
+    V = np.asarray(V, dtype=np.float64)
+    frames = [Frame("input", V, session.camera)]
+    U = V
+    cam = session.camera
+    for i, op in enumerate(session.operations):
+        key = f"operations[{i}]"
+        before = U
+        pre = None
+        if op.type == "bend":
+            pre = sketch_bend_precomputation(U, F, op.camera, op.reference, f"{key}.reference")
+        U = run_operation(U, F, op, key)
+        cam = op.camera
+        frames.append(Frame(f"op{i}_{op.type}", U, cam, op, i, before, pre))
+        if session.morph_operation == i:
+            T = target_of(pre, op.target, f"{key}.target")
+            for a in session.morph_frames:
+                frames.append(Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), cam, op, i,
+                                    before, pre))
+    return frames

@@ -1,0 +1,52 @@
+"""Pictures a user wants: the result, before | after, strokes over the image, the region
+coloured by s. Built on ``sketchdeform.render`` (moderngl) and pillow."""
+from __future__ import annotations
+
+import numpy as np
+
+from .region_of_interest import RIGID
+from .render import BASE_COLOR, render, s_colors
+
+REFERENCE_RGB = (30, 60, 230)
+TARGET_RGB = (230, 30, 30)
+CUT_RGB = (20, 170, 40)
+
+
+def draw_strokes(img, op, width=2):
+    """RGBA image (h, w, 4) uint8 with the operation's strokes drawn over it (reference blue,
+    target red, cut lines green), at the pixels where they were drawn."""
+    from PIL import Image, ImageDraw
+    im = Image.fromarray(img)
+    d = ImageDraw.Draw(im)
+    for P, rgb in ((op.reference, REFERENCE_RGB), (getattr(op, "target", None), TARGET_RGB),
+                   (getattr(op, "amount", None), TARGET_RGB)):
+        if P is not None and len(P) > 1:
+            d.line([tuple(map(float, p)) for p in P], fill=rgb + (255,), width=width)
+    for line in getattr(op, "partition", []) or []:
+        d.line([tuple(map(float, p)) for p in line], fill=CUT_RGB + (255,), width=width)
+    return np.asarray(im).copy()
+
+
+def region_image(V, F, camera, pre) -> np.ndarray:
+    """The region coloured by s (blue 0 .. red 1, paper Fig. 3), rigid part in gold."""
+    col = np.tile(BASE_COLOR, (len(V), 1))
+    col[pre.region.labels == RIGID] = (0.85, 0.70, 0.20)
+    col[pre.region.region] = s_colors(pre.s)
+    return render(V, F, camera, vertex_colors=col)
+
+
+def side_by_side(*imgs) -> np.ndarray:
+    return np.concatenate(imgs, axis=1)
+
+
+def save_png(img, path):
+    from PIL import Image
+    Image.fromarray(np.asarray(img)).save(str(path))
+    return path
+
+
+def before_after_png(V, U, F, op, path):
+    """Write before (with strokes) | after, side by side."""
+    a = draw_strokes(render(V, F, op.camera), op)
+    b = render(U, F, op.camera)
+    return save_png(side_by_side(a, b), path)

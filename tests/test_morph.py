@@ -1,0 +1,81 @@
+"""Skeleton-based morph (paper 6.1)."""
+import numpy as np
+import pymeshlab
+import pytest
+
+from conftest import diag, screen_line
+from sketchdeform.morph import in_between_curve, linear_frame, morph_frame, morph_frames
+from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve, target_of
+
+
+@pytest.fixture(scope="module")
+def bend90(cyl, front_camera):
+    V, F = cyl
+    cam = front_camera
+    ref = screen_line(cam, [0, 0.2, 0.1], [0, 1.1, 0.1], 60)
+    a = np.linspace(0, np.pi / 2, 60)
+    r = np.linalg.norm(ref[-1] - ref[0]) / (np.pi / 2)
+    tgt = ref[0] + np.column_stack([r * (1 - np.cos(a)), -r * np.sin(a)])   # quarter circle
+    pre = sketch_bend_precomputation(V, F, cam, ref)
+    return V, F, pre, target_of(pre, tgt), sketch_bend_solve(pre, tgt)
+
+
+def edges(F):
+    E = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    return np.unique(np.sort(E, axis=1), axis=0)
+
+
+def test_ends_are_input_and_bend(bend90):
+    V, F, pre, T, U = bend90
+    assert np.abs(morph_frame(pre.data, T, 0.0) - V).max() <= 1e-12 * diag(V)
+    assert np.abs(morph_frame(pre.data, T, 1.0) - U).max() <= 1e-12 * diag(V)
+    assert np.abs(in_between_curve(pre.data, T, 1.0)[-1] - T[-1]).max() < 1e-12
+
+
+def test_middle_frame_keeps_edge_lengths_better_than_linear(bend90):
+    V, F, pre, T, U = bend90
+    E = edges(F)
+    reg = np.zeros(len(V), bool)
+    reg[pre.region.region] = True
+    E = E[reg[E[:, 0]] & reg[E[:, 1]]]
+
+    def err(X):
+        l0 = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+        l1 = np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)
+        return float(np.mean(np.abs(l1 / l0 - 1)))
+    e_morph = err(morph_frame(pre.data, T, 0.5))
+    e_lin = err(linear_frame(V, U, 0.5))
+    e_end = err(U)
+    print(f"mean |edge length ratio - 1| at a=0.5: morph {e_morph:.4f}, linear {e_lin:.4f}, "
+          f"full bend {e_end:.4f}")
+    assert e_morph < 0.5 * e_lin
+
+
+def test_frames_change_monotonically(bend90):
+    V, F, pre, T, U = bend90
+    fr = morph_frames(pre.data, T, np.linspace(0, 1, 9))
+    tip = pre.region.rigid if len(pre.region.rigid) else pre.region.region
+    d = [np.linalg.norm(X[tip] - V[tip], axis=1).mean() for X in fr]
+    assert np.all(np.diff(d) > 0)
+    # The tip's direction turns steadily from the reference's to the target's.
+    c = [X[tip].mean(axis=0) - pre.C[0] for X in fr]
+    ang = np.unwrap([np.arctan2(v @ pre.plane.e2, v @ pre.plane.e1) for v in c])
+    assert np.all(np.diff(ang) * np.sign(ang[-1] - ang[0]) > 0)
+
+
+def test_morph_filter_adds_layers(cow):
+    from conftest import STROKES
+    from sketchdeform.meshio import sample_mesh_dir
+    from sketchdeform.session import read_session
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(sample_mesh_dir() / "cow.obj"))
+    V0 = ms.current_mesh().vertex_matrix().copy()
+    ms.generate_sketch_morph_frames(reference=op.reference, target=op.target,
+                                    camera=op.camera, frames=[0.0, 0.5, 1.0])
+    assert ms.mesh_number() == 4
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), V0)
+    with pytest.raises(pymeshlab.PyMeshLabException, match="frames"):
+        ms.generate_sketch_morph_frames(reference=op.reference, target=op.target,
+                                        camera=op.camera, frames=[1.5])
+    assert ms.mesh_number() == 4
