@@ -23,7 +23,7 @@ from .errors import SketchDeformError
 from .meshio import check_mesh
 from .region_of_interest import REGION, RIGID
 from .session import parse_camera, read_session, stroke_points
-from .sketch import run_operations, sketch_bend, sketch_bend_precomputation
+from .sketch import run_operations, sketch_bend_precomputation
 
 
 class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
@@ -87,8 +87,8 @@ def _guard(fn):
 
 
 @_guard
-def apply_coord_sketch_bend(self, reference, target, camera, smooth: bool = True,
-                            refine: bool = False):
+def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None,
+                            smooth: bool = True, refine: bool = False):
     """Bend the current mesh the way ``reference`` would bend into ``target`` (paper 5.1).
 
     Parameters
@@ -97,14 +97,69 @@ def apply_coord_sketch_bend(self, reference, target, camera, smooth: bool = True
         Raw screen strokes in pixels of ``camera`` (filtered as in paper 4.1).
     camera : Camera, dict or open3d.camera.PinholeCameraParameters
         The view the strokes were drawn in.
+    turning_offset : (c, 2) array-like, optional
+        Spline control points [s, F(s)] offsetting the target's turning angles (5.3, eq. 8).
     smooth, refine : bool
         Reserved for paper 5.4 / 5.5 (not applied by this version).
     """
+    from .session import spline_points
+    from .sketch import sketch_bend_solve
     _, V, F = _current(self)
     ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
     tgt = stroke_points(np.asarray(target, float).tolist(), "target")
-    U = sketch_bend(V, F, _camera(camera), ref, tgt)
+    off = None if turning_offset is None else spline_points(
+        np.asarray(turning_offset, float).tolist(), "turning_offset")
+    pre = sketch_bend_precomputation(V, F, _camera(camera), ref)
+    U = sketch_bend_solve(pre, tgt, turning_offset=off)
     set_vertex_positions(self, U)
+
+
+@_guard
+def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, speed=None):
+    """Twist the current mesh about an axis inside it (paper 5.2).
+
+    Parameters
+    ----------
+    reference : (k, 2) array-like
+        The axis stroke (screen pixels); each node's ray must enter and leave the model.
+    camera : Camera, dict or open3d PinholeCameraParameters
+    angle : float, optional
+        Maximum twist in degrees, reached at s = 1.
+    amount : (j, 2) array-like, optional
+        Instead of ``angle``: a stroke whose length sets it (one degree per pixel, positive
+        when its end lies to the right of its start).
+    speed : (c, 2) array-like, optional
+        Spline control points [s, F(s)]: theta(s) = F(s) theta_max (identity when absent).
+    """
+    from .session import Operation, spline_points
+    from .sketch import run_operation
+    _, V, F = _current(self)
+    if (angle is None) == (amount is None):
+        raise SketchFilterError("twist: give exactly one of angle (degrees) or amount (a stroke)")
+    op = Operation("twist", _camera(camera),
+                   reference=stroke_points(np.asarray(reference, float).tolist(), "reference"),
+                   angle=None if angle is None else float(angle),
+                   amount=None if amount is None else stroke_points(
+                       np.asarray(amount, float).tolist(), "amount"),
+                   speed=None if speed is None else spline_points(
+                       np.asarray(speed, float).tolist(), "speed"))
+    if op.angle is not None and not np.isfinite(op.angle):
+        raise SketchFilterError("angle: must be a finite number of degrees")
+    set_vertex_positions(self, run_operation(V, F, op, "twist"))
+
+
+@_guard
+def apply_coord_sketch_scale(self, reference, camera, profile=None):
+    """Scale each vertex's offset from an axis inside the model by F(s) (paper 5.3);
+    ``profile`` is spline control points [s, F(s)] (constant 1 when absent)."""
+    from .session import Operation, spline_points
+    from .sketch import run_operation
+    _, V, F = _current(self)
+    op = Operation("scale", _camera(camera),
+                   reference=stroke_points(np.asarray(reference, float).tolist(), "reference"),
+                   profile=None if profile is None else spline_points(
+                       np.asarray(profile, float).tolist(), "profile"))
+    set_vertex_positions(self, run_operation(V, F, op, "scale"))
 
 
 @_guard
@@ -158,8 +213,8 @@ def generate_sketch_morph_frames(self, reference, target, camera, frames=(0.0, 0
                       mesh_name=f"{base}_morph_{a:.3f}", set_as_current=False)
 
 
-FILTERS = (apply_coord_sketch_bend, compute_selection_sketch_region, apply_sketch_session,
-           generate_sketch_morph_frames)
+FILTERS = (apply_coord_sketch_bend, apply_coord_sketch_twist, apply_coord_sketch_scale,
+           compute_selection_sketch_region, apply_sketch_session, generate_sketch_morph_frames)
 
 
 def bind():

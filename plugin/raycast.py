@@ -142,7 +142,13 @@ def all_hits(V, F, camera: Camera, P):
     pid = f[ans["primitive_ids"].numpy().astype(np.int64)]
     Fn = np.cross(V[F[pid, 1]] - V[F[pid, 0]], V[F[pid, 2]] - V[F[pid, 0]])
     rid = np.repeat(np.arange(len(P)), np.diff(split))
-    front = np.einsum("ij,ij->i", Fn, rays[rid, 3:].astype(np.float64)) < 0
+    O, D = camera.rays(P)
+    den = np.einsum("ij,ij->i", Fn, D[rid])
+    front = den < 0
+    # Refine each hit in float64 on its triangle's plane (Open3D works in float32).
+    num = np.einsum("ij,ij->i", Fn, V[F[pid, 0]] - O[rid])
+    ok = den != 0
+    T = np.where(ok, num / np.where(ok, den, 1.0), T)
     scale = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
     for r in range(len(P)):                               # per stroke node, not per vertex
         sl = slice(split[r], split[r + 1])

@@ -14,7 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import raycast
-from .bend import BendData, SketchPlane, bend_precomputation, bend_solve
+from .bend import (BendData, SketchPlane, bend_precomputation, bend_solve, segment_directions,
+                   turning_angles)
+from .polyline import arc_length_parameters
+from .spline import control_spline
+from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
 from .camera import Camera
 from .errors import SketchDeformError, StrokeError
 from .reference_curve import reference_curve, target_curve
@@ -77,9 +81,27 @@ def target_of(pre: SketchBend, target, name="target") -> np.ndarray:
     return target_curve(Qt, pre.camera, pre.plane.origin, pre.C[0])
 
 
-def sketch_bend_solve(pre: SketchBend, target, name="target") -> np.ndarray:
-    """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke."""
-    return bend_solve(pre.data, target_of(pre, target, name))
+def offset_target(T, plane: SketchPlane, F) -> np.ndarray:
+    """The target curve with turning offsets (eq. 8): phi'_i = phi_i + F(s_i) - s_i at its
+    interior nodes, same segment lengths and first direction, same start."""
+    T2 = plane.coords(T)
+    t = arc_length_parameters(T2)
+    phi = turning_angles(T2) + F(t[1:-1]) - t[1:-1]
+    alpha = segment_directions(T2, phi)
+    L = np.linalg.norm(np.diff(T2, axis=0), axis=1)
+    P2 = np.vstack([[0.0, 0.0], np.cumsum(np.column_stack([np.cos(alpha), np.sin(alpha)])
+                                           * L[:, None], axis=0)]) + T2[0]
+    return plane.origin + P2[:, :1] * plane.e1 + P2[:, 1:] * plane.e2
+
+
+def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
+    """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke;
+    ``turning_offset`` ([s, F(s)] control points) bends the target's turning angles (5.3)."""
+    T = target_of(pre, target, name)
+    if turning_offset is not None:
+        F = control_spline(turning_offset, name=name.replace("target", "turning_offset"))
+        T = offset_target(T, pre.plane, F)
+    return bend_solve(pre.data, T)
 
 
 def sketch_bend(V, F, camera: Camera, reference, target) -> np.ndarray:
@@ -87,20 +109,52 @@ def sketch_bend(V, F, camera: Camera, reference, target) -> np.ndarray:
     return sketch_bend_solve(sketch_bend_precomputation(V, F, camera, reference), target)
 
 
+def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
+    """The twist axis (paper 5.2): per filtered stroke node, the midpoint of the nearest
+    front-face hit and the back-face hit behind it. Returns (k, 3)."""
+    Q = filtered_stroke(reference, name=name)
+    depth = axis_joints(raycast.all_hits(V, F, camera, Q), name)
+    O, D = camera.rays(Q)
+    return O + D * depth[:, None]
+
+
+def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"):
+    """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning."""
+    A = lift_axis(V, F, camera, reference, name)
+    return axis_precomputation(V, A, region_of_interest(V, F, A))
+
+
+def twist_angle(op, key="operation") -> float:
+    """theta_max in radians: ``angle`` (degrees), or the ``amount`` stroke's length at one
+    degree per pixel, positive when its end lies to the right of its start."""
+    if op.angle is not None:
+        return float(np.radians(op.angle))
+    Q = filtered_stroke(op.amount, name=f"{key}.amount")
+    L = float(np.linalg.norm(np.diff(Q, axis=0), axis=1).sum())
+    return float(np.radians(L if Q[-1, 0] >= Q[0, 0] else -L))
+
+
 def run_operation(V, F, op, key="operation") -> np.ndarray:
     """Positions after one session operation (``session.Operation``) applied to ``V``."""
     if op.type == "view":
         return V
     if op.type == "bend":
-        for opt, on in (("partition", bool(op.partition)), ("turning_offset",
-                        op.turning_offset is not None), ("refine", op.refine)):
+        for opt, on in (("partition", bool(op.partition)), ("refine", op.refine)):
             if on:
                 warnings.warn(f"{key}.{opt}: not supported by this version yet; ignored",
                               stacklevel=2)
         pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
-        return sketch_bend_solve(pre, op.target, f"{key}.target")
-    raise SketchDeformError(f"{key}.type: {op.type!r} operations are not supported by this "
-                            f"version yet")
+        return sketch_bend_solve(pre, op.target, f"{key}.target", op.turning_offset)
+    if op.type == "twist":
+        theta = twist_angle(op, key)
+        speed = control_spline(op.speed, name=f"{key}.speed")
+        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
+        return twist_solve(data, theta, speed)
+    if op.type == "scale":
+        profile = control_spline(op.profile, name=f"{key}.profile")
+        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
+        return scale_solve(data, profile)
+    raise SketchDeformError(f"{key}.type: unknown operation type {op.type!r}")
 
 
 def run_operations(V, F, operations, stop=None) -> list:

@@ -66,3 +66,16 @@ write("bunny_ear", "builtin:bunny", bunny_cam, [
     {"type": "bend",
      "reference": path((303, 150), (350, 128), (408, 108)),
      "target": path((303, 150), ("arc", 303, 50, 100, 90, 10))}])
+
+write("cow_neck_twist", "builtin:cow", cow_cam, [
+    {"type": "twist", "reference": path((275, 235), (230, 205), (190, 190)), "angle": 60.0}])
+
+write("cylinder_s_curve", "builtin:cylinder", cyl_cam, [
+    {"type": "bend",
+     "reference": path((300, 470), (300, 300), (300, 128)),
+     "target": path((300, 470), (345, 140)),
+     "turning_offset": [[0.0, 0.0], [0.25, 0.27], [0.5, 0.5], [0.75, 0.73], [1.0, 1.0]]}])
+
+write("cylinder_inflate", "builtin:cylinder", cyl_cam, [
+    {"type": "scale", "reference": path((300, 470), (300, 128)),
+     "profile": [[0.0, 1.0], [0.3, 1.8], [0.55, 0.6], [0.8, 1.5], [1.0, 1.0]]}])

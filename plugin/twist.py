@@ -1,0 +1,137 @@
+"""Twist about the curve (paper 5.2) and local scale (paper 5.3).
+
+The axis lies inside the model: for each node of the filtered stroke the ray's nearest
+front-face hit and the next back-face hit are found, and the joint is their midpoint. A
+region vertex with parameter s turns by theta(s) = F(s) theta_max about the axis tangent
+t(s) (blended linearly between segment midpoints, eq. 7) through its axis point vr:
+
+    v' = T(vr) R(t(s), theta) T(-vr) v
+
+Scale multiplies the offset v - vr by F(s). The rigid part moves with its virtual vertex.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import StrokeError
+from .polyline import arc_length_parameters, point_at
+from .region_of_interest import Region
+from .skinning import closest_point_parameters
+
+
+def axis_joints(hits, name="reference"):
+    """Joint points of the twist axis from each node's ray hits.
+
+    Parameters
+    ----------
+    hits : list of (t, face, front)
+        Per node, from ``raycast.all_hits`` (sorted, duplicates merged).
+
+    Returns
+    -------
+    depth : (k,) float array
+        Ray distance of each joint: midway between the first front hit and the next back hit.
+    """
+    out = np.empty(len(hits))
+    for i, (t, _, front) in enumerate(hits):         # one entry per stroke node
+        f = np.flatnonzero(front)
+        if len(t) == 0:
+            raise StrokeError(f"{name}: node {i} of the twist axis misses the model; draw the "
+                              f"axis over the model")
+        first = f[0] if len(f) else 0
+        back = np.flatnonzero(~front[first + 1:])
+        if not front[first] or len(back) == 0:
+            raise StrokeError(f"{name}: node {i} of the twist axis has only one hit (no back "
+                              f"face behind it); draw the axis over a closed part of the model")
+        out[i] = 0.5 * (t[first] + t[first + 1 + back[0]])
+    return out
+
+
+def blended_tangent(A, s, t=None):
+    """(n, 3) unit tangents of polyline ``A`` at ``s``, blended linearly between segment
+    midpoints (eq. 7)."""
+    if t is None:
+        t = arc_length_parameters(A)
+    D = np.diff(A, axis=0)
+    D /= np.linalg.norm(D, axis=1, keepdims=True)
+    mid = 0.5 * (t[:-1] + t[1:])
+    T = np.column_stack([np.interp(s, mid, D[:, k]) for k in range(3)])
+    return T / np.linalg.norm(T, axis=1, keepdims=True)
+
+
+@dataclass
+class AxisData:
+    """What ``axis_precomputation`` keeps for ``twist_solve`` / ``scale_solve``."""
+
+    V: np.ndarray
+    A: np.ndarray            # axis (k, 3)
+    region: Region
+    idx: np.ndarray
+    s: np.ndarray
+    vr: np.ndarray
+    tangent: np.ndarray      # (r, 3)
+    rigid: np.ndarray
+    s_rigid: float
+
+
+def axis_precomputation(V, A, region: Region) -> AxisData:
+    """Skin the region to the axis ``A`` (k, 3)."""
+    V = np.asarray(V, dtype=np.float64)
+    t = arc_length_parameters(A)
+    idx = region.region
+    s = closest_point_parameters(V[idx], A)
+    s_rigid = np.nan
+    if region.virtual_vertex is not None and len(region.rigid):
+        s_rigid = float(closest_point_parameters(region.virtual_vertex[None], A)[0])
+    return AxisData(V, A, region, idx, s, point_at(A, s, t), blended_tangent(A, s, t),
+                    region.rigid, s_rigid)
+
+
+def rotate_about(X, P, K, theta):
+    """Rotate points X (n, 3) by theta (n,) about unit axes K (n, 3) through P (n, 3)
+    (Rodrigues); returns the displacement, exactly zero where theta is 0."""
+    D = X - P
+    c1 = np.cos(theta) - 1.0
+    sn = np.sin(theta)
+    kd = np.einsum("ij,ij->i", K, D)
+    # R d - d = (cos - 1) (d - k (k.d)) + sin (k x d)
+    return c1[:, None] * (D - K * kd[:, None]) + sn[:, None] * np.cross(K, D)
+
+
+def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
+    """Positions (n, 3) after a twist by ``theta_max`` radians at s = 1; ``speed`` is F (a
+    callable), identity when None."""
+    U = data.V.copy()
+    F = speed if speed is not None else (lambda q: np.asarray(q, float))
+    if len(data.idx):
+        th = np.asarray(F(data.s), float) * theta_max
+        U[data.idx] = data.V[data.idx] + rotate_about(data.V[data.idx], data.vr, data.tangent, th)
+    if len(data.rigid):
+        sg = np.array([data.s_rigid])
+        th = float(np.asarray(F(sg), float)[0] * theta_max)
+        P = point_at(data.A, sg)
+        K = blended_tangent(data.A, sg)
+        X = data.V[data.rigid]
+        n = len(X)
+        U[data.rigid] = X + rotate_about(X, np.repeat(P, n, 0), np.repeat(K, n, 0),
+                                         np.full(n, th))
+    return U
+
+
+def scale_solve(data: AxisData, profile=None) -> np.ndarray:
+    """Positions (n, 3) with each region offset v - vr scaled by F(s) (``profile``, constant
+    1 when None); the rigid part is scaled by F at its virtual vertex about its axis point."""
+    U = data.V.copy()
+    if profile is None:
+        return U
+    if len(data.idx):
+        f = np.asarray(profile(data.s), float) - 1.0
+        U[data.idx] = data.V[data.idx] + f[:, None] * (data.V[data.idx] - data.vr)
+    if len(data.rigid):
+        sg = np.array([data.s_rigid])
+        f = float(np.asarray(profile(sg), float)[0]) - 1.0
+        P = point_at(data.A, sg)[0]
+        U[data.rigid] = data.V[data.rigid] + f * (data.V[data.rigid] - P)
+    return U

@@ -1,0 +1,86 @@
+"""Twist (paper 5.2) and local scale (5.3) invariants on a straight capped cylinder."""
+import numpy as np
+import pytest
+
+from conftest import diag, screen_line
+from sketchdeform.camera import Camera
+from sketchdeform.errors import StrokeError
+from sketchdeform.session import Operation
+from sketchdeform.sketch import run_operation, sketch_axis_precomputation, twist_angle
+from sketchdeform.spline import control_spline
+from sketchdeform.twist import scale_solve, twist_solve
+
+
+@pytest.fixture(scope="module")
+def axis(cyl, front_camera):
+    V, F = cyl
+    ref = screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1], 40)
+    return V, F, ref, sketch_axis_precomputation(V, F, front_camera, ref)
+
+
+def test_axis_is_inside(axis):
+    V, F, ref, data = axis
+    assert np.abs(data.A[:, [0, 2]]).max() < 1e-6          # the cylinder's own axis x = z = 0
+    assert len(data.rigid) > 0 and len(data.idx) > 0
+
+
+def test_zero_twist_and_zero_speed_change_nothing(axis):
+    V, F, ref, data = axis
+    assert np.array_equal(twist_solve(data, 0.0), V)
+    zero = control_spline([[0.0, 0.0], [1.0, 0.0]])
+    assert np.array_equal(twist_solve(data, 1.3, speed=zero), V)
+
+
+@pytest.mark.parametrize("theta", [0.7, -2.0, np.pi])
+def test_twist_keeps_distances_to_the_axis(axis, theta):
+    V, F, ref, data = axis
+    U = twist_solve(data, theta)
+    i = data.idx
+    assert np.allclose(np.linalg.norm(U[i] - data.vr, axis=1),
+                       np.linalg.norm(V[i] - data.vr, axis=1), atol=1e-12)
+    st = data.region.static
+    assert U[st].tobytes() == V[st].tobytes()
+
+
+@pytest.mark.parametrize("theta", [0.7, -2.0])
+def test_twisted_end_turns_by_exactly_theta_max(axis, theta):
+    V, F, ref, data = axis
+    U = twist_solve(data, theta)
+    g = data.rigid
+    # The rigid end turns about the +-y axis by theta: compare angles in the xz plane.
+    a0 = np.arctan2(V[g, 2], V[g, 0])
+    a1 = np.arctan2(U[g, 2], U[g, 0])
+    r = np.hypot(V[g, 0], V[g, 2]) > 1e-6
+    turn = np.angle(np.exp(1j * (a1 - a0)))[r]
+    assert np.allclose(np.abs(turn), abs(theta), atol=1e-9)
+    assert np.allclose(turn, turn[0], atol=1e-9)
+    assert np.allclose(U[g, 1], V[g, 1], atol=1e-12)
+
+
+def test_scale(axis):
+    V, F, ref, data = axis
+    assert np.array_equal(scale_solve(data, None), V)
+    assert np.array_equal(scale_solve(data, control_spline([[0.0, 1.0], [1.0, 1.0]])), V)
+    U = scale_solve(data, control_spline([[0.5, 2.0]]))
+    i = data.idx
+    assert np.allclose(U[i] - data.vr, 2.0 * (V[i] - data.vr), atol=1e-12)
+
+
+def test_amount_stroke_sets_the_angle(front_camera):
+    op = Operation("twist", front_camera, reference=np.array([[0, 0], [1, 1.0]]),
+                   amount=np.array([[100.0, 50.0], [190.0, 50.0]]))
+    assert np.isclose(np.degrees(twist_angle(op)), 90.0)
+    op.amount = op.amount[::-1].copy()
+    assert np.isclose(np.degrees(twist_angle(op)), -90.0)
+
+
+def test_axis_node_with_one_hit_is_an_error(front_camera):
+    # A single sheet: every ray enters and never leaves.
+    V = np.array([[-1.0, -1, 0], [1, -1, 0], [1, 2, 0], [-1, 2, 0]])
+    F = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32)
+    ref = screen_line(front_camera, [0, 0.2, 0.0], [0, 0.8, 0.0], 10)
+    op = Operation("twist", front_camera, reference=ref, angle=30.0)
+    V0 = V.copy()
+    with pytest.raises(StrokeError, match=r"reference: node 0 of the twist axis has only one hit"):
+        run_operation(V, F, op, "operations[0]")
+    assert np.array_equal(V, V0)
