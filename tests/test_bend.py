@@ -18,6 +18,16 @@ def cow_leg():
     return read_session(STROKES / "cow_leg.strokes.json").operations[0]
 
 
+def stroke_case(mesh, request, front_camera):
+    """(V, F, camera, reference stroke): the cow's recorded leg stroke, or a straight stroke
+    up the cylinder."""
+    V, F = request.getfixturevalue(mesh)
+    if mesh == "cow":
+        op = cow_leg()
+        return V, F, op.camera, op.reference
+    return V, F, front_camera, screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1])
+
+
 def rotate_screen(P, angle):
     P = np.asarray(P, float)
     c, s = np.cos(angle), np.sin(angle)
@@ -34,12 +44,7 @@ def test_turning_angles():
 
 @pytest.mark.parametrize("mesh", ["cyl", "cow"])
 def test_target_equal_to_reference_changes_nothing(mesh, request, front_camera):
-    V, F = request.getfixturevalue(mesh)
-    if mesh == "cow":
-        op = cow_leg()
-        cam, ref = op.camera, op.reference
-    else:
-        cam, ref = front_camera, screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1])
+    V, F, cam, ref = stroke_case(mesh, request, front_camera)
     pre = sketch_bend_precomputation(V, F, cam, ref)
     U = sketch_bend_solve(pre, ref)
     assert len(pre.region.region) > 0
@@ -49,12 +54,7 @@ def test_target_equal_to_reference_changes_nothing(mesh, request, front_camera):
 @pytest.mark.parametrize("angle", [0.3, -1.1, 2.5, np.pi])
 @pytest.mark.parametrize("mesh", ["cyl", "cow"])
 def test_rotated_target_rotates_region_and_rigid_part(mesh, angle, request, front_camera):
-    V, F = request.getfixturevalue(mesh)
-    if mesh == "cow":
-        op = cow_leg()
-        cam, ref = op.camera, op.reference
-    else:
-        cam, ref = front_camera, screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1])
+    V, F, cam, ref = stroke_case(mesh, request, front_camera)
     pre = sketch_bend_precomputation(V, F, cam, ref)
     tgt = rotate_screen(ref, angle)
     U = sketch_bend_solve(pre, tgt)
