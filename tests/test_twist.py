@@ -84,3 +84,15 @@ def test_axis_node_with_one_hit_is_an_error(front_camera):
     with pytest.raises(StrokeError, match=r"reference: node 0 of the twist axis has only one hit"):
         run_operation(V, F, op, "operations[0]")
     assert np.array_equal(V, V0)
+
+
+def test_identity_turning_offset_changes_nothing(cow):
+    from conftest import STROKES
+    from sketchdeform.session import read_session
+    from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
+    V, F = cow
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    plain = sketch_bend_solve(pre, op.target)
+    ident = sketch_bend_solve(pre, op.target, turning_offset=[[0.0, 0.0], [1.0, 1.0]])
+    assert np.abs(ident - plain).max() <= 1e-12 * diag(V)
