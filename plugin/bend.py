@@ -182,7 +182,7 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
                     rigid, s_rigid)
 
 
-def bend_solve(data: BendData, T, phi=None, theta=None) -> np.ndarray:
+def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
     """The drag update: positions for the target curve ``T``.
 
     Parameters
@@ -190,11 +190,10 @@ def bend_solve(data: BendData, T, phi=None, theta=None) -> np.ndarray:
     data : BendData
     T : (j, 3) float array
         Target curve on the sketch plane, starting where the reference starts.
-    phi : (j-2,) float array, optional
-        Turning angles to use for the target instead of its own (turning offsets).
     theta : callable, optional
-        ``theta(s) -> (n,) float array``, the rotation field to use instead of the one from
-        the target's directions (the morph's in-between rotations).
+        ``theta(s, a_ref=None) -> (n,) float array``, the rotation field to use instead of
+        ``rotation_field(data, T)`` (the morph's in-between rotations); ``a_ref``, when given,
+        is the reference's blended direction at s, already known for the region.
 
     Returns
     -------
@@ -203,22 +202,16 @@ def bend_solve(data: BendData, T, phi=None, theta=None) -> np.ndarray:
     """
     T = np.asarray(T, dtype=np.float64)
     pl = data.plane
-    T2 = pl.coords(T)
     tt = arc_length_parameters(T)
-    tt2 = arc_length_parameters(T2)
-    alpha_t = segment_directions(T2, phi)
+    if theta is None:
+        theta = rotation_field(data, T)
     U = data.V.copy()
     if len(data.idx):
         s = data.s
-        if theta is None:
-            th = blended_direction(T2, s, tt2, alpha_t)
-            th -= data.a_ref
-        else:
-            th = np.array(theta(s), dtype=np.float64)
-        theta_v = th
-        cm1 = np.cos(theta_v)
+        th = np.array(theta(s, data.a_ref), dtype=np.float64)
+        cm1 = np.cos(th)
         cm1 -= 1.0
-        sn = np.sin(theta_v, out=theta_v)
+        sn = np.sin(th, out=th)
         r1 = cm1 * data.d1
         r1 -= sn * data.d2
         r2 = sn * data.d1
@@ -234,12 +227,7 @@ def bend_solve(data: BendData, T, phi=None, theta=None) -> np.ndarray:
         U[data.idx] = disp
     if len(data.rigid):
         sg = np.array([data.s_rigid])
-        C2 = data.C2
-        if theta is None:
-            th = float(blended_direction(T2, sg, tt2, alpha_t)[0]
-                       - blended_direction(C2, sg, arc_length_parameters(C2))[0])
-        else:
-            th = float(np.asarray(theta(sg))[0])
+        th = float(np.asarray(theta(sg))[0])
         vr_g = point_at(data.C, sg)[0]
         vt_g = point_at(T, sg, tt)[0]
         U[data.rigid] = data.V[data.rigid] + rigid_displacement(data.V[data.rigid], vr_g, vt_g,
@@ -257,8 +245,12 @@ def rotation_field(data: BendData, T):
     tr2, alpha_r = arc_length_parameters(C2), segment_directions(C2)
     alpha_t = alpha_t - 2 * np.pi * np.round((alpha_t[0] - alpha_r[0]) / (2 * np.pi))
 
-    def theta(s):
-        return blended_direction(T2, s, tt2, alpha_t) - blended_direction(C2, s, tr2, alpha_r)
+    def theta(s, a_ref=None):
+        if a_ref is None:
+            a_ref = blended_direction(C2, s, tr2, alpha_r)
+        th = blended_direction(T2, s, tt2, alpha_t)
+        th -= a_ref
+        return th
     return theta
 
 

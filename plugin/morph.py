@@ -43,7 +43,8 @@ def in_between_curve(data: BendData, T, a: float) -> np.ndarray:
 def morph_frame(data: BendData, T, a: float) -> np.ndarray:
     """Positions (n, 3) of the in-between frame at fraction ``a`` in [0, 1]."""
     theta = rotation_field(data, T)
-    return bend_solve(data, in_between_curve(data, T, a), theta=lambda s: a * theta(s))
+    return bend_solve(data, in_between_curve(data, T, a),
+                      theta=lambda s, a_ref=None: a * theta(s, a_ref))
 
 
 def morph_frames(data: BendData, T, fractions) -> list:

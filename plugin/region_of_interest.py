@@ -259,8 +259,7 @@ def end_cuts(V, F, C):
         steps = np.arange(0.0, tol.LOOP_SEARCH_MAX + 1e-12, tol.LOOP_SEARCH_STEP)
         for k, ds in enumerate(steps):
             s = s_end + sign * ds
-            p, n = (C[0], _unit(C[1] - C[0])) if s == 0.0 else \
-                (C[-1], _unit(C[-1] - C[-2])) if s == 1.0 else curve_frame(C, s, t)
+            p, n = curve_frame(C, s, t)
             loops = plane_loops(V, F, p, n)
             lab = loops.nearest(p)
             if k == 0:
