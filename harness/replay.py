@@ -8,9 +8,8 @@ import numpy as np
 
 from sketchdeform.frames import session_frames
 from sketchdeform.meshio import load_mesh
-from sketchdeform.render import render
 from sketchdeform.session import read_session
-from sketchdeform.views import draw_strokes, region_image, side_by_side
+from sketchdeform.views import frame_views
 
 
 def fingerprint(U, F, diag) -> dict:
@@ -42,18 +41,12 @@ def case_images(path, perturb=None):
     session = read_session(path)
     V, F = load_mesh(session.mesh_path())
     diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
-    images, geometry = {}, {}
+    images, geometry, cache = {}, {}, {}
     for fr in session_frames(session, V, F):
-        U = fr.U if perturb is None else perturb(fr)
-        geometry[fr.name] = fingerprint(U, F, diag)
-        img = render(U, F, fr.camera)
-        images[fr.name] = img
-        if fr.op is not None and fr.name.startswith("op"):
-            before = render(fr.before, F, fr.camera)
-            images[fr.name + "_strokes"] = draw_strokes(before, fr.op)
-            images[fr.name + "_before_after"] = side_by_side(draw_strokes(before, fr.op), img)
-            if fr.pre is not None:
-                images[fr.name + "_region"] = region_image(fr.before, F, fr.camera, fr.pre)
+        if perturb is not None:
+            fr.U = perturb(fr)
+        geometry[fr.name] = fingerprint(fr.U, F, diag)
+        images.update(frame_views(fr, F, cache))
     for name, img in images.items():
         if not np.any(img[..., :3] != img[0, 0, :3]):
             raise AssertionError(f"{Path(path).name}: frame {name} rendered blank")

@@ -47,7 +47,7 @@ def session_file(name: str) -> Path:
 
 
 def _apply(args):
-    from .meshio import load_mesh, save_mesh
+    from .meshio import load_mesh
     from .session import read_session
     from .sketch import run_operations
     session = read_session(args.session)
@@ -58,12 +58,14 @@ def _apply(args):
                                 f".off, .stl)")
     results = run_operations(V, F, session.operations)
     U = results[-1] if results else V
-    _save(save_mesh, out, U, F)
+    _save(out, U, F)
     print(f"wrote {out} ({len(U)} vertices, {len(F)} faces, "
           f"{len(session.operations)} operation(s))")
 
 
-def _save(save_mesh, out, U, F):
+def _save(out, U, F):
+    """Write the mesh; a half-written file is removed."""
+    from .meshio import save_mesh
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
         save_mesh(out, U, F)
@@ -75,27 +77,22 @@ def _save(save_mesh, out, U, F):
 def _render(args):
     from .frames import session_frames
     from .meshio import load_mesh
-    from .render import render, renderer_name
+    from .render import renderer_name
     from .session import read_session
-    from .views import before_after_png, draw_strokes, region_image, save_png
+    from .views import frame_views, save_png
     session = read_session(args.session)
     V, F = load_mesh(args.mesh if args.mesh else session.mesh_path())
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     frames = session_frames(session, V, F)
     print(f"rendering {len(frames)} frame(s) with {renderer_name()}")
-    morph = []
+    morph, cache = [], {}
     for k, fr in enumerate(frames, 1):
-        img = render(fr.U, F, fr.camera)
-        save_png(img, out / f"{fr.name}.png")
-        if fr.name.startswith("op"):
-            before_after_png(fr.before, fr.U, F, fr.op, out / f"{fr.name}_before_after.png")
-            save_png(draw_strokes(render(fr.before, F, fr.camera), fr.op),
-                     out / f"{fr.name}_strokes.png")
-            if fr.pre is not None:
-                save_png(region_image(fr.before, F, fr.camera, fr.pre), out / f"{fr.name}_region.png")
+        views = frame_views(fr, F, cache)
+        for name, img in views.items():
+            save_png(img, out / f"{name}.png")
         if fr.name.startswith("morph"):
-            morph.append(img)
+            morph.append(views[fr.name])
         print(f"  [{k}/{len(frames)}] {out / (fr.name + '.png')}", flush=True)
     if args.gif:
         if not morph:

@@ -8,13 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .morph import morph_frame
-from .sketch import run_operation, sketch_bend_precomputation, target_of
+from .sketch import apply_operation, target_of
 
 
 @dataclass
 class Frame:
-    """One frame: a name (file-safe), positions, the camera to view them in, and the operation
-    it shows (None for the input)."""
+    """One frame: a name (file-safe), positions, the camera to view them in, the operation it
+    shows (None for the input), the positions before that operation and its per-stroke state
+    (``SketchBend`` for a bend, ``AxisData`` for twist and scale)."""
 
     name: str
     U: np.ndarray
@@ -34,10 +35,7 @@ def session_frames(session, V, F) -> list:
     for i, op in enumerate(session.operations):
         key = f"operations[{i}]"
         before = U
-        pre = None
-        if op.type == "bend":
-            pre = sketch_bend_precomputation(U, F, op.camera, op.reference, f"{key}.reference")
-        U = run_operation(U, F, op, key)
+        U, pre = apply_operation(U, F, op, key)
         cam = op.camera
         frames.append(Frame(f"op{i}_{op.type}", U, cam, op, i, before, pre))
         if session.morph_operation == i:

@@ -16,14 +16,14 @@ import numpy as np
 from . import raycast
 from .bend import (BendData, SketchPlane, bend_precomputation, bend_solve, segment_directions,
                    turning_angles)
-from .polyline import arc_length_parameters
-from .spline import control_spline
-from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
 from .camera import Camera
 from .errors import SketchDeformError, StrokeError
+from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
 from .region_of_interest import Region, region_of_interest
+from .spline import control_spline
 from .stroke import filtered_stroke
+from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
 
 
 @dataclass
@@ -134,27 +134,40 @@ def twist_angle(op, key="operation") -> float:
     return float(np.radians(L if Q[-1, 0] >= Q[0, 0] else -L))
 
 
-def run_operation(V, F, op, key="operation") -> np.ndarray:
-    """Positions after one session operation (``session.Operation``) applied to ``V``."""
+def apply_operation(V, F, op, key="operation"):
+    """One session operation (``session.Operation``) applied to ``V``.
+
+    Returns
+    -------
+    U : (n, 3) float array
+        Positions after the operation.
+    pre : SketchBend, AxisData or None
+        Its per-stroke state (region, parameters), for views of it.
+    """
     if op.type == "view":
-        return V
+        return V, None
     if op.type == "bend":
         for opt, on in (("partition", bool(op.partition)), ("refine", op.refine)):
             if on:
                 warnings.warn(f"{key}.{opt}: not supported by this version yet; ignored",
-                              stacklevel=2)
+                              stacklevel=3)
         pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
-        return sketch_bend_solve(pre, op.target, f"{key}.target", op.turning_offset)
+        return sketch_bend_solve(pre, op.target, f"{key}.target", op.turning_offset), pre
     if op.type == "twist":
         theta = twist_angle(op, key)
         speed = control_spline(op.speed, name=f"{key}.speed")
         data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
-        return twist_solve(data, theta, speed)
+        return twist_solve(data, theta, speed), data
     if op.type == "scale":
         profile = control_spline(op.profile, name=f"{key}.profile")
         data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
-        return scale_solve(data, profile)
+        return scale_solve(data, profile), data
     raise SketchDeformError(f"{key}.type: unknown operation type {op.type!r}")
+
+
+def run_operation(V, F, op, key="operation") -> np.ndarray:
+    """Positions (n, 3) after one session operation applied to ``V``."""
+    return apply_operation(V, F, op, key)[0]
 
 
 def run_operations(V, F, operations, stop=None) -> list:

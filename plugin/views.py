@@ -18,11 +18,11 @@ def draw_strokes(img, op, width=2):
     from PIL import Image, ImageDraw
     im = Image.fromarray(img)
     d = ImageDraw.Draw(im)
-    for P, rgb in ((op.reference, REFERENCE_RGB), (getattr(op, "target", None), TARGET_RGB),
-                   (getattr(op, "amount", None), TARGET_RGB)):
+    for P, rgb in ((op.reference, REFERENCE_RGB), (op.target, TARGET_RGB),
+                   (op.amount, TARGET_RGB)):
         if P is not None and len(P) > 1:
             d.line([tuple(map(float, p)) for p in P], fill=rgb + (255,), width=width)
-    for line in getattr(op, "partition", []) or []:
+    for line in op.partition:
         d.line([tuple(map(float, p)) for p in line], fill=CUT_RGB + (255,), width=width)
     return np.asarray(im).copy()
 
@@ -50,3 +50,25 @@ def before_after_png(V, U, F, op, path):
     a = draw_strokes(render(V, F, op.camera), op)
     b = render(U, F, op.camera)
     return save_png(side_by_side(a, b), path)
+
+
+def frame_views(frame, F, cache=None) -> dict:
+    """Every picture of one frame (``frames.Frame``), by file-safe name: the result; for an
+    operation also its strokes over the mesh before it, before | after, and the region
+    coloured by s. ``cache`` (a dict) shares renders of the same positions between frames."""
+    cache = {} if cache is None else cache
+
+    def shot(U):
+        key = (id(U), id(frame.camera))
+        if key not in cache:
+            cache[key] = (U, render(U, F, frame.camera))      # U kept so its id stays unique
+        return cache[key][1]
+    img = shot(frame.U)
+    out = {frame.name: img}
+    if frame.op is not None and frame.name.startswith("op"):
+        strokes = draw_strokes(shot(frame.before), frame.op)
+        out[frame.name + "_strokes"] = strokes
+        out[frame.name + "_before_after"] = side_by_side(strokes, img)
+        if frame.pre is not None:
+            out[frame.name + "_region"] = region_image(frame.before, F, frame.camera, frame.pre)
+    return out
