@@ -12,6 +12,7 @@ their names start with ``sketchdeform_`` and mesh savers do not write them.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 from pathlib import Path
 
@@ -22,8 +23,8 @@ from .camera import Camera
 from .errors import SketchDeformError
 from .meshio import check_mesh
 from .region_of_interest import REGION, RIGID
-from .session import parse_camera, read_session, stroke_points
-from .sketch import run_operations, sketch_bend_precomputation
+from .session import Operation, parse_camera, read_session, spline_points, stroke_points
+from .sketch import run_operation, run_operations, sketch_bend_precomputation
 
 
 class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
@@ -73,6 +74,7 @@ def set_vertex_positions(ms, U):
 
 
 def _guard(fn):
+    @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
@@ -80,10 +82,15 @@ def _guard(fn):
             raise
         except SketchDeformError as e:
             raise SketchFilterError(str(e)) from None
-    wrapper.__name__ = fn.__name__
-    wrapper.__qualname__ = fn.__qualname__
-    wrapper.__doc__ = fn.__doc__
     return wrapper
+
+
+def _stroke(P, key):
+    return stroke_points(np.asarray(P, float).tolist(), key)
+
+
+def _spline(P, key):
+    return None if P is None else spline_points(np.asarray(P, float).tolist(), key)
 
 
 @_guard
@@ -100,17 +107,14 @@ def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None
     turning_offset : (c, 2) array-like, optional
         Spline control points [s, F(s)] offsetting the target's turning angles (5.3, eq. 8).
     smooth, refine : bool
-        Reserved for paper 5.4 / 5.5 (not applied by this version).
+        Paper 5.4 / 5.5: not applied by this version (``refine=True`` warns).
     """
-    from .session import spline_points
-    from .sketch import sketch_bend_solve
     _, V, F = _current(self)
-    ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
-    tgt = stroke_points(np.asarray(target, float).tolist(), "target")
-    off = None if turning_offset is None else spline_points(
-        np.asarray(turning_offset, float).tolist(), "turning_offset")
-    pre = sketch_bend_precomputation(V, F, _camera(camera), ref)
-    U = sketch_bend_solve(pre, tgt, turning_offset=off)
+    op = Operation("bend", _camera(camera), reference=_stroke(reference, "reference"),
+                   target=_stroke(target, "target"),
+                   turning_offset=_spline(turning_offset, "turning_offset"),
+                   smooth=bool(smooth), refine=bool(refine))
+    U = run_operation(V, F, op, "bend")
     set_vertex_positions(self, U)
 
 
@@ -131,18 +135,13 @@ def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, s
     speed : (c, 2) array-like, optional
         Spline control points [s, F(s)]: theta(s) = F(s) theta_max (identity when absent).
     """
-    from .session import Operation, spline_points
-    from .sketch import run_operation
     _, V, F = _current(self)
     if (angle is None) == (amount is None):
         raise SketchFilterError("twist: give exactly one of angle (degrees) or amount (a stroke)")
-    op = Operation("twist", _camera(camera),
-                   reference=stroke_points(np.asarray(reference, float).tolist(), "reference"),
+    op = Operation("twist", _camera(camera), reference=_stroke(reference, "reference"),
                    angle=None if angle is None else float(angle),
-                   amount=None if amount is None else stroke_points(
-                       np.asarray(amount, float).tolist(), "amount"),
-                   speed=None if speed is None else spline_points(
-                       np.asarray(speed, float).tolist(), "speed"))
+                   amount=None if amount is None else _stroke(amount, "amount"),
+                   speed=_spline(speed, "speed"))
     if op.angle is not None and not np.isfinite(op.angle):
         raise SketchFilterError("angle: must be a finite number of degrees")
     set_vertex_positions(self, run_operation(V, F, op, "twist"))
@@ -152,13 +151,9 @@ def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, s
 def apply_coord_sketch_scale(self, reference, camera, profile=None):
     """Scale each vertex's offset from an axis inside the model by F(s) (paper 5.3);
     ``profile`` is spline control points [s, F(s)] (constant 1 when absent)."""
-    from .session import Operation, spline_points
-    from .sketch import run_operation
     _, V, F = _current(self)
-    op = Operation("scale", _camera(camera),
-                   reference=stroke_points(np.asarray(reference, float).tolist(), "reference"),
-                   profile=None if profile is None else spline_points(
-                       np.asarray(profile, float).tolist(), "profile"))
+    op = Operation("scale", _camera(camera), reference=_stroke(reference, "reference"),
+                   profile=_spline(profile, "profile"))
     set_vertex_positions(self, run_operation(V, F, op, "scale"))
 
 
@@ -169,8 +164,7 @@ def compute_selection_sketch_region(self, reference, camera):
     static part, 1 on the rigid part. The region's vertices and the faces all of whose
     vertices are in it are selected; the coordinates do not change."""
     m, V, F = _current(self)
-    ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
-    pre = sketch_bend_precomputation(V, F, _camera(camera), ref)
+    pre = sketch_bend_precomputation(V, F, _camera(camera), _stroke(reference, "reference"))
     q = np.zeros(len(V))
     q[pre.region.labels == RIGID] = 1.0
     q[pre.region.region] = pre.s
@@ -199,8 +193,7 @@ def generate_sketch_morph_frames(self, reference, target, camera, frames=(0.0, 0
     from .morph import morph_frame
     from .sketch import target_of
     m, V, F = _current(self)
-    ref = stroke_points(np.asarray(reference, float).tolist(), "reference")
-    tgt = stroke_points(np.asarray(target, float).tolist(), "target")
+    ref, tgt = _stroke(reference, "reference"), _stroke(target, "target")
     fr = np.asarray(frames, dtype=np.float64).ravel()
     if len(fr) == 0 or np.any(~np.isfinite(fr)) or np.any((fr < 0) | (fr > 1)):
         raise SketchFilterError("frames: give fractions in [0, 1] (0 the input, 1 the full bend)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import tolerances as tol
 from .camera import Camera
 
 
@@ -115,7 +116,9 @@ def first_hit_point(V, F, camera: Camera, Q):
         hit = np.flatnonzero(face >= 0)
         if len(hit):
             i = int(hit[0])
-            return i, _refine(V, F[face[i]], camera, Q[i])
+            O, D = camera.rays(Q[i:i + 1])
+            t, _ = _plane_hits(V, F, face[i:i + 1], O, D, t[i:i + 1])
+            return i, O[0] + t[0] * D[0]
     return -1, None
 
 
@@ -140,34 +143,29 @@ def all_hits(V, F, camera: Camera, P):
     split = ans["ray_splits"].numpy()
     T = ans["t_hit"].numpy().astype(np.float64)
     pid = f[ans["primitive_ids"].numpy().astype(np.int64)]
-    Fn = np.cross(V[F[pid, 1]] - V[F[pid, 0]], V[F[pid, 2]] - V[F[pid, 0]])
     rid = np.repeat(np.arange(len(P)), np.diff(split))
     O, D = camera.rays(P)
-    den = np.einsum("ij,ij->i", Fn, D[rid])
+    T, den = _plane_hits(V, F, pid, O[rid], D[rid], T)
     front = den < 0
-    # Refine each hit in float64 on its triangle's plane (Open3D works in float32).
-    num = np.einsum("ij,ij->i", Fn, V[F[pid, 0]] - O[rid])
-    ok = den != 0
-    T = np.where(ok, num / np.where(ok, den, 1.0), T)
-    scale = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    merge = tol.HIT_MERGE_RTOL * float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
     for r in range(len(P)):                               # per stroke node, not per vertex
         sl = slice(split[r], split[r + 1])
         t, fr, fc = T[sl], front[sl], pid[sl]
         o = np.argsort(t, kind="stable")
         t, fr, fc = t[o], fr[o], fc[o]
         keep = np.ones(len(t), bool)
-        keep[1:] = (np.diff(t) > 1e-6 * scale) | (fr[1:] != fr[:-1])
+        keep[1:] = (np.diff(t) > merge) | (fr[1:] != fr[:-1])
         out.append((t[keep], fc[keep], fr[keep]))
     return out
 
 
-def _refine(V, tri, camera, q):
-    """Float64 intersection of the ray through ``q`` with the plane of triangle ``tri``."""
-    O, D = camera.rays(q[None])
-    a, b, c = V[tri]
-    nrm = np.cross(b - a, c - a)
-    den = float(D[0] @ nrm)
-    if den == 0.0:
-        return O[0]
-    t = float((a - O[0]) @ nrm) / den
-    return O[0] + t * D[0]
+def _plane_hits(V, F, faces, O, D, t32):
+    """Float64 distances along rays (O, D) to the planes of ``faces`` (Open3D casts in float32;
+    ``t32`` is kept where a ray runs parallel to its face), and the dot products of the face
+    normals with the ray directions (negative: the ray enters through a front face)."""
+    a = V[F[faces, 0]]
+    Fn = np.cross(V[F[faces, 1]] - a, V[F[faces, 2]] - a)
+    den = np.einsum("ij,ij->i", Fn, D)
+    num = np.einsum("ij,ij->i", Fn, a - O)
+    ok = den != 0
+    return np.where(ok, num / np.where(ok, den, 1.0), t32), den

@@ -17,8 +17,9 @@ DISTINCT_PX = 1e-9
 #: Rows per chunk in the closest-point-on-polyline kernel (keeps the N x K work in cache).
 CLOSEST_POINT_CHUNK = 2048
 
-#: Relative tolerance used by tests and checks of "unchanged" geometry (times the diagonal).
-GEOMETRY_RTOL = 1e-9
+#: Two hits of one ray closer than this (times the mesh diagonal) with the same facing are one
+#: hit seen twice (a ray through a shared edge or vertex).
+HIT_MERGE_RTOL = 1e-6
 
 #: A cut loop at an end of the stroke counts as slicing the body (rather than the limb) when it
 #: is more than this many times the size of the limb's cross-section in the middle of the

@@ -91,11 +91,12 @@ def axis_precomputation(V, A, region: Region) -> AxisData:
 
 def rotate_about(X, P, K, theta):
     """Rotate points X (n, 3) by theta (n,) about unit axes K (n, 3) through P (n, 3)
-    (Rodrigues); returns the displacement, exactly zero where theta is 0."""
+    (Rodrigues; P, K and theta broadcast, so one axis may serve all points); returns the
+    displacement, exactly zero where theta is 0."""
     D = X - P
     c1 = np.cos(theta) - 1.0
     sn = np.sin(theta)
-    kd = np.einsum("ij,ij->i", K, D)
+    kd = (K * D).sum(axis=1)
     # R d - d = (cos - 1) (d - k (k.d)) + sin (k x d)
     return c1[:, None] * (D - K * kd[:, None]) + sn[:, None] * np.cross(K, D)
 
@@ -110,13 +111,9 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
         U[data.idx] = data.V[data.idx] + rotate_about(data.V[data.idx], data.vr, data.tangent, th)
     if len(data.rigid):
         sg = np.array([data.s_rigid])
-        th = float(np.asarray(F(sg), float)[0] * theta_max)
-        P = point_at(data.A, sg)
-        K = blended_tangent(data.A, sg)
+        th = np.asarray(F(sg), float) * theta_max
         X = data.V[data.rigid]
-        n = len(X)
-        U[data.rigid] = X + rotate_about(X, np.repeat(P, n, 0), np.repeat(K, n, 0),
-                                         np.full(n, th))
+        U[data.rigid] = X + rotate_about(X, point_at(data.A, sg), blended_tangent(data.A, sg), th)
     return U
 
 
