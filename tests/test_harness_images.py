@@ -38,10 +38,18 @@ def check_case(path, config, perturb=None, record=True):
     backend = backend_name()
     gpath = geometry_path(case)
     if updating(config) and perturb is None:
-        gpath.parent.mkdir(parents=True, exist_ok=True)
-        gpath.write_text(json.dumps(geometry, indent=1, sort_keys=True) + "\n")
+        # Rewrite only what changed, so a reference moves only when the result does.
+        old = json.loads(gpath.read_text()) if gpath.is_file() else {}
+        keep = {k: old[k] for k, g in geometry.items()
+                if k in old and old[k]["hash"] == g["hash"] and old[k]["vertices"] == g["vertices"]}
+        geometry = {**geometry, **keep}
+        if geometry != old:
+            gpath.parent.mkdir(parents=True, exist_ok=True)
+            gpath.write_text(json.dumps(geometry, indent=1, sort_keys=True) + "\n")
         for name, img in images.items():
-            save_png(img, reference_path(backend, case, name), optimize=True)
+            if compare_frame(img, backend, case, name)["status"] != "pass" or \
+                    not reference_path(backend, case, name).is_file():
+                save_png(img, reference_path(backend, case, name), optimize=True)
         return []
     problems = []
     if not gpath.is_file():
