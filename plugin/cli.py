@@ -138,6 +138,11 @@ def main(argv=None) -> int:
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:
+        where = f" {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"sketchdeform: error:{where}: {e.strerror or e}; check the path and its "
+              f"permissions", file=sys.stderr)
+        return 2
     return 0
 
 

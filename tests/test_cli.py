@@ -110,3 +110,11 @@ def test_render_with_gif(tmp_path):
 def test_render_gif_without_morph(tmp_path):
     r = run("render", STROKES / "bunny_ear.strokes.json", "-o", tmp_path / "r", "--gif")
     assert r.returncode == 2 and "morph" in r.stderr
+
+
+def test_unwritable_output_is_a_clear_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = run("demo", "-o", blocker / "sub")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.startswith("sketchdeform: error:") and "file" in r.stderr
