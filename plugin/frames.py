@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .adjacency import vertex_adjacency
 from .morph import morph_frame
 from .sketch import apply_operation, target_of
 
@@ -32,10 +33,11 @@ def session_frames(session, V, F) -> list:
     frames = [Frame("input", V, session.camera)]
     U = V
     cam = session.camera
+    adjacency = vertex_adjacency(F, len(V))               # once per mesh
     for i, op in enumerate(session.operations):
         key = f"operations[{i}]"
         before = U
-        U, pre = apply_operation(U, F, op, key)
+        U, pre = apply_operation(U, F, op, key, adjacency)
         cam = op.camera
         frames.append(Frame(f"op{i}_{op.type}", U, cam, op, i, before, pre))
         if session.morph_operation == i:

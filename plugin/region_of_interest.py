@@ -3,8 +3,8 @@ and a flood fill into static, deformable and rigid parts.
 
 A cutting plane at each end of the 3D reference curve is perpendicular to the curve there.
 Where it meets the surface it makes one or more loops of crossing triangles; of those, the
-loop holding the crossing nearest the curve's end point is the cut. The faces of the two cuts
-are taken out of the mesh's connectivity and what remains falls apart into pieces:
+loop holding the crossing nearest the curve's end point is the cut. The crossing edges of the
+two cuts are taken out of the mesh's connectivity and what remains falls apart into pieces:
 
 - static: the pieces on the start side of the start cut (they never move);
 - region: the pieces between the two cuts (each vertex hangs on the curve);
@@ -26,6 +26,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from . import tolerances as tol
+from .adjacency import VertexAdjacency, components_without_edges, vertex_adjacency
 from .errors import RegionError
 from .polyline import arc_length_parameters, point_at
 
@@ -48,6 +49,8 @@ class PlaneLoops:
         Points where crossing edges meet the plane.
     point_loop : (e,) int array
         Loop label of each crossing point.
+    edges : (e, 2) int array
+        The crossing edge of each point.
     """
 
     faces: np.ndarray
@@ -55,6 +58,7 @@ class PlaneLoops:
     count: int
     points: np.ndarray
     point_loop: np.ndarray
+    edges: np.ndarray
 
     def nearest(self, p) -> int:
         """Label of the loop holding the crossing nearest ``p`` (-1 when there is none)."""
@@ -65,6 +69,9 @@ class PlaneLoops:
 
     def loop_faces(self, label: int) -> np.ndarray:
         return self.faces[self.loop == label] if label >= 0 else self.faces[:0]
+
+    def loop_edges(self, label: int) -> np.ndarray:
+        return self.edges[self.point_loop == label] if label >= 0 else self.edges[:0]
 
     def loop_points(self, label: int) -> np.ndarray:
         return self.points[self.point_loop == label] if label >= 0 else self.points[:0]
@@ -132,7 +139,7 @@ def plane_loops(V, F, p, n) -> PlaneLoops:
     crossing = (a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]])
     cf = np.flatnonzero(crossing)
     if len(cf) == 0:
-        return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf)
+        return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf, np.zeros((0, 2), np.int64))
     Fc = F[cf]
     a = Fc
     b = Fc[:, [1, 2, 0]]
@@ -153,10 +160,10 @@ def plane_loops(V, F, p, n) -> PlaneLoops:
     ia, ib = lo[eo], hi[eo]
     t = sd[ia] / (sd[ia] - sd[ib])
     X = V[ia] + t[:, None] * (V[ib] - V[ia])
-    return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]])
+    return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
 
 
-def region_of_interest(V, F, C) -> Region:
+def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None) -> Region:
     """Static, deformable and rigid parts for the reference curve ``C``.
 
     Parameters
@@ -165,6 +172,9 @@ def region_of_interest(V, F, C) -> Region:
     F : (m, 3) int array
     C : (k, 3) float array
         The 3D reference curve, k >= 2.
+    adjacency : VertexAdjacency, optional
+        ``vertex_adjacency(F, len(V))``, if the caller keeps it per mesh (it is built here
+        otherwise; it costs about as much as the rest of this function).
 
     Returns
     -------
@@ -182,10 +192,11 @@ def region_of_interest(V, F, C) -> Region:
     (p0, n0, loops0, l0), (p1, n1, loops1, l1) = end_cuts(V, F, C)
     f0, f1 = loops0.loop_faces(l0), loops1.loop_faces(l1)
 
-    cut = np.zeros(len(F), dtype=bool)
-    cut[f0] = True
-    cut[f1] = True
-    comp = _vertex_components(len(V), F[~cut])
+    # Cut the crossing edges of the two loops: what remains falls apart into the parts.
+    if adjacency is None:
+        adjacency = vertex_adjacency(F, len(V))
+    comp = components_without_edges(adjacency, np.vstack([loops0.loop_edges(l0),
+                                                          loops1.loop_edges(l1)]))
     ncomp = comp.max() + 1 if len(comp) else 0
 
     isR = np.zeros(ncomp, dtype=bool)
@@ -271,15 +282,6 @@ def end_cuts(V, F, C):
                 break
         cuts.append(best)
     return cuts
-
-
-def _vertex_components(n, F) -> np.ndarray:
-    """Connected component of each vertex over the edges of the faces ``F``."""
-    F = np.asarray(F, dtype=np.int64)
-    i = F.ravel()
-    j = F[:, [1, 2, 0]].ravel()
-    G = sp.csr_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
-    return connected_components(G, directed=False)[1]
 
 
 def _unit(v):

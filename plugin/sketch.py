@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import raycast
+from .adjacency import vertex_adjacency
 from .bend import (BendData, SketchPlane, bend_precomputation, bend_solve, segment_directions,
                    turning_angles)
 from .camera import Camera
@@ -67,10 +68,12 @@ def lift_reference(V, F, camera: Camera, reference, name="reference"):
     return Q, reference_curve(Q, camera, hit), sketch_plane(camera, hit)
 
 
-def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference") -> SketchBend:
-    """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region), 4.3 (skinning)."""
+def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference",
+                               adjacency=None) -> SketchBend:
+    """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region), 4.3 (skinning).
+    ``adjacency`` (``adjacency.vertex_adjacency(F, len(V))``) may be kept per mesh."""
     Q, C, plane = lift_reference(V, F, camera, reference, name)
-    region = region_of_interest(V, F, C)
+    region = region_of_interest(V, F, C, adjacency)
     return SketchBend(camera, Q, C, plane, region, bend_precomputation(V, C, plane, region))
 
 
@@ -118,10 +121,11 @@ def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
     return O + D * depth[:, None]
 
 
-def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"):
+def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference",
+                               adjacency=None):
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning."""
     A = lift_axis(V, F, camera, reference, name)
-    return axis_precomputation(V, A, region_of_interest(V, F, A))
+    return axis_precomputation(V, A, region_of_interest(V, F, A, adjacency))
 
 
 def twist_angle(op, key="operation") -> float:
@@ -134,8 +138,9 @@ def twist_angle(op, key="operation") -> float:
     return float(np.radians(L if Q[-1, 0] >= Q[0, 0] else -L))
 
 
-def apply_operation(V, F, op, key="operation"):
-    """One session operation (``session.Operation``) applied to ``V``.
+def apply_operation(V, F, op, key="operation", adjacency=None):
+    """One session operation (``session.Operation``) applied to ``V`` (``adjacency``: the
+    mesh's vertex adjacency, if the caller keeps it).
 
     Returns
     -------
@@ -151,16 +156,19 @@ def apply_operation(V, F, op, key="operation"):
             if on:
                 warnings.warn(f"{key}.{opt}: not supported by this version yet; ignored",
                               stacklevel=3)
-        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
+        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
+                                         adjacency)
         return sketch_bend_solve(pre, op.target, f"{key}.target", op.turning_offset), pre
     if op.type == "twist":
         theta = twist_angle(op, key)
         speed = control_spline(op.speed, name=f"{key}.speed")
-        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
+        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
+                                          adjacency)
         return twist_solve(data, theta, speed), data
     if op.type == "scale":
         profile = control_spline(op.profile, name=f"{key}.profile")
-        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference")
+        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
+                                          adjacency)
         return scale_solve(data, profile), data
     raise SketchDeformError(f"{key}.type: unknown operation type {op.type!r}")
 
@@ -188,7 +196,8 @@ def run_operations(V, F, operations, stop=None) -> list:
     """
     out = []
     U = np.asarray(V, dtype=np.float64)
+    adjacency = vertex_adjacency(F, len(U)) if operations[:stop] else None   # once per mesh
     for i, op in enumerate(operations[:stop]):
-        U = run_operation(U, F, op, f"operations[{i}]")
+        U = apply_operation(U, F, op, f"operations[{i}]", adjacency)[0]
         out.append(U)
     return out
