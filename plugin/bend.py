@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
 from .skinning import closest_point_parameters
@@ -119,6 +120,8 @@ class BendData:
         Their reference points R(s).
     Vr : (r, 3) float array
         Their rest positions (a contiguous copy, so the update reads no scattered rows).
+    flat_idx : (3 r,) int array
+        Positions of their coordinates in the flattened (n, 3) array (for one flat scatter).
     d1, d2 : (r,) float arrays
         In-plane components of v - vr.
     a_ref : (r,) float array
@@ -137,6 +140,7 @@ class BendData:
     s: np.ndarray
     vr: np.ndarray
     Vr: np.ndarray
+    flat_idx: np.ndarray
     d1: np.ndarray
     d2: np.ndarray
     a_ref: np.ndarray
@@ -178,8 +182,9 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
     rigid = region.rigid
     if region.virtual_vertex is not None and len(rigid):
         s_rigid = float(closest_point_parameters(region.virtual_vertex[None], C)[0])
-    return BendData(V, C, plane, region, idx, s, vr, V[idx], D @ plane.e1, D @ plane.e2, a_ref,
-                    rigid, s_rigid)
+    flat_idx = (idx[:, None] * 3 + np.arange(3)).ravel()
+    return BendData(V, C, plane, region, idx, s, vr, V[idx], flat_idx, D @ plane.e1,
+                    D @ plane.e2, a_ref, rigid, s_rigid)
 
 
 def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
@@ -206,32 +211,37 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
     if theta is None:
         theta = rotation_field(data, T)
     U = data.V.copy()
-    if len(data.idx):
-        s = data.s
-        th = np.array(theta(s, data.a_ref), dtype=np.float64)
+    flat = data.flat_idx.reshape(-1, 3)
+
+    def part(sl):                         # region rows sl, elementwise throughout
+        s = data.s[sl]
+        th = np.array(theta(s, data.a_ref[sl]), dtype=np.float64)
         cm1 = np.cos(th)
         cm1 -= 1.0
         sn = np.sin(th, out=th)
-        r1 = cm1 * data.d1
-        r1 -= sn * data.d2
-        r2 = sn * data.d1
-        r2 += cm1 * data.d2
-        disp = np.empty_like(data.Vr)
-        for k in range(3):                    # three coordinates, each a vectorized pass
+        d1, d2 = data.d1[sl], data.d2[sl]
+        r1 = cm1 * d1
+        r1 -= sn * d2
+        r2 = sn * d1
+        r2 += cm1 * d2
+        disp = np.empty((len(s), 3))
+        for k in range(3):                # three coordinates, each a vectorized pass
             col = np.interp(s, tt, T[:, k])   # vt = T(s), column k
-            col -= data.vr[:, k]
+            col -= data.vr[sl, k]
             col += r1 * pl.e1[k]
             col += r2 * pl.e2[k]
             disp[:, k] = col
-        disp += data.Vr
-        U[data.idx] = disp
-    if len(data.rigid):
+        disp += data.Vr[sl]
+        U.reshape(-1)[flat[sl].ravel()] = disp.ravel()
+
+    def rigid_part():
         sg = np.array([data.s_rigid])
         th = float(np.asarray(theta(sg))[0])
         vr_g = point_at(data.C, sg)[0]
         vt_g = point_at(T, sg, tt)[0]
-        U[data.rigid] = data.V[data.rigid] + rigid_displacement(data.V[data.rigid], vr_g, vt_g,
-                                                                 th, pl)
+        Xg = data.V[data.rigid]
+        U[data.rigid] = Xg + rigid_displacement(Xg, vr_g, vt_g, th, pl)
+    for_chunks(part, len(data.idx), also=[rigid_part] if len(data.rigid) else [])
     return U
 
 

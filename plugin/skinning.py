@@ -52,33 +52,58 @@ def closest_point_parameters(X, C, chunk: int = tol.CLOSEST_POINT_CHUNK) -> np.n
     B1 = np.vstack([D.T, -AD[None]]).astype(np.float32)            # (4, K): q
     B2 = np.vstack([-2.0 * A.T, AA[None]]).astype(np.float32)      # (4, K): |a|^2 - 2 y.a
     DD32, iDD32 = DD.astype(np.float32), (1.0 / DDsafe).astype(np.float32)
+    Y = X - origin
     Y1 = np.empty((n, 4), dtype=np.float32)
-    Y1[:, :3] = X - origin
+    Y1[:, :3] = Y
     Y1[:, 3] = 1.0
+    seg_lo = np.minimum(A, A + D)
+    seg_hi = np.maximum(A, A + D)
+    corner = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
     for i0 in range(0, n, chunk):             # chunks of vertices, each a matrix product
         Yc = Y1[i0:i0 + chunk]
-        q = Yc @ B1
-        w = Yc @ B2
-        c = np.clip(q, 0.0, DD32)
+        # Exact pruning: no point of the chunk's box is farther from its closest segment
+        # than UB (the distance to a segment is convex, so its maximum over the box is at a
+        # corner); a segment whose box is farther than UB from the chunk's box cannot win.
+        Y64 = Y[i0:i0 + chunk]
+        lo, hi = Y64.min(axis=0), Y64.max(axis=0)
+        P = np.where(corner, hi, lo)                                 # (8, 3)
+        ub = _point_segment_distance(P, A, D, DDsafe).max(axis=0).min()
+        gap = np.maximum(np.maximum(seg_lo - hi, lo - seg_hi), 0.0)
+        cand = np.flatnonzero(np.einsum("ij,ij->i", gap, gap) <= ub * ub * (1 + 1e-9) + 1e-300)
+        q = Yc @ B1[:, cand]
+        w = Yc @ B2[:, cand]
+        c = np.maximum(q, 0.0)
+        np.minimum(c, DD32[cand], out=c)
         q *= -2.0
         q += c
         q *= c
-        q *= iDD32
+        q *= iDD32[cand]
         w += q
-        seg[i0:i0 + chunk] = np.argmin(w, axis=1)
-    Y = X - origin
-    best_s = None
-    best_d = None
-    for off in (-1, 0, 1):                    # exact float64 check of winner and neighbours
-        j = np.clip(seg + off, 0, K - 1)
-        tt = np.clip(np.einsum("ij,ij->i", Y - A[j], D[j]) / DDsafe[j], 0.0, 1.0)
-        R = Y - A[j] - tt[:, None] * D[j]
-        d = np.einsum("ij,ij->i", R, R)
-        sj = tnode[j] + tt * (tnode[j + 1] - tnode[j])
-        if best_s is None:
-            best_s, best_d = sj, d
-        else:
-            better = d < best_d
-            best_s = np.where(better, sj, best_s)
-            best_d = np.where(better, d, best_d)
-    return best_s
+        seg[i0:i0 + chunk] = cand[np.argmin(w, axis=1)]
+    # Exact float64 measure of the winner; where its closest point is a node (t clipped to 0
+    # or 1) the neighbour segment through that node may be closer by float32 rounding.
+    s_out, d_out, t_out = _on_segment(Y, seg, A, D, DDsafe, tnode)
+    for off, at in ((-1, 0.0), (1, 1.0)):
+        i = np.flatnonzero((t_out == at) & (seg + off >= 0) & (seg + off < K))
+        if len(i):
+            s2, d2, _ = _on_segment(Y[i], seg[i] + off, A, D, DDsafe, tnode)
+            better = d2 < d_out[i]
+            s_out[i[better]] = s2[better]
+    return s_out
+
+
+def _on_segment(Y, j, A, D, DDsafe, tnode):
+    """Parameter, squared distance and segment t of the closest point of segment j to Y."""
+    R = Y - A[j]
+    Dj = D[j]
+    t = np.clip(np.einsum("ij,ij->i", R, Dj) / DDsafe[j], 0.0, 1.0)
+    R -= t[:, None] * Dj
+    return tnode[j] + t * (tnode[j + 1] - tnode[j]), np.einsum("ij,ij->i", R, R), t
+
+
+def _point_segment_distance(P, A, D, DDsafe):
+    """(p, K) distances from points ``P`` (p, 3) to segments a + t d."""
+    R = P[:, None, :] - A[None]
+    t = np.clip(np.einsum("pki,ki->pk", R, D) / DDsafe, 0.0, 1.0)
+    R -= t[..., None] * D[None]
+    return np.sqrt(np.einsum("pki,pki->pk", R, R))

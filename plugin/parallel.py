@@ -1,0 +1,31 @@
+"""Split vectorized work over the machine's cores (numpy releases the GIL in its loops)."""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+_POOL = None
+WORKERS = max(1, min(4, os.cpu_count() or 1))
+
+#: Below this many rows a job runs in the calling thread: threads would cost more than they save.
+MIN_ROWS = 16384
+
+
+def for_chunks(fn, n: int, min_rows: int = MIN_ROWS, also=()):
+    """Call ``fn(slice)`` over up to ``WORKERS`` contiguous slices of ``range(n)`` and each
+    callable in ``also``, in parallel when there is enough work; each call must write disjoint
+    output. Results do not depend on the split (every kernel using this is elementwise)."""
+    global _POOL
+    k = min(WORKERS, max(1, n // min_rows)) if n else 0
+    edges = np.linspace(0, n, k + 1).astype(int)
+    jobs = [lambda sl=slice(a, b): fn(sl) for a, b in zip(edges[:-1], edges[1:])] + list(also)
+    if len(jobs) <= 1 or n < min_rows:
+        for job in jobs:
+            job()
+        return
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="sketchdeform")
+    for f in [_POOL.submit(job) for job in jobs]:
+        f.result()
