@@ -2,7 +2,9 @@
 
     python bench/bench_bend.py [--sizes 10000 100000 1000000] [--no-arap] [--repeat 5]
 
-Each row: a generated capped cylinder (or the cow) viewed from the front, a straight reference
+"full bend (cold)" is what one filter call pays (mesh adjacency included); "per stroke" is what
+a live session or a session replay pays for each new stroke, the vertex adjacency being kept per
+mesh. Each row: a generated capped cylinder (or the cow) viewed from the front, a straight reference
 stroke up its middle and a target curving 90 degrees. Open3D's deform_as_rigid_as_possible gets
 the same static vertices (fixed) and the rigid part (handle, moved to where our bend put it),
 max_iter 10. Medians of --repeat runs; the ray-cast scene is built per stroke (culled, see
@@ -22,6 +24,7 @@ from sketchdeform.region_of_interest import region_of_interest
 from sketchdeform.sketch import (lift_reference, sketch_bend_precomputation,
                                  sketch_bend_solve, target_of)
 from sketchdeform.bend import bend_solve
+from sketchdeform.adjacency import vertex_adjacency
 
 
 def median_time(fn, repeat):
@@ -79,27 +82,32 @@ def main():
         rep = a.repeat if len(V) < 500_000 else max(1, a.repeat // 2)
         t_full, U = median_time(lambda: sketch_bend_solve(
             sketch_bend_precomputation(V, F, cam, ref), tgt), rep)
-        pre = sketch_bend_precomputation(V, F, cam, ref)
+        t_adj, adj = median_time(lambda: vertex_adjacency(F, len(V)), rep)
+        t_stroke, _ = median_time(lambda: sketch_bend_solve(
+            sketch_bend_precomputation(V, F, cam, ref, adjacency=adj), tgt), rep)
+        pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj)
         t_lift, (_, C, _) = median_time(lambda: lift_reference(V, F, cam, ref), rep)
-        t_region, _ = median_time(lambda: region_of_interest(V, F, C), rep)
+        t_region, _ = median_time(lambda: region_of_interest(V, F, C, adj), rep)
         T = target_of(pre, tgt)
         t_upd, _ = median_time(lambda: bend_solve(pre.data, T), max(rep, 20))
         t_updf, _ = median_time(lambda: sketch_bend_solve(pre, tgt), max(rep, 20))
         t_arap = np.nan
         if not a.no_arap and len(V) <= a.arap_max:
             t_arap = arap(V, F, pre.region.static, pre.region.rigid, U[pre.region.rigid])
-        rows.append((name, len(V), len(pre.region.region), t_full, t_lift, t_region, t_upd,
-                     t_updf, t_arap))
-    hdr = ("mesh", "vertices", "region", "full bend", "curve+raycast", "region find",
-           "update", "update+filter", "Open3D ARAP", "ARAP / full")
+        rows.append((name, len(V), len(pre.region.region), t_full, t_adj, t_stroke, t_lift,
+                     t_region, t_upd, t_updf, t_arap))
+    hdr = ("mesh", "vertices", "region", "full bend (cold)", "adjacency (per mesh)",
+           "full bend (per stroke)", "curve+raycast", "region find", "update",
+           "update+filter", "Open3D ARAP", "ARAP / full (cold)")
     print("| " + " | ".join(hdr) + " |")
     print("|" + "---|" * len(hdr))
     for r in rows:
-        name, n, nr, tf, tl, tr, tu, tuf, ta = r
+        name, n, nr, tf, tad, ts, tl, tr, tu, tuf, ta = r
         ratio = f"{ta / tf:.0f}x" if np.isfinite(ta) else "-"
         arap_s = f"{ta * 1e3:.0f} ms" if np.isfinite(ta) else "skipped"
-        print(f"| {name} | {n} | {nr} | {tf * 1e3:.1f} ms | {tl * 1e3:.1f} ms | "
-              f"{tr * 1e3:.1f} ms | {tu * 1e3:.2f} ms | {tuf * 1e3:.2f} ms | {arap_s} | {ratio} |")
+        print(f"| {name} | {n} | {nr} | {tf * 1e3:.1f} ms | {tad * 1e3:.1f} ms | "
+              f"{ts * 1e3:.1f} ms | {tl * 1e3:.1f} ms | {tr * 1e3:.1f} ms | {tu * 1e3:.2f} ms | "
+              f"{tuf * 1e3:.2f} ms | {arap_s} | {ratio} |")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import tolerances as tol
+from .parallel import for_chunks
 from .polyline import arc_length_parameters
 
 
@@ -45,50 +46,57 @@ def closest_point_parameters(X, C, chunk: int = tol.CLOSEST_POINT_CHUNK) -> np.n
     AA = np.einsum("ij,ij->i", A, A)
     tnode = arc_length_parameters(C)
     n = len(X)
-    seg = np.empty(n, dtype=np.intp)
     # With c = clip(q, 0, |d|^2), q = (y - a).d, the squared distance to a segment is
     # |y|^2 + (|a|^2 - 2 y.a) + c (c - 2 q) / |d|^2; |y|^2 is common to all segments. Both
     # brackets come out of matrix products with y augmented by a 1.
     B1 = np.vstack([D.T, -AD[None]]).astype(np.float32)            # (4, K): q
     B2 = np.vstack([-2.0 * A.T, AA[None]]).astype(np.float32)      # (4, K): |a|^2 - 2 y.a
     DD32, iDD32 = DD.astype(np.float32), (1.0 / DDsafe).astype(np.float32)
-    Y = X - origin
-    Y1 = np.empty((n, 4), dtype=np.float32)
-    Y1[:, :3] = Y
-    Y1[:, 3] = 1.0
     seg_lo = np.minimum(A, A + D)
     seg_hi = np.maximum(A, A + D)
     corner = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
-    for i0 in range(0, n, chunk):             # chunks of vertices, each a matrix product
-        Yc = Y1[i0:i0 + chunk]
-        # Exact pruning: no point of the chunk's box is farther from its closest segment
-        # than UB (the distance to a segment is convex, so its maximum over the box is at a
-        # corner); a segment whose box is farther than UB from the chunk's box cannot win.
-        Y64 = Y[i0:i0 + chunk]
-        lo, hi = Y64.min(axis=0), Y64.max(axis=0)
-        P = np.where(corner, hi, lo)                                 # (8, 3)
-        ub = _point_segment_distance(P, A, D, DDsafe).max(axis=0).min()
-        gap = np.maximum(np.maximum(seg_lo - hi, lo - seg_hi), 0.0)
-        cand = np.flatnonzero(np.einsum("ij,ij->i", gap, gap) <= ub * ub * (1 + 1e-9) + 1e-300)
-        q = Yc @ B1[:, cand]
-        w = Yc @ B2[:, cand]
-        c = np.maximum(q, 0.0)
-        np.minimum(c, DD32[cand], out=c)
-        q *= -2.0
-        q += c
-        q *= c
-        q *= iDD32[cand]
-        w += q
-        seg[i0:i0 + chunk] = cand[np.argmin(w, axis=1)]
-    # Exact float64 measure of the winner; where its closest point is a node (t clipped to 0
-    # or 1) the neighbour segment through that node may be closer by float32 rounding.
-    s_out, d_out, t_out = _on_segment(Y, seg, A, D, DDsafe, tnode)
-    for off, at in ((-1, 0.0), (1, 1.0)):
-        i = np.flatnonzero((t_out == at) & (seg + off >= 0) & (seg + off < K))
-        if len(i):
-            s2, d2, _ = _on_segment(Y[i], seg[i] + off, A, D, DDsafe, tnode)
-            better = d2 < d_out[i]
-            s_out[i[better]] = s2[better]
+    s_out = np.empty(n)
+
+    def part(sl):                             # rows sl: independent of the other rows
+        Y = X[sl] - origin
+        m = len(Y)
+        Y1 = np.empty((m, 4), dtype=np.float32)
+        Y1[:, :3] = Y
+        Y1[:, 3] = 1.0
+        seg = np.empty(m, dtype=np.intp)
+        for i0 in range(0, m, chunk):         # chunks of vertices, each a matrix product
+            Yc = Y1[i0:i0 + chunk]
+            # Exact pruning: no point of the chunk's box is farther from its closest segment
+            # than UB (the distance to a segment is convex, so its maximum over the box is at
+            # a corner); a segment whose box is farther than UB from the chunk's box cannot
+            # win.
+            Y64 = Y[i0:i0 + chunk]
+            lo, hi = Y64.min(axis=0), Y64.max(axis=0)
+            ub = _point_segment_distance(np.where(corner, hi, lo), A, D, DDsafe).max(axis=0).min()
+            gap = np.maximum(np.maximum(seg_lo - hi, lo - seg_hi), 0.0)
+            cand = np.flatnonzero(np.einsum("ij,ij->i", gap, gap)
+                                  <= ub * ub * (1 + 1e-9) + 1e-300)
+            q = Yc @ B1[:, cand]
+            w = Yc @ B2[:, cand]
+            c = np.maximum(q, 0.0)
+            np.minimum(c, DD32[cand], out=c)
+            q *= -2.0
+            q += c
+            q *= c
+            q *= iDD32[cand]
+            w += q
+            seg[i0:i0 + chunk] = cand[np.argmin(w, axis=1)]
+        # Exact float64 measure of the winner; where its closest point is a node (t clipped
+        # to 0 or 1) the neighbour segment through that node may be closer by float32 rounding.
+        so, d_out, t_out = _on_segment(Y, seg, A, D, DDsafe, tnode)
+        for off, at in ((-1, 0.0), (1, 1.0)):
+            i = np.flatnonzero((t_out == at) & (seg + off >= 0) & (seg + off < K))
+            if len(i):
+                s2, d2, _ = _on_segment(Y[i], seg[i] + off, A, D, DDsafe, tnode)
+                better = d2 < d_out[i]
+                so[i[better]] = s2[better]
+        s_out[sl] = so
+    for_chunks(part, n)
     return s_out
 
 
