@@ -45,12 +45,33 @@ def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
     f = _window_faces(X, z, F, P.min(axis=0) - pad, P.max(axis=0) + pad)
     if len(P) > 1 and len(f):
-        # A long stroke's window is large: keep faces whose box holds some point's window.
+        # A long stroke's window is large: keep the faces whose box holds some point. The
+        # points are marked on a 1-pixel grid over their window; a summed-area table then
+        # counts the marks inside each face's box in constant time (a superset at cell
+        # granularity: the ray cast decides).
         Ff = F[f]
-        keep = np.zeros(len(f), dtype=bool)
-        for q in P:                                         # stroke points, not vertices
-            keep |= _window_faces(X, z, Ff, q - pad, q + pad, mask=True)
-        f = f[keep]
+        front = (z[Ff] > 0).all(axis=1)
+        origin = P.min(axis=0) - pad
+        W, H = (np.floor(P.max(axis=0) + pad - origin).astype(int) + 1)
+        marks = np.zeros((H, W), dtype=np.int32)
+        ij = np.floor(P - origin).astype(int)
+        marks[ij[:, 1], ij[:, 0]] = 1
+        S = np.zeros((H + 1, W + 1), dtype=np.int32)
+        S[1:, 1:] = marks.cumsum(axis=0).cumsum(axis=1)     # S[y + 1, x + 1]: marks to (x, y)
+        Xf = X[Ff]
+        with np.errstate(invalid="ignore"):
+            lo = np.floor(Xf.min(axis=1) - pad - origin)
+            hi = np.floor(Xf.max(axis=1) + pad - origin)
+        lo = np.nan_to_num(lo, nan=0.0, posinf=0.0, neginf=0.0)
+        hi = np.nan_to_num(hi, nan=-1.0, posinf=-1.0, neginf=-1.0)
+        x0 = np.clip(lo[:, 0], 0, W - 1).astype(int)
+        y0 = np.clip(lo[:, 1], 0, H - 1).astype(int)
+        x1 = np.clip(hi[:, 0], 0, W - 1).astype(int)
+        y1 = np.clip(hi[:, 1], 0, H - 1).astype(int)
+        inside = (hi[:, 0] >= 0) & (hi[:, 1] >= 0) & (lo[:, 0] <= W - 1) & (lo[:, 1] <= H - 1)
+        count = S[y1 + 1, x1 + 1] - S[y0, x1 + 1] - S[y1 + 1, x0] + S[y0, x0]
+        count[~inside] = 0
+        f = f[(count > 0) | ~front]
     return f
 
 

@@ -1,0 +1,31 @@
+import numpy as np
+
+from sketchdeform.builtin_meshes import cylinder
+from sketchdeform.camera import Camera
+from sketchdeform.raycast import all_hits, candidate_faces, first_hit_point
+
+
+def test_culling_keeps_every_face_a_ray_can_hit():
+    V, F = cylinder(0.1, 1.0, 24, 33)
+    cam = Camera.look_at(300, 300, [0.4, 0.5, 2.0], [0, 0.5, 0], [0, 1, 0], 40.0)
+    rng = np.random.default_rng(3)
+    P = rng.uniform([100, 60], [200, 240], size=(40, 2))
+    f = set(candidate_faces(V, F, cam, P).tolist())
+    X, _ = cam.project(V)
+    lo, hi = X[F].min(axis=1) - 1, X[F].max(axis=1) + 1
+    for q in P:
+        need = np.flatnonzero(np.all((lo <= q) & (q <= hi), axis=1))
+        assert set(need.tolist()) <= f
+    assert len(f) < len(F)
+
+
+def test_hits_are_float64_exact_on_a_cylinder():
+    V, F = cylinder(0.1, 1.0, 64, 9)
+    cam = Camera.look_at(300, 300, [0.0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
+    i, X = first_hit_point(V, F, cam, np.array([[150.0, 150.0], [150.0, 160.0]]))
+    assert i == 0 and abs(X[2] - 0.1) < 1e-3              # the front of the tube, z ~ r
+    (t, face, front), = all_hits(V, F, cam, np.array([[150.0, 150.0]]))
+    assert list(front) == [True, False]                   # enters, leaves; shared-edge repeats merged
+    O, D = cam.rays(np.array([[150.0, 150.0]]))
+    mid = O[0] + D[0] * t.mean()
+    assert np.abs(mid[[0, 2]]).max() < 1e-12              # midpoint on the axis, float64 exact
