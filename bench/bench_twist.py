@@ -2,7 +2,9 @@
 
     python bench/bench_twist.py [--sizes 100000 1000000] [--repeat 3]
 
-Full = stroke to mesh (axis ray casts, region, skinning, solve); update = solve only.
+Full = stroke to mesh (axis ray casts, region, skinning, solve), cold (as one filter call) and
+per stroke (the mesh's vertex adjacency kept, as a session replay or live session does);
+update = solve only.
 """
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import time
 
 import numpy as np
 
+from sketchdeform.adjacency import vertex_adjacency
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.camera import Camera
 from sketchdeform.sketch import sketch_axis_precomputation
@@ -35,17 +38,23 @@ def main():
     cam = Camera.look_at(800, 800, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
     ref = cam.project(np.linspace([0, 0.1, 0.1], [0, 0.8, 0.1], 120))[0]
     prof = control_spline([[0.0, 1.0], [0.5, 1.6], [1.0, 1.0]])
-    print("| vertices | twist full | twist update | scale full | scale update |")
-    print("|---|---|---|---|---|")
+    print("| vertices | twist full (cold) | twist full (per stroke) | twist update | "
+          "scale full (cold) | scale full (per stroke) | scale update |")
+    print("|---|---|---|---|---|---|---|")
     for n in a.sizes:
         V, F = cylinder_with(n)
         data = sketch_axis_precomputation(V, F, cam, ref)
+        adj = vertex_adjacency(F, len(V))
         tf = med(lambda: twist_solve(sketch_axis_precomputation(V, F, cam, ref), 1.0), a.repeat)
-        tu = med(lambda: twist_solve(data, 1.0), 5)
+        tp = med(lambda: twist_solve(sketch_axis_precomputation(V, F, cam, ref, adjacency=adj),
+                                     1.0), a.repeat)
+        tu = med(lambda: twist_solve(data, 1.0), 10)
         sf = med(lambda: scale_solve(sketch_axis_precomputation(V, F, cam, ref), prof), a.repeat)
-        su = med(lambda: scale_solve(data, prof), 5)
-        print(f"| {len(V)} | {tf * 1e3:.0f} ms | {tu * 1e3:.1f} ms | {sf * 1e3:.0f} ms | "
-              f"{su * 1e3:.1f} ms |")
+        sp = med(lambda: scale_solve(sketch_axis_precomputation(V, F, cam, ref, adjacency=adj),
+                                     prof), a.repeat)
+        su = med(lambda: scale_solve(data, prof), 10)
+        print(f"| {len(V)} | {tf * 1e3:.0f} ms | {tp * 1e3:.0f} ms | {tu * 1e3:.1f} ms | "
+              f"{sf * 1e3:.0f} ms | {sp * 1e3:.0f} ms | {su * 1e3:.1f} ms |")
 
 
 if __name__ == "__main__":

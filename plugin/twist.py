@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import StrokeError
+from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
 from .skinning import closest_point_parameters
@@ -63,15 +64,38 @@ def blended_tangent(A, s, t=None):
 
 @dataclass
 class AxisData:
-    """What ``axis_precomputation`` keeps for ``twist_solve`` / ``scale_solve``."""
+    """What ``axis_precomputation`` keeps for ``twist_solve`` / ``scale_solve``.
+
+    Attributes
+    ----------
+    V : (n, 3) float array
+        Rest positions (not copied; never written).
+    A : (k, 3) float array
+        The axis.
+    region : Region
+    idx : (r,) int array
+        Region vertices; ``s`` (r,) their parameters, ``vr`` (r, 3) their axis points.
+    Vr, D : (r, 3) float arrays
+        Their rest positions and offsets v - vr.
+    radial, normal : (r, 3) float arrays
+        The parts of the twist displacement that do not change with the angle (Rodrigues):
+        d - k (k.d) and k x d for the blended tangent k, so a drag update pays only for a
+        sine and a cosine per vertex.
+    rigid : (g,) int array
+    s_rigid : float
+        Parameter of the virtual vertex (nan without a rigid part).
+    """
 
     V: np.ndarray
-    A: np.ndarray            # axis (k, 3)
+    A: np.ndarray
     region: Region
     idx: np.ndarray
     s: np.ndarray
     vr: np.ndarray
-    tangent: np.ndarray      # (r, 3)
+    Vr: np.ndarray
+    D: np.ndarray
+    radial: np.ndarray
+    normal: np.ndarray
     rigid: np.ndarray
     s_rigid: float
 
@@ -81,11 +105,16 @@ def axis_precomputation(V, A, region: Region) -> AxisData:
     V = np.asarray(V, dtype=np.float64)
     t = arc_length_parameters(A)
     idx = region.region
-    s = closest_point_parameters(V[idx], A)
+    Vr = V[idx]
+    s = closest_point_parameters(Vr, A)
+    vr = point_at(A, s, t)
+    K = blended_tangent(A, s, t)
+    D = Vr - vr
+    kd = (K * D).sum(axis=1)
     s_rigid = np.nan
     if region.virtual_vertex is not None and len(region.rigid):
         s_rigid = float(closest_point_parameters(region.virtual_vertex[None], A)[0])
-    return AxisData(V, A, region, idx, s, point_at(A, s, t), blended_tangent(A, s, t),
+    return AxisData(V, A, region, idx, s, vr, Vr, D, D - K * kd[:, None], np.cross(K, D),
                     region.rigid, s_rigid)
 
 
@@ -106,14 +135,23 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
     callable), identity when None."""
     U = data.V.copy()
     F = speed if speed is not None else (lambda q: np.asarray(q, float))
-    if len(data.idx):
-        th = np.asarray(F(data.s), float) * theta_max
-        U[data.idx] = data.V[data.idx] + rotate_about(data.V[data.idx], data.vr, data.tangent, th)
-    if len(data.rigid):
+
+    def part(sl):                             # region rows sl, elementwise
+        th = np.asarray(F(data.s[sl]), float) * theta_max
+        c1 = np.cos(th)
+        c1 -= 1.0
+        sn = np.sin(th, out=th)
+        X = data.radial[sl] * c1[:, None]
+        X += data.normal[sl] * sn[:, None]
+        X += data.Vr[sl]
+        U[data.idx[sl]] = X
+
+    def rigid_part():
         sg = np.array([data.s_rigid])
         th = np.asarray(F(sg), float) * theta_max
         X = data.V[data.rigid]
         U[data.rigid] = X + rotate_about(X, point_at(data.A, sg), blended_tangent(data.A, sg), th)
+    for_chunks(part, len(data.idx), also=[rigid_part] if len(data.rigid) else [])
     return U
 
 
@@ -125,7 +163,7 @@ def scale_solve(data: AxisData, profile=None) -> np.ndarray:
         return U
     if len(data.idx):
         f = np.asarray(profile(data.s), float) - 1.0
-        U[data.idx] = data.V[data.idx] + f[:, None] * (data.V[data.idx] - data.vr)
+        U[data.idx] = data.Vr + f[:, None] * data.D
     if len(data.rigid):
         sg = np.array([data.s_rigid])
         f = float(np.asarray(profile(sg), float)[0]) - 1.0
