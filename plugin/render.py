@@ -79,11 +79,16 @@ def clip_coordinates(X, camera: Camera, near: float, far: float) -> np.ndarray:
     return out
 
 
-def face_normals(V, F) -> np.ndarray:
-    """(m, 3) unit face normals in float64 (zero for degenerate faces)."""
-    V = np.asarray(V, dtype=np.float64)
-    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    L = np.linalg.norm(N, axis=1, keepdims=True)
+def face_normals(V, F, corners=None) -> np.ndarray:
+    """(m, 3) unit face normals in float64 (zero for degenerate faces); ``corners`` is
+    (V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]) when the caller has them."""
+    a, b, c = corners if corners is not None else (V[F[:, k]] for k in range(3))
+    u, v = b - a, c - a
+    N = np.empty_like(u)                  # the cross product, written out (np.cross is slow)
+    N[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    N[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    N[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    L = np.sqrt(N[:, 0] * N[:, 0] + N[:, 1] * N[:, 1] + N[:, 2] * N[:, 2])[:, None]
     return np.divide(N, L, out=np.zeros_like(N), where=L > 0)
 
 
@@ -110,8 +115,11 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     eye = camera.eye
-    N = face_normals(V, F)
-    cen = V[F].mean(axis=1)
+    corners = tuple(V[F[:, k]] for k in range(3))
+    N = face_normals(V, F, corners)
+    cen = corners[0] + corners[1]
+    cen += corners[2]
+    cen /= 3.0
     to_eye = eye - cen
     to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-300)
     shade = 0.18 + 0.82 * np.abs(np.einsum("ij,ij->i", N, to_eye))     # two-sided head-light
@@ -124,9 +132,10 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     span = float(np.ptp(depth)) if len(depth) else 1.0
     far = float(depth.max()) + 0.05 * span + 1e-6
     near = max(float(depth.min()) - 0.05 * span, far * 1e-4)
-    clip = clip_coordinates(V, camera, near, far)[F].reshape(-1, 4).astype(np.float32)
-    colors = np.ascontiguousarray(col.reshape(-1, 3), dtype=np.float32)
-    data = np.hstack([clip, colors]).astype(np.float32)
+    # Non-indexed: three corners a face, positions and colours in two buffers.
+    pos = clip_coordinates(V, camera, near, far).astype(np.float32)[F.ravel()]
+    colors = np.empty((len(F), 3, 3), dtype=np.float32)
+    colors[:] = col
     w, h = camera.width, camera.height
     fbo = ctx.simple_framebuffer((w, h), components=4)
     fbo.use()
@@ -134,14 +143,16 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     ctx.disable(ctx.BLEND)
     ctx.disable(ctx.CULL_FACE)
     fbo.clear(*background, depth=1.0)
-    vbo = ctx.buffer(data.tobytes())
-    vao = ctx.vertex_array(_PROG, [(vbo, "4f 3f", "in_clip", "in_color")])
+    vbo = ctx.buffer(pos)
+    cbo = ctx.buffer(colors)
+    vao = ctx.vertex_array(_PROG, [(vbo, "4f", "in_clip"), (cbo, "3f", "in_color")])
     vao.render()
     ctx.finish()
     img = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(h, w, 4)
     img = img[::-1].copy()
     vao.release()
     vbo.release()
+    cbo.release()
     fbo.release()
     return img
 
