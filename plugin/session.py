@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from .camera import Camera
-from .errors import CameraError, SessionError
+from .errors import CameraError, SessionError, SplineError
+from .spline import check_control_points
 
 FORMAT = "sketchdeform-strokes"
 VERSION = 1
@@ -286,16 +287,10 @@ def spline_points(v, key) -> np.ndarray | None:
     if v is None:
         return None
     P = _point_list(v, key, what="[s, F(s)] control points")
-    if len(P) < 1:
-        raise SessionError(f"{key}: needs at least one [s, F(s)] control point")
-    s = P[:, 0]
-    if np.any(s < 0) or np.any(s > 1):
-        raise SessionError(f"{key}: control point s values must lie in [0, 1], got "
-                           f"{s[(s < 0) | (s > 1)][0]:g}")
-    if np.any(np.diff(s) <= 0):
-        raise SessionError(f"{key}: control point s values must be strictly increasing; sort "
-                           f"them and drop repeats")
-    return P
+    try:
+        return check_control_points(P, key)
+    except SplineError as e:
+        raise SessionError(str(e)) from None
 
 
 def _point_list(v, key, what="[x, y] screen points"):

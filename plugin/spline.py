@@ -28,13 +28,8 @@ def control_spline(P, default=None, name="spline"):
     """
     if P is None:
         return default
-    P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    P = check_control_points(P, name)
     s, y = P[:, 0], P[:, 1]
-    if not np.all(np.isfinite(P)):
-        raise SplineError(f"{name}: control points must be finite numbers")
-    if np.any(s < 0) or np.any(s > 1) or np.any(np.diff(s) <= 0):
-        raise SplineError(f"{name}: control point s values must be strictly increasing and "
-                          f"lie in [0, 1]")
     if len(P) == 1:
         return lambda q: np.full(np.shape(q), y[0])
     f = PchipInterpolator(s, y, extrapolate=False)
@@ -43,6 +38,29 @@ def control_spline(P, default=None, name="spline"):
         q = np.clip(np.asarray(q, dtype=np.float64), s[0], s[-1])
         return f(q)
     return F
+
+
+def check_control_points(P, name="spline") -> np.ndarray:
+    """Checked (c, 2) control points: at least one, finite, s in [0, 1] strictly increasing.
+
+    Raises
+    ------
+    SplineError
+        Naming ``name`` and the fix.
+    """
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    if len(P) < 1:
+        raise SplineError(f"{name}: needs at least one [s, F(s)] control point")
+    if not np.all(np.isfinite(P)):
+        raise SplineError(f"{name}: control points must be finite numbers")
+    s = P[:, 0]
+    if np.any(s < 0) or np.any(s > 1):
+        raise SplineError(f"{name}: control point s values must lie in [0, 1], got "
+                          f"{s[(s < 0) | (s > 1)][0]:g}")
+    if np.any(np.diff(s) <= 0):
+        raise SplineError(f"{name}: control point s values must be strictly increasing; sort "
+                          f"them and drop repeats")
+    return P
 
 
 def identity(s):

@@ -21,8 +21,11 @@ def test_constant_beyond_and_single_point():
     assert control_spline(None, default="d") == "d"
 
 
-@pytest.mark.parametrize("P", [[[0.5, 1], [0.2, 1]], [[-0.1, 1], [0.5, 1]], [[0.0, 1], [1.5, 1]],
-                               [[0.3, 1], [0.3, 2]]])
-def test_bad_control_points(P):
-    with pytest.raises(SplineError, match="strictly increasing"):
-        control_spline(P)
+@pytest.mark.parametrize("P,msg", [([[0.5, 1], [0.2, 1]], "strictly increasing"),
+                                   ([[0.3, 1], [0.3, 2]], "strictly increasing"),
+                                   ([[-0.1, 1], [0.5, 1]], r"lie in \[0, 1\]"),
+                                   ([[0.0, 1], [1.5, 1]], r"lie in \[0, 1\]"),
+                                   ([], "at least one")])
+def test_bad_control_points(P, msg):
+    with pytest.raises(SplineError, match=msg):
+        control_spline(P, name="profile")
