@@ -12,6 +12,10 @@ the segment midpoints (eq. 2-4), so theta is continuous, and theta(0) is the glo
 between the first segments (eq. 5). The rigid part moves with its virtual vertex; the static
 part is never written.
 
+With smoothing (paper 5.4, ``smoothing``), s is smoothed over the region once per stroke and
+theta once per update, both blended into the static neighbours (s = 0, theta = 0: they stay
+put) and the rigid ones (the virtual vertex's s and theta).
+
 ``bend_precomputation`` does the per-stroke work (skinning, frames); ``bend_solve`` is the
 cheap drag update (target -> positions).
 """
@@ -25,6 +29,7 @@ from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
 from .skinning import closest_point_parameters
+from .smoothing import SmoothingData, region_smoothing, smoothing_solve
 
 
 def turning_angles(C2) -> np.ndarray:
@@ -130,6 +135,12 @@ class BendData:
         Rigid vertices.
     s_rigid : float
         Parameter of the virtual vertex (nan without a rigid part).
+    smoothing : SmoothingData or None
+        The region's smoothing system (paper 5.4); None when the bend is not smoothed.
+    ring : RingValues or None
+        Values of its fixed ring.
+    free : (r,) bool array or None
+        Region rows in the system (the others, past the curve's far end, are held).
     """
 
     V: np.ndarray
@@ -146,13 +157,17 @@ class BendData:
     a_ref: np.ndarray
     rigid: np.ndarray
     s_rigid: float
+    smoothing: SmoothingData | None = None
+    ring: object = None
+    free: np.ndarray | None = None
 
     @property
     def C2(self):
         return self.plane.coords(self.C)
 
 
-def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
+def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None,
+                        smooth=False) -> BendData:
     """Per-stroke precomputation: skin the region to the reference curve (paper 4.3).
 
     Parameters
@@ -164,6 +179,10 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
     plane : SketchPlane
     region : Region
         From ``region_of_interest``.
+    adjacency : VertexAdjacency, optional
+        The mesh's (``adjacency.vertex_adjacency``); needed when ``smooth``.
+    smooth : bool, optional
+        Smooth s now and theta at every update (paper 5.4); default False.
 
     Returns
     -------
@@ -175,16 +194,25 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region) -> BendData:
     t = arc_length_parameters(C)
     idx = region.region
     s = closest_point_parameters(V[idx], C)
-    vr = point_at(C, s, t)
-    D = V[idx] - vr
-    a_ref = blended_direction(C2, s, arc_length_parameters(C2))
     s_rigid = np.nan
     rigid = region.rigid
     if region.virtual_vertex is not None and len(rigid):
         s_rigid = float(closest_point_parameters(region.virtual_vertex[None], C)[0])
+    smoothing = ring = free = None
+    if smooth:
+        if adjacency is None:
+            raise ValueError("bend_precomputation: smooth=True needs the mesh's adjacency "
+                             "(adjacency.vertex_adjacency(F, len(V)))")
+        # vertices past the far end hang on the curve's last point: held, not smoothed
+        smoothing, ring, free = region_smoothing(V, adjacency, region.labels, idx, s >= 1.0)
+        s = s.copy()
+        s[free] = np.clip(smoothing_solve(smoothing, s[free], ring(s_rigid, s)), 0.0, 1.0)
+    vr = point_at(C, s, t)
+    D = V[idx] - vr
+    a_ref = blended_direction(C2, s, arc_length_parameters(C2))
     flat_idx = (idx[:, None] * 3 + np.arange(3)).ravel()
     return BendData(V, C, plane, region, idx, s, vr, V[idx], flat_idx, D @ plane.e1,
-                    D @ plane.e2, a_ref, rigid, s_rigid)
+                    D @ plane.e2, a_ref, rigid, s_rigid, smoothing, ring, free)
 
 
 def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
@@ -212,10 +240,17 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
         theta = rotation_field(data, T)
     U = data.V.copy()
     flat = data.flat_idx.reshape(-1, 3)
+    th_all = None
+    sm = data.smoothing
+    th_rigid = float(np.asarray(theta(np.array([data.s_rigid])))[0]) if len(data.rigid) else 0.0
+    if sm is not None:
+        th_all = np.asarray(theta(data.s, data.a_ref), dtype=np.float64).copy()
+        th_all[data.free] = smoothing_solve(sm, th_all[data.free], data.ring(th_rigid, th_all))
 
     def part(sl):                         # region rows sl, elementwise throughout
         s = data.s[sl]
-        th = np.array(theta(s, data.a_ref[sl]), dtype=np.float64)
+        th = np.array(theta(s, data.a_ref[sl]) if th_all is None else th_all[sl],
+                      dtype=np.float64)
         cm1 = np.cos(th)
         cm1 -= 1.0
         sn = np.sin(th, out=th)
@@ -236,11 +271,10 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
 
     def rigid_part():
         sg = np.array([data.s_rigid])
-        th = float(np.asarray(theta(sg))[0])
         vr_g = point_at(data.C, sg)[0]
         vt_g = point_at(T, sg, tt)[0]
         Xg = data.V[data.rigid]
-        U[data.rigid] = Xg + rigid_displacement(Xg, vr_g, vt_g, th, pl)
+        U[data.rigid] = Xg + rigid_displacement(Xg, vr_g, vt_g, th_rigid, pl)
     for_chunks(part, len(data.idx), also=[rigid_part] if len(data.rigid) else [])
     return U
 

@@ -106,8 +106,10 @@ def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None
         The view the strokes were drawn in.
     turning_offset : (c, 2) array-like, optional
         Spline control points [s, F(s)] offsetting the target's turning angles (5.3, eq. 8).
-    smooth, refine : bool
-        Paper 5.4 / 5.5: not applied by this version (``refine=True`` warns).
+    smooth : bool
+        Smooth the deformation parameters (paper 5.4; default True).
+    refine : bool
+        Adaptive refinement (paper 5.5): not applied by this version (``True`` warns).
     """
     _, V, F = _current(self)
     op = Operation("bend", _camera(camera), reference=_stroke(reference, "reference"),
@@ -119,7 +121,8 @@ def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None
 
 
 @_guard
-def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, speed=None):
+def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, speed=None,
+                             smooth: bool = True):
     """Twist the current mesh about an axis inside it (paper 5.2).
 
     Parameters
@@ -134,6 +137,8 @@ def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, s
         when its end lies to the right of its start).
     speed : (c, 2) array-like, optional
         Spline control points [s, F(s)]: theta(s) = F(s) theta_max (identity when absent).
+    smooth : bool
+        Smooth the twist angle over the region (paper 5.4; default True).
     """
     _, V, F = _current(self)
     if (angle is None) == (amount is None):
@@ -141,7 +146,7 @@ def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, s
     op = Operation("twist", _camera(camera), reference=_stroke(reference, "reference"),
                    angle=None if angle is None else float(angle),
                    amount=None if amount is None else _stroke(amount, "amount"),
-                   speed=_spline(speed, "speed"))
+                   speed=_spline(speed, "speed"), smooth=bool(smooth))
     if op.angle is not None and not np.isfinite(op.angle):
         raise SketchFilterError("angle: must be a finite number of degrees")
     set_vertex_positions(self, run_operation(V, F, op, "twist"))

@@ -42,7 +42,8 @@ class Operation:
     angle : float or None
         Twist angle in degrees.
     smooth, refine : bool
-        Bend options (defaults true, false).
+        Bend options (defaults true, false); twists take ``smooth`` too (an optional key
+        this implementation adds, default true).
     raw : dict
         The operation as read (unknown keys kept, written back unchanged).
     """
@@ -266,6 +267,7 @@ def _parse_operation(o, key, camera) -> Operation:
         else:
             op.amount = stroke_points(o["amount"], f"{key}.amount")
         op.speed = spline_points(o.get("speed"), f"{key}.speed")
+        op.smooth = _flag(o, "smooth", True, key)       # optional key (an extension)
     elif t == "scale":
         op.profile = spline_points(o.get("profile"), f"{key}.profile")
     return op
@@ -361,6 +363,7 @@ def _operation_to_dict(op: Operation) -> dict:
             d["amount"] = op.amount.tolist()
         if op.speed is not None:
             d["speed"] = op.speed.tolist()
+        d["smooth"] = bool(op.smooth)
     elif op.type == "scale" and op.profile is not None:
         d["profile"] = op.profile.tolist()
     return d

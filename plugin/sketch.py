@@ -69,12 +69,16 @@ def lift_reference(V, F, camera: Camera, reference, name="reference"):
 
 
 def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference",
-                               adjacency=None) -> SketchBend:
-    """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region), 4.3 (skinning).
-    ``adjacency`` (``adjacency.vertex_adjacency(F, len(V))``) may be kept per mesh."""
+                               adjacency=None, smooth=True) -> SketchBend:
+    """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region), 4.3 (skinning) and, when
+    ``smooth`` (the default, as in sessions), the smoothing system of 5.4. ``adjacency``
+    (``adjacency.vertex_adjacency(F, len(V))``) may be kept per mesh."""
     Q, C, plane = lift_reference(V, F, camera, reference, name)
+    if adjacency is None:
+        adjacency = vertex_adjacency(F, len(V))
     region = region_of_interest(V, F, C, adjacency)
-    return SketchBend(camera, Q, C, plane, region, bend_precomputation(V, C, plane, region))
+    return SketchBend(camera, Q, C, plane, region,
+                      bend_precomputation(V, C, plane, region, adjacency, smooth))
 
 
 def target_of(pre: SketchBend, target, name="target") -> np.ndarray:
@@ -107,9 +111,10 @@ def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=Non
     return bend_solve(pre.data, T)
 
 
-def sketch_bend(V, F, camera: Camera, reference, target) -> np.ndarray:
+def sketch_bend(V, F, camera: Camera, reference, target, smooth=True) -> np.ndarray:
     """Bend in one call: positions (n, 3) for a reference and a target screen stroke."""
-    return sketch_bend_solve(sketch_bend_precomputation(V, F, camera, reference), target)
+    return sketch_bend_solve(sketch_bend_precomputation(V, F, camera, reference,
+                                                        smooth=smooth), target)
 
 
 def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
@@ -122,10 +127,13 @@ def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
 
 
 def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference",
-                               adjacency=None):
-    """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning."""
+                               adjacency=None, smooth=False):
+    """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
+    and with ``smooth`` the smoothing system of the twist angle (paper 5.4)."""
     A = lift_axis(V, F, camera, reference, name)
-    return axis_precomputation(V, A, region_of_interest(V, F, A, adjacency))
+    if adjacency is None:
+        adjacency = vertex_adjacency(F, len(V))
+    return axis_precomputation(V, A, region_of_interest(V, F, A, adjacency), adjacency, smooth)
 
 
 def twist_angle(op, key="operation") -> float:
@@ -157,13 +165,13 @@ def apply_operation(V, F, op, key="operation", adjacency=None):
                 warnings.warn(f"{key}.{opt}: not supported by this version yet; ignored",
                               stacklevel=3)
         pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
-                                         adjacency)
+                                         adjacency, op.smooth)
         return sketch_bend_solve(pre, op.target, f"{key}.target", op.turning_offset), pre
     if op.type == "twist":
         theta = twist_angle(op, key)
         speed = control_spline(op.speed, name=f"{key}.speed")
         data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
-                                          adjacency)
+                                          adjacency, op.smooth)
         return twist_solve(data, theta, speed), data
     if op.type == "scale":
         profile = control_spline(op.profile, name=f"{key}.profile")

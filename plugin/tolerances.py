@@ -29,3 +29,17 @@ LOOP_SIZE_RATIO = 2.5
 #: Step (in s) of that search along the stroke, and how far in it goes.
 LOOP_SEARCH_STEP = 0.025
 LOOP_SEARCH_MAX = 0.45
+
+#: Smoothing of deformation parameters (paper 5.4): sum_j w_ij = SMOOTHING_RATIO * w_c (the
+#: paper's 10).
+SMOOTHING_RATIO = 10.0
+
+#: Edges shorter than this (times the mesh diagonal) weigh as if they had this length.
+SMOOTHING_MIN_EDGE_RTOL = 1e-12
+
+#: Solver of the smoothing system: "lu" (factor once per stroke, reuse per update) or "cg"
+#: (Jacobi-preconditioned conjugate gradients from the unsmoothed values).
+SMOOTHING_SOLVER = "cg"
+
+#: Relative residual at which the "cg" solver stops.
+SMOOTHING_CG_RTOL = 1e-6

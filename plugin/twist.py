@@ -20,6 +20,7 @@ from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
 from .skinning import closest_point_parameters
+from .smoothing import SmoothingData, region_smoothing, smoothing_solve
 
 
 def axis_joints(hits, name="reference"):
@@ -84,6 +85,9 @@ class AxisData:
     rigid : (g,) int array
     s_rigid : float
         Parameter of the virtual vertex (nan without a rigid part).
+    smoothing : SmoothingData or None
+        Smoothing system of the twist angle over the region (paper 5.4), or None; ``ring``
+        and ``free`` as in ``bend.BendData``.
     """
 
     V: np.ndarray
@@ -98,10 +102,14 @@ class AxisData:
     normal: np.ndarray
     rigid: np.ndarray
     s_rigid: float
+    smoothing: SmoothingData | None = None
+    ring: object = None
+    free: np.ndarray | None = None
 
 
-def axis_precomputation(V, A, region: Region) -> AxisData:
-    """Skin the region to the axis ``A`` (k, 3)."""
+def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False) -> AxisData:
+    """Skin the region to the axis ``A`` (k, 3); with ``smooth`` (which needs the mesh's
+    ``adjacency``) also build the smoothing system of the twist angle (paper 5.4)."""
     V = np.asarray(V, dtype=np.float64)
     t = arc_length_parameters(A)
     idx = region.region
@@ -114,8 +122,14 @@ def axis_precomputation(V, A, region: Region) -> AxisData:
     s_rigid = np.nan
     if region.virtual_vertex is not None and len(region.rigid):
         s_rigid = float(closest_point_parameters(region.virtual_vertex[None], A)[0])
+    smoothing = ring = free = None
+    if smooth:
+        if adjacency is None:
+            raise ValueError("axis_precomputation: smooth=True needs the mesh's adjacency "
+                             "(adjacency.vertex_adjacency(F, len(V)))")
+        smoothing, ring, free = region_smoothing(V, adjacency, region.labels, idx, s >= 1.0)
     return AxisData(V, A, region, idx, s, vr, Vr, D, D - K * kd[:, None], np.cross(K, D),
-                    region.rigid, s_rigid)
+                    region.rigid, s_rigid, smoothing, ring, free)
 
 
 def rotate_about(X, P, K, theta):
@@ -135,9 +149,17 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
     callable), identity when None."""
     U = data.V.copy()
     F = speed if speed is not None else (lambda q: np.asarray(q, float))
+    th_all = None
+    sm = data.smoothing
+    if sm is not None:
+        th_g = float(np.asarray(F(np.array([data.s_rigid])), float)[0]) * theta_max \
+            if len(data.rigid) else 0.0
+        th_all = np.asarray(F(data.s), float) * theta_max
+        th_all[data.free] = smoothing_solve(sm, th_all[data.free], data.ring(th_g, th_all))
 
     def part(sl):                             # region rows sl, elementwise
-        th = np.asarray(F(data.s[sl]), float) * theta_max
+        th = (np.asarray(F(data.s[sl]), float) * theta_max if th_all is None
+              else th_all[sl].copy())
         c1 = np.cos(th)
         c1 -= 1.0
         sn = np.sin(th, out=th)

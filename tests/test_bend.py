@@ -55,7 +55,7 @@ def test_target_equal_to_reference_changes_nothing(mesh, request, front_camera):
 @pytest.mark.parametrize("mesh", ["cyl", "cow"])
 def test_rotated_target_rotates_region_and_rigid_part(mesh, angle, request, front_camera):
     V, F, cam, ref = stroke_case(mesh, request, front_camera)
-    pre = sketch_bend_precomputation(V, F, cam, ref)
+    pre = sketch_bend_precomputation(V, F, cam, ref, smooth=False)
     tgt = rotate_screen(ref, angle)
     U = sketch_bend_solve(pre, tgt)
     assert len(target_of(pre, tgt)) == len(pre.C)           # same filtering of both strokes
@@ -147,3 +147,26 @@ def test_inputs_not_modified(cyl, front_camera):
     pre = sketch_bend_precomputation(V, F, front_camera, ref)
     sketch_bend_solve(pre, rotate_screen(ref, 0.5))
     assert np.array_equal(V, V0) and np.array_equal(ref, r0)
+
+
+@pytest.mark.parametrize("angle", [0.3, -1.1, 2.5])
+@pytest.mark.parametrize("mesh", ["cyl", "cow"])
+def test_smoothed_rotation_keeps_rigid_part_exact_and_blends_the_start(mesh, angle, request,
+                                                                       front_camera):
+    """With smoothing (5.4) the region blends into the static part, so a rotation about the
+    start no longer moves the whole region rigidly; the rigid part still moves by exactly the
+    rotation and the static part not at all."""
+    V, F, cam, ref = stroke_case(mesh, request, front_camera)
+    pre = sketch_bend_precomputation(V, F, cam, ref, smooth=True)
+    U = sketch_bend_solve(pre, rotate_screen(ref, angle))
+    Rm = rotation_about(cam.forward, angle)
+    rig, reg = pre.region.rigid, pre.region.region
+    assert np.abs(U[rig] - ((V[rig] - pre.C[0]) @ Rm.T + pre.C[0])).max() <= 1e-9 * diag(V)
+    static = pre.region.labels == 0
+    assert np.array_equal(U[static], V[static])
+    full = (V[reg] - pre.C[0]) @ Rm.T + pre.C[0]
+    dev = np.linalg.norm(U[reg] - full, axis=1)
+    assert dev.max() > 1e-3 * diag(V)                        # blended, not rigid
+    # the blend is smooth: it is largest next to the static part, where s is small
+    s = pre.s
+    assert dev[s < np.quantile(s, 0.2)].mean() > dev[s > np.quantile(s, 0.8)].mean()

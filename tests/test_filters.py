@@ -59,7 +59,7 @@ def test_region_selection_and_quality():
     assert 50 < sel.sum() < 300
     assert m.selected_face_number() > 0
     assert np.all((q >= 0) & (q <= 1))
-    assert q[sel].max() > 0.9 and q[sel].min() < 0.1
+    assert q[sel].max() > 0.9 and q[sel].min() < 0.2           # smoothed s (paper 5.4)
 
 
 def test_session_filter_matches_command_line_core():

@@ -1,0 +1,207 @@
+"""Smoothing of deformation parameters over the mesh (paper 5.4).
+
+Per-vertex deformation parameters u (the bend's s and theta, the twist's theta) jump where
+the skinning jumps and wobble where a stroke trembles. Smoothing minimises
+
+    E(u') = sum_i [ sum_{j in N(i)} w_ij (u'_i - u'_j)^2 + w_c,i (u_i - u'_i)^2 ]
+
+over the free (region) vertices, with w_ij = 1 / |v_j - v_i| and sum_j w_ij = ``ratio``
+w_c,i (the paper's ratio is 10). Neighbours outside the free set (static and rigid vertices)
+keep their own parameters and enter as fixed values, so the smoothing also blends the region
+into its static and rigid neighbours, while those stay exactly where they are.
+
+The normal equations are (D + W_c - W_FF) u' = W_c u + W_FB u_B: symmetric, positive definite
+and strictly diagonally dominant (diagonal (1 + 1/ratio) d_i against off-diagonal sum at most
+d_i). ``smoothing_precomputation`` builds and factors that matrix once per stroke;
+``smoothing_solve`` is the cheap per-update solve. The factorization (SuperLU with a
+symmetric ordering) was measured against Jacobi-preconditioned conjugate gradients
+(bench/bench_smoothing.py): see ``SMOOTHING_SOLVER`` in ``tolerances``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .adjacency import VertexAdjacency
+from .region_of_interest import RIGID
+from .tolerances import (SMOOTHING_CG_RTOL, SMOOTHING_MIN_EDGE_RTOL, SMOOTHING_RATIO,
+                         SMOOTHING_SOLVER)
+
+
+@dataclass
+class SmoothingData:
+    """What ``smoothing_precomputation`` keeps for ``smoothing_solve``.
+
+    Attributes
+    ----------
+    free : (r,) int array
+        Vertices whose parameters are smoothed.
+    ring : (b,) int array
+        Their neighbours outside ``free`` (fixed values).
+    A : (r, r) sparse matrix
+        D + W_c - W_FF.
+    B : (r, b) sparse matrix
+        W_FB, coupling to the fixed ring.
+    wc : (r,) float array
+        The data weights w_c.
+    method : str
+        "lu" or "cg".
+    lu : SuperLU or None
+    """
+
+    free: np.ndarray
+    ring: np.ndarray
+    A: sp.csr_matrix
+    B: sp.csr_matrix
+    wc: np.ndarray
+    method: str
+    lu: object = None
+
+    def rhs(self, u, u_ring) -> np.ndarray:
+        """W_c u + W_FB u_ring, (r,) or (r, c)."""
+        u = np.asarray(u, dtype=np.float64)
+        wc = self.wc if u.ndim == 1 else self.wc[:, None]
+        b = wc * u
+        if len(self.ring):
+            b += self.B @ np.asarray(u_ring, dtype=np.float64)
+        return b
+
+
+def _rows_of(adj: VertexAdjacency, free):
+    """Adjacency entries (row, column) of the rows ``free``, all of them, vectorized."""
+    start = adj.indptr[free]
+    count = adj.indptr[free + 1] - start
+    rows = np.repeat(np.arange(len(free)), count)
+    offs = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    return rows, adj.indices[np.repeat(start, count) + offs]
+
+
+def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHING_RATIO,
+                             method=SMOOTHING_SOLVER) -> SmoothingData:
+    """Build (and for "lu", factor) the smoothing system of the vertices ``free``.
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+        Rest positions (the weights are 1 / rest edge length).
+    adjacency : VertexAdjacency
+        Of the whole mesh (``adjacency.vertex_adjacency``).
+    free : (r,) int array
+        Sorted, distinct vertex indices.
+    ratio : float, optional
+        sum_j w_ij / w_c,i (default 10, the paper's); larger smooths more.
+    method : {"lu", "cg"}, optional
+
+    Returns
+    -------
+    SmoothingData
+    """
+    V = np.asarray(V, dtype=np.float64)
+    free = np.asarray(free, dtype=np.int64)
+    if not ratio > 0:
+        raise ValueError(f"smoothing ratio must be positive, got {ratio!r}")
+    r = len(free)
+    rows, cols = _rows_of(adjacency, free)
+    a = free[rows]
+    L2 = np.zeros(len(rows))
+    for k in range(3):                      # one coordinate at a time: 1-D gathers
+        x = np.ascontiguousarray(V[:, k])
+        dk = x[a]
+        dk -= x[cols]
+        dk *= dk
+        L2 += dk
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 1.0
+    w = 1.0 / np.maximum(np.sqrt(L2, out=L2), SMOOTHING_MIN_EDGE_RTOL * diag)
+    d = np.bincount(rows, weights=w, minlength=r)
+    wc = d / ratio
+    local = np.full(adjacency.n, -1, dtype=np.int64)
+    local[free] = np.arange(r)
+    lc = local[cols]
+    inside = lc >= 0
+    # Rows come in order and columns sorted within each row (the adjacency is sorted and
+    # ``local`` increases along ``free``), so the CSR arrays are written directly.
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[inside], minlength=r))])
+    W = sp.csr_matrix((w[inside], lc[inside], indptr), shape=(r, r))
+    A = (sp.diags(d + wc, format="csr") - W).tocsr()
+    out = ~inside
+    ring, rc = np.unique(cols[out], return_inverse=True)
+    B = sp.csr_matrix((w[out], (rows[out], rc)), shape=(r, len(ring)))
+    lu = None
+    if method == "lu":
+        lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A",
+                       options={"SymmetricMode": True}) if r else None
+    elif method != "cg":
+        raise ValueError(f"smoothing method must be 'lu' or 'cg', got {method!r}")
+    return SmoothingData(free, ring, A, B, wc, method, lu)
+
+
+def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
+    """Smoothed parameters u' of the free vertices.
+
+    Parameters
+    ----------
+    data : SmoothingData
+    u : (r,) or (r, c) float array
+        Parameters of the free vertices (c columns are smoothed independently).
+    u_ring : (b,) or (b, c) float array
+        Fixed parameters of ``data.ring``.
+
+    Returns
+    -------
+    u_smooth : (r,) or (r, c) float array
+        A new array. Parameters that are all zero (with a zero ring) stay exactly zero.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    if len(data.free) == 0:
+        return u.copy()
+    b = data.rhs(u, u_ring)
+    if data.method == "lu":
+        return data.lu.solve(b)
+    M = sp.diags(1.0 / data.A.diagonal())
+    cols = b.reshape(len(b), -1)
+    x0 = u.reshape(len(u), -1)
+    out = np.empty_like(cols)
+    for k in range(cols.shape[1]):          # a handful of columns, each one CG solve
+        if not cols[:, k].any():
+            out[:, k] = 0.0
+            continue
+        out[:, k], _ = spla.cg(data.A, cols[:, k], x0=x0[:, k], rtol=SMOOTHING_CG_RTOL,
+                               atol=0.0, M=M)
+    return out.reshape(b.shape)
+
+
+
+@dataclass
+class RingValues:
+    """How the fixed ring of a region's smoothing system gets its values (once per stroke).
+
+    Static neighbours take the parameters under which a vertex stays put (0), rigid ones the
+    virtual vertex's, and region vertices held out of the system (``pinned``: the ones past
+    the far end of the curve, which hang on its last point) their own unsmoothed values.
+    """
+
+    rigid: np.ndarray          # (b,) bool
+    pos: np.ndarray            # (b,) int: position in the region arrays, -1 if not a region row
+
+    def __call__(self, rigid_value, region_values) -> np.ndarray:
+        """(b,) values: ``rigid_value`` at rigid neighbours, ``region_values[pos]`` at pinned
+        region vertices, 0 at static ones."""
+        out = np.zeros(len(self.pos))
+        out[self.rigid] = rigid_value
+        held = self.pos >= 0
+        out[held] = np.asarray(region_values)[self.pos[held]]
+        return out
+
+
+def region_smoothing(V, adjacency: VertexAdjacency, labels, idx, pinned):
+    """The smoothing system of a region (``idx`` (r,) sorted vertex indices) with the rows
+    ``pinned`` (r,) bool held fixed; returns (SmoothingData, RingValues, free (r,) bool)."""
+    free = ~np.asarray(pinned, dtype=bool)
+    data = smoothing_precomputation(V, adjacency, idx[free])
+    lab = np.asarray(labels)[data.ring]
+    pos = np.searchsorted(idx, data.ring)
+    pos = np.where((pos < len(idx)) & (idx[np.minimum(pos, len(idx) - 1)] == data.ring), pos, -1)
+    return data, RingValues(lab == RIGID, pos), free
