@@ -45,8 +45,8 @@ def case_images(path, perturb=None):
     for fr in session_frames(session, V, F):
         if perturb is not None:
             fr.U = perturb(fr)
-        geometry[fr.name] = fingerprint(fr.U, F, diag)
-        images.update(frame_views(fr, F, cache))
+        geometry[fr.name] = fingerprint(fr.U, fr.F, diag)
+        images.update(frame_views(fr, cache))
     for name, img in images.items():
         if not np.any(img[..., :3] != img[0, 0, :3]):
             raise AssertionError(f"{Path(path).name}: frame {name} rendered blank")

@@ -240,12 +240,8 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
         theta = rotation_field(data, T)
     U = data.V.copy()
     flat = data.flat_idx.reshape(-1, 3)
-    th_all = None
-    sm = data.smoothing
-    th_rigid = float(np.asarray(theta(np.array([data.s_rigid])))[0]) if len(data.rigid) else 0.0
-    if sm is not None:
-        th_all = np.asarray(theta(data.s, data.a_ref), dtype=np.float64).copy()
-        th_all[data.free] = smoothing_solve(sm, th_all[data.free], data.ring(th_rigid, th_all))
+    th_rigid = _rigid_angle(data, theta)
+    th_all = None if data.smoothing is None else bend_parameters(data, T, theta)
 
     def part(sl):                         # region rows sl, elementwise throughout
         s = data.s[sl]
@@ -277,6 +273,38 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
         U[data.rigid] = Xg + rigid_displacement(Xg, vr_g, vt_g, th_rigid, pl)
     for_chunks(part, len(data.idx), also=[rigid_part] if len(data.rigid) else [])
     return U
+
+
+def _rigid_angle(data: BendData, theta) -> float:
+    return float(np.asarray(theta(np.array([data.s_rigid])))[0]) if len(data.rigid) else 0.0
+
+
+def bend_parameters(data: BendData, T, theta=None) -> np.ndarray:
+    """theta (r,) of each region vertex for the target ``T``: the rotation field at its s,
+    smoothed over the region when ``data`` carries a smoothing system (paper 5.4)."""
+    if theta is None:
+        theta = rotation_field(data, np.asarray(T, dtype=np.float64))
+    th = np.array(theta(data.s, data.a_ref), dtype=np.float64)
+    if data.smoothing is not None:
+        th[data.free] = smoothing_solve(data.smoothing, th[data.free],
+                                        data.ring(_rigid_angle(data, theta), th))
+    return th
+
+
+def bend_points(data: BendData, T, X, s, theta) -> np.ndarray:
+    """Positions (k, 3) of rest points ``X`` (k, 3) with parameters ``s`` and ``theta`` (k,)
+    under the bend into ``T`` (eq. 6): what a region vertex with those parameters does."""
+    T = np.asarray(T, dtype=np.float64)
+    X = np.asarray(X, dtype=np.float64)
+    s = np.asarray(s, dtype=np.float64)
+    th = np.asarray(theta, dtype=np.float64)
+    pl = data.plane
+    vr = point_at(data.C, s)
+    D = X - vr
+    d1, d2 = D @ pl.e1, D @ pl.e2
+    c1, sn = np.cos(th) - 1.0, np.sin(th)
+    r1, r2 = c1 * d1 - sn * d2, sn * d1 + c1 * d2
+    return X + (point_at(T, s) - vr) + r1[:, None] * pl.e1 + r2[:, None] * pl.e2
 
 
 def rotation_field(data: BendData, T):

@@ -61,4 +61,9 @@ def cylinder_with(n_vertices: int, radius: float = 0.1, height: float = 1.0):
     return cylinder(radius, height, n_around, n_rings)
 
 
-GENERATED = {"cylinder": cylinder}
+def coarse_cylinder():
+    """A coarse capped cylinder (16 around, 9 rings): the refinement demo's mesh (paper 5.5)."""
+    return cylinder(0.1, 1.0, 16, 9)
+
+
+GENERATED = {"cylinder": cylinder, "cylinder_coarse": coarse_cylinder}

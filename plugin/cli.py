@@ -57,7 +57,7 @@ def _apply(args):
         raise SketchDeformError(f"{out}: the output needs a mesh file extension (.ply, .obj, "
                                 f".off, .stl)")
     results = run_operations(V, F, session.operations)
-    U = results[-1] if results else V
+    U, F = results[-1] if results else (V, F)
     _save(out, U, F)
     print(f"wrote {out} ({len(U)} vertices, {len(F)} faces, "
           f"{len(session.operations)} operation(s))")
@@ -88,7 +88,7 @@ def _render(args):
     print(f"rendering {len(frames)} frame(s) with {renderer_name()}")
     morph, cache = [], {}
     for k, fr in enumerate(frames, 1):
-        views = frame_views(fr, F, cache)
+        views = frame_views(fr, cache)
         for name, img in views.items():
             save_png(img, out / f"{name}.png")
         if fr.name.startswith("morph"):
@@ -113,7 +113,7 @@ def _demo(args):
     path = session_file(DEMO_SESSION)
     session = read_session(path)
     V, F = load_mesh(session.mesh_path())
-    U = run_operations(V, F, session.operations)[-1]
+    U, F = run_operations(V, F, session.operations)[-1]     # the demo's bend does not refine
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     save_mesh(out / "cow_input.ply", V, F)

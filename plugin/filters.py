@@ -73,6 +73,20 @@ def set_vertex_positions(ms, U):
     ms.compute_coord_by_function(x=names[0], y=names[1], z=names[2])
 
 
+def _set_mesh(ms, U, F):
+    """Write a result into the current mesh: its positions in place when the faces are the
+    same; a refined result (paper 5.5) replaces the current mesh by a new one with the same
+    name, made current (pymeshlab cannot add vertices to a mesh in place)."""
+    m = ms.current_mesh()
+    if len(U) == m.vertex_number() and np.array_equal(F, m.face_matrix()):
+        set_vertex_positions(ms, U)
+        return
+    name = m.label()
+    ms.delete_current_mesh()
+    ms.add_mesh(pymeshlab.Mesh(np.ascontiguousarray(U, dtype=np.float64),
+                               np.ascontiguousarray(F, dtype=np.int32)), name)
+
+
 def _guard(fn):
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -109,15 +123,16 @@ def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None
     smooth : bool
         Smooth the deformation parameters (paper 5.4; default True).
     refine : bool
-        Adaptive refinement (paper 5.5): not applied by this version (``True`` warns).
+        Adaptive refinement (paper 5.5; default False): split the region's stretched and bent
+        edges. The mesh then has more vertices, so the current mesh is replaced by the refined
+        one (same name, made current; per-vertex attributes are not carried over).
     """
     _, V, F = _current(self)
     op = Operation("bend", _camera(camera), reference=_stroke(reference, "reference"),
                    target=_stroke(target, "target"),
                    turning_offset=_spline(turning_offset, "turning_offset"),
                    smooth=bool(smooth), refine=bool(refine))
-    U = run_operation(V, F, op, "bend")
-    set_vertex_positions(self, U)
+    _set_mesh(self, *run_operation(V, F, op, "bend"))
 
 
 @_guard
@@ -149,7 +164,7 @@ def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, s
                    speed=_spline(speed, "speed"), smooth=bool(smooth))
     if op.angle is not None and not np.isfinite(op.angle):
         raise SketchFilterError("angle: must be a finite number of degrees")
-    set_vertex_positions(self, run_operation(V, F, op, "twist"))
+    _set_mesh(self, *run_operation(V, F, op, "twist"))
 
 
 @_guard
@@ -159,7 +174,7 @@ def apply_coord_sketch_scale(self, reference, camera, profile=None):
     _, V, F = _current(self)
     op = Operation("scale", _camera(camera), reference=_stroke(reference, "reference"),
                    profile=_spline(profile, "profile"))
-    set_vertex_positions(self, run_operation(V, F, op, "scale"))
+    _set_mesh(self, *run_operation(V, F, op, "scale"))
 
 
 @_guard
@@ -188,7 +203,7 @@ def apply_sketch_session(self, path):
     session = read_session(Path(path))
     results = run_operations(V, F, session.operations)
     if results:
-        set_vertex_positions(self, results[-1])
+        _set_mesh(self, *results[-1])
 
 
 @_guard

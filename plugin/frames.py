@@ -14,35 +14,41 @@ from .sketch import apply_operation, target_of
 
 @dataclass
 class Frame:
-    """One frame: a name (file-safe), positions, the camera to view them in, the operation it
-    shows (None for the input), the positions before that operation and its per-stroke state
-    (``SketchBend`` for a bend, ``AxisData`` for twist and scale)."""
+    """One frame: a name (file-safe), positions and faces, the camera to view them in, the
+    operation it shows (None for the input), the mesh before that operation and its per-stroke
+    state (``SketchBend`` for a bend, ``AxisData`` for twist and scale)."""
 
     name: str
     U: np.ndarray
+    F: np.ndarray
     camera: object
     op: object = None
     op_index: int | None = None
     before: np.ndarray | None = None
     pre: object = None
+    F_before: np.ndarray | None = None
 
 
 def session_frames(session, V, F) -> list:
     """All frames of ``session`` applied to (V, F), in order."""
     V = np.asarray(V, dtype=np.float64)
-    frames = [Frame("input", V, session.camera)]
+    F = np.asarray(F)
+    frames = [Frame("input", V, F, session.camera)]
     U = V
     cam = session.camera
-    adjacency = vertex_adjacency(F, len(V))               # once per mesh
+    adjacency = vertex_adjacency(F, len(V))               # once per mesh (and per refinement)
     for i, op in enumerate(session.operations):
         key = f"operations[{i}]"
-        before = U
-        U, pre = apply_operation(U, F, op, key, adjacency)
+        before, F_before = U, F
+        U, F, pre = apply_operation(U, F_before, op, key, adjacency)
+        if F is not F_before:
+            adjacency = vertex_adjacency(F, len(U))
         cam = op.camera
-        frames.append(Frame(f"op{i}_{op.type}", U, cam, op, i, before, pre))
+        frames.append(Frame(f"op{i}_{op.type}", U, F, cam, op, i, before, pre, F_before))
         if session.morph_operation == i:
+            # the in-betweens bend the mesh as it was (refinement applies to the result only)
             T = target_of(pre, op.target, f"{key}.target")
             for a in session.morph_frames:
-                frames.append(Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), cam, op, i,
-                                    before, pre))
+                frames.append(Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), F_before,
+                                    cam, op, i, before, pre, F_before))
     return frames

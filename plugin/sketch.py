@@ -15,13 +15,14 @@ import numpy as np
 
 from . import raycast
 from .adjacency import vertex_adjacency
-from .bend import (BendData, SketchPlane, bend_precomputation, bend_solve, segment_directions,
-                   turning_angles)
+from .bend import (BendData, SketchPlane, bend_parameters, bend_points, bend_precomputation,
+                   bend_solve, segment_directions, turning_angles)
 from .camera import Camera
 from .errors import SketchDeformError, StrokeError
 from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
-from .region_of_interest import Region, region_of_interest
+from .refinement import Refinement, refined_mesh
+from .region_of_interest import REGION, Region, region_of_interest
 from .spline import control_spline
 from .stroke import filtered_stroke
 from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
@@ -101,14 +102,33 @@ def offset_target(T, plane: SketchPlane, F) -> np.ndarray:
     return plane.origin + P2[:, :1] * plane.e1 + P2[:, 1:] * plane.e2
 
 
-def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
-    """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke;
-    ``turning_offset`` ([s, F(s)] control points) bends the target's turning angles (5.3)."""
+def bend_target(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
+    """The target curve (j, 3) of a target stroke, with turning offsets (eq. 8) when
+    ``turning_offset`` ([s, F(s)] control points) is given (paper 5.3)."""
     T = target_of(pre, target, name)
     if turning_offset is not None:
         F = control_spline(turning_offset, name=name.replace("target", "turning_offset"))
         T = offset_target(T, pre.plane, F)
-    return bend_solve(pre.data, T)
+    return T
+
+
+def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
+    """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke;
+    ``turning_offset`` ([s, F(s)] control points) bends the target's turning angles (5.3)."""
+    return bend_solve(pre.data, bend_target(pre, target, name, turning_offset))
+
+
+def refined_bend(pre: SketchBend, F, T, U=None) -> Refinement:
+    """The bend into the target curve ``T`` with adaptive refinement (paper 5.5): the region's
+    stretched and bent edges split, new vertices deformed with their edges' mean parameters."""
+    data = pre.data
+    if U is None:
+        U = bend_solve(data, T)
+    P = np.zeros((len(data.V), 2))
+    P[data.idx, 0] = data.s
+    P[data.idx, 1] = bend_parameters(data, T)
+    return refined_mesh(data.V, F, U, P, pre.region.labels == REGION,
+                        lambda X, Q: bend_points(data, T, X, Q[:, 0], Q[:, 1]))
 
 
 def sketch_bend(V, F, camera: Camera, reference, target, smooth=True) -> np.ndarray:
@@ -152,38 +172,45 @@ def apply_operation(V, F, op, key="operation", adjacency=None):
 
     Returns
     -------
-    U : (n, 3) float array
+    U : (n', 3) float array
         Positions after the operation.
+    F : (m', 3) int array
+        Faces after it (the input's unless the bend refines the mesh, paper 5.5).
     pre : SketchBend, AxisData or None
         Its per-stroke state (region, parameters), for views of it.
     """
     if op.type == "view":
-        return V, None
+        return V, F, None
     if op.type == "bend":
-        for opt, on in (("partition", bool(op.partition)), ("refine", op.refine)):
-            if on:
-                warnings.warn(f"{key}.{opt}: not supported by this version yet; ignored",
-                              stacklevel=3)
+        if op.partition:
+            warnings.warn(f"{key}.partition: not supported by this version yet; ignored",
+                          stacklevel=3)
         pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
                                          adjacency, op.smooth)
-        return sketch_bend_solve(pre, op.target, f"{key}.target", op.turning_offset), pre
+        T = bend_target(pre, op.target, f"{key}.target", op.turning_offset)
+        U = bend_solve(pre.data, T)
+        if op.refine:
+            r = refined_bend(pre, F, T, U)
+            return r.U, r.F, pre
+        return U, F, pre
     if op.type == "twist":
         theta = twist_angle(op, key)
         speed = control_spline(op.speed, name=f"{key}.speed")
         data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
                                           adjacency, op.smooth)
-        return twist_solve(data, theta, speed), data
+        return twist_solve(data, theta, speed), F, data
     if op.type == "scale":
         profile = control_spline(op.profile, name=f"{key}.profile")
         data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
                                           adjacency)
-        return scale_solve(data, profile), data
+        return scale_solve(data, profile), F, data
     raise SketchDeformError(f"{key}.type: unknown operation type {op.type!r}")
 
 
-def run_operation(V, F, op, key="operation") -> np.ndarray:
-    """Positions (n, 3) after one session operation applied to ``V``."""
-    return apply_operation(V, F, op, key)[0]
+def run_operation(V, F, op, key="operation"):
+    """(U, F) after one session operation applied to (``V``, ``F``)."""
+    U, F2, _ = apply_operation(V, F, op, key)
+    return U, F2
 
 
 def run_operations(V, F, operations, stop=None) -> list:
@@ -199,13 +226,18 @@ def run_operations(V, F, operations, stop=None) -> list:
 
     Returns
     -------
-    results : list of (n, 3) float arrays
-        Positions after each operation (a "view" repeats the positions before it).
+    results : list of (U, F) pairs
+        Positions and faces after each operation (a "view" repeats the mesh before it; the
+        faces change only where a bend refines, paper 5.5).
     """
     out = []
     U = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
     adjacency = vertex_adjacency(F, len(U)) if operations[:stop] else None   # once per mesh
     for i, op in enumerate(operations[:stop]):
-        U = apply_operation(U, F, op, f"operations[{i}]", adjacency)[0]
-        out.append(U)
+        U, F2, _ = apply_operation(U, F, op, f"operations[{i}]", adjacency)
+        if F2 is not F:                               # refined: a new mesh, a new adjacency
+            F = F2
+            adjacency = vertex_adjacency(F, len(U))
+        out.append((U, F))
     return out

@@ -43,3 +43,17 @@ SMOOTHING_SOLVER = "cg"
 
 #: Relative residual at which the "cg" solver stops.
 SMOOTHING_CG_RTOL = 1e-6
+
+#: Adaptive refinement (paper 5.5): split an edge whose deformed length exceeds this many times
+#: its rest length (and the mesh's local edge length) ...
+REFINE_STRETCH = 1.5
+
+#: ... or whose deformed midpoint makes an angle below this (radians) with its half edges.
+REFINE_BEND_ANGLE = 3.141592653589793 - 3.141592653589793 / 24
+
+#: Edges shorter than this fraction of the mesh's local edge length are not split for bending
+#: (a crease in the deformation would otherwise split forever).
+REFINE_MIN_EDGE_RATIO = 0.25
+
+#: Safety bound on the rounds of splits.
+REFINE_MAX_ROUNDS = 40

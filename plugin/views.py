@@ -52,23 +52,24 @@ def before_after_png(V, U, F, op, path):
     return save_png(side_by_side(a, b), path)
 
 
-def frame_views(frame, F, cache=None) -> dict:
+def frame_views(frame, cache=None) -> dict:
     """Every picture of one frame (``frames.Frame``), by file-safe name: the result; for an
     operation also its strokes over the mesh before it, before | after, and the region
     coloured by s. ``cache`` (a dict) shares renders of the same positions between frames."""
     cache = {} if cache is None else cache
 
-    def shot(U):
-        key = (id(U), id(frame.camera))
+    def shot(U, F):
+        key = (id(U), id(F), id(frame.camera))
         if key not in cache:
-            cache[key] = (U, render(U, F, frame.camera))      # U kept so its id stays unique
-        return cache[key][1]
-    img = shot(frame.U)
+            cache[key] = (U, F, render(U, F, frame.camera))   # kept so the ids stay unique
+        return cache[key][2]
+    img = shot(frame.U, frame.F)
     out = {frame.name: img}
     if frame.op is not None and frame.name.startswith("op"):
-        strokes = draw_strokes(shot(frame.before), frame.op)
+        strokes = draw_strokes(shot(frame.before, frame.F_before), frame.op)
         out[frame.name + "_strokes"] = strokes
         out[frame.name + "_before_after"] = side_by_side(strokes, img)
         if frame.pre is not None:
-            out[frame.name + "_region"] = region_image(frame.before, F, frame.camera, frame.pre)
+            out[frame.name + "_region"] = region_image(frame.before, frame.F_before,
+                                                       frame.camera, frame.pre)
     return out

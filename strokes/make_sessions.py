@@ -79,3 +79,26 @@ write("cylinder_s_curve", "builtin:cylinder", cyl_cam, [
 write("cylinder_inflate", "builtin:cylinder", cyl_cam, [
     {"type": "scale", "reference": path((300, 470), (300, 128)),
      "profile": [[0.0, 1.0], [0.3, 1.8], [0.55, 0.6], [0.8, 1.5], [1.0, 1.0]]}])
+
+
+def trembling(P, amplitude=3.0, seed=0):
+    """Hand tremor: each sample moved by up to ``amplitude`` px (uniform, fixed seed)."""
+    rng = np.random.default_rng(seed)
+    Q = np.asarray(P, float) + rng.uniform(-amplitude, amplitude, (len(P), 2))
+    Q[0] = P[0]
+    return np.round(Q).astype(int).tolist()
+
+
+# Paper Fig. 9: one bend drawn with 3 px of tremor, without and with smoothing (5.4).
+quarter = path((300, 450), ("arc", 472, 450, 172, 180, 270))
+for name, smooth in (("cylinder_tremor_raw", False), ("cylinder_tremor_smooth", True)):
+    write(name, "builtin:cylinder", cyl_cam, [
+        {"type": "bend", "reference": path((300, 450), (300, 180)),
+         "target": trembling(quarter), "smooth": smooth}])
+
+# Paper Fig. 10: a U-bend of a coarse cylinder, without and with refinement (5.5).
+u_turn = path((300, 450), (300, 400), ("arc", 360, 400, 60, 180, 360), (420, 450))
+for name, refine in (("cylinder_coarse_bend", False), ("cylinder_coarse_refine", True)):
+    write(name, "builtin:cylinder_coarse", cyl_cam, [
+        {"type": "bend", "reference": path((300, 450), (300, 180)), "target": u_turn,
+         "refine": refine}])

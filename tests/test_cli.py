@@ -24,7 +24,7 @@ def test_apply_writes_the_result(tmp_path):
     assert "wrote" in r.stdout and out.is_file()
     U, F = load_mesh(str(out))
     V, F0 = load_mesh("builtin:cow")
-    expect = run_operations(V, F0, read_session(STROKES / "cow_leg.strokes.json").operations)[-1]
+    expect, _ = run_operations(V, F0, read_session(STROKES / "cow_leg.strokes.json").operations)[-1]
     assert np.array_equal(F, F0) and np.allclose(U, expect, atol=1e-12)
 
 

@@ -1,0 +1,116 @@
+"""Smoothing of deformation parameters (paper 5.4)."""
+import numpy as np
+import pytest
+
+from conftest import STROKES, diag
+from sketchdeform.adjacency import vertex_adjacency
+from sketchdeform.meshio import load_mesh
+from sketchdeform.refinement import unique_edges
+from sketchdeform.render import face_normals
+from sketchdeform.session import read_session
+from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
+from sketchdeform.smoothing import smoothing_precomputation, smoothing_solve
+
+
+def mean_normal_angle(U, F, mask, reduce=np.mean):
+    """Jaggedness: mean (or ``reduce``) angle in degrees between the normals of neighbouring
+    faces whose vertices are all in ``mask``."""
+    N = face_normals(U, F)
+    _, slot = unique_edges(F)
+    fid = np.repeat(np.arange(len(F)), 3)
+    order = np.argsort(slot.ravel(), kind="stable")
+    e, fid = slot.ravel()[order], fid[order]
+    same = e[1:] == e[:-1]
+    f1, f2 = fid[:-1][same], fid[1:][same]
+    m = mask[F[f1]].all(axis=1) & mask[F[f2]].all(axis=1)
+    c = np.clip((N[f1[m]] * N[f2[m]]).sum(axis=1), -1, 1)
+    return float(reduce(np.degrees(np.arccos(c))))
+
+
+@pytest.mark.parametrize("method", ["cg", "lu"])
+def test_solvers_agree_and_keep_constants(cyl, method):
+    V, F = cyl
+    adj = vertex_adjacency(F, len(V))
+    free = np.flatnonzero((V[:, 1] > 0.2) & (V[:, 1] < 0.8))
+    data = smoothing_precomputation(V, adj, free, method=method)
+    assert len(data.ring) > 0
+    # a constant with the same constant on the ring is a fixed point
+    c = smoothing_solve(data, np.full(len(free), 0.7), np.full(len(data.ring), 0.7))
+    assert np.abs(c - 0.7).max() < 1e-5
+    # zeros stay exactly zero (a target equal to the reference changes nothing)
+    assert np.array_equal(smoothing_solve(data, np.zeros(len(free)), np.zeros(len(data.ring))),
+                          np.zeros(len(free)))
+    # noise is damped, and both solvers give the same answer
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(len(free))
+    x = smoothing_solve(data, u, np.zeros(len(data.ring)))
+    assert x.std() < 0.5 * u.std()
+    other = smoothing_precomputation(V, adj, free, method="lu" if method == "cg" else "cg")
+    assert np.abs(x - smoothing_solve(other, u, np.zeros(len(data.ring)))).max() < 1e-4
+
+
+def test_inputs_are_not_modified(cyl):
+    V, F = cyl
+    V0 = V.copy()
+    adj = vertex_adjacency(F, len(V))
+    free = np.flatnonzero(V[:, 1] > 0.5)
+    data = smoothing_precomputation(V, adj, free)
+    u = np.linspace(0, 1, len(free))
+    u0 = u.copy()
+    smoothing_solve(data, u, np.zeros(len(data.ring)))
+    assert np.array_equal(u, u0) and np.array_equal(V, V0)
+
+
+def test_bad_options_are_named(cyl):
+    V, F = cyl
+    adj = vertex_adjacency(F, len(V))
+    with pytest.raises(ValueError, match="ratio"):
+        smoothing_precomputation(V, adj, np.arange(10), ratio=0)
+    with pytest.raises(ValueError, match="method"):
+        smoothing_precomputation(V, adj, np.arange(10), method="qr")
+
+
+def tremor_case():
+    s = read_session(STROKES / "cylinder_tremor_raw.strokes.json")
+    V, F = load_mesh(s.mesh_path())
+    return V, F, s.operations[0]
+
+
+def clean_target(op):
+    """The tremor session's target without the tremor: the quarter arc it was drawn from."""
+    a = np.radians(np.linspace(180, 270, 90))
+    return np.column_stack([472 + 172 * np.cos(a), 450 + 172 * np.sin(a)])
+
+
+def test_smoothing_removes_tremor_and_leaves_a_clean_bend_alone():
+    V, F, op = tremor_case()
+    out = {}
+    for smooth in (False, True):
+        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, smooth=smooth)
+        reg = pre.region.labels == 1
+        out[smooth] = (sketch_bend_solve(pre, clean_target(op)), sketch_bend_solve(pre, op.target),
+                       reg)
+    (clean0, noisy0, reg), (clean1, noisy1, _) = out[False], out[True]
+    rest = mean_normal_angle(V, F, reg)
+    j_clean0, j_noisy0 = mean_normal_angle(clean0, F, reg), mean_normal_angle(noisy0, F, reg)
+    j_clean1, j_noisy1 = mean_normal_angle(clean1, F, reg), mean_normal_angle(noisy1, F, reg)
+    assert j_noisy0 > 2.5 * j_clean0                   # the tremor shows without smoothing
+    assert j_noisy1 < 1.5 * j_clean0                   # smoothing brings it near the clean bend
+    assert abs(j_clean1 - j_clean0) < 0.1 * j_clean0   # and leaves a clean bend's surface alone
+    assert j_clean0 > rest
+    assert np.abs(clean1 - clean0).max() < 0.02 * diag(V)
+
+
+def test_smoothed_twist_keeps_axis_distances(cow):
+    from sketchdeform.sketch import sketch_axis_precomputation
+    from sketchdeform.twist import twist_solve
+    V, F = cow
+    op = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0]
+    data = sketch_axis_precomputation(V, F, op.camera, op.reference, smooth=True)
+    U = twist_solve(data, np.radians(op.angle))
+    r0 = np.linalg.norm(V[data.idx] - data.vr, axis=1)
+    r1 = np.linalg.norm(U[data.idx] - data.vr, axis=1)
+    assert np.abs(r1 - r0).max() <= 1e-12 * diag(V)
+    static = data.region.labels == 0
+    assert np.array_equal(U[static], V[static])
+    assert np.array_equal(twist_solve(data, 0.0), V)
