@@ -1,0 +1,169 @@
+"""The live session's controller (no window): modes, undo/redo, save and replay."""
+import numpy as np
+import pytest
+
+from conftest import STROKES
+from sketchdeform.controller import LiveController, controller_from_session
+from sketchdeform.session import read_session
+from sketchdeform.sketch import run_operations
+
+
+@pytest.fixture()
+def leg():
+    return read_session(STROKES / "cow_leg.strokes.json")
+
+
+@pytest.fixture()
+def ctl(cow, leg, tmp_path):
+    V, F = cow
+    msgs = []
+    c = LiveController(V, F, "builtin:cow", leg.camera, tmp_path / "s.strokes.json",
+                       log=msgs.append)
+    c.msgs = msgs
+    return c
+
+
+def drag(c, P, button="left"):
+    P = np.asarray(P, float)
+    c.press(*P[0], button=button)
+    for p in P[1:-1]:
+        c.move(*p)
+    c.release(*P[-1])
+
+
+def replay(path, V, F):
+    s = read_session(path)
+    return run_operations(V, F, s.operations)[-1] if s.operations else (V, F)
+
+
+def test_bend_mode_applies_what_a_replay_gives(ctl, cow, leg):
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    assert ctl.pending is not None and ctl.colours() is not None
+    assert np.array_equal(ctl.U, V)                       # the reference alone moves nothing
+    assert any("region of" in m for m in ctl.msgs)
+    drag(ctl, op.target)
+    assert ctl.pending is None and len(ctl.steps) == 1
+    assert not np.array_equal(ctl.U, V)
+    path = ctl.save()
+    U, F2 = replay(path, V, F)
+    assert np.array_equal(U, ctl.U) and np.array_equal(F2, ctl.F)
+    assert ctl.autosave_path.is_file()
+    assert np.array_equal(replay(ctl.autosave_path, V, F)[0], ctl.U)
+
+
+def test_twist_and_scale_modes(ctl, cow):
+    V, F = cow
+    neck = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0].reference
+    ctl.key("t")
+    drag(ctl, neck)
+    drag(ctl, [[300, 500], [340, 500], [360, 500]])       # 60 px to the right: 60 degrees
+    assert ctl.steps[-1].ops[-1].type == "twist"
+    twisted = ctl.U
+    ctl.key("c")
+    drag(ctl, neck)
+    drag(ctl, [[300, 500], [330, 500]])                  # bulge 1.3
+    assert ctl.steps[-1].ops[-1].type == "scale"
+    assert not np.array_equal(ctl.U, twisted)
+    U, _ = replay(ctl.save(), V, F)
+    assert np.array_equal(U, ctl.U)
+
+
+def test_navigation_moves_the_camera_not_the_mesh(ctl, cow, leg):
+    V, F = cow
+    cam0 = ctl.camera
+    drag(ctl, [[400, 300], [420, 310], [450, 320]])       # navigate is the first mode: orbit
+    assert not np.array_equal(ctl.camera.E, cam0.E)
+    ctl.scroll(2)
+    assert np.array_equal(ctl.U, V) and not ctl.steps
+
+
+def test_a_bend_after_panning_records_its_view(ctl, cow, leg):
+    V, F = cow
+    drag(ctl, [[400, 300], [380, 300]], button="right")   # pan: the scene follows the cursor
+    assert not np.array_equal(ctl.camera.E, leg.camera.E)
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference - [20, 0])
+    drag(ctl, op.target - [20, 0])
+    assert len(ctl.steps) == 1
+    saved = read_session(ctl.save())
+    assert [o.type for o in saved.operations] == ["view", "bend"]
+    U, _ = replay(ctl.output, V, F)
+    assert np.array_equal(U, ctl.U) and not np.array_equal(U, V)
+
+
+def test_undo_redo(ctl, cow, leg):
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    drag(ctl, op.target)
+    bent = ctl.U
+    ctl.key("u")
+    assert np.array_equal(ctl.U, V) and not ctl.steps
+    assert read_session(ctl.autosave_path).operations == []
+    ctl.key("r")
+    assert np.array_equal(ctl.U, bent) and len(ctl.steps) == 1
+    ctl.key("u")
+    drag(ctl, op.reference)                               # a new operation clears redo
+    drag(ctl, [[325, 418], [300, 470], [280, 500]])
+    assert not ctl.redo_steps
+    ctl.key("r")
+    assert any("nothing to redo" in m for m in ctl.msgs)
+    ctl.key("u")
+    ctl.key("u")
+    assert any("nothing to undo" in m for m in ctl.msgs)
+
+
+def test_save_load_round_trip(ctl, cow, leg, tmp_path):
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    drag(ctl, op.target)
+    drag(ctl, [[400, 300], [420, 320]]) if ctl.mode == "navigate" else None
+    path = ctl.save()
+    s = read_session(path)
+    back = controller_from_session(s, V, F, tmp_path / "again.strokes.json", log=None)
+    assert np.array_equal(back.U, ctl.U) and len(back.steps) == len(ctl.steps)
+    back.key("u")
+    assert np.array_equal(back.U, V)
+
+
+def test_stroke_that_misses_changes_nothing(ctl, cow):
+    V, _ = cow
+    ctl.key("b")
+    drag(ctl, [[10, 10], [40, 20], [80, 30]])             # sky
+    assert ctl.pending is None and not ctl.steps and np.array_equal(ctl.U, V)
+    assert any("no point of the stroke hits the model" in m and "nothing changed" in m
+               for m in ctl.msgs)
+    ctl.key("t")
+    drag(ctl, [[10, 10], [40, 20]])
+    assert not ctl.steps and any("misses the model" in m for m in ctl.msgs)
+
+
+def test_partition_lines_are_recorded_for_the_next_bend(ctl, cow, leg):
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("p")
+    drag(ctl, [[290, 490], [300, 492], [360, 495]])
+    assert len(ctl.cuts) == 1 and np.array_equal(ctl.cuts[0], [[290, 490], [360, 495]])
+    ctl.key("b")
+    drag(ctl, op.reference)
+    drag(ctl, op.target)
+    saved = read_session(ctl.save())
+    assert len(saved.operations[-1].partition) == 1 and not ctl.cuts
+
+
+def test_escape_cancels_and_help_prints_keys(ctl, leg):
+    ctl.key("b")
+    drag(ctl, leg.operations[0].reference)
+    assert ctl.pending is not None
+    ctl.key("escape")
+    assert ctl.pending is None
+    ctl.key("h")
+    assert "undo" in ctl.msgs[-1] and "twist" in ctl.msgs[-1]
+    assert ctl.key("q") is False
