@@ -3,6 +3,7 @@
     sketchdeform apply SESSION.strokes.json -o OUT.ply [--mesh PATH]
     sketchdeform render SESSION.strokes.json -o DIR [--gif] [--mesh PATH]
     sketchdeform demo [-o DIR]
+    sketchdeform live MESH_OR_SESSION [-o OUT.strokes.json] [--size W H]
 
 Bad input gets a one-line message that names the problem and the fix, exit code 2, and no
 output file.
@@ -35,6 +36,19 @@ def _parser():
     r.add_argument("-o", "--output", required=True, help="folder for the PNGs")
     r.add_argument("--gif", action="store_true", help="also write the morph as an animated GIF")
     r.add_argument("--mesh", help="use this mesh instead of the session's 'mesh'")
+    lv = sub.add_parser("live", help="sketch in an Open3D window; the strokes are saved as a "
+                                     "session that 'apply' replays to the same vertices")
+    lv.add_argument("input", help="a mesh (file or builtin:NAME) or a *.strokes.json session "
+                                  "to go on from")
+    lv.add_argument("-o", "--output", default="live.strokes.json",
+                    help="session file written on 's' and on exit (default: live.strokes.json); "
+                         "an autosave beside it after every operation")
+    lv.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=[800, 600],
+                    help="window size in pixels for a mesh input (default 800 600)")
+    lv.add_argument("--screenshots", help="folder for a PNG at start and after every change")
+    lv.add_argument("--dump-vertices", help="write the shown vertices to this .npy on exit")
+    lv.add_argument("--stats", help="write frame times and latencies to this JSON on exit")
+    lv.add_argument("--max-seconds", type=float, help="close the window after this long")
     d = sub.add_parser("demo", help="bend a leg of the pymeshlab cow from a recorded session")
     d.add_argument("-o", "--output", default="sketchdeform-demo",
                    help="folder for the demo's files (default: ./sketchdeform-demo)")
@@ -106,6 +120,27 @@ def _render(args):
         print(f"  {out / 'morph.gif'}")
 
 
+def _live(args):
+    from .camera import framing_camera
+    from .controller import LiveController, controller_from_session
+    from .live import run_live
+    from .meshio import load_mesh
+    from .session import read_session
+    if args.input.endswith(".json"):
+        session = read_session(args.input)
+        V, F = load_mesh(session.mesh_path())
+        c = controller_from_session(session, V, F, args.output)
+        if session.path is not None and not session.mesh.startswith("builtin:"):
+            c.mesh = session.mesh_path()
+    else:
+        V, F = load_mesh(args.input)
+        w, h = args.size
+        if w < 16 or h < 16:
+            raise SketchDeformError("--size: give a window of at least 16 x 16 pixels")
+        c = LiveController(V, F, args.input, framing_camera(V, w, h), args.output)
+    run_live(c, args.screenshots, args.dump_vertices, args.stats, args.max_seconds)
+
+
 def _demo(args):
     from .meshio import load_mesh, save_mesh
     from .session import read_session
@@ -134,7 +169,7 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always")
-            {"apply": _apply, "render": _render, "demo": _demo}[args.command](args)
+            {"apply": _apply, "render": _render, "demo": _demo, "live": _live}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,264 @@
+"""The live sketching window: Open3D's legacy ``VisualizerWithKeyCallback`` driven by a
+``controller.LiveController``.
+
+This module only forwards events and draws: mouse and key callbacks go to the controller, and
+an own ``poll_events`` / ``update_renderer`` loop shows its mesh (region coloured by s while a
+first stroke waits), its strokes (reference blue, target red, cut lines green, drawn while they
+are drawn) and its camera. (Open3D's newer Filament GUI needs Vulkan and ran at about 0.5
+frames per second at 100k triangles on llvmpipe.) Registering mouse callbacks turns Open3D's
+own navigation off; the controller provides orbit, pan and zoom.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SketchDeformError
+from .render import s_colors
+
+BASE = np.array([0.78, 0.76, 0.70])
+RIGID_COLOUR = np.array([0.85, 0.70, 0.20])
+STROKE_COLOURS = {"reference": (0.1, 0.2, 1.0), "target": (1.0, 0.1, 0.1), "cut": (0.1, 0.8, 0.2)}
+
+# GLFW codes
+_ESCAPE = 256
+_SHIFT = 1
+
+
+class LiveError(SketchDeformError):
+    """The live window cannot start (no display, no OpenGL)."""
+
+
+def _open3d():
+    try:
+        import open3d as o3d
+    except ImportError as e:                                   # pragma: no cover
+        raise LiveError(f"the live session needs open3d ({e}); pip install open3d") from None
+    return o3d
+
+
+def vertex_colours(values, n) -> np.ndarray:
+    """(n, 3) colours: the base colour, s on the region (blue .. red), gold on the rigid part
+    (values: nan static, s in [0, 1) region, 1 rigid; None: all base)."""
+    col = np.tile(BASE, (n, 1))
+    if values is None:
+        return col
+    v = np.asarray(values)
+    reg = np.isfinite(v)
+    col[reg] = s_colors(v[reg])
+    return col
+
+
+class LiveWindow:
+    """An Open3D window showing a controller.
+
+    Parameters
+    ----------
+    controller : LiveController
+    screenshots : path, optional
+        Folder for a PNG of the window at start and after every change of the mesh.
+    title : str
+    """
+
+    def __init__(self, controller, screenshots=None, title="sketchdeform live"):
+        o3d = _open3d()
+        self.o3d = o3d
+        self.c = controller
+        self.shots = Path(screenshots) if screenshots else None
+        if self.shots:
+            self.shots.mkdir(parents=True, exist_ok=True)
+        self.vis = o3d.visualization.VisualizerWithKeyCallback()
+        if not self.vis.create_window(title, controller.width, controller.height, 0, 0):
+            raise LiveError("cannot open a window: no display or no OpenGL; run it in a desktop "
+                            "session, or headless under Xvfb: xvfb-run -a sketchdeform live ...")
+        self.mesh = o3d.geometry.TriangleMesh()
+        self._set_mesh()
+        self.vis.add_geometry(self.mesh)
+        self.lines = o3d.geometry.LineSet()
+        self.vis.add_geometry(self.lines, reset_bounding_box=False)
+        opt = self.vis.get_render_option()
+        opt.mesh_show_back_face = True
+        opt.line_width = 2.0
+        self.running = True
+        self.cursor = (0.0, 0.0)
+        self.frame_times: list[float] = []
+        self.latencies: list[float] = []
+        self._released = None
+        self._shown_at_release = None
+        self._last_step = None
+        self._shown_version = controller.version
+        self._shown_camera = None
+        self._stroke_key = None
+        self._n_shots = 0
+        self._register()
+        self._sync_camera()
+
+    # -- events -------------------------------------------------------------------------
+    def _register(self):
+        v = self.vis
+        v.register_mouse_move_callback(self._on_move)
+        v.register_mouse_button_callback(self._on_button)
+        v.register_mouse_scroll_callback(self._on_scroll)
+        for ch in "NBTCPFUZRYSHQ":
+            v.register_key_callback(ord(ch), self._key_handler(ch.lower()))
+        v.register_key_callback(_ESCAPE, self._key_handler("escape"))
+
+    def _key_handler(self, name):
+        def cb(vis):
+            if not self.c.key(name):
+                self.running = False
+            return False
+        return cb
+
+    def _on_move(self, vis, x, y):
+        self.cursor = (x, y)
+        self.c.move(x, y)
+        return False
+
+    def _on_button(self, vis, button, action, mods):
+        x, y = self.cursor
+        if action == 1:
+            right = button == 1 or (button == 0 and mods & _SHIFT)
+            self.c.press(x, y, "right" if right else "left")
+        elif action == 0:
+            self._released = time.perf_counter()
+            self.c.release(x, y)
+        return False
+
+    def _on_scroll(self, vis, x, y):
+        self.c.scroll(y)
+        return False
+
+    # -- drawing ------------------------------------------------------------------------
+    def _set_mesh(self):
+        o3d = self.o3d
+        c = self.c
+        self.mesh.vertices = o3d.utility.Vector3dVector(np.ascontiguousarray(c.U))
+        self.mesh.triangles = o3d.utility.Vector3iVector(np.ascontiguousarray(c.F, dtype=np.int32))
+        self.mesh.compute_vertex_normals()
+        self.mesh.vertex_colors = o3d.utility.Vector3dVector(vertex_colours(c.colours(), len(c.U)))
+
+    def _sync_camera(self):
+        cam = self.c.camera
+        if self._shown_camera is cam:
+            return
+        o3d = self.o3d
+        p = o3d.camera.PinholeCameraParameters()
+        K = cam.K
+        p.intrinsic = o3d.camera.PinholeCameraIntrinsic(cam.width, cam.height, K[0, 0], K[1, 1],
+                                                        cam.width / 2.0 - 0.5,
+                                                        cam.height / 2.0 - 0.5)
+        p.extrinsic = cam.E
+        self.vis.get_view_control().convert_from_pinhole_camera_parameters(p, True)
+        self._shown_camera = cam
+        self._stroke_key = None                               # strokes are placed per view
+
+    def _sync_strokes(self):
+        strokes = self.c.strokes_to_draw()
+        key = tuple((k, len(P)) for k, P in strokes)
+        if key == self._stroke_key:
+            return
+        self._stroke_key = key
+        cam = self.c.camera
+        pts, seg, col = [], [], []
+        base = 0
+        depth = 0.5 * float(np.linalg.norm(self.c.target - self.c.eye))
+        for kind, P in strokes:
+            P = np.asarray(P, dtype=np.float64)
+            if len(P) < 2:
+                continue
+            O, D = cam.rays(P)
+            pts.append(O + D * (depth / (D @ cam.forward))[:, None])
+            i = np.arange(len(P) - 1) + base
+            seg.append(np.column_stack([i, i + 1]))
+            col.append(np.tile(STROKE_COLOURS[kind], (len(P) - 1, 1)))
+            base += len(P)
+        o3d = self.o3d
+        if pts:
+            self.lines.points = o3d.utility.Vector3dVector(np.vstack(pts))
+            self.lines.lines = o3d.utility.Vector2iVector(np.vstack(seg).astype(np.int32))
+            self.lines.colors = o3d.utility.Vector3dVector(np.vstack(col))
+        else:
+            self.lines.clear()
+        self.vis.update_geometry(self.lines)
+
+    def screenshot(self, name):
+        if self.shots is None:
+            return None
+        path = self.shots / f"{self._n_shots:02d}_{name}.png"
+        self.vis.capture_screen_image(str(path), True)
+        self._n_shots += 1
+        return path
+
+    def step(self) -> bool:
+        """One frame: events (Open3D draws a frame inside ``poll_events`` when one was asked
+        for), then whatever changed; False once closed. Every step asks for a frame, so the
+        time between steps is the frame time."""
+        alive = self.vis.poll_events()
+        now = time.perf_counter()
+        if self._last_step is not None:
+            self.frame_times.append(now - self._last_step)
+        self._last_step = now
+        if self._shown_at_release is not None:        # the changed mesh is now on screen
+            self.latencies.append(now - self._shown_at_release)
+            self._shown_at_release = None
+            self.screenshot("mesh")
+        if not alive or not self.running:
+            return False
+        if self.c.version != self._shown_version:
+            self._set_mesh()
+            self.vis.update_geometry(self.mesh)
+            self._shown_version = self.c.version
+            self._shown_at_release = self._released if self._released is not None else now
+            self._released = None
+        self._sync_camera()
+        self._sync_strokes()
+        self.vis.update_renderer()
+        return True
+
+    def run(self, max_seconds=None):
+        self.c.say(_short_key_map() + " (h: the full key map)")
+        self.vis.poll_events()
+        self.vis.update_renderer()
+        self.screenshot("start")
+        t_end = None if max_seconds is None else time.perf_counter() + max_seconds
+        while self.step():
+            if t_end is not None and time.perf_counter() > t_end:
+                break
+
+    def shown_vertices(self) -> np.ndarray:
+        """(n, 3) vertex positions of the mesh in the window, as Open3D holds them."""
+        return np.asarray(self.mesh.vertices).copy()
+
+    def stats(self) -> dict:
+        ft = np.asarray(self.frame_times[1:] or [np.nan]) * 1e3      # the first includes setup
+        return {"triangles": int(len(self.c.F)), "frames": len(self.frame_times),
+                "frame_ms_median": float(np.median(ft)), "frame_ms_p90": float(np.quantile(ft, 0.9)),
+                "release_to_result_ms": [1e3 * t for t in self.latencies],
+                "compute_ms": [1e3 * t for t in self.c.latencies]}
+
+    def close(self):
+        self.vis.destroy_window()
+
+
+def _short_key_map():
+    return "keys: b bend, t twist, c scale, p cut lines, n navigate, u undo, r redo, s save, q quit"
+
+
+def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=None):
+    """Open the window, run until it closes or ``q``, then save the session (and, when asked,
+    write the shown vertices as .npy and the timings as JSON)."""
+    w = LiveWindow(controller, screenshots)
+    try:
+        w.run(max_seconds)
+        controller.save()
+        if dump:
+            np.save(dump, w.shown_vertices())
+        if stats:
+            Path(stats).write_text(json.dumps(w.stats(), indent=1) + "\n")
+    finally:
+        w.close()
+    return w

@@ -1,0 +1,81 @@
+"""End to end in a real Open3D window under Xvfb, driven by xdotool: a bend drawn on the
+cow's leg, saved, replayed by ``sketchdeform apply`` to exactly the vertices the window
+showed."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from harness.xdrive import (LEG_REFERENCE, LEG_TARGET, Display, LiveProcess, missing_tools,
+                            start_session)
+from sketchdeform.meshio import load_mesh
+from sketchdeform.session import read_session
+
+MISSING = missing_tools()
+pytestmark = pytest.mark.skipif(
+    bool(MISSING), reason=f"window test needs {', '.join(MISSING)} "
+                          f"(apt-get install xvfb xdotool; .ci/run installs them)")
+
+
+@pytest.fixture()
+def display():
+    d = Display()
+    yield d
+    d.close()
+
+
+def test_drawn_bend_replays_to_the_shown_vertices(display, tmp_path):
+    live = LiveProcess(display, tmp_path, start_session(tmp_path))
+    try:
+        live.wait_for_shots(1)                       # the first frame is up
+        live.key("b")
+        live.drag(LEG_REFERENCE)
+        live.wait_for_shots(2)                       # region coloured by s
+        live.drag(LEG_TARGET)
+        shots = live.wait_for_shots(3)               # the bent mesh
+        rc = live.quit()
+    finally:
+        live.kill()
+    log = live.read_log()
+    assert rc == 0, log
+    assert "bend applied" in log
+    session = read_session(live.out)
+    assert [op.type for op in session.operations] == ["bend"]
+    shown = np.load(live.shown)
+    V, F = load_mesh("builtin:cow")
+    assert shown.shape == V.shape and not np.array_equal(shown, V)
+    out = tmp_path / "replayed.ply"
+    r = subprocess.run([sys.executable, "-m", "sketchdeform.cli", "apply", str(live.out), "-o",
+                        str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    U, F2 = load_mesh(str(out))
+    assert np.array_equal(F2, F)
+    assert np.array_equal(U, shown)                  # exactly what the window showed
+    # the window's picture changed with the drag
+    before = np.asarray(Image.open(shots[0]).convert("RGB"), dtype=np.int16)
+    after = np.asarray(Image.open(shots[2]).convert("RGB"), dtype=np.int16)
+    changed = (np.abs(before - after).max(axis=2) > 16).mean()
+    assert changed > 0.002, changed
+    region = np.asarray(Image.open(shots[1]).convert("RGB"), dtype=np.int16)
+    assert ((region[..., 0] > 180) & (region[..., 1] < 90)).sum() > 50   # red end of the ramp
+    assert (tmp_path / "out.autosave.strokes.json").is_file()
+
+
+def test_stroke_that_misses_says_so_and_changes_nothing(display, tmp_path):
+    live = LiveProcess(display, tmp_path, start_session(tmp_path))
+    try:
+        live.wait_for_shots(1)
+        live.key("b")
+        live.drag([(20, 20), (60, 30), (100, 40)])   # the sky
+        live.key("s")
+        rc = live.quit()
+    finally:
+        live.kill()
+    log = live.read_log()
+    assert rc == 0, log
+    assert "no point of the stroke hits the model" in log
+    assert read_session(live.out).operations == []
+    V, _ = load_mesh("builtin:cow")
+    assert np.array_equal(np.load(live.shown), V)
