@@ -23,6 +23,9 @@ BASE = np.array([0.78, 0.76, 0.70])
 RIGID_COLOUR = np.array([0.85, 0.70, 0.20])
 STROKE_COLOURS = {"reference": (0.1, 0.2, 1.0), "target": (1.0, 0.1, 0.1), "cut": (0.1, 0.8, 0.2)}
 
+#: Sleep of an idle loop turn (nothing to draw), seconds.
+IDLE_SLEEP_S = 0.002
+
 # GLFW codes
 _ESCAPE = 256
 _SHIFT = 1
@@ -50,6 +53,13 @@ def vertex_colours(values, n) -> np.ndarray:
     reg = np.isfinite(v)
     col[reg] = s_colors(v[reg])
     return col
+
+
+def has_boundary(F) -> bool:
+    """True when some edge of faces ``F`` has only one face (the mesh is open)."""
+    from .refinement import unique_edges
+    _, slot = unique_edges(F)
+    return bool((np.bincount(slot.ravel()) == 1).any())
 
 
 class LiveWindow:
@@ -80,7 +90,8 @@ class LiveWindow:
         self.lines = o3d.geometry.LineSet()
         self.vis.add_geometry(self.lines, reset_bounding_box=False)
         opt = self.vis.get_render_option()
-        opt.mesh_show_back_face = True
+        # back faces cost ~40 % of a frame on llvmpipe; only open meshes show them
+        opt.mesh_show_back_face = has_boundary(controller.F)
         opt.line_width = 2.0
         self.running = True
         self.cursor = (0.0, 0.0)
@@ -88,7 +99,7 @@ class LiveWindow:
         self.latencies: list[float] = []
         self._released = None
         self._shown_at_release = None
-        self._last_step = None
+        self._render_asked = False
         self._shown_version = controller.version
         self._shown_camera = None
         self._stroke_key = None
@@ -144,7 +155,7 @@ class LiveWindow:
     def _sync_camera(self):
         cam = self.c.camera
         if self._shown_camera is cam:
-            return
+            return False
         o3d = self.o3d
         p = o3d.camera.PinholeCameraParameters()
         K = cam.K
@@ -155,12 +166,13 @@ class LiveWindow:
         self.vis.get_view_control().convert_from_pinhole_camera_parameters(p, True)
         self._shown_camera = cam
         self._stroke_key = None                               # strokes are placed per view
+        return True
 
     def _sync_strokes(self):
         strokes = self.c.strokes_to_draw()
         key = tuple((k, len(P)) for k, P in strokes)
         if key == self._stroke_key:
-            return
+            return False
         self._stroke_key = key
         cam = self.c.camera
         pts, seg, col = [], [], []
@@ -184,6 +196,7 @@ class LiveWindow:
         else:
             self.lines.clear()
         self.vis.update_geometry(self.lines)
+        return True
 
     def screenshot(self, name):
         if self.shots is None:
@@ -194,29 +207,37 @@ class LiveWindow:
         return path
 
     def step(self) -> bool:
-        """One frame: events (Open3D draws a frame inside ``poll_events`` when one was asked
-        for), then whatever changed; False once closed. Every step asks for a frame, so the
-        time between steps is the frame time."""
+        """One turn of the loop: events, and a frame when one was asked for (Open3D draws
+        inside ``poll_events``), then whatever changed; False once closed. Frames are drawn
+        only when something changed (mesh, colours, camera, strokes), and a drawn frame's
+        ``poll_events`` is what ``frame_times`` records."""
+        t0 = time.perf_counter()
         alive = self.vis.poll_events()
         now = time.perf_counter()
-        if self._last_step is not None:
-            self.frame_times.append(now - self._last_step)
-        self._last_step = now
-        if self._shown_at_release is not None:        # the changed mesh is now on screen
-            self.latencies.append(now - self._shown_at_release)
-            self._shown_at_release = None
-            self.screenshot("mesh")
+        if self._render_asked:
+            self.frame_times.append(now - t0)
+            self._render_asked = False
+            if self._shown_at_release is not None:    # the changed mesh is now on screen
+                self.latencies.append(now - self._shown_at_release)
+                self._shown_at_release = None
+                self.screenshot("mesh")
         if not alive or not self.running:
             return False
+        need = False
         if self.c.version != self._shown_version:
             self._set_mesh()
             self.vis.update_geometry(self.mesh)
             self._shown_version = self.c.version
             self._shown_at_release = self._released if self._released is not None else now
             self._released = None
-        self._sync_camera()
-        self._sync_strokes()
-        self.vis.update_renderer()
+            need = True
+        need |= self._sync_camera()
+        need |= self._sync_strokes()
+        if need:
+            self.vis.update_renderer()
+            self._render_asked = True
+        else:
+            time.sleep(IDLE_SLEEP_S)
         return True
 
     def run(self, max_seconds=None):

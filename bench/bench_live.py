@@ -1,0 +1,79 @@
+"""Live-window timings (issue 7): frame time and stroke-release-to-result latency in a real
+Open3D window under Xvfb (llvmpipe here), driven by xdotool, on the cow (5.8k triangles) and
+the cow Loop-subdivided twice (93k triangles).
+
+    python bench/bench_live.py
+
+Frame time: the time between loop steps while the window is idle and while a stroke is drawn
+(every step asks Open3D for a frame). Latency: from a stroke's mouse release to the end of the
+frame that shows its result (the region after the reference stroke, the bent mesh after the
+target stroke); "compute" is the controller's part of the second (ray casts, region,
+skinning, smoothing, solve).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from harness.xdrive import (LEG_REFERENCE, LEG_TARGET, Display, LiveProcess,  # noqa: E402
+                            missing_tools, start_session)
+
+
+def subdivided_cow(folder) -> Path:
+    import pymeshlab
+    from sketchdeform.meshio import load_mesh, save_mesh
+    V, F = load_mesh("builtin:cow")
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)))
+    ms.meshing_surface_subdivision_loop(iterations=2, threshold=pymeshlab.PercentageValue(0))
+    m = ms.current_mesh()
+    path = Path(folder) / "cow_loop2.ply"
+    save_mesh(path, m.vertex_matrix(), m.face_matrix())
+    return path
+
+
+def one(display, folder, mesh):
+    folder.mkdir()
+    live = LiveProcess(display, folder, start_session(folder, mesh), max_seconds=300)
+    try:
+        live.wait_for_shots(1, timeout=120)
+        live.key("b")
+        live.drag(LEG_REFERENCE)
+        live.wait_for_shots(2, timeout=120)
+        live.drag(LEG_TARGET)
+        live.wait_for_shots(3, timeout=120)
+        live.quit(120)
+    finally:
+        live.kill()
+    return json.loads(live.stats.read_text())
+
+
+def main():
+    miss = missing_tools()
+    if miss:
+        sys.exit(f"bench_live needs {', '.join(miss)} (apt-get install xvfb xdotool)")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        d = Display()
+        try:
+            rows = [one(d, tmp / "cow", "builtin:cow"),
+                    one(d, tmp / "cow100k", str(subdivided_cow(tmp)))]
+        finally:
+            d.close()
+    print("| triangles | frame median | frame p90 | reference release -> region shown | "
+          "target release -> bend shown | of which compute |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        lat = r["release_to_result_ms"] + [float("nan")] * 2
+        comp = (r["compute_ms"] or [float("nan")])[0]
+        print(f"| {r['triangles']} | {r['frame_ms_median']:.1f} ms | {r['frame_ms_p90']:.1f} ms "
+              f"| {lat[0]:.0f} ms | {lat[1]:.0f} ms | {comp:.0f} ms |")
+
+
+if __name__ == "__main__":
+    main()
