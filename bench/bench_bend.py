@@ -75,17 +75,20 @@ def main():
     ap.add_argument("--arap-max", type=int, default=100_000,
                     help="skip ARAP above this many vertices (79 s at 1M in notes/MEASURED.md)")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--no-smooth", action="store_true",
+                    help="bend without smoothing (paper 5.4; sessions smooth by default)")
     a = ap.parse_args()
+    sm = not a.no_smooth
     cases = [cow_case()] + [cylinder_case(n) for n in a.sizes]
     rows = []
     for name, V, F, cam, ref, tgt in cases:
         rep = a.repeat if len(V) < 500_000 else max(1, a.repeat // 2)
         t_full, U = median_time(lambda: sketch_bend_solve(
-            sketch_bend_precomputation(V, F, cam, ref), tgt), rep)
+            sketch_bend_precomputation(V, F, cam, ref, smooth=sm), tgt), rep)
         t_adj, adj = median_time(lambda: vertex_adjacency(F, len(V)), rep)
         t_stroke, _ = median_time(lambda: sketch_bend_solve(
-            sketch_bend_precomputation(V, F, cam, ref, adjacency=adj), tgt), rep)
-        pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj)
+            sketch_bend_precomputation(V, F, cam, ref, adjacency=adj, smooth=sm), tgt), rep)
+        pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj, smooth=sm)
         t_lift, (_, C, _) = median_time(lambda: lift_reference(V, F, cam, ref), rep)
         t_region, _ = median_time(lambda: region_of_interest(V, F, C, adj), rep)
         T = target_of(pre, tgt)
@@ -99,6 +102,7 @@ def main():
     hdr = ("mesh", "vertices", "region", "full bend (cold)", "adjacency (per mesh)",
            "full bend (per stroke)", "curve+raycast", "region find", "update",
            "update+filter", "Open3D ARAP", "ARAP / full (cold)")
+    print(f"smoothing (paper 5.4): {'on' if sm else 'off'}")
     print("| " + " | ".join(hdr) + " |")
     print("|" + "---|" * len(hdr))
     for r in rows:
