@@ -128,7 +128,10 @@ class LiveProcess:
         raise RuntimeError(f"waited for {n} screenshots: {self.read_log()}")
 
     def quit(self, timeout=60.0) -> int:
-        self.key("q")
+        # the window may close between the key's press and release, which xdotool reports as
+        # a failure: the exit status of the process is what counts
+        subprocess.run(["xdotool", "key", "--window", self.window, "q"], env=self.env,
+                       capture_output=True, timeout=30)
         try:
             return self.proc.wait(timeout)
         finally:
@@ -138,3 +141,5 @@ class LiveProcess:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+        if not self.log.closed:
+            self.log.close()

@@ -28,7 +28,7 @@ import numpy as np
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
-from .skinning import closest_point_parameters
+from .skinning import closest_point_parameters, virtual_vertex_parameter
 from .smoothing import SmoothingData, region_smoothing, smoothing_solve
 
 
@@ -194,15 +194,10 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     t = arc_length_parameters(C)
     idx = region.region
     s = closest_point_parameters(V[idx], C)
-    s_rigid = np.nan
+    s_rigid = virtual_vertex_parameter(region, C)
     rigid = region.rigid
-    if region.virtual_vertex is not None and len(rigid):
-        s_rigid = float(closest_point_parameters(region.virtual_vertex[None], C)[0])
     smoothing = ring = free = None
     if smooth:
-        if adjacency is None:
-            raise ValueError("bend_precomputation: smooth=True needs the mesh's adjacency "
-                             "(adjacency.vertex_adjacency(F, len(V)))")
         # vertices past the far end hang on the curve's last point: held, not smoothed
         smoothing, ring, free = region_smoothing(V, adjacency, region.labels, idx, s >= 1.0)
         s = s.copy()

@@ -115,3 +115,11 @@ def _point_segment_distance(P, A, D, DDsafe):
     t = np.clip(np.einsum("pki,ki->pk", R, D) / DDsafe, 0.0, 1.0)
     R -= t[..., None] * D[None]
     return np.sqrt(np.einsum("pki,pki->pk", R, R))
+
+
+def virtual_vertex_parameter(region, C) -> float:
+    """Parameter s on curve ``C`` (k, 3) of a region's virtual vertex (paper 4.3: it carries
+    the rigid part); nan without a rigid part."""
+    if region.virtual_vertex is None or len(region.rigid) == 0:
+        return float("nan")
+    return float(closest_point_parameters(np.asarray(region.virtual_vertex)[None], C)[0])

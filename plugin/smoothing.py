@@ -199,6 +199,9 @@ class RingValues:
 def region_smoothing(V, adjacency: VertexAdjacency, labels, idx, pinned):
     """The smoothing system of a region (``idx`` (r,) sorted vertex indices) with the rows
     ``pinned`` (r,) bool held fixed; returns (SmoothingData, RingValues, free (r,) bool)."""
+    if adjacency is None:
+        raise ValueError("smoothing needs the mesh's adjacency (adjacency.vertex_adjacency(F, "
+                         "len(V))); pass adjacency=, or smooth=False")
     free = ~np.asarray(pinned, dtype=bool)
     data = smoothing_precomputation(V, adjacency, idx[free])
     lab = np.asarray(labels)[data.ring]

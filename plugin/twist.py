@@ -19,7 +19,7 @@ from .errors import StrokeError
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
-from .skinning import closest_point_parameters
+from .skinning import closest_point_parameters, virtual_vertex_parameter
 from .smoothing import SmoothingData, region_smoothing, smoothing_solve
 
 
@@ -119,14 +119,9 @@ def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False) -> A
     K = blended_tangent(A, s, t)
     D = Vr - vr
     kd = (K * D).sum(axis=1)
-    s_rigid = np.nan
-    if region.virtual_vertex is not None and len(region.rigid):
-        s_rigid = float(closest_point_parameters(region.virtual_vertex[None], A)[0])
+    s_rigid = virtual_vertex_parameter(region, A)
     smoothing = ring = free = None
     if smooth:
-        if adjacency is None:
-            raise ValueError("axis_precomputation: smooth=True needs the mesh's adjacency "
-                             "(adjacency.vertex_adjacency(F, len(V)))")
         smoothing, ring, free = region_smoothing(V, adjacency, region.labels, idx, s >= 1.0)
     return AxisData(V, A, region, idx, s, vr, Vr, D, D - K * kd[:, None], np.cross(K, D),
                     region.rigid, s_rigid, smoothing, ring, free)
