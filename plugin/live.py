@@ -11,6 +11,7 @@ own navigation off; the controller provides orbit, pan and zoom.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -74,6 +75,10 @@ class LiveWindow:
     """
 
     def __init__(self, controller, screenshots=None, title="sketchdeform live"):
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            # (Open3D would fall back to an invisible offscreen context and wait forever)
+            raise LiveError("no display: run it in a desktop session, or headless under Xvfb: "
+                            "xvfb-run -a sketchdeform live ...")
         o3d = _open3d()
         self.o3d = o3d
         self.c = controller

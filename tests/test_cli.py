@@ -118,3 +118,14 @@ def test_unwritable_output_is_a_clear_error(tmp_path):
     r = run("demo", "-o", blocker / "sub")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.startswith("sketchdeform: error:") and "file" in r.stderr
+
+
+def test_live_without_a_display_says_how_to_run_it(tmp_path):
+    import os
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-m", "sketchdeform.cli", "live", "builtin:cow", "-o",
+                        str(tmp_path / "s.strokes.json")], capture_output=True, text=True,
+                       env=env, timeout=120)
+    assert r.returncode == 2
+    assert "no display" in r.stderr and "xvfb-run" in r.stderr
+    assert not (tmp_path / "s.strokes.json").exists()
