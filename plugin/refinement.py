@@ -41,7 +41,7 @@ class Refinement:
         Deformed positions (the input's rows unchanged).
     P : (n', p) float array
         Deformation parameters.
-    region : (n', bool) array
+    region : (n',) bool array
         Where edges may split (new vertices are region vertices).
     rounds : int
         Rounds of splits made.
