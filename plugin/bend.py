@@ -210,7 +210,7 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
                     D @ plane.e2, a_ref, rigid, s_rigid, smoothing, ring, free)
 
 
-def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
+def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
     """The drag update: positions for the target curve ``T``.
 
     Parameters
@@ -222,6 +222,9 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
         ``theta(s, a_ref=None) -> (n,) float array``, the rotation field to use instead of
         ``rotation_field(data, T)`` (the morph's in-between rotations); ``a_ref``, when given,
         is the reference's blended direction at s, already known for the region.
+    angles : (r,) float array, optional
+        The region's angles, ``bend_parameters(data, T, theta)``, when the caller already has
+        them (a refinement needs them too); computed here otherwise.
 
     Returns
     -------
@@ -236,7 +239,9 @@ def bend_solve(data: BendData, T, theta=None) -> np.ndarray:
     U = data.V.copy()
     flat = data.flat_idx.reshape(-1, 3)
     th_rigid = _rigid_angle(data, theta)
-    th_all = None if data.smoothing is None else bend_parameters(data, T, theta)
+    th_all = angles
+    if th_all is None and data.smoothing is not None:
+        th_all = bend_parameters(data, T, theta)
 
     def part(sl):                         # region rows sl, elementwise throughout
         s = data.s[sl]

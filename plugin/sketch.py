@@ -118,17 +118,24 @@ def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=Non
     return bend_solve(pre.data, bend_target(pre, target, name, turning_offset))
 
 
-def refined_bend(pre: SketchBend, F, T, U=None) -> Refinement:
+def refined_bend(pre: SketchBend, F, T) -> tuple:
     """The bend into the target curve ``T`` with adaptive refinement (paper 5.5): the region's
-    stretched and bent edges split, new vertices deformed with their edges' mean parameters."""
+    stretched and bent edges split, new vertices deformed with their edges' mean parameters.
+
+    Returns
+    -------
+    U : (n, 3) float array
+        The bend before refinement.
+    r : Refinement
+    """
     data = pre.data
-    if U is None:
-        U = bend_solve(data, T)
+    th = bend_parameters(data, T)                  # one smoothing solve serves both
+    U = bend_solve(data, T, angles=th)
     P = np.zeros((len(data.V), 2))
     P[data.idx, 0] = data.s
-    P[data.idx, 1] = bend_parameters(data, T)
-    return refined_mesh(data.V, F, U, P, pre.region.labels == REGION,
-                        lambda X, Q: bend_points(data, T, X, Q[:, 0], Q[:, 1]))
+    P[data.idx, 1] = th
+    return U, refined_mesh(data.V, F, U, P, pre.region.labels == REGION,
+                           lambda X, Q: bend_points(data, T, X, Q[:, 0], Q[:, 1]))
 
 
 def sketch_bend(V, F, camera: Camera, reference, target, smooth=True) -> np.ndarray:
@@ -188,11 +195,10 @@ def apply_operation(V, F, op, key="operation", adjacency=None):
         pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
                                          adjacency, op.smooth)
         T = bend_target(pre, op.target, f"{key}.target", op.turning_offset)
-        U = bend_solve(pre.data, T)
         if op.refine:
-            r = refined_bend(pre, F, T, U)
+            r = refined_bend(pre, F, T)[1]
             return r.U, r.F, pre
-        return U, F, pre
+        return bend_solve(pre.data, T), F, pre
     if op.type == "twist":
         theta = twist_angle(op, key)
         speed = control_spline(op.speed, name=f"{key}.speed")

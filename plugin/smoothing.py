@@ -50,6 +50,8 @@ class SmoothingData:
     method : str
         "lu" or "cg".
     lu : SuperLU or None
+    jacobi : sparse diagonal matrix or None
+        The CG preconditioner, inverse of A's diagonal.
     """
 
     free: np.ndarray
@@ -59,6 +61,7 @@ class SmoothingData:
     wc: np.ndarray
     method: str
     lu: object = None
+    jacobi: object = None
 
     def rhs(self, u, u_ring) -> np.ndarray:
         """W_c u + W_FB u_ring, (r,) or (r, c)."""
@@ -103,6 +106,8 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHIN
     free = np.asarray(free, dtype=np.int64)
     if not ratio > 0:
         raise ValueError(f"smoothing ratio must be positive, got {ratio!r}")
+    if method not in ("lu", "cg"):
+        raise ValueError(f"smoothing method must be 'lu' or 'cg', got {method!r}")
     r = len(free)
     rows, cols = _rows_of(adjacency, free)
     a = free[rows]
@@ -129,13 +134,13 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHIN
     out = ~inside
     ring, rc = np.unique(cols[out], return_inverse=True)
     B = sp.csr_matrix((w[out], (rows[out], rc)), shape=(r, len(ring)))
-    lu = None
-    if method == "lu":
+    lu = jacobi = None
+    if method == "cg":
+        jacobi = sp.diags(1.0 / A.diagonal()) if r else None
+    else:
         lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A",
                        options={"SymmetricMode": True}) if r else None
-    elif method != "cg":
-        raise ValueError(f"smoothing method must be 'lu' or 'cg', got {method!r}")
-    return SmoothingData(free, ring, A, B, wc, method, lu)
+    return SmoothingData(free, ring, A, B, wc, method, lu, jacobi)
 
 
 def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
@@ -160,7 +165,6 @@ def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
     b = data.rhs(u, u_ring)
     if data.method == "lu":
         return data.lu.solve(b)
-    M = sp.diags(1.0 / data.A.diagonal())
     cols = b.reshape(len(b), -1)
     x0 = u.reshape(len(u), -1)
     out = np.empty_like(cols)
@@ -169,7 +173,7 @@ def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
             out[:, k] = 0.0
             continue
         out[:, k], _ = spla.cg(data.A, cols[:, k], x0=x0[:, k], rtol=SMOOTHING_CG_RTOL,
-                               atol=0.0, M=M)
+                               atol=0.0, M=data.jacobi)
     return out.reshape(b.shape)
 
 

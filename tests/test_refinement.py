@@ -102,7 +102,7 @@ def test_coarse_cylinder_u_bend():
     V, F, op = coarse_case()
     pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
     T = bend_target(pre, op.target)
-    r = refined_bend(pre, F, T)
+    U, r = refined_bend(pre, F, T)
     reg = pre.region.labels == 1
     added = len(r.F) - len(F)
     assert added > 100
