@@ -28,7 +28,7 @@ import numpy as np
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
-from .skinning import closest_point_parameters, virtual_vertex_parameter
+from .skinning import closest_point_parameters, virtual_vertex_parameters
 from .smoothing import SmoothingData, region_smoothing, smoothing_solve
 
 
@@ -133,8 +133,10 @@ class BendData:
         Blended reference direction at s.
     rigid : (g,) int array
         Rigid vertices.
-    s_rigid : float
-        Parameter of the virtual vertex (nan without a rigid part).
+    s_rigid : (g,) float array
+        Parameter of each rigid part's virtual vertex (empty without rigid parts).
+    parts : list of (g_i,) int arrays
+        The vertices of each rigid part (``region.rigid_parts``).
     smoothing : SmoothingData or None
         The region's smoothing system (paper 5.4); None when the bend is not smoothed.
     ring : RingValues or None
@@ -156,10 +158,11 @@ class BendData:
     d2: np.ndarray
     a_ref: np.ndarray
     rigid: np.ndarray
-    s_rigid: float
+    s_rigid: np.ndarray
     smoothing: SmoothingData | None = None
     ring: object = None
     free: np.ndarray | None = None
+    parts: list = None
 
     @property
     def C2(self):
@@ -194,12 +197,12 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     t = arc_length_parameters(C)
     idx = region.region
     s = closest_point_parameters(V[idx], C)
-    s_rigid = virtual_vertex_parameter(region, C)
+    s_rigid = virtual_vertex_parameters(region, C)
     rigid = region.rigid
     smoothing = ring = free = None
     if smooth:
         # vertices past the far end hang on the curve's last point: held, not smoothed
-        smoothing, ring, free = region_smoothing(V, adjacency, region.labels, idx, s >= 1.0)
+        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
         s = s.copy()
         s[free] = np.clip(smoothing_solve(smoothing, s[free], ring(s_rigid, s)), 0.0, 1.0)
     vr = point_at(C, s, t)
@@ -207,7 +210,8 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     a_ref = blended_direction(C2, s, arc_length_parameters(C2))
     flat_idx = (idx[:, None] * 3 + np.arange(3)).ravel()
     return BendData(V, C, plane, region, idx, s, vr, V[idx], flat_idx, D @ plane.e1,
-                    D @ plane.e2, a_ref, rigid, s_rigid, smoothing, ring, free)
+                    D @ plane.e2, a_ref, rigid, s_rigid, smoothing, ring, free,
+                    region.rigid_parts)
 
 
 def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
@@ -238,7 +242,7 @@ def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
         theta = rotation_field(data, T)
     U = data.V.copy()
     flat = data.flat_idx.reshape(-1, 3)
-    th_rigid = _rigid_angle(data, theta)
+    th_rigid = _rigid_angles(data, theta)
     th_all = angles
     if th_all is None and data.smoothing is not None:
         th_all = bend_parameters(data, T, theta)
@@ -265,18 +269,21 @@ def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
         disp += data.Vr[sl]
         U.reshape(-1)[flat[sl].ravel()] = disp.ravel()
 
-    def rigid_part():
-        sg = np.array([data.s_rigid])
-        vr_g = point_at(data.C, sg)[0]
-        vt_g = point_at(T, sg, tt)[0]
-        Xg = data.V[data.rigid]
-        U[data.rigid] = Xg + rigid_displacement(Xg, vr_g, vt_g, th_rigid, pl)
-    for_chunks(part, len(data.idx), also=[rigid_part] if len(data.rigid) else [])
+    def rigid_parts():                    # a few parts, each one transform
+        vr_g = point_at(data.C, data.s_rigid)
+        vt_g = point_at(T, data.s_rigid, tt)
+        for g, idx in enumerate(data.parts):
+            Xg = data.V[idx]
+            U[idx] = Xg + rigid_displacement(Xg, vr_g[g], vt_g[g], th_rigid[g], pl)
+    for_chunks(part, len(data.idx), also=[rigid_parts] if len(data.rigid) else [])
     return U
 
 
-def _rigid_angle(data: BendData, theta) -> float:
-    return float(np.asarray(theta(np.array([data.s_rigid])))[0]) if len(data.rigid) else 0.0
+def _rigid_angles(data: BendData, theta) -> np.ndarray:
+    """theta (g,) of each rigid part (at its virtual vertex's s)."""
+    if len(data.s_rigid) == 0:
+        return np.zeros(0)
+    return np.asarray(theta(data.s_rigid), dtype=np.float64).reshape(-1)
 
 
 def bend_parameters(data: BendData, T, theta=None) -> np.ndarray:
@@ -287,7 +294,7 @@ def bend_parameters(data: BendData, T, theta=None) -> np.ndarray:
     th = np.array(theta(data.s, data.a_ref), dtype=np.float64)
     if data.smoothing is not None:
         th[data.free] = smoothing_solve(data.smoothing, th[data.free],
-                                        data.ring(_rigid_angle(data, theta), th))
+                                        data.ring(_rigid_angles(data, theta), th))
     return th
 
 

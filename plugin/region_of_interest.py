@@ -95,13 +95,39 @@ class Region:
     start_faces, end_faces : (c,) int arrays
         Faces of the start and end cuts (empty where a plane met nothing).
     virtual_vertex : (3,) float array or None
-        Centre of the end cut, which carries the rigid part; None without a rigid part.
+        Centre of the end cut, which carries the rigid part beyond it; None without one.
+    parts : (n,) int array, optional
+        Rigid part of each RIGID vertex (-1 elsewhere): part 0 is beyond the end cut when
+        there is one, the others are cut off by the user's cut lines (paper 4.2.1).
+    virtual_vertices : (g, 3) float array, optional
+        The virtual vertex of each rigid part (4.3): the centre of the cut that bounds it.
+    cut_faces : (c,) int array, optional
+        Faces of the user's cut lines' cuts.
     """
 
     labels: np.ndarray
     start_faces: np.ndarray
     end_faces: np.ndarray
     virtual_vertex: np.ndarray | None
+    parts: np.ndarray | None = None
+    virtual_vertices: np.ndarray | None = None
+    cut_faces: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.parts is None:                      # one rigid part at most: beyond the end
+            self.parts = np.where(self.labels == RIGID, 0, -1)
+            vv = [] if self.virtual_vertex is None else [self.virtual_vertex]
+            self.virtual_vertices = np.asarray(vv, dtype=np.float64).reshape(-1, 3)
+        if self.cut_faces is None:
+            self.cut_faces = np.zeros(0, dtype=np.int64)
+
+    @property
+    def rigid_parts(self) -> list:
+        """Vertex indices of each rigid part, in part order."""
+        order = np.argsort(self.parts, kind="stable")
+        ps = self.parts[order]
+        cuts = np.searchsorted(ps, np.arange(len(self.virtual_vertices) + 1))
+        return [order[cuts[g]:cuts[g + 1]] for g in range(len(self.virtual_vertices))]
 
     @property
     def region(self) -> np.ndarray:

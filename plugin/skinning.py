@@ -117,9 +117,10 @@ def _point_segment_distance(P, A, D, DDsafe):
     return np.sqrt(np.einsum("pki,pki->pk", R, R))
 
 
-def virtual_vertex_parameter(region, C) -> float:
-    """Parameter s on curve ``C`` (k, 3) of a region's virtual vertex (paper 4.3: it carries
-    the rigid part); nan without a rigid part."""
-    if region.virtual_vertex is None or len(region.rigid) == 0:
-        return float("nan")
-    return float(closest_point_parameters(np.asarray(region.virtual_vertex)[None], C)[0])
+def virtual_vertex_parameters(region, C) -> np.ndarray:
+    """Parameters s (g,) on curve ``C`` (k, 3) of a region's virtual vertices (paper 4.3: each
+    carries one rigid part)."""
+    vv = np.asarray(region.virtual_vertices, dtype=np.float64).reshape(-1, 3)
+    if len(vv) == 0:
+        return np.zeros(0)
+    return closest_point_parameters(vv, C)

@@ -187,28 +187,31 @@ class RingValues:
     the far end of the curve, which hang on its last point) their own unsmoothed values.
     """
 
-    rigid: np.ndarray          # (b,) bool
+    part: np.ndarray           # (b,) int: rigid part of a rigid neighbour, -1 otherwise
     pos: np.ndarray            # (b,) int: position in the region arrays, -1 if not a region row
 
-    def __call__(self, rigid_value, region_values) -> np.ndarray:
-        """(b,) values: ``rigid_value`` at rigid neighbours, ``region_values[pos]`` at pinned
-        region vertices, 0 at static ones."""
+    def __call__(self, rigid_values, region_values) -> np.ndarray:
+        """(b,) values: ``rigid_values[part]`` at rigid neighbours (one value per rigid part),
+        ``region_values[pos]`` at pinned region vertices, 0 at static ones."""
         out = np.zeros(len(self.pos))
-        out[self.rigid] = rigid_value
+        rig = self.part >= 0
+        out[rig] = np.asarray(rigid_values, dtype=np.float64).reshape(-1)[self.part[rig]]
         held = self.pos >= 0
         out[held] = np.asarray(region_values)[self.pos[held]]
         return out
 
 
-def region_smoothing(V, adjacency: VertexAdjacency, labels, idx, pinned):
-    """The smoothing system of a region (``idx`` (r,) sorted vertex indices) with the rows
-    ``pinned`` (r,) bool held fixed; returns (SmoothingData, RingValues, free (r,) bool)."""
+def region_smoothing(V, adjacency: VertexAdjacency, region, idx, pinned):
+    """The smoothing system of a region (``region_of_interest.Region``; ``idx`` (r,) its
+    sorted vertex indices) with the rows ``pinned`` (r,) bool held fixed; returns
+    (SmoothingData, RingValues, free (r,) bool)."""
     if adjacency is None:
         raise ValueError("smoothing needs the mesh's adjacency (adjacency.vertex_adjacency(F, "
                          "len(V))); pass adjacency=, or smooth=False")
     free = ~np.asarray(pinned, dtype=bool)
     data = smoothing_precomputation(V, adjacency, idx[free])
-    lab = np.asarray(labels)[data.ring]
+    lab = np.asarray(region.labels)[data.ring]
+    part = np.where(lab == RIGID, region.parts[data.ring], -1)
     pos = np.searchsorted(idx, data.ring)
     pos = np.where((pos < len(idx)) & (idx[np.minimum(pos, len(idx) - 1)] == data.ring), pos, -1)
-    return data, RingValues(lab == RIGID, pos), free
+    return data, RingValues(part, pos), free

@@ -19,7 +19,7 @@ from .errors import StrokeError
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
-from .skinning import closest_point_parameters, virtual_vertex_parameter
+from .skinning import closest_point_parameters, virtual_vertex_parameters
 from .smoothing import SmoothingData, region_smoothing, smoothing_solve
 
 
@@ -83,8 +83,8 @@ class AxisData:
         d - k (k.d) and k x d for the blended tangent k, so a drag update pays only for a
         sine and a cosine per vertex.
     rigid : (g,) int array
-    s_rigid : float
-        Parameter of the virtual vertex (nan without a rigid part).
+    s_rigid : (g,) float array
+        Parameter of each rigid part's virtual vertex; ``parts`` their vertices.
     smoothing : SmoothingData or None
         Smoothing system of the twist angle over the region (paper 5.4), or None; ``ring``
         and ``free`` as in ``bend.BendData``.
@@ -101,10 +101,11 @@ class AxisData:
     radial: np.ndarray
     normal: np.ndarray
     rigid: np.ndarray
-    s_rigid: float
+    s_rigid: np.ndarray
     smoothing: SmoothingData | None = None
     ring: object = None
     free: np.ndarray | None = None
+    parts: list = None
 
 
 def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False) -> AxisData:
@@ -119,12 +120,12 @@ def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False) -> A
     K = blended_tangent(A, s, t)
     D = Vr - vr
     kd = (K * D).sum(axis=1)
-    s_rigid = virtual_vertex_parameter(region, A)
+    s_rigid = virtual_vertex_parameters(region, A)
     smoothing = ring = free = None
     if smooth:
-        smoothing, ring, free = region_smoothing(V, adjacency, region.labels, idx, s >= 1.0)
+        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
     return AxisData(V, A, region, idx, s, vr, Vr, D, D - K * kd[:, None], np.cross(K, D),
-                    region.rigid, s_rigid, smoothing, ring, free)
+                    region.rigid, s_rigid, smoothing, ring, free, region.rigid_parts)
 
 
 def rotate_about(X, P, K, theta):
@@ -147,8 +148,7 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
     th_all = None
     sm = data.smoothing
     if sm is not None:
-        th_g = float(np.asarray(F(np.array([data.s_rigid])), float)[0]) * theta_max \
-            if len(data.rigid) else 0.0
+        th_g = np.asarray(F(data.s_rigid), float).reshape(-1) * theta_max
         th_all = np.asarray(F(data.s), float) * theta_max
         th_all[data.free] = smoothing_solve(sm, th_all[data.free], data.ring(th_g, th_all))
 
@@ -163,12 +163,13 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
         X += data.Vr[sl]
         U[data.idx[sl]] = X
 
-    def rigid_part():
-        sg = np.array([data.s_rigid])
-        th = np.asarray(F(sg), float) * theta_max
-        X = data.V[data.rigid]
-        U[data.rigid] = X + rotate_about(X, point_at(data.A, sg), blended_tangent(data.A, sg), th)
-    for_chunks(part, len(data.idx), also=[rigid_part] if len(data.rigid) else [])
+    def rigid_parts():                        # a few parts, each one rotation
+        th = np.asarray(F(data.s_rigid), float).reshape(-1) * theta_max
+        P, K = point_at(data.A, data.s_rigid), blended_tangent(data.A, data.s_rigid)
+        for g, idx in enumerate(data.parts):
+            X = data.V[idx]
+            U[idx] = X + rotate_about(X, P[g], K[g], np.full(len(idx), th[g]))
+    for_chunks(part, len(data.idx), also=[rigid_parts] if len(data.rigid) else [])
     return U
 
 
@@ -182,8 +183,8 @@ def scale_solve(data: AxisData, profile=None) -> np.ndarray:
         f = np.asarray(profile(data.s), float) - 1.0
         U[data.idx] = data.Vr + f[:, None] * data.D
     if len(data.rigid):
-        sg = np.array([data.s_rigid])
-        f = float(np.asarray(profile(sg), float)[0]) - 1.0
-        P = point_at(data.A, sg)[0]
-        U[data.rigid] = data.V[data.rigid] + f * (data.V[data.rigid] - P)
+        f = np.asarray(profile(data.s_rigid), float).reshape(-1) - 1.0
+        P = point_at(data.A, data.s_rigid)
+        for g, idx in enumerate(data.parts):
+            U[idx] = data.V[idx] + f[g] * (data.V[idx] - P[g])
     return U
