@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import connected_components
 from . import tolerances as tol
 from .adjacency import VertexAdjacency, components_without_edges, vertex_adjacency
 from .errors import RegionError
+from .fuzzy_cut import Cut, face_pairs, fuzzy_cut, loop_cut
 from .polyline import arc_length_parameters, point_at
 
 STATIC, REGION, RIGID = 0, 1, 2
@@ -189,7 +190,62 @@ def plane_loops(V, F, p, n) -> PlaneLoops:
     return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
 
 
-def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None) -> Region:
+@dataclass
+class CutPlane:
+    """A cutting plane the user drew (paper 4.2.1): a point, a unit normal and ``choose``,
+    which picks the loop to cut from the plane's ``PlaneLoops`` (the one nearest the viewpoint
+    along the drawn line) and returns its label (-1: none)."""
+
+    p: np.ndarray
+    n: np.ndarray
+    choose: object
+
+
+def _cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
+    if width > 0:
+        return fuzzy_cut(V, F, loops, label, p, n, width, edge_faces)
+    return loop_cut(V, F, loops, label, p, n)
+
+
+def _parts(adjacency, cut0, cut1, extra, V, p0):
+    """Components once the cuts are taken out, and which are region / static / rigid seeds;
+    the last item names the conflict ("start", "end", "around") or is None."""
+    E = np.vstack([cut0.edges, cut1.edges] + [c.edges for c in extra])
+    comp = components_without_edges(adjacency, E)
+    nc = comp.max() + 1 if len(comp) else 0
+    isR, isS, isG = (np.zeros(nc, dtype=bool) for _ in range(3))
+    isR[comp[cut0.pos]] = True
+    isS[comp[cut0.neg]] = True
+    isR[comp[cut1.neg]] = True
+    isG[comp[cut1.pos]] = True
+    if not len(cut0.edges) and not len(cut1.edges):
+        # Neither plane meets the surface: the piece the curve starts on is the region.
+        isR[comp[np.argmin(np.linalg.norm(V - p0, axis=1))]] = True
+    conflict = ("start" if np.any(isR & isS) else "end" if np.any(isR & isG)
+                else "around" if np.any(isS & isG) else None)
+    if conflict is None and extra:
+        # an extra loop may only cut between parts that move alike (else the surface tears)
+        lab = np.where(isG, RIGID, np.where(isR, REGION, STATIC))[comp]
+        Ex = np.vstack([c.edges for c in extra])
+        if np.any(lab[Ex[:, 0]] != lab[Ex[:, 1]]):
+            conflict = "around"
+    return comp, isR, isS, isG, conflict
+
+
+_CONFLICT = {
+    "start": "the cut at the start of the reference stroke does not separate the mesh (the "
+             "surface goes around it, e.g. a handle or a hole); start the stroke where a cut "
+             "across the limb separates it from the body",
+    "end": "the cut at the end of the reference stroke does not separate the mesh (the "
+           "surface goes around it, e.g. a handle or a hole); end the stroke where a cut "
+           "across the limb separates its tip, or past the tip",
+    "around": "the part beyond the end of the reference stroke is connected to the part before "
+              "its start (around a handle or a hole), so it can neither stay nor move rigidly; "
+              "draw the stroke along a limb, or past its tip"}
+
+
+def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=0.0,
+                       partitions=None) -> Region:
     """Static, deformable and rigid parts for the reference curve ``C``.
 
     Parameters
@@ -201,6 +257,12 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None) -> Reg
     adjacency : VertexAdjacency, optional
         ``vertex_adjacency(F, len(V))``, if the caller keeps it per mesh (it is built here
         otherwise; it costs about as much as the rest of this function).
+    width : float, optional
+        Half-width (world units) of the fuzzy band around each cut (paper 4.2.1); 0 (the
+        default) cuts along the plain plane loops.
+    partitions : list of CutPlane, optional
+        The user's cut lines: each piece of the region they cut off becomes a rigid part with
+        its own virtual vertex, the centre of its cut (4.2.1, 4.3).
 
     Returns
     -------
@@ -209,63 +271,89 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None) -> Reg
     Raises
     ------
     RegionError
-        A cut does not separate the mesh (the surface goes around it), or no part of the mesh
-        lies between the cuts.
+        A cut does not separate the mesh even with all loops of its plane (4.2: on a surface
+        of higher genus a plane's other loops join the cut, each kept only where the two sides
+        would merge without it), or no part of the mesh lies between the cuts.
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     C = np.asarray(C, dtype=np.float64)
-    (p0, n0, loops0, l0), (p1, n1, loops1, l1) = end_cuts(V, F, C)
-    f0, f1 = loops0.loop_faces(l0), loops1.loop_faces(l1)
-
-    # Cut the crossing edges of the two loops: what remains falls apart into the parts.
+    ends = end_cuts(V, F, C)
+    (p0, n0, loops0, l0), (p1, n1, loops1, l1) = ends
+    edge_faces = face_pairs(F) if (width > 0 or partitions) and len(F) else None
+    cut0 = _cut(V, F, loops0, l0, p0, n0, width, edge_faces)
+    cut1 = _cut(V, F, loops1, l1, p1, n1, width, edge_faces)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    comp = components_without_edges(adjacency, np.vstack([loops0.loop_edges(l0),
-                                                          loops1.loop_edges(l1)]))
-    ncomp = comp.max() + 1 if len(comp) else 0
-
-    isR = np.zeros(ncomp, dtype=bool)
-    isS = np.zeros(ncomp, dtype=bool)
-    isG = np.zeros(ncomp, dtype=bool)
-    if len(f0):
-        v0 = np.unique(F[f0])
-        pos = (V[v0] - p0) @ n0 >= 0.0
-        isR[comp[v0[pos]]] = True
-        isS[comp[v0[~pos]]] = True
-    if len(f1):
-        v1 = np.unique(F[f1])
-        pos = (V[v1] - p1) @ n1 >= 0.0
-        isR[comp[v1[~pos]]] = True
-        isG[comp[v1[pos]]] = True
-    if not len(f0) and not len(f1):
-        # Neither plane meets the surface: the piece the curve starts on is the region.
-        isR[comp[np.argmin(np.linalg.norm(V - p0, axis=1))]] = True
-    if np.any(isR & isS):
-        raise RegionError(
-            "the cut at the start of the reference stroke does not separate the mesh (the "
-            "surface goes around it, e.g. a handle or a hole); start the stroke where a cut "
-            "across the limb separates it from the body")
-    if np.any(isR & isG):
-        raise RegionError(
-            "the cut at the end of the reference stroke does not separate the mesh (the "
-            "surface goes around it, e.g. a handle or a hole); end the stroke where a cut "
-            "across the limb separates its tip, or past the tip")
-    if np.any(isS & isG):
-        raise RegionError(
-            "the part beyond the end of the reference stroke is connected to the part before its "
-            "start (around a handle or a hole), so it can neither stay nor move rigidly; draw "
-            "the stroke along a limb, or past its tip")
+    comp, isR, isS, isG, conflict = _parts(adjacency, cut0, cut1, [], V, p0)
+    if conflict:
+        # Higher genus: all the planes' other loops join the cut, then each one leaves it again
+        # unless that merges the sides (farthest from the curve's ends first).
+        extra = []
+        for (p, n, loops, lab), end in zip(ends, (C[0], C[-1])):
+            for other in range(loops.count):
+                if other != lab:
+                    d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
+                    extra.append((d, _cut(V, F, loops, other, p, n, width, edge_faces)))
+        extra = [c for _, c in sorted(extra, key=lambda dc: -dc[0])]
+        res = _parts(adjacency, cut0, cut1, extra, V, p0)
+        if res[4]:
+            raise RegionError(_CONFLICT[conflict])
+        for c in list(extra):
+            trial = [x for x in extra if x is not c]
+            r = _parts(adjacency, cut0, cut1, trial, V, p0)
+            if not r[4]:
+                extra, res = trial, r
+        comp, isR, isS, isG, _ = res
     labels = np.full(len(V), STATIC, dtype=np.int8)
     labels[isR[comp]] = REGION
     labels[isG[comp]] = RIGID
     if not np.any(labels == REGION):
         raise RegionError("no part of the mesh lies between the two ends of the reference "
                           "stroke; draw the stroke along the part to deform")
-    vv = None
-    if np.any(labels == RIGID):
-        vv = loops1.loop_points(l1).mean(axis=0)
-    return Region(labels, f0, f1, vv)
+    parts = np.where(labels == RIGID, 0, -1)
+    has_end = bool(np.any(labels == RIGID))
+    vv = [cut1.centre] if has_end else []
+    cut_faces = np.zeros(0, dtype=np.int64)
+    if partitions:
+        labels, parts, vv, cut_faces = _partitioned(V, F, C, adjacency, labels, parts, vv,
+                                                    cut0, cut1, partitions, width, edge_faces)
+    return Region(labels, cut0.faces, cut1.faces, cut1.centre if has_end else None, parts,
+                  np.asarray(vv, dtype=np.float64).reshape(-1, 3), cut_faces)
+
+
+def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width,
+                 edge_faces):
+    """Rigid parts cut off the region by the user's cut lines (paper 4.2.1)."""
+    pcuts = []
+    for cp in partitions:
+        loops = plane_loops(V, F, cp.p, cp.n)
+        lab = cp.choose(loops)
+        if lab >= 0:
+            pcuts.append(_cut(V, F, loops, lab, cp.p, cp.n, width, edge_faces))
+    if not pcuts:
+        return labels, parts, vv, np.zeros(0, dtype=np.int64)
+    E = np.vstack([cut0.edges, cut1.edges] + [c.edges for c in pcuts])
+    comp = components_without_edges(adjacency, E)
+    reg = labels == REGION
+    # the freely deformable region: the piece the start cut bounds (else the end cut, else
+    # the piece nearest the curve's start)
+    seeds = cut0.pos if len(cut0.pos) else cut1.neg
+    seeds = seeds[reg[seeds]]
+    if len(seeds) == 0:
+        ri = np.flatnonzero(reg)
+        seeds = ri[[np.argmin(np.linalg.norm(V[ri] - C[0], axis=1))]]
+    main = np.unique(comp[seeds])
+    labels, parts, vv = labels.copy(), parts.copy(), list(vv)
+    for piece in np.setdiff1d(np.unique(comp[reg]), main):
+        touching = [c for c in pcuts if np.any(comp[np.concatenate([c.pos, c.neg])] == piece)]
+        if not touching:
+            continue
+        idx = np.flatnonzero(reg & (comp == piece))
+        labels[idx] = RIGID
+        parts[idx] = len(vv)
+        vv.append(touching[0].centre)
+    return labels, parts, vv, np.concatenate([c.faces for c in pcuts])
 
 
 def curve_frame(C, s, t=None):

@@ -57,3 +57,14 @@ REFINE_MIN_EDGE_RATIO = 0.25
 
 #: Safety bound on the rounds of splits.
 REFINE_MAX_ROUNDS = 40
+
+#: Fuzzy cuts (paper 4.2.1): half-width of the band around a cutting plane, in pixels of the
+#: stroke's camera at the stroke's depth.
+CUT_BAND_PX = 5.0
+
+#: A band arc weighs its edge's length times (dihedral angle + this, radians), so a cut on flat
+#: ground is still as short as it can be.
+CUT_ANGLE_FLOOR = 0.1
+
+#: The largest arc capacity once the weights are scaled to integers for the flow.
+CUT_FLOW_SCALE = 100000

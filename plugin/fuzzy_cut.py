@@ -1,0 +1,216 @@
+"""Fuzzy cuts (paper 4.2.1): a plane's loop refined by a minimum cut through a band.
+
+A cutting plane meets the surface in loops of triangles, but a plane rarely lies where a
+person would cut: at a crease, where a limb meets the body. Around the chosen loop the
+triangles within ``width`` of the plane form a fuzzy band; the cut is the minimum cut of the
+band's dual graph (a node per triangle, an arc per shared edge) between the band's two sides,
+each arc weighing its edge's length times (its dihedral angle + ``tolerances.CUT_ANGLE_FLOOR``):
+the cut is short and runs where the surface bends little (a smooth boundary), and the floor
+keeps it short on flat ground. The flow is scipy's ``maximum_flow``; the minimum cut is what
+the source still reaches in the residual graph.
+
+Crossing triangles of the plane's other loops are left out of the band, so a limb that touches
+the body at the plane still gets a cut around the limb alone.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+
+from .tolerances import CUT_ANGLE_FLOOR, CUT_FLOW_SCALE
+
+
+@dataclass
+class Cut:
+    """A cut through a mesh: the edges to take out of its connectivity and its two sides.
+
+    Attributes
+    ----------
+    edges : (e, 2) int array
+        Vertex pairs whose edges the cut removes.
+    pos, neg : int arrays
+        Vertices next to the cut on the plane's positive and negative side.
+    faces : (c,) int array
+        The cut's triangles (the band, or the plain loop's crossing triangles).
+    points : (e, 3) float array
+        The removed edges' midpoints.
+    """
+
+    edges: np.ndarray
+    pos: np.ndarray
+    neg: np.ndarray
+    faces: np.ndarray
+    points: np.ndarray
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) mean of the midpoints: a rigid part's virtual vertex (paper 4.3)."""
+        return self.points.mean(axis=0) if len(self.points) else np.full(3, np.nan)
+
+    @property
+    def size(self) -> float:
+        """Largest distance of a midpoint from the centre (0 for an empty cut)."""
+        if len(self.points) == 0:
+            return 0.0
+        return float(np.linalg.norm(self.points - self.centre, axis=1).max())
+
+
+def _make_cut(V, edges, pos, neg, faces) -> Cut:
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    return Cut(edges, np.asarray(pos, np.int64), np.asarray(neg, np.int64),
+               np.asarray(faces, np.int64), 0.5 * (V[edges[:, 0]] + V[edges[:, 1]]))
+
+
+def loop_cut(V, F, loops, label, p, n) -> Cut:
+    """The plain cut of loop ``label`` of ``loops`` (``region_of_interest.PlaneLoops``): its
+    crossing edges, sides by the plane through ``p`` with normal ``n``."""
+    E = np.asarray(loops.loop_edges(label), dtype=np.int64).reshape(-1, 2)
+    v = np.unique(E)
+    up = (V[v] - p) @ n >= 0.0
+    return Cut(E, v[up], v[~up], np.asarray(loops.loop_faces(label), np.int64),
+               loops.loop_points(label))
+
+
+def _dual_arcs(F, faces):
+    """Arcs between faces of ``faces`` that share an edge: (i, j) local indices and the
+    shared edge's two vertices, plus the faces' edges seen from outside the set."""
+    Fb = F[faces]
+    a = Fb.ravel()
+    b = Fb[:, [1, 2, 0]].ravel()
+    lo, hi = np.minimum(a, b).astype(np.int64), np.maximum(a, b).astype(np.int64)
+    n = int(F.max()) + 1
+    key = lo * n + hi
+    fi = np.repeat(np.arange(len(faces)), 3)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = ks[1:] == ks[:-1]
+    i, j = fi[order[:-1][same]], fi[order[1:][same]]
+    e = np.column_stack([lo[order[:-1][same]], hi[order[:-1][same]]])
+    inner = np.zeros(len(key), dtype=bool)
+    inner[order[:-1][same]] = True
+    inner[order[1:][same]] = True
+    return i, j, e, fi[~inner], np.column_stack([lo[~inner], hi[~inner]])
+
+
+def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
+    """The minimum cut through the band of width ``width`` around loop ``label``.
+
+    Parameters
+    ----------
+    V : (nv, 3) float array
+    F : (m, 3) int array
+    loops : region_of_interest.PlaneLoops
+        The plane's loops; ``label`` the chosen one.
+    p, n : (3,) float arrays
+        The plane (point, unit normal).
+    width : float
+        Band half-width, world units (a few pixels at the stroke's depth).
+    edge_faces : callable
+        ``edge_faces(E) -> (faces_a, faces_b)``: the two faces of each edge (e, 2) (-1 where
+        there is one), from ``face_pairs``.
+
+    Returns
+    -------
+    Cut
+        The plain loop's cut where the band has no two sides to separate.
+    """
+    plain = loop_cut(V, F, loops, label, p, n)
+    if width <= 0 or label < 0:
+        return plain
+    sd = (V - p) @ n
+    sf = sd[F]
+    near = (sf.min(axis=1) <= width) & (sf.max(axis=1) >= -width)
+    near[loops.faces[loops.loop != label]] = False          # other loops stay out
+    cand = np.flatnonzero(near)
+    i, j, e, bf, be = _dual_arcs(F, cand)
+    # the band: the candidates connected to the chosen loop
+    G = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(len(cand), len(cand)))
+    _, comp = connected_components(G, directed=False)
+    seed = np.searchsorted(cand, loops.loop_faces(label))
+    keep = np.isin(comp, np.unique(comp[seed]))
+    band = cand[keep]
+    local = np.full(len(keep), -1)
+    local[keep] = np.arange(len(band))
+    m = keep[i] & keep[j]
+    i, j, e = local[i[m]], local[j[m]], e[m]
+    mb = keep[bf]
+    bf, be = local[bf[mb]], be[mb]
+    # the band's sides: its border edges, by the face beyond them
+    fa, fb = edge_faces(be)
+    bandf = band[bf]
+    other = np.where(fa == bandf, fb, fa)
+    has = other >= 0
+    out = F[other[has]]
+    side = sd[out].mean(axis=1) >= 0.0
+    src = np.unique(bf[has][side])
+    snk = np.unique(bf[has][~side])
+    src = np.setdiff1d(src, snk)
+    snk = np.setdiff1d(snk, src)
+    if len(src) == 0 or len(snk) == 0 or len(i) == 0:
+        return plain
+    # capacities: length x (dihedral angle + floor)
+    N = _face_normals(V, F[band])
+    ang = np.arccos(np.clip((N[i] * N[j]).sum(axis=1), -1.0, 1.0))
+    w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1) * (ang + CUT_ANGLE_FLOOR)
+    cap = np.maximum(1, np.round(w / max(w.max(), 1e-300) * CUT_FLOW_SCALE)).astype(np.int64)
+    big = np.iinfo(np.int32).max                           # source and sink arcs
+    nb = len(band)
+    S, T = nb, nb + 1
+    rows = np.concatenate([i, j, np.full(len(src), S), snk])
+    cols = np.concatenate([j, i, src, np.full(len(snk), T)])
+    caps = np.concatenate([cap, cap, np.full(len(src) + len(snk), big)])
+    C = sp.csr_matrix((caps.astype(np.int32), (rows, cols)), shape=(nb + 2, nb + 2))
+    C.sum_duplicates()
+    flow = maximum_flow(C, S, T, method="dinic").flow
+    R = (C - flow).tocsr()                                  # residual capacities
+    R.data[R.data < 0] = 0
+    R.eliminate_zeros()
+    reach = breadth_first_order(R, S, directed=True, return_predecessors=False)
+    plus = np.zeros(nb + 2, dtype=bool)
+    plus[reach] = True
+    plus = plus[:nb]
+    # vertex sides: + when on a + band face, else - on a - band face, else by the plane
+    sigma = sd >= 0.0
+    vb = F[band]
+    sigma[vb[~plus].ravel()] = False
+    sigma[vb[plus].ravel()] = True
+    # the cut: every edge of the band's triangles whose ends now disagree
+    A = vb.ravel()
+    B = vb[:, [1, 2, 0]].ravel()
+    diff = sigma[A] != sigma[B]
+    E = np.unique(np.sort(np.column_stack([A[diff], B[diff]]), axis=1), axis=0)
+    if len(E) == 0:
+        return plain
+    v = np.unique(E)
+    return _make_cut(V, E, v[sigma[v]], v[~sigma[v]], band)
+
+
+def _face_normals(V, F):
+    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+
+def face_pairs(F):
+    """``edge_faces(E)`` for faces ``F``: the two faces of each queried edge (-1 for none).
+    Built once per mesh (one sort of the 3m half edges)."""
+    F = np.asarray(F, dtype=np.int64)
+    a = F.ravel()
+    b = F[:, [1, 2, 0]].ravel()
+    n = int(F.max()) + 1
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    fid = np.repeat(np.arange(len(F)), 3)[order]
+
+    def edge_faces(E):
+        E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+        q = E.min(axis=1) * n + E.max(axis=1)
+        lo = np.searchsorted(ks, q, side="left")
+        hi = np.searchsorted(ks, q, side="right")
+        fa = np.where(hi > lo, fid[np.minimum(lo, len(fid) - 1)], -1)
+        fb = np.where(hi - lo >= 2, fid[np.minimum(lo + 1, len(fid) - 1)], -1)
+        return fa, fb
+    return edge_faces
