@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+from scipy.spatial import cKDTree
 
 from .tolerances import CUT_ANGLE_FLOOR, CUT_FLOW_SCALE
 
@@ -35,8 +36,8 @@ class Cut:
         Vertices next to the cut on the plane's positive and negative side.
     faces : (c,) int array
         The cut's triangles (the band, or the plain loop's crossing triangles).
-    points : (e, 3) float array
-        The removed edges' midpoints.
+    points : (k, 3) float array
+        Where the cutting plane crosses the chosen loop's edges.
     """
 
     edges: np.ndarray
@@ -47,21 +48,15 @@ class Cut:
 
     @property
     def centre(self) -> np.ndarray:
-        """(3,) mean of the midpoints: a rigid part's virtual vertex (paper 4.3)."""
+        """(3,) mean of the points: a rigid part's virtual vertex (paper 4.3)."""
         return self.points.mean(axis=0) if len(self.points) else np.full(3, np.nan)
 
     @property
     def size(self) -> float:
-        """Largest distance of a midpoint from the centre (0 for an empty cut)."""
+        """Largest distance of a point from the centre (0 for an empty cut)."""
         if len(self.points) == 0:
             return 0.0
         return float(np.linalg.norm(self.points - self.centre, axis=1).max())
-
-
-def _make_cut(V, edges, pos, neg, faces) -> Cut:
-    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    return Cut(edges, np.asarray(pos, np.int64), np.asarray(neg, np.int64),
-               np.asarray(faces, np.int64), 0.5 * (V[edges[:, 0]] + V[edges[:, 1]]))
 
 
 def loop_cut(V, F, loops, label, p, n) -> Cut:
@@ -122,9 +117,15 @@ def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
         return plain
     sd = (V - p) @ n
     sf = sd[F]
-    near = (sf.min(axis=1) <= width) & (sf.max(axis=1) >= -width)
+    near = np.abs(sf).max(axis=1) <= width                  # triangles inside the slab
+    near[loops.loop_faces(label)] = True                    # and the loop's own
     near[loops.faces[loops.loop != label]] = False          # other loops stay out
     cand = np.flatnonzero(near)
+    # a tube around the chosen loop: the band nearest it, not all of the plane's neighbourhood
+    lf = loops.loop_faces(label)
+    h = float(np.median(np.linalg.norm(V[F[lf, 0]] - V[F[lf, 1]], axis=1)))
+    d, _ = cKDTree(loops.loop_points(label)).query(V[F[cand]].mean(axis=1))
+    cand = np.union1d(cand[d <= width + h], lf)
     i, j, e, bf, be = _dual_arcs(F, cand)
     # the band: the candidates connected to the chosen loop
     G = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(len(cand), len(cand)))
@@ -172,20 +173,31 @@ def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
     plus = np.zeros(nb + 2, dtype=bool)
     plus[reach] = True
     plus = plus[:nb]
-    # vertex sides: + when on a + band face, else - on a - band face, else by the plane
+    # vertex sides: + on + band faces only, - on - band faces only; the vertices the cut runs
+    # through (on both) and all others by the plane, so the cut shifts by no more than the
+    # plane's crossing edges do (a band one triangle wide gives back the plain loop)
     sigma = sd >= 0.0
     vb = F[band]
-    sigma[vb[~plus].ravel()] = False
-    sigma[vb[plus].ravel()] = True
-    # the cut: every edge of the band's triangles whose ends now disagree
-    A = vb.ravel()
-    B = vb[:, [1, 2, 0]].ravel()
+    on_p = np.zeros(len(V), dtype=bool)
+    on_n = np.zeros(len(V), dtype=bool)
+    on_p[vb[plus].ravel()] = True
+    on_n[vb[~plus].ravel()] = True
+    sigma[on_p & ~on_n] = True
+    sigma[on_n & ~on_p] = False
+    # the cut: every edge of the triangles touching the band whose ends now disagree
+    inband = np.zeros(len(V), dtype=bool)
+    inband[vb.ravel()] = True
+    Ft = F[inband[F].any(axis=1)]
+    A = Ft.ravel()
+    B = Ft[:, [1, 2, 0]].ravel()
     diff = sigma[A] != sigma[B]
     E = np.unique(np.sort(np.column_stack([A[diff], B[diff]]), axis=1), axis=0)
     if len(E) == 0:
         return plain
     v = np.unique(E)
-    return _make_cut(V, E, v[sigma[v]], v[~sigma[v]], band)
+    # the plane's crossing points stay the cut's points: its centre (the virtual vertex) and
+    # size are the loop's, so a rigid part beyond an end cut keeps s = 1
+    return Cut(E, v[sigma[v]], v[~sigma[v]], band, plain.points)
 
 
 def _face_normals(V, F):

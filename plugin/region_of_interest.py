@@ -286,6 +286,19 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     comp, isR, isS, isG, conflict = _parts(adjacency, cut0, cut1, [], V, p0)
+    if conflict and width > 0:
+        # a band that reaches past the limb (onto the body beside it) may not separate: the
+        # plain loop of that end then cuts instead
+        plain0 = loop_cut(V, F, loops0, l0, p0, n0)
+        plain1 = loop_cut(V, F, loops1, l1, p1, n1)
+        for c0, c1 in ((plain0, cut1), (cut0, plain1), (plain0, plain1)):
+            r = _parts(adjacency, c0, c1, [], V, p0)
+            if not r[4]:
+                cut0, cut1 = c0, c1
+                comp, isR, isS, isG, conflict = r
+                break
+        else:
+            cut0, cut1 = plain0, plain1
     if conflict:
         # Higher genus: all the planes' other loops join the cut, then each one leaves it again
         # unless that merges the sides (farthest from the curve's ends first).

@@ -22,7 +22,8 @@ from .errors import SketchDeformError, StrokeError
 from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
 from .refinement import Refinement, refined_mesh
-from .region_of_interest import REGION, Region, region_of_interest
+from .region_of_interest import REGION, CutPlane, Region, region_of_interest
+from .tolerances import CUT_BAND_PX
 from .spline import control_spline
 from .stroke import filtered_stroke
 from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
@@ -69,15 +70,58 @@ def lift_reference(V, F, camera: Camera, reference, name="reference"):
     return Q, reference_curve(Q, camera, hit), sketch_plane(camera, hit)
 
 
+def band_width(camera: Camera, point) -> float:
+    """Half-width (world units) of a fuzzy cut's band: ``tolerances.CUT_BAND_PX`` pixels of
+    ``camera`` at the depth of ``point``."""
+    depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
+    return CUT_BAND_PX * max(depth, 0.0) / float(camera.K[1, 1])
+
+
+def cut_planes(camera: Camera, lines, name="partition") -> list:
+    """The user's cut lines (paper 4.2.1) as cutting planes: each two-point screen line gives
+    the plane through the eye and the line (so the cut lies under the line as drawn); of the
+    loops where it meets the mesh, the one nearest the viewpoint among those the line crosses
+    (within ``CUT_BAND_PX``) is cut."""
+    out = []
+    for j, L in enumerate(lines or []):
+        L = np.asarray(L, dtype=np.float64)
+        _, D = camera.rays(L)
+        n = np.cross(D[0], D[-1])
+        if np.linalg.norm(n) == 0:
+            raise StrokeError(f"{name}[{j}]: the cut line has no length; drag across the part "
+                              f"to cut off")
+        n = n / np.linalg.norm(n)
+
+        def choose(loops, L=L, j=j):
+            if loops.count == 0:
+                raise StrokeError(f"{name}[{j}]: the cut line crosses no part of the model; "
+                                  f"draw it across the part to cut off")
+            uv, depth = camera.project(loops.points)
+            a, b = L[0], L[-1]
+            t = np.clip(((uv - a) @ (b - a)) / float((b - a) @ (b - a)), 0.0, 1.0)
+            near = np.linalg.norm(uv - (a + t[:, None] * (b - a)), axis=1) <= CUT_BAND_PX
+            near &= depth > 0
+            if not near.any():
+                raise StrokeError(f"{name}[{j}]: the cut line crosses no part of the model; "
+                                  f"draw it across the part to cut off")
+            k = np.flatnonzero(near)[np.argmin(depth[near])]
+            return int(loops.point_loop[k])
+        out.append(CutPlane(camera.eye.copy(), n, choose))
+    return out
+
+
 def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference",
-                               adjacency=None, smooth=True) -> SketchBend:
-    """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region), 4.3 (skinning) and, when
-    ``smooth`` (the default, as in sessions), the smoothing system of 5.4. ``adjacency``
+                               adjacency=None, smooth=True, partition=None) -> SketchBend:
+    """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region, with fuzzy cuts and the
+    user's cut lines ``partition``, 4.2.1), 4.3 (skinning) and, when ``smooth`` (the default,
+    as in sessions), the smoothing system of 5.4. ``adjacency``
     (``adjacency.vertex_adjacency(F, len(V))``) may be kept per mesh."""
     Q, C, plane = lift_reference(V, F, camera, reference, name)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    region = region_of_interest(V, F, C, adjacency)
+    region = region_of_interest(V, F, C, adjacency, band_width(camera, C[0]),
+                                cut_planes(camera, partition,
+                                           name.replace("reference", "partition")))
     return SketchBend(camera, Q, C, plane, region,
                       bend_precomputation(V, C, plane, region, adjacency, smooth))
 
@@ -160,7 +204,8 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
     A = lift_axis(V, F, camera, reference, name)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    return axis_precomputation(V, A, region_of_interest(V, F, A, adjacency), adjacency, smooth)
+    region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]))
+    return axis_precomputation(V, A, region, adjacency, smooth)
 
 
 def twist_angle(op, key="operation") -> float:
@@ -189,11 +234,8 @@ def apply_operation(V, F, op, key="operation", adjacency=None):
     if op.type == "view":
         return V, F, None
     if op.type == "bend":
-        if op.partition:
-            warnings.warn(f"{key}.partition: not supported by this version yet; ignored",
-                          stacklevel=3)
         pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
-                                         adjacency, op.smooth)
+                                         adjacency, op.smooth, op.partition)
         T = bend_target(pre, op.target, f"{key}.target", op.turning_offset)
         if op.refine:
             r = refined_bend(pre, F, T)[1]

@@ -133,7 +133,7 @@ def test_reversed_stroke_keeps_the_foot_static(cow):
     ref = op.reference[::-1]
     pre = sketch_bend_precomputation(V, F, op.camera, ref)
     st = pre.region.static
-    hoof = np.flatnonzero(V[:, 1] < -0.58)
+    hoof = np.flatnonzero(V[:, 1] < -0.595)   # below the start cut's fuzzy band (5 px)
     near = hoof[(V[hoof, 0] > 0) & (V[hoof, 2] > 0)]
     assert len(near) and np.all(np.isin(near, st))
     assert len(pre.region.rigid) > len(V) // 2                # the body moves rigidly
