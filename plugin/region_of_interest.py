@@ -209,26 +209,26 @@ def _cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
 
 def _parts(adjacency, cut0, cut1, extra, V, p0):
     """Components once the cuts are taken out, and which are region / static / rigid seeds;
-    the last item names the conflict ("start", "end", "around") or is None."""
-    E = np.vstack([cut0.edges, cut1.edges] + [c.edges for c in extra])
+    the last item names the conflict ("start", "end", "around") or is None. ``extra`` holds
+    (plane, Cut) pairs of the planes' other loops (plane 0: start, 1: end); each acts as its
+    plane's cut does (region on the side the curve runs into)."""
+    cuts = [(0, cut0), (1, cut1)] + list(extra)
+    E = np.vstack([c.edges for _, c in cuts])
     comp = components_without_edges(adjacency, E)
     nc = comp.max() + 1 if len(comp) else 0
     isR, isS, isG = (np.zeros(nc, dtype=bool) for _ in range(3))
-    isR[comp[cut0.pos]] = True
-    isS[comp[cut0.neg]] = True
-    isR[comp[cut1.neg]] = True
-    isG[comp[cut1.pos]] = True
+    for end, c in cuts:
+        if end == 0:
+            isR[comp[c.pos]] = True
+            isS[comp[c.neg]] = True
+        else:
+            isR[comp[c.neg]] = True
+            isG[comp[c.pos]] = True
     if not len(cut0.edges) and not len(cut1.edges):
         # Neither plane meets the surface: the piece the curve starts on is the region.
         isR[comp[np.argmin(np.linalg.norm(V - p0, axis=1))]] = True
     conflict = ("start" if np.any(isR & isS) else "end" if np.any(isR & isG)
                 else "around" if np.any(isS & isG) else None)
-    if conflict is None and extra:
-        # an extra loop may only cut between parts that move alike (else the surface tears)
-        lab = np.where(isG, RIGID, np.where(isR, REGION, STATIC))[comp]
-        Ex = np.vstack([c.edges for c in extra])
-        if np.any(lab[Ex[:, 0]] != lab[Ex[:, 1]]):
-            conflict = "around"
     return comp, isR, isS, isG, conflict
 
 
@@ -303,11 +303,11 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
         # Higher genus: all the planes' other loops join the cut, then each one leaves it again
         # unless that merges the sides (farthest from the curve's ends first).
         extra = []
-        for (p, n, loops, lab), end in zip(ends, (C[0], C[-1])):
+        for k, ((p, n, loops, lab), end) in enumerate(zip(ends, (C[0], C[-1]))):
             for other in range(loops.count):
                 if other != lab:
                     d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
-                    extra.append((d, _cut(V, F, loops, other, p, n, width, edge_faces)))
+                    extra.append((d, (k, _cut(V, F, loops, other, p, n, width, edge_faces))))
         extra = [c for _, c in sorted(extra, key=lambda dc: -dc[0])]
         res = _parts(adjacency, cut0, cut1, extra, V, p0)
         if res[4]:
@@ -337,7 +337,10 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
 
 def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width,
                  edge_faces):
-    """Rigid parts cut off the region by the user's cut lines (paper 4.2.1)."""
+    """Rigid parts cut off the region by the user's cut lines (paper 4.2.1). A piece between
+    a cut line and the end cut joins the rigid part beyond the end cut (one transform, so the
+    two do not come apart); every other piece gets its own virtual vertex."""
+    has_end = len(vv) > 0
     pcuts = []
     for cp in partitions:
         loops = plane_loops(V, F, cp.p, cp.n)
@@ -364,6 +367,9 @@ def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, 
             continue
         idx = np.flatnonzero(reg & (comp == piece))
         labels[idx] = RIGID
+        if has_end and np.any(comp[cut1.neg] == piece):
+            parts[idx] = 0              # next to the end cut: one body with the part beyond
+            continue
         parts[idx] = len(vv)
         vv.append(touching[0].centre)
     return labels, parts, vv, np.concatenate([c.faces for c in pcuts])

@@ -71,16 +71,20 @@ def test_leg_from_the_body():
     assert np.all(r.labels[nb:nb + nl][legs[0][0][:, 1] < 0.55] != STATIC)
 
 
-def test_cut_that_does_not_separate_is_an_error():
-    # A torus: a short stroke along the tube; each cut alone leaves the surface connected, and
-    # the parts before and after the stroke are one piece around the hole.
+def test_torus_tube_cut_by_all_loops_of_its_planes():
+    # Genus 1 (paper 4.2): each end plane meets the ring twice; one loop alone does not
+    # separate, so the plane's other loop joins the cut. Static: the start side's half,
+    # region: the slab between the planes (both arms), rigid: the end side's half.
     import pymeshlab
     ms = pymeshlab.MeshSet()
     ms.create_torus(hradius=1.0, vradius=0.3, hsubdiv=48, vsubdiv=16)
     V, F = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
     C = np.array([[0.0, 1.0, 0.0], [0.2, 1.0, 0.0]])
-    with pytest.raises(RegionError, match="around a handle or a hole"):
-        region_of_interest(V, F, C)
+    r = region_of_interest(V, F, C)
+    x = V[:, 0]
+    assert np.all(r.labels[x < -1e-9] == STATIC)
+    assert np.all(r.labels[(x > 1e-9) & (x < 0.2 - 1e-9)] == REGION)
+    assert np.all(r.labels[x > 0.2 + 1e-9] == RIGID)
 
 
 def test_input_not_modified(cyl):
