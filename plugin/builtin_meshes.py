@@ -67,3 +67,29 @@ def coarse_cylinder():
 
 
 GENERATED = {"cylinder": cylinder, "cylinder_coarse": coarse_cylinder}
+
+
+def _capsule(a, b, r):
+    """muparser distance to the capsule from a to b (axis-aligned segment), radius r."""
+    (ax, ay, az), (bx, by, bz) = a, b
+    cl = lambda v, lo, hi: f"min(max({v},{min(lo, hi)}),{max(lo, hi)})"
+    return (f"sqrt((x-{cl('x', ax, bx)})^2+(y-{cl('y', ay, by)})^2+(z-{cl('z', az, bz)})^2)"
+            f"-{r}")
+
+
+def _union(*d):
+    out = d[0]
+    for e in d[1:]:
+        out = f"min({out},{e})"
+    return out
+
+
+#: ``builtin:NAME`` -> (implicit distance expression in x, y, z (muparser), box min, box max,
+#: voxel size): surfaces that ``meshio`` extracts with pymeshlab's marching cubes.
+#: quadruped: a capsule body along x with four legs, the near pair (z > 0) and the far pair
+#: (z < 0) at different x, so a side view shows every leg on its own (paper Fig. 4 / 12).
+IMPLICIT = {"quadruped": (_union(_capsule((-0.8, 0, 0), (0.8, 0, 0), 0.25),
+                                 *[_capsule((x, 0, z), (x, -0.9, z), 0.08)
+                                   for x, z in ((-0.55, 0.15), (0.55, 0.15), (-0.3, -0.15),
+                                                (0.3, -0.15))]),
+                          (-1.2, -1.1, -0.4), (1.2, 0.4, 0.4), 0.025)}

@@ -10,7 +10,8 @@ Modes (keys): navigate (n: drag to orbit, right-drag or shift-drag to pan, scrol
 bend (b: a reference stroke, then a target stroke), twist (t: an axis stroke inside the model,
 then an amount stroke, one degree per pixel), scale (c: an axis stroke, then a stroke whose
 horizontal extent sets the bulge at the middle of the axis: +1 % per pixel to the right),
-partition (p: two-point cut lines kept for the next bend). Refinement of bends on / off (f),
+partition (p: two-point cut lines for the next bend; each part they cut off the region
+moves rigidly, paper 4.2.1). Refinement of bends on / off (f),
 undo (u or z), redo (r or y), save (s), cancel the stroke in progress (Esc), key map (h),
 quit (q).
 """
@@ -243,8 +244,8 @@ class LiveController:
         try:
             if self.mode == "partition":
                 self.cuts.append(np.array([P[0], P[-1]]))
-                self.say(f"cut line {len(self.cuts)} kept for the next bend (cut lines are "
-                         f"recorded in the session; this version does not apply them yet)")
+                self.say(f"cut line {len(self.cuts)} kept for the next bend: the part it cuts "
+                         f"off the region moves rigidly")
             elif self.pending is None:
                 self._first_stroke(P)
             else:

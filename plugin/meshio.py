@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .builtin_meshes import GENERATED, SAMPLES
+from .builtin_meshes import GENERATED, IMPLICIT, SAMPLES
 from .errors import MeshError
 
 
@@ -14,6 +14,17 @@ def sample_mesh_dir() -> Path:
     """``pymeshlab/tests/sample_meshes`` of the installed wheel."""
     import pymeshlab
     return Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes"
+
+
+def _implicit(expr, lo, hi, voxel):
+    """Marching cubes of an implicit surface (pymeshlab), duplicate vertices merged."""
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    ms.create_implicit_surface(expr=expr, voxelsize=voxel, minx=lo[0], miny=lo[1], minz=lo[2],
+                               maxx=hi[0], maxy=hi[1], maxz=hi[2])
+    ms.meshing_remove_duplicate_vertices()
+    m = ms.current_mesh()
+    return m.vertex_matrix().astype(np.float64), m.face_matrix().astype(np.int64)
 
 
 def builtin_names():
@@ -32,6 +43,8 @@ def load_mesh(spec: str):
         name = spec[len("builtin:"):]
         if name in GENERATED:
             return GENERATED[name]()
+        if name in IMPLICIT:
+            return _implicit(*IMPLICIT[name])
         if name in SAMPLES:
             spec = str(sample_mesh_dir() / SAMPLES[name])
         else:

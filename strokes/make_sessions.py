@@ -102,3 +102,40 @@ for name, refine in (("cylinder_coarse_bend", False), ("cylinder_coarse_refine",
     write(name, "builtin:cylinder_coarse", cyl_cam, [
         {"type": "bend", "reference": path((300, 450), (300, 180)), "target": u_turn,
          "refine": refine}])
+
+
+# Paper Fig. 3: the cow's leg with the foot cut off as a rigid part by a cut line at the ankle.
+write("cow_leg_foot", "builtin:cow", cow_cam, [
+    {"type": "bend",
+     "reference": path((325, 418), (323, 470), (320, 516)),
+     "target": path((325, 418), ("arc", 245, 418, 80, 0, 60), (260, 490)),
+     "partition": [[[296, 494], [352, 494]]]}])
+
+
+def projected(camera, X):
+    """Whole-pixel screen points of world points ``X`` in ``camera`` (a look-at dict)."""
+    from sketchdeform.camera import Camera
+    cam = Camera.look_at(camera["width"], camera["height"], camera["eye"], camera["target"],
+                         camera["up"], camera["fov_y"])
+    return np.round(cam.project(np.asarray(X, float))[0]).astype(int).tolist()
+
+
+# Paper Fig. 4 / 12: a back bent with its four legs cut off as rigid parts, on the generated
+# quadruped (builtin:quadruped: the far legs stand apart from the near ones, so a side view
+# shows every leg on its own).
+quad_cam = {"width": 800, "height": 600, "eye": [0.0, 0.7, 3.2], "target": [0.0, -0.35, 0.0],
+            "up": [0.0, 1.0, 0.0], "fov_y": 40.0}
+spine = np.column_stack([np.linspace(-0.95, 0.95, 60), np.full(60, 0.1), np.zeros(60)])
+ref_px = projected(quad_cam, spine)
+bent = np.array(ref_px, float)
+a = np.radians(np.linspace(0.0, 30.0, len(bent)))          # the front end raised, gradually
+d = np.diff(bent, axis=0)
+ang = np.arctan2(d[:, 1], d[:, 0]) - a[1:]
+seg = np.linalg.norm(d, axis=1)
+bent = np.vstack([bent[:1], bent[0] + np.cumsum(np.column_stack([np.cos(ang), np.sin(ang)])
+                                                * seg[:, None], axis=0)])
+legs = [(-0.55, 0.15), (0.55, 0.15), (-0.3, -0.15), (0.3, -0.15)]
+cuts = [projected(quad_cam, [[x - 0.13, -0.42, z], [x + 0.13, -0.42, z]]) for x, z in legs]
+write("quadruped_back", "builtin:quadruped", quad_cam, [
+    {"type": "bend", "reference": ref_px, "target": np.round(bent).astype(int).tolist(),
+     "partition": cuts}])

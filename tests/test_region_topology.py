@@ -236,3 +236,64 @@ def test_genus_4_and_open_real_meshes(name):
     r = region_of_interest(V, F, C, width=0.005 * diag(V))
     assert pieces(F, r.labels == REGION) == 1
     bend_checks(V, F, C, r)
+
+
+def session_case(name):
+    from conftest import STROKES
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.session import read_session
+    s = read_session(STROKES / f"{name}.strokes.json")
+    V, F = load_mesh(s.mesh_path())
+    return V, F, s.operations[0]
+
+
+def rigid_parts_hold(V, U, region):
+    for idx in region.rigid_parts:
+        assert np.abs(pdist(U[idx]) - pdist(V[idx])).max() <= 1e-9 * diag(V)
+
+
+def test_cow_foot_cut_off_at_the_ankle_stays_rigid():
+    from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
+    V, F, op = session_case("cow_leg_foot")
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference, partition=op.partition)
+    U = sketch_bend_solve(pre, op.target)
+    r = pre.region
+    # every vertex of the leg drawn below the cut line (the foot) is rigid
+    uv, _ = op.camera.project(V)
+    leg = (uv[:, 0] > 300) & (uv[:, 0] < 350) & (V[:, 0] > 0) & (V[:, 2] > 0)
+    foot = leg & (uv[:, 1] > 500)
+    assert foot.sum() > 10 and np.all(r.labels[foot] == RIGID)
+    assert np.any(r.labels[leg & (uv[:, 1] < 490)] == REGION)
+    rigid_parts_hold(V, U, r)
+    st = r.labels == STATIC
+    assert U[st].tobytes() == V[st].tobytes()
+    # without the cut line the same stroke bends the foot too
+    plain = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    assert np.any(plain.region.labels[foot] == REGION)
+
+
+def test_back_bend_with_four_legs_cut_off():
+    from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
+    V, F, op = session_case("quadruped_back")
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference, partition=op.partition)
+    U = sketch_bend_solve(pre, op.target)
+    r = pre.region
+    feet = V[:, 1] < -0.5
+    assert np.all(r.labels[feet] == RIGID)
+    # four legs below the cut lines, each a rigid body of its own with its own virtual vertex
+    # (and the front end beyond the end cut: part 0)
+    assert len(r.virtual_vertices) == 5
+    assert len(np.unique(r.parts[feet])) == 4 and 0 not in r.parts[feet]
+    assert np.allclose(r.virtual_vertices[1:, 1], -0.42, atol=0.03)
+    assert pieces(F, r.labels == REGION) == 1
+    rigid_parts_hold(V, U, r)
+    st = r.labels == STATIC
+    assert st.any() and U[st].tobytes() == V[st].tobytes()
+    # each leg turns with the back where it hangs: the front legs more than the hind ones
+    turn = []
+    for g in range(1, 5):
+        idx = r.rigid_parts[g]
+        a = U[idx[np.argmax(V[idx, 1])]] - U[idx[np.argmin(V[idx, 1])]]
+        turn.append((r.virtual_vertices[g, 0], np.degrees(np.arctan2(abs(a[0]), abs(a[1])))))
+    turn.sort()
+    assert turn[-1][1] > turn[0][1] + 5
