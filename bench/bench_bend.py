@@ -21,7 +21,7 @@ from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.camera import Camera
 from sketchdeform.meshio import load_mesh
 from sketchdeform.region_of_interest import region_of_interest
-from sketchdeform.sketch import (lift_reference, sketch_bend_precomputation,
+from sketchdeform.sketch import (band_width, lift_reference, sketch_bend_precomputation,
                                  sketch_bend_solve, target_of)
 from sketchdeform.bend import bend_solve
 from sketchdeform.adjacency import vertex_adjacency
@@ -90,7 +90,8 @@ def main():
             sketch_bend_precomputation(V, F, cam, ref, adjacency=adj, smooth=sm), tgt), rep)
         pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj, smooth=sm)
         t_lift, (_, C, _) = median_time(lambda: lift_reference(V, F, cam, ref), rep)
-        t_region, _ = median_time(lambda: region_of_interest(V, F, C, adj), rep)
+        w = band_width(cam, C[0])                       # fuzzy cuts, as a stroke has them
+        t_region, _ = median_time(lambda: region_of_interest(V, F, C, adj, w), rep)
         T = target_of(pre, tgt)
         t_upd, _ = median_time(lambda: bend_solve(pre.data, T), max(rep, 20))
         t_updf, _ = median_time(lambda: sketch_bend_solve(pre, tgt), max(rep, 20))
@@ -100,7 +101,7 @@ def main():
         rows.append((name, len(V), len(pre.region.region), t_full, t_adj, t_stroke, t_lift,
                      t_region, t_upd, t_updf, t_arap))
     hdr = ("mesh", "vertices", "region", "full bend (cold)", "adjacency (per mesh)",
-           "full bend (per stroke)", "curve+raycast", "region find", "update",
+           "full bend (per stroke)", "curve+raycast", "region find (fuzzy cuts)", "update",
            "update+filter", "Open3D ARAP", "ARAP / full (cold)")
     print(f"smoothing (paper 5.4): {'on' if sm else 'off'}")
     print("| " + " | ".join(hdr) + " |")
@@ -110,7 +111,8 @@ def main():
         ratio = f"{ta / tf:.0f}x" if np.isfinite(ta) else "-"
         arap_s = f"{ta * 1e3:.0f} ms" if np.isfinite(ta) else "skipped"
         print(f"| {name} | {n} | {nr} | {tf * 1e3:.1f} ms | {tad * 1e3:.1f} ms | "
-              f"{ts * 1e3:.1f} ms | {tl * 1e3:.1f} ms | {tr * 1e3:.1f} ms | {tu * 1e3:.2f} ms | "
+              f"{ts * 1e3:.1f} ms | {tl * 1e3:.1f} ms | {tr * 1e3:.1f} ms ({100 * tr / ts:.0f} %) | "
+              f"{tu * 1e3:.2f} ms | "
               f"{tuf * 1e3:.2f} ms | {arap_s} | {ratio} |")
 
 

@@ -69,15 +69,14 @@ def loop_cut(V, F, loops, label, p, n) -> Cut:
                loops.loop_points(label))
 
 
-def _dual_arcs(F, faces):
+def _dual_arcs(F, faces, nv):
     """Arcs between faces of ``faces`` that share an edge: (i, j) local indices and the
     shared edge's two vertices, plus the faces' edges seen from outside the set."""
     Fb = F[faces]
     a = Fb.ravel()
     b = Fb[:, [1, 2, 0]].ravel()
     lo, hi = np.minimum(a, b).astype(np.int64), np.maximum(a, b).astype(np.int64)
-    n = int(F.max()) + 1
-    key = lo * n + hi
+    key = lo * nv + hi
     fi = np.repeat(np.arange(len(faces)), 3)
     order = np.argsort(key, kind="stable")
     ks = key[order]
@@ -90,7 +89,7 @@ def _dual_arcs(F, faces):
     return i, j, e, fi[~inner], np.column_stack([lo[~inner], hi[~inner]])
 
 
-def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
+def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     """The minimum cut through the band of width ``width`` around loop ``label``.
 
     Parameters
@@ -103,9 +102,6 @@ def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
         The plane (point, unit normal).
     width : float
         Band half-width, world units (a few pixels at the stroke's depth).
-    edge_faces : callable
-        ``edge_faces(E) -> (faces_a, faces_b)``: the two faces of each edge (e, 2) (-1 where
-        there is one), from ``face_pairs``.
 
     Returns
     -------
@@ -115,22 +111,34 @@ def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
     plain = loop_cut(V, F, loops, label, p, n)
     if width <= 0 or label < 0:
         return plain
-    sd = (V - p) @ n
-    sf = sd[F]
-    near = np.abs(sf).max(axis=1) <= width                  # triangles inside the slab
-    near[loops.loop_faces(label)] = True                    # and the loop's own
+    sd = V @ n
+    sd -= float(p @ n)
+    nv = len(V)
+    lf = loops.loop_faces(label)
+    # vertices in the slab and in a tube around the chosen loop: the band nearest it, not all
+    # of the plane's neighbourhood
+    h = float(np.median(np.linalg.norm(V[F[lf, 0]] - V[F[lf, 1]], axis=1)))
+    # one pass over the faces: those with a vertex this close to the plane hold the band and
+    # every face around it
+    ad = np.abs(sd)
+    reach = max(width, float(ad[F[lf]].max()))
+    close = ad <= reach
+    local_f = np.flatnonzero(close[F[:, 0]] | close[F[:, 1]] | close[F[:, 2]])
+    Fl = F[local_f]
+    vs = np.flatnonzero(ad <= width)
+    d, _ = cKDTree(loops.loop_points(label)).query(V[vs])
+    vin = np.zeros(nv, dtype=bool)
+    vin[vs[d <= width + h]] = True
+    near = np.zeros(len(F), dtype=bool)
+    near[local_f[vin[Fl].all(axis=1)]] = True               # triangles inside slab and tube
+    near[lf] = True                                         # and the loop's own
     near[loops.faces[loops.loop != label]] = False          # other loops stay out
     cand = np.flatnonzero(near)
-    # a tube around the chosen loop: the band nearest it, not all of the plane's neighbourhood
-    lf = loops.loop_faces(label)
-    h = float(np.median(np.linalg.norm(V[F[lf, 0]] - V[F[lf, 1]], axis=1)))
-    d, _ = cKDTree(loops.loop_points(label)).query(V[F[cand]].mean(axis=1))
-    cand = np.union1d(cand[d <= width + h], lf)
-    i, j, e, bf, be = _dual_arcs(F, cand)
+    i, j, e, bf, be = _dual_arcs(F, cand, nv)
     # the band: the candidates connected to the chosen loop
     G = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(len(cand), len(cand)))
     _, comp = connected_components(G, directed=False)
-    seed = np.searchsorted(cand, loops.loop_faces(label))
+    seed = np.searchsorted(cand, lf)
     keep = np.isin(comp, np.unique(comp[seed]))
     band = cand[keep]
     local = np.full(len(keep), -1)
@@ -139,17 +147,20 @@ def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
     i, j, e = local[i[m]], local[j[m]], e[m]
     mb = keep[bf]
     bf, be = local[bf[mb]], be[mb]
-    # the band's sides: its border edges, by the face beyond them
-    fa, fb = edge_faces(be)
+    # the faces around the band (sharing a vertex with it): the band's border edges' other
+    # faces are among them, and so are all edges the cut can remove
+    inband = np.zeros(nv, dtype=bool)
+    inband[F[band].ravel()] = True
+    ring = local_f[inband[Fl].any(axis=1)]
+    fa, fb = _edge_faces(F, ring, be, nv)
     bandf = band[bf]
     other = np.where(fa == bandf, fb, fa)
     has = other >= 0
-    out = F[other[has]]
-    side = sd[out].mean(axis=1) >= 0.0
+    side = sd[F[other[has]]].mean(axis=1) >= 0.0
     src = np.unique(bf[has][side])
     snk = np.unique(bf[has][~side])
-    src = np.setdiff1d(src, snk)
-    snk = np.setdiff1d(snk, src)
+    both = np.intersect1d(src, snk)                         # touching both sides: neither
+    src, snk = np.setdiff1d(src, both), np.setdiff1d(snk, both)
     if len(src) == 0 or len(snk) == 0 or len(i) == 0:
         return plain
     # capacities: length x (dihedral angle + floor)
@@ -185,13 +196,14 @@ def fuzzy_cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
     sigma[on_p & ~on_n] = True
     sigma[on_n & ~on_p] = False
     # the cut: every edge of the triangles touching the band whose ends now disagree
-    inband = np.zeros(len(V), dtype=bool)
-    inband[vb.ravel()] = True
-    Ft = F[inband[F].any(axis=1)]
+    Ft = F[ring]
     A = Ft.ravel()
     B = Ft[:, [1, 2, 0]].ravel()
     diff = sigma[A] != sigma[B]
-    E = np.unique(np.sort(np.column_stack([A[diff], B[diff]]), axis=1), axis=0)
+    lo, hi = np.minimum(A[diff], B[diff]), np.maximum(A[diff], B[diff])
+    key = np.sort(lo.astype(np.int64) * nv + hi)
+    key = key[np.concatenate([[True], key[1:] != key[:-1]])] if len(key) else key
+    E = np.column_stack([key // nv, key % nv])
     if len(E) == 0:
         return plain
     v = np.unique(E)
@@ -205,24 +217,19 @@ def _face_normals(V, F):
     return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
 
 
-def face_pairs(F):
-    """``edge_faces(E)`` for faces ``F``: the two faces of each queried edge (-1 for none).
-    Built once per mesh (one sort of the 3m half edges)."""
-    F = np.asarray(F, dtype=np.int64)
-    a = F.ravel()
-    b = F[:, [1, 2, 0]].ravel()
-    n = int(F.max()) + 1
-    key = np.minimum(a, b) * n + np.maximum(a, b)
+def _edge_faces(F, faces, E, nv):
+    """The two faces among ``faces`` of each edge of ``E`` (e, 2) (-1 where there are fewer)."""
+    Fs = np.asarray(F, dtype=np.int64)[faces]
+    a = Fs.ravel()
+    b = Fs[:, [1, 2, 0]].ravel()
+    key = np.minimum(a, b) * nv + np.maximum(a, b)
     order = np.argsort(key, kind="stable")
     ks = key[order]
-    fid = np.repeat(np.arange(len(F)), 3)[order]
-
-    def edge_faces(E):
-        E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
-        q = E.min(axis=1) * n + E.max(axis=1)
-        lo = np.searchsorted(ks, q, side="left")
-        hi = np.searchsorted(ks, q, side="right")
-        fa = np.where(hi > lo, fid[np.minimum(lo, len(fid) - 1)], -1)
-        fb = np.where(hi - lo >= 2, fid[np.minimum(lo + 1, len(fid) - 1)], -1)
-        return fa, fb
-    return edge_faces
+    fid = np.repeat(np.asarray(faces), 3)[order]
+    E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+    q = E.min(axis=1) * nv + E.max(axis=1)
+    lo = np.searchsorted(ks, q, side="left")
+    hi = np.searchsorted(ks, q, side="right")
+    fa = np.where(hi > lo, fid[np.minimum(lo, len(fid) - 1)], -1)
+    fb = np.where(hi - lo >= 2, fid[np.minimum(lo + 1, len(fid) - 1)], -1)
+    return fa, fb

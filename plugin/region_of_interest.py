@@ -28,7 +28,7 @@ from scipy.sparse.csgraph import connected_components
 from . import tolerances as tol
 from .adjacency import VertexAdjacency, components_without_edges, vertex_adjacency
 from .errors import RegionError
-from .fuzzy_cut import Cut, face_pairs, fuzzy_cut, loop_cut
+from .fuzzy_cut import Cut, fuzzy_cut, loop_cut
 from .polyline import arc_length_parameters, point_at
 
 STATIC, REGION, RIGID = 0, 1, 2
@@ -201,9 +201,9 @@ class CutPlane:
     choose: object
 
 
-def _cut(V, F, loops, label, p, n, width, edge_faces) -> Cut:
+def _cut(V, F, loops, label, p, n, width) -> Cut:
     if width > 0:
-        return fuzzy_cut(V, F, loops, label, p, n, width, edge_faces)
+        return fuzzy_cut(V, F, loops, label, p, n, width)
     return loop_cut(V, F, loops, label, p, n)
 
 
@@ -280,9 +280,8 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     C = np.asarray(C, dtype=np.float64)
     ends = end_cuts(V, F, C)
     (p0, n0, loops0, l0), (p1, n1, loops1, l1) = ends
-    edge_faces = face_pairs(F) if (width > 0 or partitions) and len(F) else None
-    cut0 = _cut(V, F, loops0, l0, p0, n0, width, edge_faces)
-    cut1 = _cut(V, F, loops1, l1, p1, n1, width, edge_faces)
+    cut0 = _cut(V, F, loops0, l0, p0, n0, width)
+    cut1 = _cut(V, F, loops1, l1, p1, n1, width)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     comp, isR, isS, isG, conflict = _parts(adjacency, cut0, cut1, [], V, p0)
@@ -307,7 +306,7 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
             for other in range(loops.count):
                 if other != lab:
                     d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
-                    extra.append((d, (k, _cut(V, F, loops, other, p, n, width, edge_faces))))
+                    extra.append((d, (k, _cut(V, F, loops, other, p, n, width))))
         extra = [c for _, c in sorted(extra, key=lambda dc: -dc[0])]
         res = _parts(adjacency, cut0, cut1, extra, V, p0)
         if res[4]:
@@ -330,13 +329,12 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     cut_faces = np.zeros(0, dtype=np.int64)
     if partitions:
         labels, parts, vv, cut_faces = _partitioned(V, F, C, adjacency, labels, parts, vv,
-                                                    cut0, cut1, partitions, width, edge_faces)
+                                                    cut0, cut1, partitions, width)
     return Region(labels, cut0.faces, cut1.faces, cut1.centre if has_end else None, parts,
                   np.asarray(vv, dtype=np.float64).reshape(-1, 3), cut_faces)
 
 
-def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width,
-                 edge_faces):
+def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width):
     """Rigid parts cut off the region by the user's cut lines (paper 4.2.1). A piece between
     a cut line and the end cut joins the rigid part beyond the end cut (one transform, so the
     two do not come apart); every other piece gets its own virtual vertex."""
@@ -346,7 +344,7 @@ def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, 
         loops = plane_loops(V, F, cp.p, cp.n)
         lab = cp.choose(loops)
         if lab >= 0:
-            pcuts.append(_cut(V, F, loops, lab, cp.p, cp.n, width, edge_faces))
+            pcuts.append(_cut(V, F, loops, lab, cp.p, cp.n, width))
     if not pcuts:
         return labels, parts, vv, np.zeros(0, dtype=np.int64)
     E = np.vstack([cut0.edges, cut1.edges] + [c.edges for c in pcuts])

@@ -10,7 +10,7 @@ from scipy.spatial.distance import pdist
 from conftest import diag, shared_mesh
 from sketchdeform.adjacency import components_without_edges, vertex_adjacency
 from sketchdeform.bend import SketchPlane, bend_precomputation, bend_solve
-from sketchdeform.fuzzy_cut import face_pairs, fuzzy_cut, loop_cut
+from sketchdeform.fuzzy_cut import fuzzy_cut, loop_cut
 from sketchdeform.region_of_interest import (REGION, RIGID, STATIC, CutPlane, plane_loops,
                                              region_of_interest)
 
@@ -148,7 +148,7 @@ def test_fuzzy_cut_straightens_a_tilted_plane():
     loops = plane_loops(V, F, p, n)
     lab = loops.nearest(p)
     plain = loop_cut(V, F, loops, lab, p, n)
-    fuzzy = fuzzy_cut(V, F, loops, lab, p, n, 0.06, face_pairs(F))
+    fuzzy = fuzzy_cut(V, F, loops, lab, p, n, 0.06)
     span = lambda c: np.ptp(V[c.pos, 1])
     assert span(fuzzy) < 0.5 * span(plain)            # the band lets it cut square across
     sd = (V[np.unique(fuzzy.edges)] - p) @ n
