@@ -16,8 +16,9 @@ def sample_mesh_dir() -> Path:
     return Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes"
 
 
-def _implicit(expr, lo, hi, voxel):
-    """Marching cubes of an implicit surface (pymeshlab), duplicate vertices merged."""
+def implicit_mesh(expr, lo, hi, voxel):
+    """(V, F) of the implicit surface ``expr`` = 0 (muparser, in x, y, z) in the box ``lo`` ..
+    ``hi`` by pymeshlab's marching cubes at ``voxel``, duplicate vertices merged."""
     import pymeshlab
     ms = pymeshlab.MeshSet()
     ms.create_implicit_surface(expr=expr, voxelsize=voxel, minx=lo[0], miny=lo[1], minz=lo[2],
@@ -44,7 +45,7 @@ def load_mesh(spec: str):
         if name in GENERATED:
             return GENERATED[name]()
         if name in IMPLICIT:
-            return _implicit(*IMPLICIT[name])
+            return implicit_mesh(*IMPLICIT[name])
         if name in SAMPLES:
             spec = str(sample_mesh_dir() / SAMPLES[name])
         else:

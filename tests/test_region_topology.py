@@ -1,7 +1,6 @@
 """Region of interest on harder surfaces (paper 4.2, 4.2.1, 4.3): higher genus, open
 boundaries, a limb beside the body, fuzzy min-cuts and the user's cut lines."""
 import numpy as np
-import pymeshlab
 import pytest
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -11,17 +10,9 @@ from conftest import diag, shared_mesh
 from sketchdeform.adjacency import components_without_edges, vertex_adjacency
 from sketchdeform.bend import SketchPlane, bend_precomputation, bend_solve
 from sketchdeform.fuzzy_cut import fuzzy_cut, loop_cut
+from sketchdeform.meshio import implicit_mesh as implicit
 from sketchdeform.region_of_interest import (REGION, RIGID, STATIC, CutPlane, plane_loops,
                                              region_of_interest)
-
-
-def implicit(expr, lo, hi, voxel):
-    ms = pymeshlab.MeshSet()
-    ms.create_implicit_surface(expr=expr, voxelsize=voxel, minx=lo[0], miny=lo[1], minz=lo[2],
-                               maxx=hi[0], maxy=hi[1], maxz=hi[2])
-    ms.meshing_remove_duplicate_vertices()
-    m = ms.current_mesh()
-    return m.vertex_matrix(), m.face_matrix()
 
 
 def euler(F):
