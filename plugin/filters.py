@@ -103,13 +103,21 @@ def _stroke(P, key):
     return stroke_points(np.asarray(P, float).tolist(), key)
 
 
+def _cut_lines(lines):
+    """The session reader's check of ``partition`` (each line exactly two screen points)."""
+    if lines is None:
+        return []
+    from .session import parse_partition
+    return parse_partition([np.asarray(L, float).tolist() for L in lines], "partition")
+
+
 def _spline(P, key):
     return None if P is None else spline_points(np.asarray(P, float).tolist(), key)
 
 
 @_guard
 def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None,
-                            smooth: bool = True, refine: bool = False):
+                            smooth: bool = True, refine: bool = False, partition=None):
     """Bend the current mesh the way ``reference`` would bend into ``target`` (paper 5.1).
 
     Parameters
@@ -126,12 +134,16 @@ def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None
         Adaptive refinement (paper 5.5; default False): split the region's stretched and bent
         edges. The mesh then has more vertices, so the current mesh is replaced by the refined
         one (same name, made current; per-vertex attributes are not carried over).
+    partition : list of (2, 2) array-like, optional
+        Cut lines (paper 4.2.1), each two screen points: every part they cut off the region
+        moves rigidly, with its own virtual vertex.
     """
     _, V, F = _current(self)
     op = Operation("bend", _camera(camera), reference=_stroke(reference, "reference"),
                    target=_stroke(target, "target"),
                    turning_offset=_spline(turning_offset, "turning_offset"),
-                   smooth=bool(smooth), refine=bool(refine))
+                   smooth=bool(smooth), refine=bool(refine),
+                   partition=_cut_lines(partition))
     _set_mesh(self, *run_operation(V, F, op, "bend"))
 
 

@@ -242,16 +242,7 @@ def _parse_operation(o, key, camera) -> Operation:
     op.reference = stroke_points(o.get("reference"), f"{key}.reference")
     if t == "bend":
         op.target = stroke_points(o.get("target"), f"{key}.target")
-        part = o.get("partition", [])
-        if not isinstance(part, list):
-            raise SessionError(f"{key}.partition: must be a list of cut lines, each two screen "
-                               f"points")
-        for j, line in enumerate(part):
-            pts = stroke_points(line, f"{key}.partition[{j}]")
-            if len(pts) != 2:
-                raise SessionError(f"{key}.partition[{j}]: a cut line is exactly two screen "
-                                   f"points, got {len(pts)}")
-            op.partition.append(pts)
+        op.partition = parse_partition(o.get("partition", []), f"{key}.partition")
         op.turning_offset = spline_points(o.get("turning_offset"), f"{key}.turning_offset")
         op.smooth = _flag(o, "smooth", True, key)
         op.refine = _flag(o, "refine", False, key)
@@ -271,6 +262,20 @@ def _parse_operation(o, key, camera) -> Operation:
     elif t == "scale":
         op.profile = spline_points(o.get("profile"), f"{key}.profile")
     return op
+
+
+def parse_partition(part, key) -> list:
+    """Cut lines: a list of lines, each exactly two distinct [x, y] screen points."""
+    if not isinstance(part, list):
+        raise SessionError(f"{key}: must be a list of cut lines, each two screen points")
+    out = []
+    for j, line in enumerate(part):
+        pts = stroke_points(line, f"{key}[{j}]")
+        if len(pts) != 2:
+            raise SessionError(f"{key}[{j}]: a cut line is exactly two screen points, got "
+                               f"{len(pts)}")
+        out.append(pts)
+    return out
 
 
 def stroke_points(v, key) -> np.ndarray:

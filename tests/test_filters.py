@@ -109,3 +109,21 @@ def test_bad_camera_and_session(tmp_path):
 def test_empty_meshset():
     with pytest.raises(sketchdeform.SketchFilterError, match="no mesh"):
         pymeshlab.MeshSet().apply_sketch_session(str(SESSION))
+
+
+def test_bend_filter_takes_cut_lines():
+    from sketchdeform.sketch import run_operations
+    s = read_session(STROKES / "cow_leg_foot.strokes.json")
+    op = s.operations[0]
+    ms = cow_set()
+    V0 = ms.current_mesh().vertex_matrix().copy()
+    F0 = ms.current_mesh().face_matrix().copy()
+    ms.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera,
+                               partition=[p.tolist() for p in op.partition])
+    U, _ = run_operations(V0, F0, s.operations)[-1]
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), U)
+    with pytest.raises(sketchdeform.SketchFilterError,
+                       match=r"partition\[0\]: a cut line is exactly two"):
+        ms.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera,
+                                   partition=[[[1, 2], [3, 4], [5, 6]]])
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), U)
