@@ -1,21 +1,37 @@
 """sketchdeform: sketch-based mesh deformation (Kho & Garland, "Sketching Mesh Deformations",
 I3D 2005) for the Python geometry ecosystem.
 
-``import sketchdeform`` binds the filters onto ``pymeshlab.MeshSet``:
-``apply_coord_sketch_bend``, ``compute_selection_sketch_region``, ``apply_sketch_session`` (see
+``import sketchdeform`` loads the compiled MeshLab filter plugin into pymeshlab (where
+pymeshlab is installed and the plugin is built: ``sketchdeform build-plugin``) and binds its
+filters onto ``pymeshlab.MeshSet``: ``apply_coord_sketch_bend``, ``apply_coord_sketch_twist``,
+``apply_coord_sketch_scale``, ``compute_selection_sketch_region``, ``apply_sketch_session``,
+``generate_sketch_morph_frames`` and ``apply_sketch_live_window`` (see
 ``sketchdeform.filters``). The kernels (camera, stroke, reference_curve, region_of_interest,
-skinning, bend, ...) are pure numpy/scipy.
+skinning, bend, twist, ...) are pure numpy/scipy and work without pymeshlab, Open3D or
+moderngl.
 """
 __version__ = "0.1.0"
 
+import importlib.util as _util
+
+from .camera import Camera
 from .errors import (CameraError, MeshError, RegionError, SessionError, SketchDeformError,
                      SplineError, StrokeError)
-from .camera import Camera
-from .session import Session, read_session, write_session
-from . import filters as _filters
 
-SketchFilterError = _filters.SketchFilterError
-_filters.bind()
+if _util.find_spec("pymeshlab") is not None:
+    from . import meshlab as _meshlab
+    _meshlab.load()
+
+
+def __getattr__(name):
+    if name == "SketchFilterError":
+        from .errors import filter_error_type
+        return filter_error_type()
+    if name in ("Session", "read_session", "write_session"):
+        from . import session
+        return getattr(session, name)
+    raise AttributeError(f"module 'sketchdeform' has no attribute {name!r}")
+
 
 __all__ = ["Camera", "Session", "read_session", "write_session", "SketchDeformError",
            "SketchFilterError", "StrokeError", "CameraError", "SessionError", "SplineError",

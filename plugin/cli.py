@@ -3,7 +3,9 @@
     sketchdeform apply SESSION.strokes.json -o OUT.ply [--mesh PATH]
     sketchdeform render SESSION.strokes.json -o DIR [--gif] [--mesh PATH]
     sketchdeform demo [-o DIR]
-    sketchdeform live MESH_OR_SESSION [-o OUT.strokes.json] [--size W H]
+    sketchdeform live MESH_OR_SESSION [-o OUT.strokes.json] [--size W H] [--mesh PATH]
+    sketchdeform build-plugin [--precision double|float] [--common-lib PATH]
+    sketchdeform meshlab-filter NAME PARAMS.json IN.sdmesh OUT.sdres   (the plugin's GUI path)
 
 Bad input gets a one-line message that names the problem and the fix, exit code 2, and no
 output file.
@@ -43,12 +45,29 @@ def _parser():
     lv.add_argument("-o", "--output", default="live.strokes.json",
                     help="session file written on 's' and on exit (default: live.strokes.json); "
                          "an autosave beside it after every operation")
+    lv.add_argument("--mesh", help="with a session input: go on from it on this mesh instead "
+                                   "of the session's 'mesh'")
     lv.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=[800, 600],
                     help="window size in pixels for a mesh input (default 800 600)")
     lv.add_argument("--screenshots", help="folder for a PNG at start and after every change")
     lv.add_argument("--dump-vertices", help="write the shown vertices to this .npy on exit")
     lv.add_argument("--stats", help="write frame times and latencies to this JSON on exit")
     lv.add_argument("--max-seconds", type=float, help="close the window after this long")
+    b = sub.add_parser("build-plugin", help="build the MeshLab filter plugin (CMake, g++, Qt5 "
+                                            "headers) that 'import sketchdeform' loads")
+    b.add_argument("--precision", choices=("double", "float"), default="double",
+                   help="double: pymeshlab and MeshLab2025.07d (default); float: the default "
+                        "MeshLab2025.07 download (needs --common-lib)")
+    b.add_argument("--common-lib", help="libmeshlab-common.so to link (default for double: "
+                                        "the pymeshlab wheel's)")
+    b.add_argument("--qt-lib-dir", help="folder of the Qt5 libraries to link (default for "
+                                        "double: the pymeshlab wheel's; else the system's)")
+    mf = sub.add_parser("meshlab-filter", help="compute one filter call for the MeshLab plugin "
+                                               "(run by the plugin inside the MeshLab GUI)")
+    mf.add_argument("name", help="the filter's python name, e.g. apply_coord_sketch_bend")
+    mf.add_argument("params", help="the filter's parameters, a JSON file")
+    mf.add_argument("mesh", help="the input mesh, a .sdmesh file")
+    mf.add_argument("result", help="where to write the result (.sdres)")
     d = sub.add_parser("demo", help="bend a leg of the pymeshlab cow from a recorded session")
     d.add_argument("-o", "--output", default="sketchdeform-demo",
                    help="folder for the demo's files (default: ./sketchdeform-demo)")
@@ -128,9 +147,11 @@ def _live(args):
     from .session import read_session
     if args.input.endswith(".json"):
         session = read_session(args.input)
-        V, F = load_mesh(session.mesh_path())
+        V, F = load_mesh(args.mesh if args.mesh else session.mesh_path())
         c = controller_from_session(session, V, F, args.output)
-        if session.path is not None and not session.mesh.startswith("builtin:"):
+        if args.mesh:
+            c.mesh = str(Path(args.mesh).resolve())
+        elif session.path is not None and not session.mesh.startswith("builtin:"):
             c.mesh = session.mesh_path()
     else:
         V, F = load_mesh(args.input)
@@ -139,6 +160,16 @@ def _live(args):
             raise SketchDeformError("--size: give a window of at least 16 x 16 pixels")
         c = LiveController(V, F, args.input, framing_camera(V, w, h), args.output)
     run_live(c, args.screenshots, args.dump_vertices, args.stats, args.max_seconds)
+
+
+def _build_plugin(args):
+    from .meshlab import build
+    build(args.precision, args.common_lib, args.qt_lib_dir)
+
+
+def _meshlab_filter(args):
+    from .meshlab import run_external
+    run_external(args.name, args.params, args.mesh, args.result)
 
 
 def _demo(args):
@@ -169,7 +200,8 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always")
-            {"apply": _apply, "render": _render, "demo": _demo, "live": _live}[args.command](args)
+            {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
+             "build-plugin": _build_plugin, "meshlab-filter": _meshlab_filter}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2

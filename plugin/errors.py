@@ -1,9 +1,11 @@
 """Named exception types.
 
 Every error a user can cause derives from :class:`SketchDeformError` and says what is wrong
-and how to fix it. The pymeshlab filters re-raise them as :class:`SketchFilterError`, which
-also derives from ``pymeshlab.PyMeshLabException`` (see ``sketchdeform.filters``), so a
-pipeline catching pymeshlab's errors catches ours too.
+and how to fix it. The MeshLab filters raise them as ``pymeshlab.PyMeshLabException`` (through
+``apply_filter``) or as :class:`SketchFilterError` (through the bound ``MeshSet`` methods),
+which derives from both ``PyMeshLabException`` and :class:`SketchDeformError`, so a pipeline
+catching pymeshlab's errors catches ours too. It is made on first use, so that this module
+does not import pymeshlab.
 """
 
 
@@ -33,3 +35,22 @@ class RegionError(SketchDeformError):
 
 class MeshError(SketchDeformError):
     """The mesh cannot be used (empty, not triangles, unreadable file, ...)."""
+
+
+_filter_error = None
+
+
+def filter_error_type():
+    """``SketchFilterError``: a ``pymeshlab.PyMeshLabException`` and a
+    :class:`SketchDeformError` (made once, on first use: it needs pymeshlab)."""
+    global _filter_error
+    if _filter_error is None:
+        import pymeshlab
+
+        class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
+            """Raised by the sketchdeform filters' ``MeshSet`` methods; the message names the
+            parameter and the fix, and the mesh is left as it was."""
+        SketchFilterError.__module__ = "sketchdeform"
+        SketchFilterError.__qualname__ = "SketchFilterError"
+        _filter_error = SketchFilterError
+    return _filter_error

@@ -1,248 +1,380 @@
-"""PyMeshLab filters: bound onto ``pymeshlab.MeshSet`` by ``import sketchdeform``.
+"""The sketch filters' computation, apart from MeshLab: parameters in, a :class:`FilterResult` out.
 
-Named the way pymeshlab names its own (``verb_target_method``): ``apply_coord_*`` changes the
-current mesh's coordinates in place, ``compute_*`` adds attributes or selections. Each filter
-computes its whole result before it touches the MeshSet, so a bad input raises
-:class:`SketchFilterError` (a ``pymeshlab.PyMeshLabException``) and leaves the mesh as it was.
+The compiled MeshLab plugin (``plugin/meshlab/``) owns the filters: their names, parameters,
+help text, ``.mlx`` recording and the document. It hands every call to :func:`run_filter`,
+either in-process (pymeshlab: ``sketchdeform.meshlab`` installs a ctypes handler) or, in the
+MeshLab GUI, through ``sketchdeform meshlab-filter`` on a copy of the mesh. Both paths run this
+one function, so they agree bitwise with each other and with ``sketchdeform apply``.
 
-PyMeshLab has no setter for vertex positions, so a filter hands its result over as custom
-per-vertex scalar attributes and copies them with pymeshlab's own ``compute_coord_by_function``
-(exact: muparser works in double precision). PyMeshLab cannot remove custom attributes;
-their names start with ``sketchdeform_`` and mesh savers do not write them.
+Parameter values arrive as MeshLab stores them: strokes, cameras and splines as JSON text,
+flags as booleans, the twist angle as a number. Every value is checked here, and a bad one is
+a :class:`~sketchdeform.errors.SketchDeformError` naming the parameter and the fix; the
+plugin turns it into MeshLab's error (``PyMeshLabException`` in pymeshlab) before anything
+changes.
 """
 from __future__ import annotations
 
-import functools
-import itertools
+import json
+import os
+import struct
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pymeshlab
 
-from .camera import Camera
 from .errors import SketchDeformError
-from .meshio import check_mesh
-from .region_of_interest import REGION, RIGID
-from .session import Operation, parse_camera, read_session, spline_points, stroke_points
-from .sketch import run_operation, run_operations, sketch_bend_precomputation
+
+#: Every filter's parameters, in the plugin's order, with their kind: "stroke", "strokes"
+#: (cut lines), "camera", "spline", "frames" (JSON text), "bool", "float", "file". The plugin
+#: (filter_sketchdeform.cpp) declares the same; a test checks that they agree.
+FILTERS = {
+    "apply_coord_sketch_bend": {"reference": "stroke", "target": "stroke", "camera": "camera",
+                                "turning_offset": "spline", "partition": "strokes",
+                                "smooth": "bool", "refine": "bool"},
+    "apply_coord_sketch_twist": {"reference": "stroke", "camera": "camera", "angle": "float",
+                                 "amount": "stroke?", "speed": "spline", "smooth": "bool"},
+    "apply_coord_sketch_scale": {"reference": "stroke", "camera": "camera",
+                                 "profile": "spline"},
+    "compute_selection_sketch_region": {"reference": "stroke", "camera": "camera"},
+    "apply_sketch_session": {"session": "file"},
+    "generate_sketch_morph_frames": {"reference": "stroke", "target": "stroke",
+                                     "camera": "camera", "frames": "frames"},
+    "apply_sketch_live_window": {"session": "file", "edit": "bool"},
+}
+
+#: The plugin's defaults (what MeshLab records when a parameter is left alone).
+DEFAULTS = {"smooth": True, "refine": False, "edit": False, "angle": 0.0,
+            "frames": "[0, 0.25, 0.5, 0.75, 1]"}
+
+#: Twists beyond this many degrees are refused (a hundred turns).
+MAX_TWIST_DEGREES = 36000.0
 
 
-class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
-    """Raised by the sketchdeform filters; a ``pymeshlab.PyMeshLabException`` and a
-    ``SketchDeformError``. The message names the problem and the fix."""
+@dataclass
+class Layer:
+    """A new mesh layer: its name, positions (n, 3) and faces (m, 3)."""
+
+    name: str
+    V: np.ndarray
+    F: np.ndarray
 
 
-_names = itertools.count()
+@dataclass
+class FilterResult:
+    """What a filter call hands back to MeshLab; nothing is applied before it is complete.
+
+    Attributes
+    ----------
+    mesh : tuple of ((n, 3) float array, (m, 3) int array) or None
+        The current mesh's new positions and faces (new faces only where a bend refines).
+    quality : (n,) float array or None
+        Per-vertex quality (the region's s).
+    vertex_selection, face_selection : (n,) and (m,) bool arrays or None
+    layers : list of Layer
+        Layers to add (morph frames), the current mesh unchanged.
+    log : list of str
+        Lines for MeshLab's log.
+    """
+
+    mesh: tuple | None = None
+    quality: np.ndarray | None = None
+    vertex_selection: np.ndarray | None = None
+    face_selection: np.ndarray | None = None
+    layers: list = field(default_factory=list)
+    log: list = field(default_factory=list)
+
+    def to_bytes(self) -> bytes:
+        """The result file the plugin reads after an external run (``SDRES1``: records of a
+        4-byte tag, two int64 counts and the payload, little-endian)."""
+        out = [RESULT_MAGIC]
+
+        def rec(tag, a, b, *payload):
+            out.append(tag + struct.pack("<qq", a, b))
+            out.extend(payload)
+        if self.mesh is not None:
+            U, F = self.mesh
+            rec(b"MESH", len(U), len(F), _f64(U), _i32(F))
+        if self.quality is not None:
+            rec(b"QUAL", len(self.quality), 0, _f64(self.quality))
+        if self.vertex_selection is not None:
+            rec(b"VSEL", len(self.vertex_selection), len(self.face_selection),
+                _u8(self.vertex_selection), _u8(self.face_selection))
+        for layer in self.layers:
+            name = layer.name.encode("utf-8")
+            rec(b"LAYR", len(layer.V), len(layer.F), struct.pack("<q", len(name)), name,
+                _f64(layer.V), _i32(layer.F))
+        for line in self.log:
+            text = line.encode("utf-8")
+            rec(b"LOGM", len(text), 0, text)
+        return b"".join(out)
 
 
-def _camera(camera) -> Camera:
-    if isinstance(camera, Camera):
-        return camera
-    if isinstance(camera, dict):
-        return parse_camera(camera, "camera")
-    if hasattr(camera, "intrinsic") and hasattr(camera, "extrinsic"):   # Open3D parameters
-        intr = camera.intrinsic
-        return Camera(intr.width, intr.height, np.asarray(intr.intrinsic_matrix),
-                      np.asarray(camera.extrinsic))
-    raise SketchFilterError("camera: give a sketchdeform.Camera, a dict in the stroke-session "
-                            "camera form, or open3d PinholeCameraParameters")
+MESH_MAGIC = b"SDMESH1\0"
+RESULT_MAGIC = b"SDRES1\0\0"
 
 
-def _current(ms):
-    if ms.mesh_number() == 0:
-        raise SketchFilterError("the MeshSet has no mesh; load one first (load_new_mesh)")
-    m = ms.current_mesh()
+def _f64(a):
+    return np.ascontiguousarray(a, dtype="<f8").tobytes()
+
+
+def _i32(a):
+    return np.ascontiguousarray(a, dtype="<i4").tobytes()
+
+
+def _u8(a):
+    return np.ascontiguousarray(a, dtype=np.uint8).tobytes()
+
+
+def write_sdmesh(path, V, F) -> Path:
+    """The plain mesh file the plugin writes for an external run (``SDMESH1``, two int64
+    counts, float64 positions, int32 faces; little-endian): exact in both directions."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    Path(path).write_bytes(MESH_MAGIC + struct.pack("<qq", len(V), len(F)) + _f64(V) + _i32(F))
+    return Path(path)
+
+
+def read_sdmesh(path):
+    """(V, F) of a ``.sdmesh`` file; a malformed one is a ``MeshError``."""
+    from .errors import MeshError
+    data = Path(path).read_bytes()
+    if len(data) < 24 or data[:8] != MESH_MAGIC:
+        raise MeshError(f"{path}: not a sketchdeform .sdmesh file")
+    nv, nf = struct.unpack("<qq", data[8:24])
+    if nv < 0 or nf < 0 or len(data) != 24 + 24 * nv + 12 * nf:
+        raise MeshError(f"{path}: the .sdmesh file is truncated or its counts are wrong")
+    V = np.frombuffer(data, "<f8", 3 * nv, 24).reshape(nv, 3).astype(np.float64)
+    F = np.frombuffer(data, "<i4", 3 * nf, 24 + 24 * nv).reshape(nf, 3).astype(np.int32)
+    return V, F
+
+
+# -- parameters --------------------------------------------------------------------------------
+
+def _json(text, key, what):
+    if not isinstance(text, str):
+        raise SketchDeformError(f"{key}: must be {what} as JSON text")
     try:
-        V, F = check_mesh(m.vertex_matrix(), m.face_matrix(), "current mesh")
-    except SketchDeformError as e:
-        raise SketchFilterError(str(e)) from None
-    return m, V, F
+        return json.loads(text, parse_constant=_no_constant(key))
+    except json.JSONDecodeError as e:
+        raise SketchDeformError(f"{key}: not valid JSON ({e.msg} at column {e.colno}); give "
+                                f"{what}") from None
 
 
-def _scalar(m, values, tag):
-    name = f"sketchdeform_{next(_names)}_{tag}"
-    m.add_vertex_custom_scalar_attribute(np.ascontiguousarray(values, dtype=np.float64), name)
-    return name
+def _no_constant(key):
+    def reject(name):
+        raise SketchDeformError(f"{key}: contains {name}; every number must be finite")
+    return reject
 
 
-def set_vertex_positions(ms, U):
-    """Replace the current mesh's vertex positions by ``U`` (n, 3), in place (same layer)."""
-    m = ms.current_mesh()
-    U = np.asarray(U, dtype=np.float64)
-    names = [_scalar(m, U[:, k], "xyz"[k]) for k in range(3)]
-    ms.compute_coord_by_function(x=names[0], y=names[1], z=names[2])
+def _required(params, key, what):
+    v = params.get(key, "")
+    if v == "" or v is None:
+        raise SketchDeformError(f"{key}: required, {what}")
+    return v
 
 
-def _set_mesh(ms, U, F):
-    """Write a result into the current mesh: its positions in place when the faces are the
-    same; a refined result (paper 5.5) replaces the current mesh by a new one with the same
-    name, made current (pymeshlab cannot add vertices to a mesh in place)."""
-    m = ms.current_mesh()
-    if len(U) == m.vertex_number() and np.array_equal(F, m.face_matrix()):
-        set_vertex_positions(ms, U)
-        return
-    name = m.label()
-    ms.delete_current_mesh()
-    ms.add_mesh(pymeshlab.Mesh(np.ascontiguousarray(U, dtype=np.float64),
-                               np.ascontiguousarray(F, dtype=np.int32)), name)
+STROKE_WHAT = "a list of [x, y] screen points, e.g. [[325, 418], [320, 516]]"
+SPLINE_WHAT = "spline control points [[s, F(s)], ...] with s increasing in [0, 1]"
 
 
-def _guard(fn):
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except SketchFilterError:
-            raise
-        except SketchDeformError as e:
-            raise SketchFilterError(str(e)) from None
-    return wrapper
+def _stroke(params, key, optional=False):
+    from .session import stroke_points
+    if optional and params.get(key, "") in ("", None):
+        return None
+    return stroke_points(_json(_required(params, key, STROKE_WHAT), key, STROKE_WHAT), key)
 
 
-def _stroke(P, key):
-    return stroke_points(np.asarray(P, float).tolist(), key)
+def _spline(params, key):
+    from .session import spline_points
+    text = params.get(key, "")
+    if text in ("", None):
+        return None
+    return spline_points(_json(text, key, SPLINE_WHAT), key)
 
 
-def _cut_lines(lines):
-    """The session reader's check of ``partition`` (each line exactly two screen points)."""
-    if lines is None:
-        return []
-    from .session import parse_partition
-    return parse_partition([np.asarray(L, float).tolist() for L in lines], "partition")
+def _camera(params):
+    from .session import parse_camera
+    what = ('a camera object, e.g. {"width": 800, "height": 600, "eye": [0, 0, 3], '
+            '"target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40}')
+    return parse_camera(_json(_required(params, "camera", what), "camera", what), "camera")
 
 
-def _spline(P, key):
-    return None if P is None else spline_points(np.asarray(P, float).tolist(), key)
+def _flag(params, key):
+    v = params.get(key, DEFAULTS[key])
+    if not isinstance(v, bool):
+        raise SketchDeformError(f"{key}: must be true or false, got {v!r}")
+    return v
 
 
-@_guard
-def apply_coord_sketch_bend(self, reference, target, camera, turning_offset=None,
-                            smooth: bool = True, refine: bool = False, partition=None):
-    """Bend the current mesh the way ``reference`` would bend into ``target`` (paper 5.1).
+def check_params(name, params) -> dict:
+    """``params`` with the filter's defaults filled in; unknown names are an error."""
+    if name not in FILTERS:
+        raise SketchDeformError(f"{name}: not a sketchdeform filter; use one of "
+                                f"{', '.join(FILTERS)}")
+    unknown = sorted(set(params) - set(FILTERS[name]))
+    if unknown:
+        raise SketchDeformError(f"{unknown[0]}: {name} has no such parameter; its parameters "
+                                f"are {', '.join(FILTERS[name])}")
+    return {**{k: DEFAULTS[k] for k in FILTERS[name] if k in DEFAULTS}, **params}
+
+
+def operation(name, params):
+    """The session operation (``session.Operation``) a deformation filter's parameters
+    describe: the same record ``sketchdeform apply`` replays."""
+    from .session import Operation, parse_partition
+    if name == "apply_coord_sketch_bend":
+        part = params.get("partition", "")
+        lines = [] if part in ("", None) else parse_partition(
+            _json(part, "partition", "a list of cut lines, each two [x, y] screen points"),
+            "partition")
+        return Operation("bend", _camera(params), reference=_stroke(params, "reference"),
+                         target=_stroke(params, "target"), partition=lines,
+                         turning_offset=_spline(params, "turning_offset"),
+                         smooth=_flag(params, "smooth"), refine=_flag(params, "refine"))
+    if name == "apply_coord_sketch_twist":
+        angle = params.get("angle", 0.0)
+        if isinstance(angle, bool) or not isinstance(angle, (int, float)) \
+                or not np.isfinite(angle) or abs(angle) > MAX_TWIST_DEGREES:
+            raise SketchDeformError(f"angle: must be a number of degrees within "
+                                    f"+-{MAX_TWIST_DEGREES:g}, got {angle!r}")
+        amount = _stroke(params, "amount", optional=True)
+        if (amount is None) == (angle == 0):
+            raise SketchDeformError("angle: give exactly one of a non-zero angle (degrees) or "
+                                    "an amount stroke (one degree per pixel)")
+        return Operation("twist", _camera(params), reference=_stroke(params, "reference"),
+                         angle=None if amount is not None else float(angle), amount=amount,
+                         speed=_spline(params, "speed"), smooth=_flag(params, "smooth"))
+    if name == "apply_coord_sketch_scale":
+        return Operation("scale", _camera(params), reference=_stroke(params, "reference"),
+                         profile=_spline(params, "profile"))
+    raise SketchDeformError(f"{name}: not a deformation filter")
+
+
+def _frames(params):
+    fr = _json(params.get("frames", DEFAULTS["frames"]), "frames", "a list of fractions")
+    if not isinstance(fr, list) or not fr or not all(
+            isinstance(a, (int, float)) and not isinstance(a, bool) and 0 <= a <= 1 for a in fr):
+        raise SketchDeformError("frames: give a non-empty list of fractions in [0, 1] (0 the "
+                                "input, 1 the full bend)")
+    return np.asarray(fr, dtype=np.float64)
+
+
+def _session_path(params, must_exist=True) -> Path:
+    p = params.get("session", "")
+    if not isinstance(p, str) or not p:
+        raise SketchDeformError("session: required, the path of a *.strokes.json file")
+    path = Path(p).expanduser()
+    if must_exist and not path.is_file():
+        raise SketchDeformError(f"session: no such file {p!r}; give the path of a "
+                                f"*.strokes.json file")
+    return path
+
+
+# -- the filters -------------------------------------------------------------------------------
+
+def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
+    """Compute one filter call on the mesh (``V`` (n, 3), ``F`` (m, 3)).
 
     Parameters
     ----------
-    reference, target : (k, 2) array-like
-        Raw screen strokes in pixels of ``camera`` (filtered as in paper 4.1).
-    camera : Camera, dict or open3d.camera.PinholeCameraParameters
-        The view the strokes were drawn in.
-    turning_offset : (c, 2) array-like, optional
-        Spline control points [s, F(s)] offsetting the target's turning angles (5.3, eq. 8).
-    smooth : bool
-        Smooth the deformation parameters (paper 5.4; default True).
-    refine : bool
-        Adaptive refinement (paper 5.5; default False): split the region's stretched and bent
-        edges. The mesh then has more vertices, so the current mesh is replaced by the refined
-        one (same name, made current; per-vertex attributes are not carried over).
-    partition : list of (2, 2) array-like, optional
-        Cut lines (paper 4.2.1), each two screen points: every part they cut off the region
-        moves rigidly, with its own virtual vertex.
+    name : str
+        The filter's python name (a key of :data:`FILTERS`).
+    params : dict
+        Parameter values as MeshLab holds them (JSON text, booleans, numbers).
+    V : (n, 3) float array
+    F : (m, 3) int array
+    adjacency : adjacency.VertexAdjacency, optional
+        The mesh's vertex adjacency, if the caller keeps it.
+
+    Returns
+    -------
+    FilterResult
+
+    Raises
+    ------
+    SketchDeformError
+        A bad parameter or a stroke that cannot be used; the message names the parameter.
     """
-    _, V, F = _current(self)
-    op = Operation("bend", _camera(camera), reference=_stroke(reference, "reference"),
-                   target=_stroke(target, "target"),
-                   turning_offset=_spline(turning_offset, "turning_offset"),
-                   smooth=bool(smooth), refine=bool(refine),
-                   partition=_cut_lines(partition))
-    _set_mesh(self, *run_operation(V, F, op, "bend"))
+    from .meshio import check_mesh
+    from .sketch import run_operation, run_operations
+    params = check_params(name, params)
+    V, F = check_mesh(V, F, "current mesh")
+    if name in ("apply_coord_sketch_bend", "apply_coord_sketch_twist",
+                "apply_coord_sketch_scale"):
+        op = operation(name, params)
+        return FilterResult(mesh=run_operation(V, F, op, ""))
+    if name == "compute_selection_sketch_region":
+        return _region(V, F, params, adjacency)
+    if name == "apply_sketch_session":
+        from .session import read_session
+        session = read_session(_session_path(params))
+        results = run_operations(V, F, session.operations)
+        return FilterResult(mesh=results[-1] if results else (V, F),
+                            log=[f"sketchdeform: replayed {len(session.operations)} "
+                                 f"operation(s) of {session.path.name}"])
+    if name == "generate_sketch_morph_frames":
+        return _morph(V, F, params, adjacency)
+    if name == "apply_sketch_live_window":
+        return _live_window(V, F, params)
+    raise SketchDeformError(f"{name}: not a sketchdeform filter")   # check_params caught it
 
 
-@_guard
-def apply_coord_sketch_twist(self, reference, camera, angle=None, amount=None, speed=None,
-                             smooth: bool = True):
-    """Twist the current mesh about an axis inside it (paper 5.2).
-
-    Parameters
-    ----------
-    reference : (k, 2) array-like
-        The axis stroke (screen pixels); each node's ray must enter and leave the model.
-    camera : Camera, dict or open3d PinholeCameraParameters
-    angle : float, optional
-        Maximum twist in degrees, reached at s = 1.
-    amount : (j, 2) array-like, optional
-        Instead of ``angle``: a stroke whose length sets it (one degree per pixel, positive
-        when its end lies to the right of its start).
-    speed : (c, 2) array-like, optional
-        Spline control points [s, F(s)]: theta(s) = F(s) theta_max (identity when absent).
-    smooth : bool
-        Smooth the twist angle over the region (paper 5.4; default True).
-    """
-    _, V, F = _current(self)
-    if (angle is None) == (amount is None):
-        raise SketchFilterError("twist: give exactly one of angle (degrees) or amount (a stroke)")
-    op = Operation("twist", _camera(camera), reference=_stroke(reference, "reference"),
-                   angle=None if angle is None else float(angle),
-                   amount=None if amount is None else _stroke(amount, "amount"),
-                   speed=_spline(speed, "speed"), smooth=bool(smooth))
-    if op.angle is not None and not np.isfinite(op.angle):
-        raise SketchFilterError("angle: must be a finite number of degrees")
-    _set_mesh(self, *run_operation(V, F, op, "twist"))
-
-
-@_guard
-def apply_coord_sketch_scale(self, reference, camera, profile=None):
-    """Scale each vertex's offset from an axis inside the model by F(s) (paper 5.3);
-    ``profile`` is spline control points [s, F(s)] (constant 1 when absent)."""
-    _, V, F = _current(self)
-    op = Operation("scale", _camera(camera), reference=_stroke(reference, "reference"),
-                   profile=_spline(profile, "profile"))
-    _set_mesh(self, *run_operation(V, F, op, "scale"))
-
-
-@_guard
-def compute_selection_sketch_region(self, reference, camera):
-    """Select the region of interest of a reference stroke (paper 4.2) and write each vertex's
-    parameter s into vertex quality (paper 4.3, Fig. 3): s in [0, 1] on the region, 0 on the
-    static part, 1 on the rigid part. The region's vertices and the faces all of whose
-    vertices are in it are selected; the coordinates do not change."""
-    m, V, F = _current(self)
-    pre = sketch_bend_precomputation(V, F, _camera(camera), _stroke(reference, "reference"))
+def _region(V, F, params, adjacency):
+    from .region_of_interest import REGION, RIGID
+    from .sketch import sketch_bend_precomputation
+    pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"),
+                                     adjacency=adjacency)
     q = np.zeros(len(V))
     q[pre.region.labels == RIGID] = 1.0
     q[pre.region.region] = pre.s
-    sel = (pre.region.labels == REGION).astype(np.float64)
-    qn, sn = _scalar(m, q, "s"), _scalar(m, sel, "sel")
-    self.compute_scalar_by_function_per_vertex(q=qn)
-    self.compute_selection_by_condition_per_vertex(condselect=f"{sn} > 0.5")
-    self.compute_selection_transfer_vertex_to_face(inclusive=True)
+    vsel = pre.region.labels == REGION
+    return FilterResult(quality=q, vertex_selection=vsel, face_selection=vsel[F].all(axis=1),
+                        log=[f"sketchdeform: region of {int(vsel.sum())} vertices"])
 
 
-@_guard
-def apply_sketch_session(self, path):
-    """Replay the operations of a stroke-session file on the current mesh (its ``mesh`` key is
-    not used: the session's strokes are applied to whatever mesh is current)."""
-    _, V, F = _current(self)
-    session = read_session(Path(path))
-    results = run_operations(V, F, session.operations)
-    if results:
-        _set_mesh(self, *results[-1])
-
-
-@_guard
-def generate_sketch_morph_frames(self, reference, target, camera, frames=(0.0, 0.25, 0.5, 0.75, 1.0)):
-    """Add one mesh layer per morph frame (paper 6.1) of the bend of the current mesh from
-    ``reference`` into ``target``; the current mesh itself is not changed."""
+def _morph(V, F, params, adjacency):
     from .morph import morph_frame
-    from .sketch import target_of
-    m, V, F = _current(self)
-    ref, tgt = _stroke(reference, "reference"), _stroke(target, "target")
-    fr = np.asarray(frames, dtype=np.float64).ravel()
-    if len(fr) == 0 or np.any(~np.isfinite(fr)) or np.any((fr < 0) | (fr > 1)):
-        raise SketchFilterError("frames: give fractions in [0, 1] (0 the input, 1 the full bend)")
-    pre = sketch_bend_precomputation(V, F, _camera(camera), ref)
-    T = target_of(pre, tgt)
-    Us = [morph_frame(pre.data, T, a) for a in fr]     # all computed before any layer is added
-    base = m.label() or "mesh"
-    for a, U in zip(fr, Us):
-        self.add_mesh(pymeshlab.Mesh(vertex_matrix=U, face_matrix=F),
-                      mesh_name=f"{base}_morph_{a:.3f}", set_as_current=False)
+    from .sketch import sketch_bend_precomputation, target_of
+    fr = _frames(params)
+    pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"),
+                                     adjacency=adjacency)
+    T = target_of(pre, _stroke(params, "target"))
+    return FilterResult(layers=[Layer(f"morph_{a:.3f}", morph_frame(pre.data, T, a), F)
+                                for a in fr])
 
 
-FILTERS = (apply_coord_sketch_bend, apply_coord_sketch_twist, apply_coord_sketch_scale,
-           compute_selection_sketch_region, apply_sketch_session, generate_sketch_morph_frames)
+def _live_window(V, F, params):
+    """Open ``sketchdeform live`` on the mesh (unless the session exists and ``edit`` is off),
+    then replay the session it saved."""
+    from .session import read_session
+    from .sketch import run_operations
+    path = _session_path(params, must_exist=False)
+    if _flag(params, "edit") or not path.is_file():
+        with tempfile.TemporaryDirectory(prefix="sketchdeform-") as tmp:
+            mesh = write_sdmesh(Path(tmp) / "mesh.sdmesh", V, F)
+            start = str(path) if path.is_file() else str(mesh)
+            cmd = [sys.executable, "-m", "sketchdeform", "live", start, "-o", str(path)]
+            if path.is_file():
+                cmd += ["--mesh", str(mesh)]
+            done = subprocess.run(cmd, stderr=subprocess.PIPE, text=True, env=_child_env())
+            if done.returncode != 0:
+                lines = done.stderr.strip().splitlines() or [f"exit {done.returncode}"]
+                raise SketchDeformError(lines[-1].removeprefix("sketchdeform: error: "))
+        if not path.is_file():
+            raise SketchDeformError(f"session: the window closed without saving {path}; "
+                                    f"draw an operation and quit with q")
+    session = read_session(path)
+    results = run_operations(V, F, session.operations)
+    return FilterResult(mesh=results[-1] if results else (V, F),
+                        log=[f"sketchdeform: applied {len(session.operations)} operation(s) "
+                             f"of {path}"])
 
 
-def bind():
-    """Bind the filters onto ``pymeshlab.MeshSet`` (idempotent)."""
-    for f in FILTERS:
-        setattr(pymeshlab.MeshSet, f.__name__, f)
+def _child_env():
+    env = dict(os.environ)
+    for k in ("LD_PRELOAD",):
+        env.pop(k, None)
+    return env

@@ -51,10 +51,13 @@ def load_mesh(spec: str):
         else:
             raise MeshError(f"mesh: unknown builtin {name!r}; use one of "
                             f"{', '.join('builtin:' + n for n in builtin_names())}")
-    import pymeshlab
     if not Path(spec).is_file():
         raise MeshError(f"mesh: no such file {spec!r}; give a path relative to the session file "
                         f"or a builtin:NAME")
+    if spec.endswith(".sdmesh"):                      # the MeshLab plugin's exact hand-off
+        from .filters import read_sdmesh
+        return check_mesh(*read_sdmesh(spec), spec)
+    import pymeshlab
     ms = pymeshlab.MeshSet()
     try:
         ms.load_new_mesh(spec)
@@ -82,7 +85,11 @@ def check_mesh(V, F, name="mesh"):
 
 
 def save_mesh(path, V, F):
-    """Write a mesh in any format pymeshlab saves (chosen by the file extension)."""
+    """Write a mesh in any format pymeshlab saves (chosen by the file extension), or as
+    ``.sdmesh`` (the MeshLab plugin's exact float64 hand-off)."""
+    if str(path).endswith(".sdmesh"):
+        from .filters import write_sdmesh
+        return write_sdmesh(path, V, F)
     import pymeshlab
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),

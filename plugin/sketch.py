@@ -213,9 +213,15 @@ def twist_angle(op, key="operation") -> float:
     degree per pixel, positive when its end lies to the right of its start."""
     if op.angle is not None:
         return float(np.radians(op.angle))
-    Q = filtered_stroke(op.amount, name=f"{key}.amount")
+    Q = filtered_stroke(op.amount, name=_key(key, "amount"))
     L = float(np.linalg.norm(np.diff(Q, axis=0), axis=1).sum())
     return float(np.radians(L if Q[-1, 0] >= Q[0, 0] else -L))
+
+
+def _key(key: str, name: str) -> str:
+    """The name of an operation's field in messages: ``operations[0].target``, or just
+    ``target`` where the operation has no key of its own (a filter's parameters)."""
+    return f"{key}.{name}" if key else name
 
 
 def apply_operation(V, F, op, key="operation", adjacency=None):
@@ -234,22 +240,22 @@ def apply_operation(V, F, op, key="operation", adjacency=None):
     if op.type == "view":
         return V, F, None
     if op.type == "bend":
-        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
+        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, _key(key, "reference"),
                                          adjacency, op.smooth, op.partition)
-        T = bend_target(pre, op.target, f"{key}.target", op.turning_offset)
+        T = bend_target(pre, op.target, _key(key, "target"), op.turning_offset)
         if op.refine:
             r = refined_bend(pre, F, T)[1]
             return r.U, r.F, pre
         return bend_solve(pre.data, T), F, pre
     if op.type == "twist":
         theta = twist_angle(op, key)
-        speed = control_spline(op.speed, name=f"{key}.speed")
-        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
+        speed = control_spline(op.speed, name=_key(key, "speed"))
+        data = sketch_axis_precomputation(V, F, op.camera, op.reference, _key(key, "reference"),
                                           adjacency, op.smooth)
         return twist_solve(data, theta, speed), F, data
     if op.type == "scale":
-        profile = control_spline(op.profile, name=f"{key}.profile")
-        data = sketch_axis_precomputation(V, F, op.camera, op.reference, f"{key}.reference",
+        profile = control_spline(op.profile, name=_key(key, "profile"))
+        data = sketch_axis_precomputation(V, F, op.camera, op.reference, _key(key, "reference"),
                                           adjacency)
         return scale_solve(data, profile), F, data
     raise SketchDeformError(f"{key}.type: unknown operation type {op.type!r}")

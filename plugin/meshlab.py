@@ -1,0 +1,370 @@
+"""The compiled MeshLab plugin from Python: build it, load it into pymeshlab, compute its
+filters in-process, and bind them as ``pymeshlab.MeshSet`` methods.
+
+``import sketchdeform`` calls :func:`load` where pymeshlab is installed. The plugin
+(``plugin/meshlab/filter_sketchdeform.cpp``) is then one of MeshLab's own filter plugins:
+listed by ``pymeshlab.filter_list()``, run by ``apply_filter``, recorded by
+``save_filter_script`` and replayed from ``.mlx``. Its ``applyFilter`` calls back into this
+process through a ctypes handler (ctypes takes the GIL itself), which runs
+:func:`sketchdeform.filters.run_filter` and hands the result back; the plugin writes it into
+the mesh (no custom attributes left behind) after the whole computation succeeded.
+
+``sketchdeform build-plugin`` builds it (CMake, a C++17 compiler, Qt5 headers) against the
+vendored MeshLab headers (``third_party/meshlab-2025.07``) and the pymeshlab wheel's
+``libmeshlab-common.so``.
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SketchDeformError
+from .filters import FILTERS, run_filter
+
+PLUGIN_NAME = "libfilter_sketchdeform.so"
+SOURCE_DIR = Path(__file__).resolve().parent / "meshlab"
+VENDORED = Path(__file__).resolve().parent.parent / "third_party" / "meshlab-2025.07"
+#: The pymeshlab the plugin is built against (the host checks MeshLab's version).
+PYMESHLAB_VERSION = "2025.7.post1"
+
+_HANDLER_TYPE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                 ctypes.c_void_p)
+_state = {"lib": None, "handler": None, "path": None}
+
+
+class PluginError(SketchDeformError):
+    """The MeshLab plugin is missing, stale or cannot be built or loaded."""
+
+
+def build_dir(precision: str = "double") -> Path:
+    """Where ``build-plugin`` puts the plugin of ``precision`` ("double" or "float"):
+    ``$SKETCHDEFORM_PLUGIN_DIR/<precision>`` or ``plugin/meshlab/build-<precision>``."""
+    root = os.environ.get("SKETCHDEFORM_PLUGIN_DIR")
+    return Path(root) / precision if root else SOURCE_DIR / f"build-{precision}"
+
+
+def plugin_path(precision: str = "double") -> Path:
+    return build_dir(precision) / PLUGIN_NAME
+
+
+def pymeshlab_lib_dir() -> Path:
+    import importlib.util
+    spec = importlib.util.find_spec("pymeshlab")
+    if spec is None or spec.origin is None:
+        raise PluginError("pymeshlab is not installed; pip install pymeshlab=="
+                          f"{PYMESHLAB_VERSION}")
+    return Path(spec.origin).parent / "lib"
+
+
+def build(precision: str = "double", common_lib=None, qt_lib_dir=None, log=print) -> Path:
+    """Configure and build the plugin with CMake; returns its path.
+
+    Parameters
+    ----------
+    precision : {"double", "float"}
+        "double" for pymeshlab and MeshLab2025.07d (linked against the pymeshlab wheel's
+        libmeshlab-common.so), "float" for MeshLab2025.07 (needs ``common_lib``, a float
+        libmeshlab-common.so).
+    """
+    if precision not in ("double", "float"):
+        raise PluginError(f"precision: use double or float, got {precision!r}")
+    for tool in ("cmake", "c++"):
+        if shutil.which(tool) is None:
+            raise PluginError(f"build-plugin: {tool} not found; install the build tools "
+                              f"(Debian: apt-get install g++ cmake make qtbase5-dev "
+                              f"libqt5opengl5-dev libeigen3-dev libglew-dev)")
+    if not (VENDORED / "common").is_dir():
+        raise PluginError(f"build-plugin: the vendored MeshLab headers are not at {VENDORED}; "
+                          f"build from a checkout of sketchdeform (pip install -e .)")
+    if precision == "double" and common_lib is None:
+        lib = pymeshlab_lib_dir()
+        common_lib, qt_lib_dir = lib / "libmeshlab-common.so", lib
+    if common_lib is None:
+        raise PluginError("build-plugin: a float build needs --common-lib, a float "
+                          "libmeshlab-common.so (MeshLab2025.07's, or tests/meshlab_host's)")
+    out = build_dir(precision)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = ["cmake", "-S", str(SOURCE_DIR), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release",
+           f"-DMESHLAB_SCALAR={precision}", f"-DMESHLAB_SOURCES={VENDORED}",
+           f"-DMESHLAB_COMMON_LIB={common_lib}"]
+    if qt_lib_dir is not None:
+        cfg.append(f"-DMESHLAB_QT_LIBDIR={qt_lib_dir}")
+    for cmd in (cfg, ["cmake", "--build", str(out), "-j", str(os.cpu_count() or 2)]):
+        done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if done.returncode != 0:
+            tail = "\n".join(done.stdout.strip().splitlines()[-15:])
+            raise PluginError(f"build-plugin: {' '.join(cmd[:2])} failed:\n{tail}\n(the build "
+                              f"needs g++ cmake make qtbase5-dev libqt5opengl5-dev "
+                              f"libeigen3-dev libglew-dev)")
+    log(f"built {out / PLUGIN_NAME} ({precision})")
+    return out / PLUGIN_NAME
+
+
+def _stale(path: Path) -> bool:
+    built = path.stat().st_mtime
+    return any(p.stat().st_mtime > built for p in SOURCE_DIR.glob("*.[ch]*")
+               if p.suffix in (".cpp", ".h", ".txt"))
+
+
+def load(required: bool = False) -> bool:
+    """Load the double-precision plugin into pymeshlab, install the in-process handler and
+    bind the filters onto ``pymeshlab.MeshSet`` (idempotent). Without a built plugin the
+    filters are bound as methods that say how to build it (or raise, with ``required``)."""
+    import pymeshlab
+    if _state["lib"] is not None:
+        return True
+    path = plugin_path("double")
+    if not path.is_file() or _stale(path):
+        why = (f"the sketchdeform MeshLab plugin is not built ({path} is missing)"
+               if not path.is_file() else f"the MeshLab plugin {path} is older than its sources")
+        if required:
+            raise PluginError(f"{why}; run: sketchdeform build-plugin")
+        _bind_missing(pymeshlab, f"{why}; run: sketchdeform build-plugin")
+        return False
+    try:
+        pymeshlab.load_plugin(str(path))
+    except pymeshlab.PyMeshLabException as e:
+        if "already loaded" not in str(e):
+            raise PluginError(f"pymeshlab cannot load {path} ({e}); rebuild it with "
+                              f"sketchdeform build-plugin (pymeshlab=={PYMESHLAB_VERSION})")
+    lib = ctypes.CDLL(str(path))
+    _declare(lib)
+    handler = _HANDLER_TYPE(_handle)
+    lib.sketchdeform_set_handler(handler)
+    _state.update(lib=lib, handler=handler, path=path)     # the handler must stay alive
+    _bind(pymeshlab)
+    return True
+
+
+def _declare(lib):
+    vp, i64, dp, ip, cp = (ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p,
+                           ctypes.c_void_p, ctypes.c_char_p)
+    lib.sketchdeform_set_handler.argtypes = [_HANDLER_TYPE]
+    lib.sketchdeform_meshlab_version.restype = cp
+    lib.sd_vertex_count.argtypes = lib.sd_face_count.argtypes = [vp]
+    lib.sd_vertex_count.restype = lib.sd_face_count.restype = i64
+    lib.sd_get_mesh.argtypes = [vp, dp, ip]
+    lib.sd_set_mesh.argtypes = [vp, dp, i64, ip, i64]
+    lib.sd_set_quality.argtypes = [vp, dp, i64]
+    lib.sd_set_selection.argtypes = [vp, dp, i64, dp, i64]
+    lib.sd_add_layer.argtypes = [vp, cp, dp, i64, ip, i64]
+    lib.sd_set_error.argtypes = lib.sd_log.argtypes = [vp, cp]
+    lib.sd_progress.argtypes = [vp, ctypes.c_int, cp]
+
+
+def _ptr(a):
+    return a.ctypes.data_as(ctypes.c_void_p)
+
+
+def _handle(name, params, ctx) -> int:
+    """The plugin's in-process handler: mesh from the plugin, :func:`run_filter`, result back.
+    Never raises (an exception in a ctypes callback would be lost): errors go to the plugin,
+    which raises them as MeshLab errors."""
+    lib = _state["lib"]
+    try:
+        nv, nf = lib.sd_vertex_count(ctx), lib.sd_face_count(ctx)
+        V = np.empty((nv, 3), dtype=np.float64)
+        F = np.empty((nf, 3), dtype=np.int32)
+        lib.sd_get_mesh(ctx, _ptr(V), _ptr(F))
+        r = run_filter(name.decode(), json.loads(params.decode()), V, F)
+        if r.mesh is not None:
+            U = np.ascontiguousarray(r.mesh[0], dtype=np.float64)
+            F2 = np.ascontiguousarray(r.mesh[1], dtype=np.int32)
+            lib.sd_set_mesh(ctx, _ptr(U), len(U), _ptr(F2), len(F2))
+        if r.quality is not None:
+            q = np.ascontiguousarray(r.quality, dtype=np.float64)
+            lib.sd_set_quality(ctx, _ptr(q), len(q))
+        if r.vertex_selection is not None:
+            vs = np.ascontiguousarray(r.vertex_selection, dtype=np.uint8)
+            fs = np.ascontiguousarray(r.face_selection, dtype=np.uint8)
+            lib.sd_set_selection(ctx, _ptr(vs), len(vs), _ptr(fs), len(fs))
+        for layer in r.layers:
+            LV = np.ascontiguousarray(layer.V, dtype=np.float64)
+            LF = np.ascontiguousarray(layer.F, dtype=np.int32)
+            lib.sd_add_layer(ctx, layer.name.encode(), _ptr(LV), len(LV), _ptr(LF), len(LF))
+        for line in r.log:
+            lib.sd_log(ctx, line.encode())
+        return 0
+    except SketchDeformError as e:
+        lib.sd_set_error(ctx, str(e).encode())
+    except BaseException as e:                      # noqa: BLE001 (reported, not swallowed)
+        lib.sd_set_error(ctx, f"sketchdeform: internal error ({type(e).__name__}: {e}); "
+                              f"please report it with the call that caused it".encode())
+    return 1
+
+
+# -- MeshSet methods ---------------------------------------------------------------------------
+
+def _jsonable(v):
+    from .camera import Camera
+    if isinstance(v, Camera):
+        return v.to_dict()
+    if hasattr(v, "intrinsic") and hasattr(v, "extrinsic"):        # Open3D camera parameters
+        K = np.asarray(v.intrinsic.intrinsic_matrix, dtype=np.float64)
+        return {"width": int(v.intrinsic.width), "height": int(v.intrinsic.height),
+                "intrinsic": K.tolist(), "extrinsic": np.asarray(v.extrinsic, float).tolist()}
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def to_parameter(filter_name: str, key: str, value):
+    """A Python value as the plugin's parameter: arrays, lists, dicts and cameras become JSON
+    text; flags must be booleans and numbers numbers (a bad one names the parameter)."""
+    kind = FILTERS[filter_name][key]
+    if kind == "bool":
+        if not isinstance(value, (bool, np.bool_)):
+            raise SketchDeformError(f"{key}: must be True or False, got {value!r}")
+        return bool(value)
+    if kind == "float":
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+            raise SketchDeformError(f"{key}: must be a number, got {value!r}")
+        return float(value)
+    if kind == "file":
+        if not isinstance(value, (str, os.PathLike)):
+            raise SketchDeformError(f"{key}: must be a file path, got {value!r}")
+        return str(Path(value).expanduser().resolve())
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return value
+    try:
+        return json.dumps(_jsonable(value), allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise SketchDeformError(f"{key}: cannot be written as JSON ({e}); give lists of "
+                                f"finite numbers") from None
+
+
+def _method(name, error_type):
+    keys = list(FILTERS[name])
+
+    def method(self, *args, **kwargs):
+        try:
+            if len(args) > len(keys):
+                raise SketchDeformError(f"{name}: takes at most {len(keys)} positional "
+                                        f"parameters ({', '.join(keys)}), got {len(args)}")
+            for k, v in zip(keys, args):
+                if k in kwargs:
+                    raise SketchDeformError(f"{k}: given twice (by position and by name)")
+                kwargs[k] = v
+            for k in kwargs:
+                if k not in FILTERS[name]:
+                    raise SketchDeformError(f"{k}: {name} has no such parameter; its "
+                                            f"parameters are {', '.join(keys)}")
+            values = {k: to_parameter(name, k, v) for k, v in kwargs.items()}
+            if self.mesh_number() == 0:
+                raise SketchDeformError("the MeshSet has no mesh; load one first "
+                                        "(load_new_mesh)")
+            return self.apply_filter(name, **values)
+        except error_type:
+            raise
+        except Exception as e:      # PyMeshLabException from the plugin, or ours above
+            raise error_type(_details(str(e))) from None
+    method.__name__ = method.__qualname__ = name
+    method.__doc__ = _doc(name)
+    return method
+
+
+def _details(message: str) -> str:
+    """The plugin's own line out of pymeshlab's "Failed to apply filter: NAME / Details: ..."."""
+    head, sep, tail = message.partition("Details: ")
+    return tail.strip() if sep and head.startswith("Failed to apply filter") else message
+
+
+def _doc(name):
+    kinds = {"stroke": "(k, 2) array-like or JSON text: screen points in pixels",
+             "stroke?": "(k, 2) array-like or JSON text, optional",
+             "strokes": "list of (2, 2) array-like or JSON text: cut lines",
+             "camera": "Camera, dict (stroke-session camera form), open3d "
+                       "PinholeCameraParameters or JSON text",
+             "spline": "(c, 2) array-like or JSON text: [s, F(s)] control points, optional",
+             "frames": "list of float in [0, 1]", "bool": "bool", "float": "float (degrees)",
+             "file": "str or path"}
+    lines = [f"The MeshLab filter ``{name}`` (see ``pymeshlab.print_filter_parameter_list"
+             f"('{name}')`` for the help of each parameter).", "", "Parameters", "----------"]
+    for k, kind in FILTERS[name].items():
+        lines += [f"{k} : {kinds[kind]}"]
+    return "\n".join(lines)
+
+
+#: MeshSets whose last filter call failed, kept alive until a later call succeeds.
+_failed_sets: list = []
+
+
+def _guard_apply_filter(pymeshlab):
+    """Work around a pymeshlab 2025.7 bug: a filter that raises leaves pymeshlab's static log
+    pointer on the failing MeshSet's log (``applyFilterRPL`` resets it only on success), so
+    once that MeshSet is freed the next load or filter of any MeshSet writes into freed memory
+    and the process dies. ``MeshSet.apply_filter`` (which the bound methods call) keeps a
+    failed MeshSet alive until a later call succeeds, which resets the pointer."""
+    original = pymeshlab.MeshSet.apply_filter
+    if getattr(original, "_sketchdeform_guard", False):
+        return
+
+    def apply_filter(self, filter_name, **kwargs):
+        try:
+            out = original(self, filter_name, **kwargs)
+        except BaseException:
+            if not any(m is self for m in _failed_sets):
+                _failed_sets.append(self)
+            raise
+        _failed_sets.clear()
+        return out
+    apply_filter.__doc__ = original.__doc__
+    apply_filter._sketchdeform_guard = True
+    pymeshlab.MeshSet.apply_filter = apply_filter
+
+
+def _bind(pymeshlab):
+    from . import errors
+    _guard_apply_filter(pymeshlab)
+    for name in FILTERS:
+        setattr(pymeshlab.MeshSet, name, _method(name, errors.filter_error_type()))
+
+
+def _bind_missing(pymeshlab, why):
+    from . import errors
+    err = errors.filter_error_type()
+
+    def missing(name):
+        def method(self, *args, **kwargs):
+            raise err(why)
+        method.__name__ = name
+        method.__doc__ = why
+        return method
+    for name in FILTERS:
+        setattr(pymeshlab.MeshSet, name, missing(name))
+
+
+def run_external(name, params_path, mesh_path, result_path) -> int:
+    """``sketchdeform meshlab-filter``: the plugin's external run (MeshLab's GUI). Reads the
+    parameters (JSON) and the mesh (.sdmesh), writes the result (.sdres) atomically."""
+    from .filters import read_sdmesh
+    try:
+        params = json.loads(Path(params_path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise SketchDeformError(f"{params_path}: cannot read the filter's parameters ({e})")
+    V, F = read_sdmesh(mesh_path)
+    data = run_filter(name, params, V, F).to_bytes()
+    out = Path(result_path)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(out)
+    return 0
+
+
+if __name__ == "__main__":          # pragma: no cover
+    sys.exit(run_external(*sys.argv[1:5]))

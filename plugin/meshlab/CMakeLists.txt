@@ -1,0 +1,62 @@
+# sketchdeform's MeshLab filter plugin, built out of MeshLab's tree against the vendored
+# MeshLab 2025.07 headers (third_party/meshlab-2025.07) and a libmeshlab-common.so:
+#   double (pymeshlab, MeshLab2025.07d): the pymeshlab wheel's lib/libmeshlab-common.so
+#   float  (the default MeshLab2025.07 download): a float libmeshlab-common (e.g. tests/meshlab_host)
+# `sketchdeform build-plugin` runs this; see README "MeshLab".
+# SPDX-License-Identifier: GPL-3.0-or-later
+cmake_minimum_required(VERSION 3.16)
+project(filter_sketchdeform CXX)
+
+set(MESHLAB_SCALAR "double" CACHE STRING "double (pymeshlab, MeshLab2025.07d) or float (MeshLab2025.07)")
+set(MESHLAB_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/../../third_party/meshlab-2025.07" CACHE PATH "vendored MeshLab headers")
+set(MESHLAB_COMMON_LIB "" CACHE FILEPATH "libmeshlab-common.so of the matching precision")
+set(MESHLAB_QT_LIBDIR "" CACHE PATH "folder of the Qt5 libraries MeshLab uses (empty: the system's)")
+
+if(NOT MESHLAB_COMMON_LIB)
+  message(FATAL_ERROR "set MESHLAB_COMMON_LIB to a libmeshlab-common.so")
+endif()
+if(MESHLAB_SCALAR STREQUAL "double")
+  set(MESHLAB_VERSION "2025.07d")
+else()
+  set(MESHLAB_VERSION "2025.07")
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_AUTOMOC ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Qt5 REQUIRED COMPONENTS Core Gui Widgets OpenGL Xml)
+find_package(Eigen3 REQUIRED NO_MODULE)
+
+add_library(filter_sketchdeform MODULE
+  filter_sketchdeform.cpp filter_sketchdeform.h
+  ${MESHLAB_SOURCES}/vcglib/wrap/ply/plylib.cpp)
+target_include_directories(filter_sketchdeform PRIVATE
+  ${MESHLAB_SOURCES} ${MESHLAB_SOURCES}/vcglib ${MESHLAB_SOURCES}/common)
+target_compile_definitions(filter_sketchdeform PRIVATE
+  MESHLAB_VERSION=${MESHLAB_VERSION} MESHLAB_SCALAR=${MESHLAB_SCALAR})
+target_compile_options(filter_sketchdeform PRIVATE -w)
+
+if(MESHLAB_QT_LIBDIR)
+  # link the very Qt that the host loads (pymeshlab's wheel ships its own)
+  target_include_directories(filter_sketchdeform PRIVATE
+    $<TARGET_PROPERTY:Qt5::Core,INTERFACE_INCLUDE_DIRECTORIES>
+    $<TARGET_PROPERTY:Qt5::Gui,INTERFACE_INCLUDE_DIRECTORIES>
+    $<TARGET_PROPERTY:Qt5::Widgets,INTERFACE_INCLUDE_DIRECTORIES>
+    $<TARGET_PROPERTY:Qt5::OpenGL,INTERFACE_INCLUDE_DIRECTORIES>
+    $<TARGET_PROPERTY:Qt5::Xml,INTERFACE_INCLUDE_DIRECTORIES>)
+  target_link_libraries(filter_sketchdeform PRIVATE Eigen3::Eigen ${MESHLAB_COMMON_LIB}
+    ${MESHLAB_QT_LIBDIR}/libQt5OpenGL.so.5 ${MESHLAB_QT_LIBDIR}/libQt5Widgets.so.5
+    ${MESHLAB_QT_LIBDIR}/libQt5Xml.so.5 ${MESHLAB_QT_LIBDIR}/libQt5Gui.so.5
+    ${MESHLAB_QT_LIBDIR}/libQt5Core.so.5)
+else()
+  target_link_libraries(filter_sketchdeform PRIVATE Eigen3::Eigen ${MESHLAB_COMMON_LIB}
+    Qt5::Core Qt5::Gui Qt5::Widgets Qt5::OpenGL Qt5::Xml)
+endif()
+# no RUNPATH: the host (pymeshlab, MeshLab) has libmeshlab-common and Qt loaded already
+set_target_properties(filter_sketchdeform PROPERTIES SKIP_BUILD_RPATH ON INSTALL_RPATH ""
+  LINK_FLAGS "-Wl,--no-undefined")

@@ -1,0 +1,554 @@
+/* sketchdeform MeshLab filter plugin (see filter_sketchdeform.h).
+ * SPDX-License-Identifier: GPL-3.0-or-later */
+#include "filter_sketchdeform.h"
+
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include <QDir>
+#include <QFile>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
+#include <QProcessEnvironment>
+#include <QTemporaryDir>
+
+#include <vcg/complex/algorithms/update/bounding.h>
+#include <vcg/complex/algorithms/update/normal.h>
+#include <vcg/complex/allocate.h>
+
+#define SD_EXPORT extern "C" __attribute__((visibility("default")))
+
+namespace {
+
+/* Everything a filter's computation hands back; applied to the document only once the whole
+ * computation has succeeded, so an error leaves every mesh as it was. */
+struct OutLayer {
+	QString name;
+	std::vector<double> V;
+	std::vector<int> F;
+};
+
+struct Context {
+	std::vector<double> V;          // input positions, (n, 3) row-major, double in both builds
+	std::vector<int> F;             // input faces, (m, 3)
+	vcg::CallBackPos* cb = nullptr;
+	bool hasMesh = false;
+	std::vector<double> outV;
+	std::vector<int> outF;
+	bool hasQuality = false;
+	std::vector<double> quality;
+	bool hasSelection = false;
+	std::vector<unsigned char> vsel, fsel;
+	std::vector<OutLayer> layers;
+	QString error;
+	QStringList log;
+};
+
+typedef int (*Handler)(const char* filter, const char* params_json, void* ctx);
+Handler g_handler = nullptr;
+
+}  // namespace
+
+/* -- the C interface the Python package calls through ctypes ------------------------------ */
+
+SD_EXPORT int sketchdeform_abi_version() { return 1; }
+SD_EXPORT const char* sketchdeform_meshlab_version()
+{
+	static const std::string v = meshlab::meshlabVersion();
+	return v.c_str();
+}
+SD_EXPORT void sketchdeform_set_handler(Handler h) { g_handler = h; }
+SD_EXPORT long long sd_vertex_count(void* c) { return (long long)((Context*)c)->V.size() / 3; }
+SD_EXPORT long long sd_face_count(void* c) { return (long long)((Context*)c)->F.size() / 3; }
+SD_EXPORT void sd_get_mesh(void* c, double* V, int* F)
+{
+	Context* x = (Context*)c;
+	std::memcpy(V, x->V.data(), x->V.size() * sizeof(double));
+	std::memcpy(F, x->F.data(), x->F.size() * sizeof(int));
+}
+SD_EXPORT void sd_set_mesh(void* c, const double* V, long long nv, const int* F, long long nf)
+{
+	Context* x = (Context*)c;
+	x->hasMesh = true;
+	x->outV.assign(V, V + 3 * nv);
+	x->outF.assign(F, F + 3 * nf);
+}
+SD_EXPORT void sd_set_quality(void* c, const double* q, long long n)
+{
+	Context* x = (Context*)c;
+	x->hasQuality = true;
+	x->quality.assign(q, q + n);
+}
+SD_EXPORT void sd_set_selection(void* c, const unsigned char* v, long long nv,
+                                const unsigned char* f, long long nf)
+{
+	Context* x = (Context*)c;
+	x->hasSelection = true;
+	x->vsel.assign(v, v + nv);
+	x->fsel.assign(f, f + nf);
+}
+SD_EXPORT void sd_add_layer(void* c, const char* name, const double* V, long long nv,
+                            const int* F, long long nf)
+{
+	Context* x = (Context*)c;
+	x->layers.push_back({QString::fromUtf8(name), std::vector<double>(V, V + 3 * nv),
+	                     std::vector<int>(F, F + 3 * nf)});
+}
+SD_EXPORT void sd_set_error(void* c, const char* msg) { ((Context*)c)->error = QString::fromUtf8(msg); }
+SD_EXPORT void sd_log(void* c, const char* msg) { ((Context*)c)->log << QString::fromUtf8(msg); }
+SD_EXPORT void sd_progress(void* c, int percent, const char* msg)
+{
+	Context* x = (Context*)c;
+	if (x->cb != nullptr)
+		x->cb(percent, msg);
+}
+
+namespace {
+
+/* -- the external run (MeshLab's GUI, where no Python handler is installed) ---------------- */
+
+const char MESH_MAGIC[8] = {'S', 'D', 'M', 'E', 'S', 'H', '1', '\0'};
+const char RESULT_MAGIC[8] = {'S', 'D', 'R', 'E', 'S', '1', '\0', '\0'};
+
+bool writeMeshFile(const QString& path, const Context& x)
+{
+	QFile f(path);
+	if (!f.open(QIODevice::WriteOnly))
+		return false;
+	int64_t n[2] = {(int64_t)x.V.size() / 3, (int64_t)x.F.size() / 3};
+	f.write(MESH_MAGIC, 8);
+	f.write((const char*)n, sizeof(n));
+	f.write((const char*)x.V.data(), x.V.size() * sizeof(double));
+	f.write((const char*)x.F.data(), x.F.size() * sizeof(int));
+	return f.error() == QFile::NoError;
+}
+
+/* Records: a 4-byte tag, two int64 counts, then the payload (see sketchdeform/meshlab.py). */
+bool readResultFile(const QString& path, Context& x)
+{
+	QFile f(path);
+	if (!f.open(QIODevice::ReadOnly))
+		return false;
+	QByteArray all = f.readAll();
+	const char* p = all.constData();
+	const char* end = p + all.size();
+	if (all.size() < 8 || std::memcmp(p, RESULT_MAGIC, 8) != 0)
+		return false;
+	p += 8;
+	auto take = [&](void* dst, size_t bytes) {
+		if ((size_t)(end - p) < bytes)
+			return false;
+		std::memcpy(dst, p, bytes);
+		p += bytes;
+		return true;
+	};
+	while (p < end) {
+		char tag[4];
+		int64_t a, b;
+		if (!take(tag, 4) || !take(&a, 8) || !take(&b, 8) || a < 0 || b < 0)
+			return false;
+		QByteArray t(tag, 4);
+		if (t == "MESH" || t == "LAYR") {
+			QString name;
+			if (t == "LAYR") {
+				int64_t len;
+				if (!take(&len, 8) || len < 0 || len > end - p)
+					return false;
+				name = QString::fromUtf8(p, (int)len);
+				p += len;
+			}
+			std::vector<double> V(3 * a);
+			std::vector<int> F(3 * b);
+			if (!take(V.data(), V.size() * sizeof(double)) || !take(F.data(), F.size() * sizeof(int)))
+				return false;
+			if (t == "MESH") {
+				x.hasMesh = true;
+				x.outV.swap(V);
+				x.outF.swap(F);
+			}
+			else
+				x.layers.push_back({name, V, F});
+		}
+		else if (t == "QUAL") {
+			x.hasQuality = true;
+			x.quality.resize(a);
+			if (!take(x.quality.data(), a * sizeof(double)))
+				return false;
+		}
+		else if (t == "VSEL") {
+			x.hasSelection = true;
+			x.vsel.resize(a);
+			x.fsel.resize(b);
+			if (!take(x.vsel.data(), a) || !take(x.fsel.data(), b))
+				return false;
+		}
+		else if (t == "LOGM") {
+			if ((int64_t)(end - p) < a)
+				return false;
+			x.log << QString::fromUtf8(p, (int)a);
+			p += a;
+		}
+		else
+			return false;
+	}
+	return true;
+}
+
+QString executable(const RichParameterList& par)
+{
+	QString exe = par.hasParameter("executable") ? par.getString("executable") : QString();
+	if (exe.isEmpty())
+		exe = QProcessEnvironment::systemEnvironment().value("SKETCHDEFORM_EXE");
+	return exe.isEmpty() ? QString("sketchdeform") : exe;
+}
+
+void runExternal(const QString& exe, const QString& filter, const QByteArray& params, Context& x)
+{
+	QTemporaryDir dir;
+	if (!dir.isValid())
+		throw MLException("sketchdeform: cannot make a temporary folder; check TMPDIR and free space");
+	QString in = dir.filePath("input.sdmesh"), out = dir.filePath("result.sdres"),
+	        pj = dir.filePath("params.json");
+	QFile pf(pj);
+	if (!writeMeshFile(in, x) || !pf.open(QIODevice::WriteOnly) || pf.write(params) != params.size())
+		throw MLException("sketchdeform: cannot write the mesh to a temporary folder; check free space");
+	pf.close();
+	QProcess proc;
+	QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+	for (const char* v : {"LD_LIBRARY_PATH", "LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
+	                      "QT_PLUGIN_PATH", "QT_QPA_PLATFORM_PLUGIN_PATH"})
+		env.remove(v);
+	proc.setProcessEnvironment(env);
+	proc.start(exe, {"meshlab-filter", filter, pj, in, out});
+	if (!proc.waitForStarted(30000))
+		throw MLException(QString("sketchdeform: cannot run '%1' (%2); install sketchdeform "
+		                          "(pip install sketchdeform) or set the filter's executable "
+		                          "parameter or SKETCHDEFORM_EXE to its path").arg(exe, proc.errorString()));
+	QByteArray outText;
+	int tick = 0;
+	while (!proc.waitForFinished(100)) {              // keep the GUI alive, report progress
+		outText += proc.readAllStandardOutput();
+		if (x.cb != nullptr)
+			x.cb((tick++ * 2) % 100, "sketchdeform: computing");
+	}
+	QString err = QString::fromUtf8(proc.readAllStandardError()).trimmed();
+	if (proc.exitStatus() != QProcess::NormalExit || proc.exitCode() != 0) {
+		QString last = err.split('\n').last();
+		if (last.startsWith("sketchdeform: error: "))
+			last = last.mid(21);
+		throw MLException(last.isEmpty() ? QString("sketchdeform: '%1' failed (exit %2)")
+		                                         .arg(exe).arg(proc.exitCode()) : last);
+	}
+	if (!readResultFile(out, x))
+		throw MLException(QString("sketchdeform: '%1' wrote no readable result; is it the "
+		                          "sketchdeform of this plugin's version?").arg(exe));
+}
+
+/* -- the document side ----------------------------------------------------------------------- */
+
+void meshToContext(CMeshO& m, Context& x)
+{
+	if (m.vn != (int)m.vert.size() || m.fn != (int)m.face.size())
+		vcg::tri::Allocator<CMeshO>::CompactEveryVector(m);
+	x.V.resize(3 * m.vert.size());
+	x.F.resize(3 * m.face.size());
+	for (size_t i = 0; i < m.vert.size(); ++i)
+		for (int k = 0; k < 3; ++k)
+			x.V[3 * i + k] = (double)m.vert[i].P()[k];
+	for (size_t i = 0; i < m.face.size(); ++i)
+		for (int k = 0; k < 3; ++k)
+			x.F[3 * i + k] = (int)vcg::tri::Index(m, m.face[i].V(k));
+}
+
+void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F)
+{
+	m.Clear();
+	size_t nv = V.size() / 3, nf = F.size() / 3;
+	vcg::tri::Allocator<CMeshO>::AddVertices(m, nv);
+	vcg::tri::Allocator<CMeshO>::AddFaces(m, nf);
+	for (size_t i = 0; i < nv; ++i)
+		m.vert[i].P() = Point3m(V[3 * i], V[3 * i + 1], V[3 * i + 2]);
+	for (size_t i = 0; i < nf; ++i)
+		for (int k = 0; k < 3; ++k)
+			m.face[i].V(k) = &m.vert[F[3 * i + k]];
+}
+
+bool validIndices(const std::vector<int>& F, size_t nv)
+{
+	for (int i : F)
+		if (i < 0 || (size_t)i >= nv)
+			return false;
+	return true;
+}
+
+}  // namespace
+
+SketchDeformPlugin::SketchDeformPlugin()
+{
+	typeList = {FP_BEND, FP_TWIST, FP_SCALE, FP_REGION, FP_SESSION, FP_MORPH, FP_LIVE};
+	for (ActionIDType t : types())
+		actionList.push_back(new QAction(filterName(t), this));
+}
+
+QString SketchDeformPlugin::pluginName() const { return "FilterSketchDeform"; }
+
+QString SketchDeformPlugin::filterName(ActionIDType f) const
+{
+	switch (f) {
+	case FP_BEND: return "Sketch Bend";
+	case FP_TWIST: return "Sketch Twist";
+	case FP_SCALE: return "Sketch Local Scale";
+	case FP_REGION: return "Sketch Region Selection";
+	case FP_SESSION: return "Apply Sketch Session";
+	case FP_MORPH: return "Sketch Morph Frames";
+	case FP_LIVE: return "Sketch in a Live Window";
+	}
+	return QString();
+}
+
+QString SketchDeformPlugin::pythonFilterName(ActionIDType f) const
+{
+	switch (f) {
+	case FP_BEND: return "apply_coord_sketch_bend";
+	case FP_TWIST: return "apply_coord_sketch_twist";
+	case FP_SCALE: return "apply_coord_sketch_scale";
+	case FP_REGION: return "compute_selection_sketch_region";
+	case FP_SESSION: return "apply_sketch_session";
+	case FP_MORPH: return "generate_sketch_morph_frames";
+	case FP_LIVE: return "apply_sketch_live_window";
+	}
+	return QString();
+}
+
+static const char* PAPER = "<br>Kho and Garland, <i>Sketching Mesh Deformations</i>, I3D 2005. "
+                           "Computed by the sketchdeform package (its Python kernels).";
+
+QString SketchDeformPlugin::filterInfo(ActionIDType f) const
+{
+	QString s;
+	switch (f) {
+	case FP_BEND:
+		s = "Bends the part of the mesh under a reference stroke the way the reference would bend "
+		    "into a target stroke (paper 5.1). The strokes are screen points of the camera they "
+		    "were drawn in; the region between the cutting planes at the stroke's ends moves, each "
+		    "vertex with its closest point of the curve; what lies beyond the far end moves rigidly, "
+		    "the rest stays exactly where it was. With refine, stretched and bent edges are split "
+		    "(paper 5.5): the mesh keeps its layer and id but gains vertices.";
+		break;
+	case FP_TWIST:
+		s = "Twists the part of the mesh along an axis stroke about an axis inside the model "
+		    "(paper 5.2), by an angle or by the length of an amount stroke (one degree per pixel).";
+		break;
+	case FP_SCALE:
+		s = "Scales each vertex's distance from an axis inside the model by a spline profile F(s) "
+		    "along the axis stroke (paper 5.3).";
+		break;
+	case FP_REGION:
+		s = "Selects the region of interest of a reference stroke (paper 4.2) and writes each "
+		    "vertex's curve parameter s into vertex quality (paper Fig. 3): s in [0, 1] on the "
+		    "region, 0 on the static part, 1 on the rigid part. Coordinates do not change.";
+		break;
+	case FP_SESSION:
+		s = "Replays the operations of a sketchdeform stroke session (*.strokes.json) on the "
+		    "current mesh; the session's own mesh key is not used.";
+		break;
+	case FP_MORPH:
+		s = "Adds one layer per morph frame (paper 6.1) of the bend of the current mesh from the "
+		    "reference into the target stroke; the current mesh does not change.";
+		break;
+	case FP_LIVE:
+		s = "Sketches on the current mesh in a sketchdeform live window. If the session file does "
+		    "not exist yet (or edit is on), the window opens and saves the session there on close; "
+		    "then the session is applied to the mesh. Replaying a recorded script applies the "
+		    "saved session without opening a window.";
+		break;
+	}
+	return s + PAPER;
+}
+
+SketchDeformPlugin::FilterClass SketchDeformPlugin::getClass(const QAction* a) const
+{
+	switch (ID(a)) {
+	case FP_REGION: return FilterClass(FilterPlugin::Selection | FilterPlugin::Quality);
+	case FP_MORPH: return FilterPlugin::Layer;
+	default: return FilterPlugin::Smoothing;   // "Smoothing, Fairing and Deformation"
+	}
+}
+
+FilterPlugin::FilterArity SketchDeformPlugin::filterArity(const QAction*) const { return SINGLE_MESH; }
+
+int SketchDeformPlugin::getPreConditions(const QAction*) const { return MeshModel::MM_FACENUMBER; }
+
+int SketchDeformPlugin::postCondition(const QAction* a) const
+{
+	switch (ID(a)) {
+	case FP_REGION: return MeshModel::MM_VERTQUALITY | MeshModel::MM_VERTFLAGSELECT | MeshModel::MM_FACEFLAGSELECT;
+	case FP_MORPH: return MeshModel::MM_NONE;
+	default: return MeshModel::MM_ALL;        // a refined bend changes the topology
+	}
+}
+
+static const char* STROKE = "A JSON list of [x, y] screen points in pixels of the camera, x to the "
+                            "right and y down from the top-left corner of the image.";
+static const char* CAMERA =
+	"The camera the strokes were drawn in, as JSON in the stroke-session camera form: "
+	"{\"width\", \"height\", \"eye\", \"target\", \"up\", \"fov_y\"} or {\"width\", \"height\", "
+	"\"intrinsic\" (3x3), \"extrinsic\" (4x4 world-to-camera)}.";
+static const char* SPLINE = "Spline control points as JSON [[s, F(s)], ...], s strictly increasing in "
+                            "[0, 1]; empty for none.";
+
+static void addCommon(RichParameterList& p)
+{
+	p.addParam(RichString("executable", "", "sketchdeform command",
+	                      "Where the MeshLab GUI finds the sketchdeform command that computes the "
+	                      "filter (empty: $SKETCHDEFORM_EXE, else sketchdeform on the PATH). In "
+	                      "pymeshlab the filter runs in-process and ignores this.", true));
+}
+
+RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const MeshModel&)
+{
+	RichParameterList p;
+	switch (ID(a)) {
+	case FP_BEND:
+		p.addParam(RichString("reference", "", "Reference stroke", QString("Drawn along the part to bend. ") + STROKE));
+		p.addParam(RichString("target", "", "Target stroke", QString("Where the reference should go. ") + STROKE));
+		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichString("turning_offset", "", "Turning offset spline",
+		                      QString("Offsets the target's turning angles by F(s) - s (paper 5.3, eq. 8). ") + SPLINE));
+		p.addParam(RichString("partition", "", "Cut lines",
+		                      "JSON list of cut lines, each two [x, y] screen points (paper 4.2.1): every "
+		                      "part they cut off the region moves rigidly. Empty for none."));
+		p.addParam(RichBool("smooth", true, "Smooth parameters", "Smooth the deformation parameters over the region (paper 5.4)."));
+		p.addParam(RichBool("refine", false, "Refine", "Split the region's stretched and bent edges (paper 5.5)."));
+		break;
+	case FP_TWIST:
+		p.addParam(RichString("reference", "", "Axis stroke", QString("Drawn along the part to twist; every node's ray must enter and leave the model. ") + STROKE));
+		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichFloat("angle", 0, "Angle (degrees)", "Maximum twist, reached at s = 1. Leave 0 when an amount stroke is given."));
+		p.addParam(RichString("amount", "", "Amount stroke",
+		                      QString("Instead of angle: one degree per pixel of its length, positive when its end lies right of its start. ") + STROKE));
+		p.addParam(RichString("speed", "", "Speed spline", QString("theta(s) = F(s) theta_max (paper 5.3). ") + SPLINE));
+		p.addParam(RichBool("smooth", true, "Smooth parameters", "Smooth the twist angle over the region (paper 5.4)."));
+		break;
+	case FP_SCALE:
+		p.addParam(RichString("reference", "", "Axis stroke", QString("Drawn along the part to scale. ") + STROKE));
+		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichString("profile", "", "Scale profile", QString("F(s), the factor on the distance from the axis (1: unchanged). ") + SPLINE));
+		break;
+	case FP_REGION:
+		p.addParam(RichString("reference", "", "Reference stroke", STROKE));
+		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		break;
+	case FP_SESSION:
+		p.addParam(RichFileOpen("session", "", {"*.strokes.json", "*.json"}, "Stroke session",
+		                        "A *.strokes.json file (the stroke-session format, version 1)."));
+		break;
+	case FP_MORPH:
+		p.addParam(RichString("reference", "", "Reference stroke", STROKE));
+		p.addParam(RichString("target", "", "Target stroke", STROKE));
+		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichString("frames", "[0, 0.25, 0.5, 0.75, 1]", "Frames",
+		                      "JSON list of fractions in [0, 1]: 0 the input, 1 the full bend."));
+		break;
+	case FP_LIVE:
+		p.addParam(RichFileSave("session", "sketch.strokes.json", "*.strokes.json", "Session file",
+		                        "Where the window saves the session; the filter applies it."));
+		p.addParam(RichBool("edit", false, "Edit", "Open the window even if the session file exists (going on from it)."));
+		break;
+	}
+	addCommon(p);
+	return p;
+}
+
+std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
+	const QAction* action, const RichParameterList& par, MeshDocument& md,
+	unsigned int& postConditionMask, vcg::CallBackPos* cb)
+{
+	MeshModel* mm = md.mm();
+	if (mm == nullptr)
+		throw MLException("sketchdeform: no current mesh; load a mesh first");
+	CMeshO& m = mm->cm;
+	if (m.fn == 0)
+		throw MLException("sketchdeform: the current mesh has no faces; a point cloud cannot be deformed by sketching");
+
+	QJsonObject params;
+	for (unsigned int i = 0; i < par.size(); ++i) {
+		const RichParameter& rp = par.at(i);
+		if (rp.name() == "executable")
+			continue;
+		const Value& v = rp.value();
+		if (v.isBool())
+			params[rp.name()] = v.getBool();
+		else if (v.isFloat())
+			params[rp.name()] = (double)v.getFloat();
+		else
+			params[rp.name()] = v.getString();
+	}
+	QString name = pythonFilterName(ID(action));
+	QByteArray json = QJsonDocument(params).toJson(QJsonDocument::Compact);
+
+	Context x;
+	x.cb = cb;
+	meshToContext(m, x);
+	if (g_handler != nullptr) {
+		QByteArray n = name.toUtf8();
+		if (g_handler(n.constData(), json.constData(), &x) != 0 || !x.error.isEmpty())
+			throw MLException(x.error.isEmpty() ? QString("sketchdeform: %1 failed").arg(name) : x.error);
+	}
+	else
+		runExternal(executable(par), name, json, x);
+
+	/* check everything before the document changes */
+	size_t nv = x.V.size() / 3;
+	if (x.hasMesh && (x.outV.size() % 3 != 0 || x.outF.size() % 3 != 0 || !validIndices(x.outF, x.outV.size() / 3)))
+		throw MLException("sketchdeform: the computation returned a malformed mesh");
+	if ((x.hasQuality && x.quality.size() != nv) ||
+	    (x.hasSelection && (x.vsel.size() != nv || x.fsel.size() != x.F.size() / 3)))
+		throw MLException("sketchdeform: the computation returned per-vertex values of the wrong size");
+	for (const OutLayer& l : x.layers)
+		if (!validIndices(l.F, l.V.size() / 3))
+			throw MLException("sketchdeform: the computation returned a malformed layer");
+
+	postConditionMask = MeshModel::MM_NONE;
+	if (x.hasMesh) {
+		if (x.outV.size() == x.V.size() && x.outF == x.F) {
+			for (size_t i = 0; i < nv; ++i)
+				m.vert[i].P() = Point3m(x.outV[3 * i], x.outV[3 * i + 1], x.outV[3 * i + 2]);
+			postConditionMask = MeshModel::MM_VERTCOORD | MeshModel::MM_VERTNORMAL | MeshModel::MM_FACENORMAL;
+		}
+		else {   /* refined: the same mesh (layer, id, name) with the new vertices and faces */
+			fillMesh(m, x.outV, x.outF);
+			postConditionMask = MeshModel::MM_ALL;
+		}
+		vcg::tri::UpdateBounding<CMeshO>::Box(m);
+		if (m.fn > 0)
+			vcg::tri::UpdateNormal<CMeshO>::PerVertexNormalizedPerFaceNormalized(m);
+	}
+	if (x.hasQuality) {
+		mm->updateDataMask(MeshModel::MM_VERTQUALITY);
+		for (size_t i = 0; i < nv; ++i)
+			m.vert[i].Q() = (Scalarm)x.quality[i];
+		postConditionMask |= MeshModel::MM_VERTQUALITY;
+	}
+	if (x.hasSelection) {
+		for (size_t i = 0; i < nv; ++i) {
+			if (x.vsel[i]) m.vert[i].SetS(); else m.vert[i].ClearS();
+		}
+		for (size_t i = 0; i < x.fsel.size(); ++i) {
+			if (x.fsel[i]) m.face[i].SetS(); else m.face[i].ClearS();
+		}
+		postConditionMask |= MeshModel::MM_VERTFLAGSELECT | MeshModel::MM_FACEFLAGSELECT;
+	}
+	for (const OutLayer& l : x.layers) {
+		MeshModel* nm = md.addNewMesh("", mm->label() + "_" + l.name, false);
+		fillMesh(nm->cm, l.V, l.F);
+		nm->updateBoxAndNormals();
+	}
+	for (const QString& line : x.log)
+		log("%s", line.toUtf8().constData());
+	return std::map<std::string, QVariant>();
+}
+
+MESHLAB_PLUGIN_NAME_EXPORTER(SketchDeformPlugin)

@@ -1,0 +1,361 @@
+"""The compiled MeshLab plugin on a real pymeshlab.MeshSet: listed, run through apply_filter
+and the bound methods, recorded in .mlx scripts that replay bitwise, errors as
+PyMeshLabException, the GUI's external run, and the float build in a MeshLab-style host."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+import pytest
+
+import sketchdeform
+from helpers import ROOT, STROKES
+from sketchdeform import meshlab
+from sketchdeform.filters import FILTERS, read_sdmesh, write_sdmesh
+from sketchdeform.meshio import load_mesh, sample_mesh_dir
+from sketchdeform.session import read_session
+from sketchdeform.sketch import run_operations
+
+SESSION = STROKES / "cow_leg.strokes.json"
+COW = str(sample_mesh_dir() / "cow.obj")
+EXE = str(Path(sys.executable).with_name("sketchdeform"))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def plugin():
+    """The double plugin, built here if missing or stale (CMake, g++, Qt5 headers)."""
+    if not meshlab.load():
+        meshlab.build("double", log=lambda *_: None)
+        meshlab.load(required=True)
+    return meshlab.plugin_path("double")
+
+
+def cow_set():
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(COW)
+    return ms
+
+
+def bend_op(name="cow_leg"):
+    return read_session(STROKES / f"{name}.strokes.json").operations[0]
+
+
+def test_filters_are_meshlab_filters(capfd):
+    listed = pymeshlab.filter_list()
+    for name in FILTERS:
+        assert name in listed
+        assert callable(getattr(pymeshlab.MeshSet, name))
+        capfd.readouterr()
+        pymeshlab.print_filter_parameter_list(name)
+        text = capfd.readouterr().out
+        params = [line.split(":")[0].strip() for line in text.splitlines()
+                  if line.startswith("\t")]
+        assert params == list(FILTERS[name]) + ["executable"], (name, params)
+    assert issubclass(sketchdeform.SketchFilterError, pymeshlab.PyMeshLabException)
+    assert issubclass(sketchdeform.SketchFilterError, sketchdeform.SketchDeformError)
+
+
+def test_apply_filter_method_and_command_line_agree_bitwise(tmp_path):
+    op = bend_op()
+    a = cow_set()
+    a.apply_filter("apply_coord_sketch_bend", reference=json.dumps(op.reference.tolist()),
+                   target=json.dumps(op.target.tolist()),
+                   camera=json.dumps(op.camera.to_dict()))
+    b = cow_set()
+    b.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera)
+    out = tmp_path / "cli.sdmesh"
+    r = subprocess.run([EXE, "apply", str(SESSION), "--mesh", COW, "-o", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    U, F = read_sdmesh(out)
+    for ms in (a, b):
+        m = ms.current_mesh()
+        assert np.array_equal(m.vertex_matrix(), U) and np.array_equal(m.face_matrix(), F)
+        assert ms.current_mesh_id() == 0 and ms.mesh_number() == 1
+    c = cow_set()
+    assert np.any(U != c.current_mesh().vertex_matrix())
+
+
+def test_mlx_script_replays_the_pipeline_bitwise(tmp_path):
+    op = bend_op()
+    tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[-1]
+    ms = cow_set()
+    ms.meshing_remove_duplicate_vertices()                      # built-in
+    ms.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera)
+    ms.apply_coord_laplacian_smoothing(stepsmoothnum=1)          # built-in
+    ms.apply_coord_sketch_twist(reference=tw.reference, camera=tw.camera,
+                                angle=tw.angle or 0.0, amount=tw.amount)
+    ms.apply_coord_sketch_bend(op.reference, op.target, op.camera, refine=True)
+    ms.apply_sketch_session(session=SESSION)
+    m = ms.current_mesh()
+    A, FA = m.vertex_matrix().copy(), m.face_matrix().copy()
+    assert ms.current_mesh_id() == 0 and ms.mesh_number() == 1 and len(A) > 2903   # refined
+    script = tmp_path / "pipeline.mlx"
+    ms.save_filter_script(str(script))
+    text = script.read_text()
+    assert "sketchdeform_" not in text and "Per Vertex Geometric Function" not in text
+    assert text.count('filter name="Sketch Bend"') == 2
+    replay = cow_set()
+    replay.load_filter_script(str(script))
+    replay.apply_filter_script()
+    r = replay.current_mesh()
+    assert np.array_equal(r.vertex_matrix(), A) and np.array_equal(r.face_matrix(), FA)
+
+
+def test_refine_keeps_the_mesh_in_place():
+    V, F = load_mesh("builtin:cow")
+    s = read_session(STROKES / "cylinder_coarse_refine.strokes.json")
+    from sketchdeform.builtin_meshes import GENERATED
+    V, F = load_mesh(s.mesh)
+    U, F2 = run_operations(V, F, s.operations)[-1]
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)), "coarse")
+    mid = ms.current_mesh_id()
+    ms.apply_sketch_session(session=str(STROKES / "cylinder_coarse_refine.strokes.json"))
+    m = ms.current_mesh()
+    assert ms.current_mesh_id() == mid and m.label() == "coarse" and ms.mesh_number() == 1
+    assert np.array_equal(m.face_matrix(), F2) and np.array_equal(m.vertex_matrix(), U)
+    assert GENERATED
+
+
+def test_region_selection_quality_and_morph_layers():
+    op = bend_op()
+    ms = cow_set()
+    V0 = ms.current_mesh().vertex_matrix().copy()
+    ms.compute_selection_sketch_region(reference=op.reference, camera=op.camera)
+    m = ms.current_mesh()
+    assert np.array_equal(m.vertex_matrix(), V0)
+    sel, q = m.vertex_selection_array(), m.vertex_scalar_array()
+    assert 50 < sel.sum() < 300 and m.selected_face_number() > 0
+    assert np.all((q >= 0) & (q <= 1)) and q[sel].max() > 0.9 and q[sel].min() < 0.2
+    F = m.face_matrix()
+    assert np.array_equal(m.face_selection_array(), sel[F].all(axis=1))
+    ms.generate_sketch_morph_frames(reference=op.reference, target=op.target, camera=op.camera,
+                                    frames=[0.0, 0.5, 1.0])
+    assert ms.mesh_number() == 4 and ms.current_mesh_id() == 0
+    labels = [ms.mesh(i).label() for i in range(1, 4)]
+    assert labels == ["cow.obj_morph_0.000", "cow.obj_morph_0.500", "cow.obj_morph_1.000"]
+    assert np.allclose(ms.mesh(1).vertex_matrix(), V0, atol=1e-9)    # a = 0: the input
+    full = cow_set()
+    full.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera)
+    assert np.allclose(ms.mesh(3).vertex_matrix(), full.current_mesh().vertex_matrix(),
+                       atol=1e-9)
+
+
+def test_live_window_filter_replays_a_saved_session(tmp_path):
+    saved = tmp_path / "sketch.strokes.json"
+    shutil.copy(SESSION, saved)
+    ms = cow_set()
+    ms.apply_sketch_live_window(session=saved)        # the file exists: no window, replayed
+    expect = cow_set()
+    expect.apply_sketch_session(session=SESSION)
+    assert np.array_equal(ms.current_mesh().vertex_matrix(),
+                          expect.current_mesh().vertex_matrix())
+
+
+@pytest.mark.parametrize("kwargs,pattern", [
+    (dict(reference=[[10, 10], [20, 12], [30, 15]]), r"^reference: no point of the stroke"),
+    (dict(reference=[[325, 418]]), r"^reference: a stroke needs at least two distinct"),
+    (dict(target=[[325, 418], [325, 418]]), r"^target: a stroke needs at least two distinct"),
+    (dict(reference="[[1, 2], [3,"), r"^reference: not valid JSON"),
+    (dict(reference="[[1, NaN], [3, 4]]"), r"^reference: contains NaN"),
+    (dict(reference=[["1", 2], [3, 4]]), r"^reference: must be a list of \[x, y\]"),
+    (dict(camera=None), r"^camera: required"),
+    (dict(camera={"width": 10}), r"^camera.height: required"),
+    (dict(smooth="no"), r"^smooth: must be True or False"),
+    (dict(refine=1), r"^refine: must be True or False"),
+    (dict(targett=[[0, 0], [1, 1]]), r"^targett: apply_coord_sketch_bend has no such"),
+    (dict(turning_offset=[[0.5, 0], [0.2, 1]]), r"^turning_offset"),
+    (dict(partition=[[[1, 2], [3, 4], [5, 6]]]), r"^partition\[0\]: a cut line is exactly two"),
+])
+def test_bend_errors_name_the_parameter_and_leave_the_mesh(kwargs, pattern):
+    op = bend_op()
+    args = dict(reference=op.reference, target=op.target, camera=op.camera)
+    args.update(kwargs)
+    ms = cow_set()
+    V0 = ms.current_mesh().vertex_matrix().copy()
+    with pytest.raises(sketchdeform.SketchFilterError, match=pattern) as e:
+        ms.apply_coord_sketch_bend(**args)
+    assert "\n" not in str(e.value)
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), V0) and ms.mesh_number() == 1
+
+
+@pytest.mark.parametrize("kwargs,pattern", [
+    (dict(angle=pymeshlab.PureValue(30)), r"^angle: must be a number"),
+    (dict(angle=30, amount=[[0, 0], [40, 0]]), r"^angle: give exactly one"),
+    (dict(), r"^angle: give exactly one"),
+    (dict(angle=1e308), r"^angle: must be a number of degrees within"),
+])
+def test_twist_errors(kwargs, pattern):
+    tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[-1]
+    ms = cow_set()
+    V0 = ms.current_mesh().vertex_matrix().copy()
+    with pytest.raises(pymeshlab.PyMeshLabException, match=pattern):
+        ms.apply_coord_sketch_twist(reference=tw.reference, camera=tw.camera, **kwargs)
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), V0)
+
+
+def test_apply_filter_errors_are_pymeshlab_exceptions(tmp_path):
+    ms = cow_set()
+    V0 = ms.current_mesh().vertex_matrix().copy()
+    with pytest.raises(pymeshlab.PyMeshLabException, match="camera: required"):
+        ms.apply_filter("apply_coord_sketch_bend", reference="[[1, 1], [2, 2]]",
+                        target="[[1, 1], [2, 2]]")
+    bad = tmp_path / "bad.strokes.json"
+    bad.write_text('{"format": "sketchdeform-strokes", "version": 1}')
+    with pytest.raises(pymeshlab.PyMeshLabException, match="mesh: required"):
+        ms.apply_sketch_session(session=bad)
+    with pytest.raises(pymeshlab.PyMeshLabException, match="session: no such file"):
+        ms.apply_sketch_session(session=tmp_path / "nowhere.strokes.json")
+    with pytest.raises(sketchdeform.SketchFilterError, match="no mesh"):
+        pymeshlab.MeshSet().apply_sketch_session(session=SESSION)
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), V0)
+
+
+def _rss_kb():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+def test_a_thousand_calls_keep_memory_flat():
+    """No per-call custom attributes or leaks: RSS after 1000 calls within 10 % of after 100
+    (times are printed for the note, not asserted)."""
+    import time
+    op = bend_op()
+    ms = cow_set()
+    ref, cam = json.dumps(op.reference.tolist()), json.dumps(op.camera.to_dict())
+    rss, times = [], []
+    for i in range(1000):
+        t = time.perf_counter()
+        ms.apply_filter("compute_selection_sketch_region", reference=ref, camera=cam)
+        times.append(time.perf_counter() - t)
+        if i in (99, 999):
+            rss.append(_rss_kb())
+    print(f"\nregion filter: {1e3 * np.median(times[:100]):.2f} ms (calls 1-100), "
+          f"{1e3 * np.median(times[-100:]):.2f} ms (901-1000); RSS {rss[0]} -> {rss[1]} kB")
+    assert rss[1] <= 1.10 * rss[0]
+
+
+def _external(code, *args):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["SKETCHDEFORM_EXE"] = EXE
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True,
+                          text=True, env=env, timeout=300)
+
+
+EXTERNAL = r'''
+import json, sys, numpy as np, pymeshlab
+pymeshlab.load_plugin(sys.argv[1])          # the plugin alone: no handler, as in MeshLab's GUI
+ms = pymeshlab.MeshSet(); ms.load_new_mesh(sys.argv[2])
+s = json.load(open(sys.argv[3])); op = s["operations"][0]
+ms.apply_filter("apply_coord_sketch_bend", reference=json.dumps(op["reference"]),
+                target=json.dumps(op["target"]), camera=json.dumps(s["camera"]), refine=True)
+m = ms.current_mesh(); np.save(sys.argv[4], m.vertex_matrix()); np.save(sys.argv[5], m.face_matrix())
+try:
+    ms.apply_filter("apply_coord_sketch_bend", reference="[[1, 1], [2, 2]]",
+                    target="[[1, 1], [2, 2]]", camera=json.dumps(s["camera"]))
+except pymeshlab.PyMeshLabException as e:
+    print(str(e).splitlines()[-1])
+'''
+
+
+def test_external_run_equals_in_process(plugin, tmp_path):
+    r = _external(EXTERNAL, plugin, COW, SESSION, tmp_path / "V.npy", tmp_path / "F.npy")
+    assert r.returncode == 0, r.stderr
+    assert "Details: reference: no point of the stroke hits the model" in r.stdout
+    op = bend_op()
+    ms = cow_set()
+    ms.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera,
+                               refine=True)
+    assert np.array_equal(np.load(tmp_path / "V.npy"), ms.current_mesh().vertex_matrix())
+    assert np.array_equal(np.load(tmp_path / "F.npy"), ms.current_mesh().face_matrix())
+
+
+HOST = ROOT / "tests" / "meshlab_host"
+
+
+@pytest.fixture(scope="module")
+def float_host(tmp_path_factory):
+    """The float libmeshlab-common and host built from the vendored sources, and the float
+    plugin in the host's extra-plugins folder (a private XDG_DATA_HOME)."""
+    for tool in ("cmake", "c++"):
+        if shutil.which(tool) is None:
+            pytest.fail(f"{tool} is missing: .ci/run installs the build tools")
+    build = HOST / "build-float"
+    for cmd in (["cmake", "-S", str(HOST), "-B", str(build), "-DMESHLAB_SCALAR=float"],
+                ["cmake", "--build", str(build), "-j", str(os.cpu_count() or 2)]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    os.environ.setdefault("SKETCHDEFORM_PLUGIN_DIR", "")
+    saved = os.environ.pop("SKETCHDEFORM_PLUGIN_DIR")
+    try:
+        os.environ["SKETCHDEFORM_PLUGIN_DIR"] = str(HOST / "build-plugins")
+        so = meshlab.build("float", common_lib=build / "libmeshlab-common.so",
+                           log=lambda *_: None)
+    finally:
+        os.environ.pop("SKETCHDEFORM_PLUGIN_DIR")
+        if saved:
+            os.environ["SKETCHDEFORM_PLUGIN_DIR"] = saved
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "DISPLAY")}
+    env.update(XDG_DATA_HOME=str(tmp_path_factory.mktemp("xdg")), QT_QPA_PLATFORM="offscreen",
+               SKETCHDEFORM_EXE=EXE, XDG_RUNTIME_DIR=str(tmp_path_factory.mktemp("run")))
+    exe = build / "sketchdeform_meshlab_host"
+    where = subprocess.run([str(exe), "where"], capture_output=True, text=True, env=env)
+    folder = Path(where.stdout.strip())
+    assert folder.name == "2025.07" and "MeshLab_64bit_fp" in str(folder), where.stdout
+    shutil.copy(so, folder / so.name)
+    return exe, env
+
+
+def test_float_build_loads_and_runs_in_a_meshlab_host(float_host, tmp_path):
+    exe, env = float_host
+    listed = subprocess.run([str(exe), "list"], capture_output=True, text=True, env=env)
+    assert listed.returncode == 0, listed.stderr
+    names = dict(line.split("\t") for line in listed.stdout.splitlines())
+    assert names["apply_coord_sketch_bend"] == "Sketch Bend" and set(FILTERS) <= set(names)
+    V, F = load_mesh("builtin:cow")
+    write_sdmesh(tmp_path / "in.sdmesh", V, F)
+    r = subprocess.run([str(exe), "apply", "apply_sketch_session", tmp_path / "in.sdmesh",
+                        tmp_path / "out.sdmesh", f"session={SESSION}"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    U, F2 = read_sdmesh(tmp_path / "out.sdmesh")
+    expect, _ = run_operations(V.astype(np.float32).astype(np.float64), F,
+                               read_session(SESSION).operations)[-1]
+    assert np.array_equal(F2, F)
+    assert np.abs(U - expect).max() < 1e-5 * np.ptp(V, axis=0).max()   # float precision
+    assert np.any(U != V.astype(np.float32))
+    bad = subprocess.run([str(exe), "apply", "apply_coord_sketch_bend", tmp_path / "in.sdmesh",
+                          tmp_path / "bad.sdmesh", "reference=[[1, 1], [2, 2]]",
+                          "target=[[1, 1], [2, 2]]", "camera=" + json.dumps(
+                              read_session(SESSION).camera.to_dict())],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert bad.returncode == 2 and not (tmp_path / "bad.sdmesh").exists()
+    assert bad.stderr.strip().splitlines()[-1].startswith("reference: no point of the stroke")
+
+
+def test_a_failed_call_then_a_fresh_meshset_does_not_crash():
+    """pymeshlab 2025.7 leaves a dangling log pointer after any filter error; the guard keeps
+    the failed MeshSet alive until a later call succeeds (run apart: a crash kills the process)."""
+    code = r'''
+import sys, pymeshlab, sketchdeform
+for i in range(3):
+    ms = pymeshlab.MeshSet(); ms.load_new_mesh(sys.argv[1])
+    for call in (lambda: ms.apply_coord_sketch_bend(reference="[[1, 1], [2, 2]]",
+                                                    target="[[1, 1], [2, 2]]", camera="{}"),
+                 lambda: ms.apply_filter("compute_selection_by_condition_per_vertex",
+                                         condselect="x >< 2")):
+        try:
+            call()
+        except pymeshlab.PyMeshLabException:
+            pass
+    del ms
+print("survived")
+'''
+    r = subprocess.run([sys.executable, "-c", code, COW], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0 and "survived" in r.stdout, (r.returncode, r.stderr[-2000:])
