@@ -1,9 +1,11 @@
-"""Ray casting against the mesh: a thin adapter over Open3D's ``RaycastingScene``.
+"""Ray casting of stroke rays against the mesh, in numpy, float64.
 
 Only the triangles whose screen-space bounding box contains one of the query pixels can be
-hit by the rays through those pixels, so the scene is built from those triangles alone (an
-exact cull for a pinhole camera; triangles reaching behind the camera are always kept). That
-keeps a stroke's ray cast cheap on million-triangle meshes.
+hit by the rays through those pixels, so the rays are tested against those triangles alone
+(an exact cull for a pinhole camera; triangles reaching behind the camera are always kept):
+a stroke has a few dozen rays and the cull leaves few triangles, so a vectorized
+ray-triangle test over them is enough, and a stroke needs no ray-tracing library (Open3D is
+for the live window only). Distances are then refined on the hit triangle's plane.
 """
 from __future__ import annotations
 
@@ -13,13 +15,8 @@ from . import tolerances as tol
 from .camera import Camera
 
 
-def _open3d():
-    try:
-        import open3d as o3d
-    except ImportError as e:  # pragma: no cover - open3d is a dependency
-        raise ImportError("ray casting needs open3d: pip install open3d "
-                          "(on Debian also: apt-get install libusb-1.0-0)") from e
-    return o3d
+#: Ray-triangle pairs tested per block (bounds the temporary arrays: ~100 bytes a pair).
+PAIRS_PER_BLOCK = 1 << 20
 
 
 def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
@@ -85,17 +82,53 @@ def _window_faces(X, z, F, lo, hi, mask=False):
     return out if mask else np.flatnonzero(out)
 
 
-def _scene(V, F):
-    o3d = _open3d()
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(V, dtype=np.float32)),
-                        o3d.core.Tensor(np.ascontiguousarray(F, dtype=np.uint32)))
-    return scene
+def intersections(V, F, faces, O, D):
+    """Every hit of the rays (``O``, ``D``) with the triangles ``F[faces]`` (Moller-Trumbore
+    in float64, edges included, both facings, ahead of the origin).
 
+    Parameters
+    ----------
+    V : (n, 3) float array
+    F : (m, 3) int array
+    faces : (c,) int array
+        Candidate faces (indices into ``F``).
+    O, D : (k, 3) float arrays
+        Ray origins and unit directions.
 
-def _rays(camera, P):
-    O, D = camera.rays(P)
-    return np.ascontiguousarray(np.hstack([O, D]), dtype=np.float32)
+    Returns
+    -------
+    ray : (h,) int array
+        Ray of each hit, ascending.
+    face : (h,) int array
+        Face hit (index into ``F``).
+    t : (h,) float array
+        Distance along the ray.
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    A = V[F[faces, 0]]
+    E1 = V[F[faces, 1]] - A
+    E2 = V[F[faces, 2]] - A
+    step = max(1, PAIRS_PER_BLOCK // max(len(faces), 1))
+    rays, hit_faces, ts = [], [], []
+    for r0 in range(0, len(O), step):
+        o, d = O[r0:r0 + step, None, :], D[r0:r0 + step, None, :]
+        p = np.cross(d, E2)                                    # (b, c, 3)
+        det = np.einsum("bcj,cj->bc", p, E1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            s = o - A
+            u = np.einsum("bcj,bcj->bc", s, p) * inv
+            q = np.cross(s, E1)
+            v = np.einsum("bcj,bcj->bc", d, q) * inv
+            t = np.einsum("bcj,cj->bc", q, E2) * inv
+            ok = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & np.isfinite(t)
+        b, c = np.nonzero(ok)
+        rays.append(b + r0)
+        hit_faces.append(faces[c])
+        ts.append(t[b, c])
+    if not rays:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    return np.concatenate(rays), np.concatenate(hit_faces), np.concatenate(ts)
 
 
 def first_hits(V, F, camera: Camera, P) -> tuple[np.ndarray, np.ndarray]:
@@ -109,16 +142,19 @@ def first_hits(V, F, camera: Camera, P) -> tuple[np.ndarray, np.ndarray]:
         Index into ``F`` of the face hit (-1 on a miss).
     """
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    t_out, face_out = np.full(len(P), np.inf), np.full(len(P), -1)
     f = candidate_faces(V, F, camera, P)
     if len(f) == 0:
-        return np.full(len(P), np.inf), np.full(len(P), -1)
-    o3d = _open3d()
-    ans = _scene(V, F[f]).cast_rays(o3d.core.Tensor(_rays(camera, P)))
-    t = ans["t_hit"].numpy().astype(np.float64)
-    pid = ans["primitive_ids"].numpy().astype(np.int64)
-    hit = np.isfinite(t)
-    face = np.where(hit, f[np.where(hit, pid, 0)], -1)
-    return np.where(hit, t, np.inf), face
+        return t_out, face_out
+    O, D = camera.rays(P)
+    ray, face, t = intersections(V, F, f, O, D)
+    o = np.lexsort((face, t, ray))                   # per ray: nearest, then lowest face
+    ray, face, t = ray[o], face[o], t[o]
+    first = np.ones(len(ray), bool)
+    first[1:] = ray[1:] != ray[:-1]
+    t_out[ray[first]] = t[first]
+    face_out[ray[first]] = face[first]
+    return t_out, face_out
 
 
 def first_hit_point(V, F, camera: Camera, Q):
@@ -144,8 +180,8 @@ def first_hit_point(V, F, camera: Camera, Q):
 
 
 def all_hits(V, F, camera: Camera, P):
-    """Every hit of the ray through each screen point (Open3D ``list_intersections``), sorted by
-    distance, duplicates (a ray through a shared edge) merged.
+    """Every hit of the ray through each screen point, sorted by distance, duplicates (a ray
+    through a shared edge) merged.
 
     Returns
     -------
@@ -158,14 +194,9 @@ def all_hits(V, F, camera: Camera, P):
     out = []
     if len(f) == 0:
         return [(np.zeros(0), np.zeros(0, int), np.zeros(0, bool)) for _ in range(len(P))]
-    o3d = _open3d()
-    rays = _rays(camera, P)
-    ans = _scene(V, F[f]).list_intersections(o3d.core.Tensor(rays))
-    split = ans["ray_splits"].numpy()
-    T = ans["t_hit"].numpy().astype(np.float64)
-    pid = f[ans["primitive_ids"].numpy().astype(np.int64)]
-    rid = np.repeat(np.arange(len(P)), np.diff(split))
     O, D = camera.rays(P)
+    rid, pid, T = intersections(V, F, f, O, D)
+    split = np.searchsorted(rid, np.arange(len(P) + 1))
     T, den = _plane_hits(V, F, pid, O[rid], D[rid], T)
     front = den < 0
     merge = tol.HIT_MERGE_RTOL * float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
@@ -181,9 +212,10 @@ def all_hits(V, F, camera: Camera, P):
 
 
 def _plane_hits(V, F, faces, O, D, t32):
-    """Float64 distances along rays (O, D) to the planes of ``faces`` (Open3D casts in float32;
-    ``t32`` is kept where a ray runs parallel to its face), and the dot products of the face
-    normals with the ray directions (negative: the ray enters through a front face)."""
+    """Float64 distances along rays (O, D) to the planes of ``faces`` (``t32``, the
+    ray-triangle test's, is kept where a ray runs parallel to its face), and the dot products
+    of the face normals with the ray directions (negative: the ray enters through a front
+    face)."""
     a = V[F[faces, 0]]
     Fn = np.cross(V[F[faces, 1]] - a, V[F[faces, 2]] - a)
     den = np.einsum("ij,ij->i", Fn, D)

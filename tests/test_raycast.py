@@ -29,3 +29,26 @@ def test_hits_are_float64_exact_on_a_cylinder():
     O, D = cam.rays(np.array([[150.0, 150.0]]))
     mid = O[0] + D[0] * t.mean()
     assert np.abs(mid[[0, 2]]).max() < 1e-12              # midpoint on the axis, float64 exact
+
+
+def test_matches_brute_force_and_works_far_from_the_origin():
+    """The culled float64 cast finds what testing every face finds, and a mesh translated by
+    1e6 (float32 would lose the stroke) is hit at the translated points."""
+    from sketchdeform.raycast import first_hits, intersections
+    V, F = cylinder(0.1, 1.0, 24, 33)
+    cam = Camera.look_at(300, 300, [0.4, 0.5, 2.0], [0, 0.5, 0], [0, 1, 0], 40.0)
+    P = np.random.default_rng(5).uniform([120, 60], [180, 240], size=(30, 2))
+    t, face = first_hits(V, F, cam, P)
+    O, D = cam.rays(P)
+    ray, f_all, t_all = intersections(V, F, np.arange(len(F)), O, D)
+    for r in range(len(P)):
+        mine = t_all[ray == r]
+        assert (face[r] < 0) == (len(mine) == 0)
+        if len(mine):
+            assert t[r] == mine.min()
+    shift = np.array([1e6, -1e6, 1e6])
+    cam2 = Camera(cam.width, cam.height, cam.K, cam.E @ np.block(
+        [[np.eye(3), -shift[:, None]], [np.zeros((1, 3)), np.ones((1, 1))]]))
+    i, X = first_hit_point(V + shift, F, cam2, P[:5])
+    i0, X0 = first_hit_point(V, F, cam, P[:5])
+    assert i == i0 and np.abs(X - shift - X0).max() < 1e-6
