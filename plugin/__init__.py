@@ -12,13 +12,15 @@ moderngl.
 """
 __version__ = "0.1.0"
 
-import importlib.util as _util
-
 from .camera import Camera
 from .errors import (CameraError, MeshError, RegionError, SessionError, SketchDeformError,
                      SplineError, StrokeError)
 
-if _util.find_spec("pymeshlab") is not None:
+try:
+    import pymeshlab as _pymeshlab
+except ImportError:              # the kernels work without it; the filters need it
+    _pymeshlab = None
+if _pymeshlab is not None:
     from . import meshlab as _meshlab
     _meshlab.load()
 

@@ -131,7 +131,8 @@ def _render(args):
         if not morph:
             raise SketchDeformError("--gif: the session has no 'morph'; add "
                                     '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
-        from PIL import Image
+        from .views import _pil
+        Image = _pil("Image")
         ims = [Image.fromarray(m).convert("RGB") for m in morph]
         ims = ims + ims[-2:0:-1]                 # there and back
         ims[0].save(out / "morph.gif", save_all=True, append_images=ims[1:], duration=120,

@@ -37,11 +37,8 @@ class LiveError(SketchDeformError):
 
 
 def _open3d():
-    try:
-        import open3d as o3d
-    except ImportError as e:                                   # pragma: no cover
-        raise LiveError(f"the live session needs open3d ({e}); pip install open3d") from None
-    return o3d
+    from .optional import require
+    return require("open3d", "the live window")
 
 
 def vertex_colours(values, n) -> np.ndarray:

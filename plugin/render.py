@@ -37,10 +37,8 @@ def context():
     """The process's moderngl standalone EGL context (created on first use)."""
     global _CTX, _PROG
     if _CTX is None:
-        try:
-            import moderngl
-        except ImportError as e:  # pragma: no cover - a dependency
-            raise ImportError("rendering needs moderngl: pip install moderngl") from e
+        from .optional import require
+        moderngl = require("moderngl", "rendering")
         try:
             _CTX = moderngl.create_standalone_context(backend="egl")
         except Exception as e:  # pragma: no cover - depends on the machine

@@ -15,7 +15,7 @@ CUT_RGB = (20, 170, 40)
 def draw_strokes(img, op, width=2):
     """RGBA image (h, w, 4) uint8 with the operation's strokes drawn over it (reference blue,
     target red, cut lines green), at the pixels where they were drawn."""
-    from PIL import Image, ImageDraw
+    Image, ImageDraw = _pil("Image"), _pil("ImageDraw")
     im = Image.fromarray(img)
     d = ImageDraw.Draw(im)
     for P, rgb in ((op.reference, REFERENCE_RGB), (op.target, TARGET_RGB),
@@ -39,9 +39,13 @@ def side_by_side(*imgs) -> np.ndarray:
     return np.concatenate(imgs, axis=1)
 
 
+def _pil(name):
+    from .optional import require
+    return require(f"PIL.{name}", "writing pictures")
+
+
 def save_png(img, path):
-    from PIL import Image
-    Image.fromarray(np.asarray(img)).save(str(path))
+    _pil("Image").fromarray(np.asarray(img)).save(str(path))
     return path
 
 

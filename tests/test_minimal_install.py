@@ -1,0 +1,65 @@
+"""The layers hold at import: the kernels run with numpy and scipy alone, ``import
+sketchdeform`` pulls in no renderer, window or interpolation library, and a missing optional
+dependency is one clear error naming what to install."""
+import subprocess
+import sys
+
+from helpers import ROOT
+
+KERNELS = ["adjacency", "bend", "camera", "errors", "filters", "frames", "fuzzy_cut", "morph",
+           "parallel", "polyline", "raycast", "reference_curve", "refinement",
+           "region_of_interest", "session", "skinning", "sketch", "smoothing", "spline",
+           "stroke", "tolerances", "twist", "controller", "builtin_meshes", "optional"]
+
+BLOCKED = r'''
+import sys
+for name in ("pymeshlab", "open3d", "moderngl", "PIL"):
+    sys.modules[name] = None                      # import raises ImportError
+'''
+
+
+def run(code):
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+
+
+def test_kernels_and_a_bend_without_pymeshlab_open3d_moderngl_pillow():
+    code = BLOCKED + f'''
+import importlib, numpy as np
+import sketchdeform
+for k in {KERNELS!r}:
+    importlib.import_module("sketchdeform." + k)
+from sketchdeform.builtin_meshes import cylinder
+from sketchdeform.camera import Camera
+from sketchdeform.sketch import sketch_bend
+V, F = cylinder(0.1, 1.0, 24, 33)
+cam = Camera.look_at(600, 600, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
+ref = cam.project(np.linspace([0, 0.2, 0.1], [0, 0.8, 0.1], 30))[0]
+tgt = ref[0] + (ref - ref[0]) @ np.array([[0.8, 0.6], [-0.6, 0.8]])
+U = sketch_bend(V, F, cam, ref, tgt)
+assert np.isfinite(U).all() and np.any(U != V)
+assert not hasattr(sketchdeform, "_meshlab")        # no pymeshlab: no filters bound
+print("ok")
+'''
+    r = run(code)
+    assert r.returncode == 0 and "ok" in r.stdout, r.stderr[-3000:]
+
+
+def test_import_sketchdeform_loads_no_optional_library():
+    r = run("import sys, sketchdeform\n"
+            "bad = [m for m in ('open3d', 'moderngl', 'PIL', 'scipy.interpolate') "
+            "if m in sys.modules]\n"
+            "print(bad)")
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
+def test_missing_optional_dependency_is_one_clear_line(tmp_path):
+    code = BLOCKED + f'''
+from sketchdeform.cli import main
+raise SystemExit(main(["render", "strokes/cow_leg.strokes.json", "-o", {str(tmp_path)!r}]))
+'''
+    r = run(code.replace('"pymeshlab", ', ""))                  # the mesh loader stays
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == ("sketchdeform: error: rendering needs moderngl, which cannot "
+                                "be imported (import of moderngl halted; None in sys.modules); "
+                                "pip install 'sketchdeform[render]'")
