@@ -29,7 +29,8 @@ from .adjacency import vertex_adjacency
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
 from .region_of_interest import REGION, RIGID
-from .session import Operation, Session, write_session
+from .operations import Bend, Scale, Twist, View
+from .session import Session, write_session
 from .sketch import apply_operation, sketch_axis_precomputation, sketch_bend_precomputation
 
 MODES = ("navigate", "bend", "twist", "scale", "partition")
@@ -281,17 +282,17 @@ class LiveController:
         p = self.pending
         t0 = time.perf_counter()
         if p.type == "bend":
-            op = Operation("bend", p.camera, reference=p.reference, target=P,
-                           partition=list(self.cuts), refine=self.refine)
+            op = Bend(p.camera, reference=p.reference, target=P, partition=tuple(self.cuts),
+                      refine=self.refine)
         elif p.type == "twist":
-            op = Operation("twist", p.camera, reference=p.reference, amount=P)
+            op = Twist(p.camera, reference=p.reference, amount=P)
         else:
             bulge = 1.0 + 0.01 * float(P[-1, 0] - P[0, 0])
             if bulge <= 0:
                 raise SketchDeformError("scale: the drag shrinks the part to nothing; drag "
                                         "less far to the left")
-            op = Operation("scale", p.camera, reference=p.reference,
-                           profile=np.array([[0.0, 1.0], [0.5, bulge], [1.0, 1.0]]))
+            op = Scale(p.camera, reference=p.reference,
+                       profile=np.array([[0.0, 1.0], [0.5, bulge], [1.0, 1.0]]))
         self._apply(op)
         self.latencies.append(time.perf_counter() - t0)
         self.pending = None
@@ -308,7 +309,7 @@ class LiveController:
             self.say(str(w.message))
         ops = []
         if not _same_camera(op.camera, self._last_view):
-            ops.append(Operation("view", op.camera))
+            ops.append(View(op.camera))
         ops.append(op)
         self.steps.append(Step(ops, U, F))
         self.redo_steps.clear()
@@ -323,7 +324,7 @@ class LiveController:
 
     def apply_operation(self, op):
         """Apply a session operation (as read from a file) as one undoable step."""
-        if op.type == "view":
+        if isinstance(op, View):
             self._last_view = op.camera
             self.steps.append(Step([op], self.U, self.F))
             self._set_view_from(op.camera)

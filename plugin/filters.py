@@ -28,13 +28,14 @@ import numpy as np
 from .errors import SketchDeformError
 
 #: Every filter's parameters, in the plugin's order, with their kind: "stroke", "strokes"
-#: (cut lines), "camera", "spline", "frames" (JSON text), "bool", "float", "file". The plugin
+#: (cut lines), "camera", "spline", "frames" (JSON text), "number" (a number as text: exact,
+#: where pymeshlab would pass a MeshLab float in single precision), "bool", "file". The plugin
 #: (filter_sketchdeform.cpp) declares the same; a test checks that they agree.
 FILTERS = {
     "apply_coord_sketch_bend": {"reference": "stroke", "target": "stroke", "camera": "camera",
                                 "turning_offset": "spline", "partition": "strokes",
                                 "smooth": "bool", "refine": "bool"},
-    "apply_coord_sketch_twist": {"reference": "stroke", "camera": "camera", "angle": "float",
+    "apply_coord_sketch_twist": {"reference": "stroke", "camera": "camera", "angle": "number",
                                  "amount": "stroke?", "speed": "spline", "smooth": "bool"},
     "apply_coord_sketch_scale": {"reference": "stroke", "camera": "camera",
                                  "profile": "spline"},
@@ -46,12 +47,8 @@ FILTERS = {
 }
 
 #: The plugin's defaults (what MeshLab records when a parameter is left alone).
-DEFAULTS = {"smooth": True, "refine": False, "edit": False, "angle": 0.0,
+DEFAULTS = {"smooth": True, "refine": False, "edit": False, "angle": "0",
             "frames": "[0, 0.25, 0.5, 0.75, 1]"}
-
-#: Twists beyond this many degrees are refused (a hundred turns).
-MAX_TWIST_DEGREES = 36000.0
-
 
 @dataclass
 class Layer:
@@ -222,35 +219,42 @@ def check_params(name, params) -> dict:
 
 
 def operation(name, params):
-    """The session operation (``session.Operation``) a deformation filter's parameters
-    describe: the same record ``sketchdeform apply`` replays."""
-    from .session import Operation, parse_partition
+    """The session operation (``operations.Bend``, ``Twist`` or ``Scale``) a deformation
+    filter's parameters describe: the same record ``sketchdeform apply`` replays."""
+    from .operations import Bend, Scale, Twist, parse_partition
     if name == "apply_coord_sketch_bend":
         part = params.get("partition", "")
         lines = [] if part in ("", None) else parse_partition(
             _json(part, "partition", "a list of cut lines, each two [x, y] screen points"),
             "partition")
-        return Operation("bend", _camera(params), reference=_stroke(params, "reference"),
-                         target=_stroke(params, "target"), partition=lines,
-                         turning_offset=_spline(params, "turning_offset"),
-                         smooth=_flag(params, "smooth"), refine=_flag(params, "refine"))
+        return Bend(_camera(params), reference=_stroke(params, "reference"),
+                    target=_stroke(params, "target"), partition=lines,
+                    turning_offset=_spline(params, "turning_offset"),
+                    smooth=_flag(params, "smooth"), refine=_flag(params, "refine"))
     if name == "apply_coord_sketch_twist":
-        angle = params.get("angle", 0.0)
-        if isinstance(angle, bool) or not isinstance(angle, (int, float)) \
-                or not np.isfinite(angle) or abs(angle) > MAX_TWIST_DEGREES:
-            raise SketchDeformError(f"angle: must be a number of degrees within "
-                                    f"+-{MAX_TWIST_DEGREES:g}, got {angle!r}")
+        angle = _number(params, "angle", "a number of degrees")
         amount = _stroke(params, "amount", optional=True)
         if (amount is None) == (angle == 0):
             raise SketchDeformError("angle: give exactly one of a non-zero angle (degrees) or "
                                     "an amount stroke (one degree per pixel)")
-        return Operation("twist", _camera(params), reference=_stroke(params, "reference"),
-                         angle=None if amount is not None else float(angle), amount=amount,
-                         speed=_spline(params, "speed"), smooth=_flag(params, "smooth"))
+        return Twist(_camera(params), reference=_stroke(params, "reference"),
+                     angle=None if amount is not None else angle, amount=amount,
+                     speed=_spline(params, "speed"), smooth=_flag(params, "smooth"))
     if name == "apply_coord_sketch_scale":
-        return Operation("scale", _camera(params), reference=_stroke(params, "reference"),
-                         profile=_spline(params, "profile"))
+        return Scale(_camera(params), reference=_stroke(params, "reference"),
+                     profile=_spline(params, "profile"))
     raise SketchDeformError(f"{name}: not a deformation filter")
+
+
+def _number(params, key, what):
+    v = params.get(key, DEFAULTS[key])
+    try:
+        x = float(v) if isinstance(v, str) else None
+    except ValueError:
+        x = None
+    if x is None:
+        raise SketchDeformError(f"{key}: must be {what} (as text, e.g. \"30\"), got {v!r}")
+    return x
 
 
 def _frames(params):

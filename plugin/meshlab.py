@@ -229,10 +229,12 @@ def to_parameter(filter_name: str, key: str, value):
         if not isinstance(value, (bool, np.bool_)):
             raise SketchDeformError(f"{key}: must be True or False, got {value!r}")
         return bool(value)
-    if kind == "float":
+    if kind == "number":
+        if isinstance(value, str):
+            return value
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
             raise SketchDeformError(f"{key}: must be a number, got {value!r}")
-        return float(value)
+        return repr(float(value))                   # exact: the shortest text of the double
     if kind == "file":
         if not isinstance(value, (str, os.PathLike)):
             raise SketchDeformError(f"{key}: must be a file path, got {value!r}")
@@ -291,7 +293,8 @@ def _doc(name):
              "camera": "Camera, dict (stroke-session camera form), open3d "
                        "PinholeCameraParameters or JSON text",
              "spline": "(c, 2) array-like or JSON text: [s, F(s)] control points, optional",
-             "frames": "list of float in [0, 1]", "bool": "bool", "float": "float (degrees)",
+             "frames": "list of float in [0, 1]", "bool": "bool",
+             "number": "float (or its text)",
              "file": "str or path"}
     lines = [f"The MeshLab filter ``{name}`` (see ``pymeshlab.print_filter_parameter_list"
              f"('{name}')`` for the help of each parameter).", "", "Parameters", "----------"]

@@ -19,6 +19,7 @@ from .bend import (BendData, SketchPlane, bend_parameters, bend_points, bend_pre
                    bend_solve, segment_directions, turning_angles)
 from .camera import Camera
 from .errors import SketchDeformError, StrokeError
+from .operations import Bend, Operation, Scale, Twist, View
 from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
 from .refinement import Refinement, refined_mesh
@@ -208,7 +209,7 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
     return axis_precomputation(V, A, region, adjacency, smooth)
 
 
-def twist_angle(op, key="operation") -> float:
+def twist_angle(op: Twist, key="operation") -> float:
     """theta_max in radians: ``angle`` (degrees), or the ``amount`` stroke's length at one
     degree per pixel, positive when its end lies to the right of its start."""
     if op.angle is not None:
@@ -224,9 +225,9 @@ def _key(key: str, name: str) -> str:
     return f"{key}.{name}" if key else name
 
 
-def apply_operation(V, F, op, key="operation", adjacency=None):
-    """One session operation (``session.Operation``) applied to ``V`` (``adjacency``: the
-    mesh's vertex adjacency, if the caller keeps it).
+def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
+    """One session operation (``operations.Bend``, ``Twist``, ``Scale`` or ``View``) applied
+    to ``V`` (``adjacency``: the mesh's vertex adjacency, if the caller keeps it).
 
     Returns
     -------
@@ -237,28 +238,31 @@ def apply_operation(V, F, op, key="operation", adjacency=None):
     pre : SketchBend, AxisData or None
         Its per-stroke state (region, parameters), for views of it.
     """
-    if op.type == "view":
-        return V, F, None
-    if op.type == "bend":
-        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, _key(key, "reference"),
-                                         adjacency, op.smooth, op.partition)
-        T = bend_target(pre, op.target, _key(key, "target"), op.turning_offset)
-        if op.refine:
-            r = refined_bend(pre, F, T)[1]
-            return r.U, r.F, pre
-        return bend_solve(pre.data, T), F, pre
-    if op.type == "twist":
-        theta = twist_angle(op, key)
-        speed = control_spline(op.speed, name=_key(key, "speed"))
-        data = sketch_axis_precomputation(V, F, op.camera, op.reference, _key(key, "reference"),
-                                          adjacency, op.smooth)
-        return twist_solve(data, theta, speed), F, data
-    if op.type == "scale":
-        profile = control_spline(op.profile, name=_key(key, "profile"))
-        data = sketch_axis_precomputation(V, F, op.camera, op.reference, _key(key, "reference"),
-                                          adjacency)
-        return scale_solve(data, profile), F, data
-    raise SketchDeformError(f"{key}.type: unknown operation type {op.type!r}")
+    match op:
+        case View():
+            return V, F, None
+        case Bend():
+            pre = sketch_bend_precomputation(V, F, op.camera, op.reference,
+                                             _key(key, "reference"), adjacency, op.smooth,
+                                             op.partition)
+            T = bend_target(pre, op.target, _key(key, "target"), op.turning_offset)
+            if op.refine:
+                r = refined_bend(pre, F, T)[1]
+                return r.U, r.F, pre
+            return bend_solve(pre.data, T), F, pre
+        case Twist():
+            theta = twist_angle(op, key)
+            speed = control_spline(op.speed, name=_key(key, "speed"))
+            data = sketch_axis_precomputation(V, F, op.camera, op.reference,
+                                              _key(key, "reference"), adjacency, op.smooth)
+            return twist_solve(data, theta, speed), F, data
+        case Scale():
+            profile = control_spline(op.profile, name=_key(key, "profile"))
+            data = sketch_axis_precomputation(V, F, op.camera, op.reference,
+                                              _key(key, "reference"), adjacency)
+            return scale_solve(data, profile), F, data
+    raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
+                            f"Twist, Scale or View")
 
 
 def run_operation(V, F, op, key="operation"):
@@ -274,7 +278,7 @@ def run_operations(V, F, operations, stop=None) -> list:
     ----------
     V : (n, 3) float array
     F : (m, 3) int array
-    operations : list of session.Operation
+    operations : list of operations.Bend, Twist, Scale or View
     stop : int, optional
         Replay only ``operations[:stop]``.
 

@@ -18,11 +18,12 @@ def draw_strokes(img, op, width=2):
     Image, ImageDraw = _pil("Image"), _pil("ImageDraw")
     im = Image.fromarray(img)
     d = ImageDraw.Draw(im)
-    for P, rgb in ((op.reference, REFERENCE_RGB), (op.target, TARGET_RGB),
-                   (op.amount, TARGET_RGB)):
+    for name, rgb in (("reference", REFERENCE_RGB), ("target", TARGET_RGB),
+                      ("amount", TARGET_RGB)):
+        P = getattr(op, name, None)
         if P is not None and len(P) > 1:
             d.line([tuple(map(float, p)) for p in P], fill=rgb + (255,), width=width)
-    for line in op.partition:
+    for line in getattr(op, "partition", ()):
         d.line([tuple(map(float, p)) for p in line], fill=CUT_RGB + (255,), width=width)
     return np.asarray(im).copy()
 

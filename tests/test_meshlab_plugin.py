@@ -188,7 +188,7 @@ def test_bend_errors_name_the_parameter_and_leave_the_mesh(kwargs, pattern):
     (dict(angle=pymeshlab.PureValue(30)), r"^angle: must be a number"),
     (dict(angle=30, amount=[[0, 0], [40, 0]]), r"^angle: give exactly one"),
     (dict(), r"^angle: give exactly one"),
-    (dict(angle=1e308), r"^angle: must be a number of degrees within"),
+    (dict(angle=1e308), r"^angle: 1e\+308 degrees is beyond \+-36000"),
 ])
 def test_twist_errors(kwargs, pattern):
     tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[-1]
@@ -359,3 +359,15 @@ print("survived")
     r = subprocess.run([sys.executable, "-c", code, COW], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0 and "survived" in r.stdout, (r.returncode, r.stderr[-2000:])
+
+
+def test_twist_angle_travels_in_double_precision():
+    """pymeshlab passes MeshLab float parameters in single precision; the angle is text, so a
+    twist by 30.1 degrees is the session's twist by 30.1, bitwise."""
+    from sketchdeform.operations import Twist
+    tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[-1]
+    ms = cow_set()
+    V, F = ms.current_mesh().vertex_matrix().copy(), ms.current_mesh().face_matrix().copy()
+    ms.apply_coord_sketch_twist(reference=tw.reference, camera=tw.camera, angle=30.1)
+    U, _ = run_operations(V, F, [Twist(tw.camera, tw.reference, angle=30.1)])[-1]
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), U) and np.any(U != V)

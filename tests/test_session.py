@@ -130,3 +130,30 @@ def test_not_json_and_missing(tmp_path):
         read_session(p)
     with pytest.raises(SessionError, match="no such session file"):
         read_session(tmp_path / "missing.strokes.json")
+
+
+def test_operations_are_frozen_values_that_check_themselves():
+    import dataclasses
+
+    from sketchdeform.camera import Camera
+    from sketchdeform.operations import OPERATION_TYPES, Bend, Twist
+    from sketchdeform.sketch import run_operations
+    s = session_from_dict(copy.deepcopy(SPEC_EXAMPLE))
+    assert set(OPERATION_TYPES) == {"bend", "twist", "scale", "view"}
+    for op, raw in zip(s.operations, SPEC_EXAMPLE["operations"]):
+        assert type(op) is OPERATION_TYPES[raw["type"]]
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            op.camera = None
+        if hasattr(op, "reference"):
+            with pytest.raises(ValueError):
+                op.reference[0, 0] = 1.0                    # the arrays are read-only too
+    cam = s.camera
+    with pytest.raises(SessionError, match="angle: a twist needs exactly one"):
+        Twist(cam, [[0, 0], [1, 1]])
+    with pytest.raises(SessionError, match="angle: .* beyond"):
+        Twist(cam, [[0, 0], [1, 1]], angle=1e9)
+    with pytest.raises(SessionError, match=r"partition\[0\]: a cut line is exactly two"):
+        Bend(cam, [[0, 0], [1, 1]], [[0, 0], [2, 2]], partition=[[[0, 0], [1, 1], [2, 2]]])
+    with pytest.raises(SessionError, match="smooth: must be true or false"):
+        Bend(cam, [[0, 0], [1, 1]], [[0, 0], [2, 2]], smooth="no")
+    assert isinstance(cam, Camera) and run_operations is not None

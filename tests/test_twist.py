@@ -5,7 +5,9 @@ import pytest
 from conftest import diag, screen_line
 from sketchdeform.camera import Camera
 from sketchdeform.errors import StrokeError
-from sketchdeform.session import Operation
+import dataclasses
+
+from sketchdeform.operations import Twist
 from sketchdeform.sketch import run_operation, sketch_axis_precomputation, twist_angle
 from sketchdeform.spline import control_spline
 from sketchdeform.twist import scale_solve, twist_solve
@@ -67,10 +69,10 @@ def test_scale(axis):
 
 
 def test_amount_stroke_sets_the_angle(front_camera):
-    op = Operation("twist", front_camera, reference=np.array([[0, 0], [1, 1.0]]),
-                   amount=np.array([[100.0, 50.0], [190.0, 50.0]]))
+    op = Twist(front_camera, reference=np.array([[0, 0], [1, 1.0]]),
+               amount=np.array([[100.0, 50.0], [190.0, 50.0]]))
     assert np.isclose(np.degrees(twist_angle(op)), 90.0)
-    op.amount = op.amount[::-1].copy()
+    op = dataclasses.replace(op, amount=op.amount[::-1])
     assert np.isclose(np.degrees(twist_angle(op)), -90.0)
 
 
@@ -79,7 +81,7 @@ def test_axis_node_with_one_hit_is_an_error(front_camera):
     V = np.array([[-1.0, -1, 0], [1, -1, 0], [1, 2, 0], [-1, 2, 0]])
     F = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32)
     ref = screen_line(front_camera, [0, 0.2, 0.0], [0, 0.8, 0.0], 10)
-    op = Operation("twist", front_camera, reference=ref, angle=30.0)
+    op = Twist(front_camera, reference=ref, angle=30.0)
     V0 = V.copy()
     with pytest.raises(StrokeError, match=r"reference: node 0 of the twist axis has only one hit"):
         run_operation(V, F, op, "operations[0]")

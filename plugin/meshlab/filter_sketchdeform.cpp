@@ -426,7 +426,10 @@ RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const 
 	case FP_TWIST:
 		p.addParam(RichString("reference", "", "Axis stroke", QString("Drawn along the part to twist; every node's ray must enter and leave the model. ") + STROKE));
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
-		p.addParam(RichFloat("angle", 0, "Angle (degrees)", "Maximum twist, reached at s = 1. Leave 0 when an amount stroke is given."));
+		p.addParam(RichString("angle", "0", "Angle (degrees)",
+		                      "Maximum twist in degrees, reached at s = 1 (a number; kept as text so that it "
+		                      "travels in double precision: pymeshlab passes MeshLab float parameters in "
+		                      "single precision). Leave 0 when an amount stroke is given."));
 		p.addParam(RichString("amount", "", "Amount stroke",
 		                      QString("Instead of angle: one degree per pixel of its length, positive when its end lies right of its start. ") + STROKE));
 		p.addParam(RichString("speed", "", "Speed spline", QString("theta(s) = F(s) theta_max (paper 5.3). ") + SPLINE));
