@@ -24,7 +24,7 @@ from sketchdeform.region_of_interest import region_of_interest
 from sketchdeform.sketch import (band_width, lift_reference, sketch_bend_precomputation,
                                  sketch_bend_solve, target_of)
 from sketchdeform.bend import bend_solve
-from sketchdeform.adjacency import vertex_adjacency
+from sketchdeform.topology import vertex_adjacency
 
 
 def median_time(fn, repeat):

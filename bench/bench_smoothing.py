@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from sketchdeform.adjacency import vertex_adjacency
+from sketchdeform.topology import vertex_adjacency
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.smoothing import smoothing_precomputation, smoothing_solve
 

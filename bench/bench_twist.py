@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from sketchdeform.adjacency import vertex_adjacency
+from sketchdeform.topology import vertex_adjacency
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.camera import Camera
 from sketchdeform.sketch import sketch_axis_precomputation

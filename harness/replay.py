@@ -8,6 +8,7 @@ import numpy as np
 
 from sketchdeform.frames import session_frames
 from sketchdeform.meshio import load_mesh
+from sketchdeform.topology import bbox_diagonal
 from sketchdeform.session import read_session
 from sketchdeform.views import frame_views
 
@@ -40,7 +41,7 @@ def case_images(path, perturb=None):
     """
     session = read_session(path)
     V, F = load_mesh(session.mesh_path())
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    diag = bbox_diagonal(V)
     images, geometry, cache = {}, {}, {}
     for fr in session_frames(session, V, F):
         if perturb is not None:

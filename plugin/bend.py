@@ -183,7 +183,7 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     region : Region
         From ``region_of_interest``.
     adjacency : VertexAdjacency, optional
-        The mesh's (``adjacency.vertex_adjacency``); needed when ``smooth``.
+        The mesh's (``topology.vertex_adjacency``); needed when ``smooth``.
     smooth : bool, optional
         Smooth s now and theta at every update (paper 5.4); default False.
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .adjacency import vertex_adjacency
+from .topology import vertex_adjacency
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
 from .region_of_interest import REGION, RIGID

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .adjacency import vertex_adjacency
+from .topology import vertex_adjacency
 from .morph import morph_frame
 from .sketch import apply_operation, target_of
 

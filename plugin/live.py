@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import SketchDeformError
 from .render import s_colors
+from .topology import has_boundary
 
 BASE = np.array([0.78, 0.76, 0.70])
 RIGID_COLOUR = np.array([0.85, 0.70, 0.20])
@@ -51,13 +52,6 @@ def vertex_colours(values, n) -> np.ndarray:
     reg = np.isfinite(v)
     col[reg] = s_colors(v[reg])
     return col
-
-
-def has_boundary(F) -> bool:
-    """True when some edge of faces ``F`` has only one face (the mesh is open)."""
-    from .refinement import unique_edges
-    _, slot = unique_edges(F)
-    return bool((np.bincount(slot.ravel()) == 1).any())
 
 
 class LiveWindow:

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import tolerances as tol
 from .camera import Camera
+from .topology import bbox_diagonal
 
 
 #: Ray-triangle pairs tested per block (bounds the temporary arrays: ~100 bytes a pair).
@@ -199,7 +200,7 @@ def all_hits(V, F, camera: Camera, P):
     split = np.searchsorted(rid, np.arange(len(P) + 1))
     T, den = _plane_hits(V, F, pid, O[rid], D[rid], T)
     front = den < 0
-    merge = tol.HIT_MERGE_RTOL * float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    merge = tol.HIT_MERGE_RTOL * bbox_diagonal(V)
     for r in range(len(P)):                               # per stroke node, not per vertex
         sl = slice(split[r], split[r + 1])
         t, fr, fc = T[sl], front[sl], pid[sl]

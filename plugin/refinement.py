@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .topology import unique_edges
 from .tolerances import REFINE_BEND_ANGLE, REFINE_MAX_ROUNDS, REFINE_MIN_EDGE_RATIO, REFINE_STRETCH
 
 
@@ -53,31 +54,6 @@ class Refinement:
     P: np.ndarray
     region: np.ndarray
     rounds: int
-
-
-def unique_edges(F):
-    """Undirected edges of faces ``F`` (m, 3).
-
-    Returns
-    -------
-    E : (e, 2) int array
-        Each edge once, ends sorted.
-    slot : (m, 3) int array
-        Edge index of face side j (from F[:, j] to F[:, (j + 1) % 3]).
-    """
-    F = np.asarray(F, dtype=np.int64)
-    a = F.ravel()
-    b = F[:, [1, 2, 0]].ravel()
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo * (int(F.max()) + 1 if len(F) else 1) + hi
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    first = np.concatenate([[True], ks[1:] != ks[:-1]])
-    eid = np.cumsum(first) - 1
-    slot = np.empty(len(key), dtype=np.int64)
-    slot[order] = eid
-    E = np.column_stack([lo[order][first], hi[order][first]])
-    return E, slot.reshape(-1, 3)
 
 
 def _angle_below(Ua, Ub, Um, limit):

@@ -14,8 +14,11 @@ two cuts are taken out of the mesh's connectivity and what remains falls apart i
 Sides follow the stroke's direction: the start side is where the stroke begins, whichever way
 it was drawn. An end plane that meets nothing means no rigid part; a start plane that meets
 nothing means no static part. Pieces that no cut touches (other components) stay static.
-The loop finder is one function (:func:`plane_loops`) so that a better one (the fuzzy min-cut
-of 4.2.1) can replace it.
+The cuts themselves (a plane's loops, plain and fuzzy cuts of 4.2.1) are in ``cuts``. Where one
+loop does not separate the mesh (higher genus) the plane's other loops join the cut, each kept
+only where the sides would merge without it. The user's cut lines cut further pieces off the
+region; each becomes a rigid part with its own virtual vertex (4.3), except a piece next to
+the end cut, which moves with the part beyond it.
 """
 from __future__ import annotations
 
@@ -26,63 +29,12 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from . import tolerances as tol
-from .adjacency import VertexAdjacency, components_without_edges, vertex_adjacency
+from .topology import VertexAdjacency, components_without_edges, vertex_adjacency
 from .errors import RegionError
-from .fuzzy_cut import Cut, fuzzy_cut, loop_cut
+from .cuts import Cut, cut, loop_cut, plane_loops
 from .polyline import arc_length_parameters, point_at
 
 STATIC, REGION, RIGID = 0, 1, 2
-
-
-@dataclass
-class PlaneLoops:
-    """The loops where a plane meets a triangle mesh.
-
-    Attributes
-    ----------
-    faces : (c,) int array
-        Indices of the faces that cross the plane.
-    loop : (c,) int array
-        Loop label of each crossing face, 0 .. count-1.
-    count : int
-        Number of loops.
-    points : (e, 3) float array
-        Points where crossing edges meet the plane.
-    point_loop : (e,) int array
-        Loop label of each crossing point.
-    edges : (e, 2) int array
-        The crossing edge of each point.
-    """
-
-    faces: np.ndarray
-    loop: np.ndarray
-    count: int
-    points: np.ndarray
-    point_loop: np.ndarray
-    edges: np.ndarray
-
-    def nearest(self, p) -> int:
-        """Label of the loop holding the crossing nearest ``p`` (-1 when there is none)."""
-        if self.count == 0:
-            return -1
-        d = np.linalg.norm(self.points - np.asarray(p, float), axis=1)
-        return int(self.point_loop[np.argmin(d)])
-
-    def loop_faces(self, label: int) -> np.ndarray:
-        return self.faces[self.loop == label] if label >= 0 else self.faces[:0]
-
-    def loop_edges(self, label: int) -> np.ndarray:
-        return self.edges[self.point_loop == label] if label >= 0 else self.edges[:0]
-
-    def loop_points(self, label: int) -> np.ndarray:
-        return self.points[self.point_loop == label] if label >= 0 else self.points[:0]
-
-    def loop_size(self, label: int) -> float:
-        """Largest distance of a loop's crossing points from their centroid (0 if none)."""
-        X = self.loop_points(label)
-        if len(X) == 0:
-            return 0.0
-        return float(np.linalg.norm(X - X.mean(axis=0), axis=1).max())
 
 
 @dataclass
@@ -143,75 +95,31 @@ class Region:
         return np.flatnonzero(self.labels == STATIC)
 
 
-def plane_loops(V, F, p, n) -> PlaneLoops:
-    """Loops of triangles where the plane through ``p`` with normal ``n`` meets the mesh.
-
-    Parameters
-    ----------
-    V : (nv, 3) float array
-    F : (m, 3) int array
-    p : (3,) float array
-        A point of the plane.
-    n : (3,) float array
-        The plane's normal; vertices with (v - p) . n >= 0 are on its positive side.
-
-    Returns
-    -------
-    PlaneLoops
-    """
-    sd = V @ n
-    sd -= float(np.dot(p, n))
-    side = sd >= 0.0
-    a0 = side[F[:, 0]]
-    crossing = (a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]])
-    cf = np.flatnonzero(crossing)
-    if len(cf) == 0:
-        return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf, np.zeros((0, 2), np.int64))
-    Fc = F[cf]
-    a = Fc
-    b = Fc[:, [1, 2, 0]]
-    ec = side[a] != side[b]                       # the two crossing edges of each face
-    fi = np.broadcast_to(np.arange(len(cf))[:, None], a.shape)[ec]
-    lo = np.minimum(a, b)[ec].astype(np.int64)
-    hi = np.maximum(a, b)[ec].astype(np.int64)
-    key = lo * len(V) + hi
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    same = ks[1:] == ks[:-1]                      # the same edge seen from its two faces
-    u, w = fi[order[:-1][same]], fi[order[1:][same]]
-    G = sp.coo_matrix((np.ones(len(u)), (u, w)), shape=(len(cf), len(cf)))
-    count, loop = connected_components(G, directed=False)
-    # One crossing point per distinct edge.
-    first = np.concatenate([[True], ~same])
-    eo = order[first]
-    ia, ib = lo[eo], hi[eo]
-    t = sd[ia] / (sd[ia] - sd[ib])
-    X = V[ia] + t[:, None] * (V[ib] - V[ia])
-    return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
-
-
 @dataclass
-class CutPlane:
-    """A cutting plane the user drew (paper 4.2.1): a point, a unit normal and ``choose``,
-    which picks the loop to cut from the plane's ``PlaneLoops`` (the one nearest the viewpoint
-    along the drawn line) and returns its label (-1: none)."""
+class Parts:
+    """The mesh's pieces once cuts are taken out of its connectivity.
 
-    p: np.ndarray
-    n: np.ndarray
-    choose: object
+    Attributes
+    ----------
+    comp : (n,) int array
+        Piece of each vertex.
+    region, static, rigid : (pieces,) bool arrays
+        Which pieces the cuts mark as region, static and rigid.
+    conflict : str or None
+        "start", "end" or "around" when a piece is marked twice (the cuts do not separate).
+    """
+
+    comp: np.ndarray
+    region: np.ndarray
+    static: np.ndarray
+    rigid: np.ndarray
+    conflict: str | None
 
 
-def _cut(V, F, loops, label, p, n, width) -> Cut:
-    if width > 0:
-        return fuzzy_cut(V, F, loops, label, p, n, width)
-    return loop_cut(V, F, loops, label, p, n)
-
-
-def _parts(adjacency, cut0, cut1, extra, V, p0):
-    """Components once the cuts are taken out, and which are region / static / rigid seeds;
-    the last item names the conflict ("start", "end", "around") or is None. ``extra`` holds
-    (plane, Cut) pairs of the planes' other loops (plane 0: start, 1: end); each acts as its
-    plane's cut does (region on the side the curve runs into)."""
+def _parts(adjacency, cut0, cut1, extra, V, p0) -> Parts:
+    """The pieces once the cuts are taken out. ``extra`` holds (plane, Cut) pairs of the
+    planes' other loops (plane 0: start, 1: end); each acts as its plane's cut does (region on
+    the side the curve runs into)."""
     cuts = [(0, cut0), (1, cut1)] + list(extra)
     E = np.vstack([c.edges for _, c in cuts])
     comp = components_without_edges(adjacency, E)
@@ -229,7 +137,7 @@ def _parts(adjacency, cut0, cut1, extra, V, p0):
         isR[comp[np.argmin(np.linalg.norm(V - p0, axis=1))]] = True
     conflict = ("start" if np.any(isR & isS) else "end" if np.any(isR & isG)
                 else "around" if np.any(isS & isG) else None)
-    return comp, isR, isS, isG, conflict
+    return Parts(comp, isR, isS, isG, conflict)
 
 
 _CONFLICT = {
@@ -280,25 +188,24 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     C = np.asarray(C, dtype=np.float64)
     ends = end_cuts(V, F, C)
     (p0, n0, loops0, l0), (p1, n1, loops1, l1) = ends
-    cut0 = _cut(V, F, loops0, l0, p0, n0, width)
-    cut1 = _cut(V, F, loops1, l1, p1, n1, width)
+    cut0 = cut(V, F, loops0, l0, p0, n0, width)
+    cut1 = cut(V, F, loops1, l1, p1, n1, width)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    comp, isR, isS, isG, conflict = _parts(adjacency, cut0, cut1, [], V, p0)
-    if conflict and width > 0:
+    pieces = _parts(adjacency, cut0, cut1, [], V, p0)
+    if pieces.conflict and width > 0:
         # a band that reaches past the limb (onto the body beside it) may not separate: the
         # plain loop of that end then cuts instead
         plain0 = loop_cut(V, F, loops0, l0, p0, n0)
         plain1 = loop_cut(V, F, loops1, l1, p1, n1)
         for c0, c1 in ((plain0, cut1), (cut0, plain1), (plain0, plain1)):
             r = _parts(adjacency, c0, c1, [], V, p0)
-            if not r[4]:
-                cut0, cut1 = c0, c1
-                comp, isR, isS, isG, conflict = r
+            if not r.conflict:
+                cut0, cut1, pieces = c0, c1, r
                 break
         else:
             cut0, cut1 = plain0, plain1
-    if conflict:
+    if pieces.conflict:
         # Higher genus: all the planes' other loops join the cut, then each one leaves it again
         # unless that merges the sides (farthest from the curve's ends first).
         extra = []
@@ -306,20 +213,20 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
             for other in range(loops.count):
                 if other != lab:
                     d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
-                    extra.append((d, (k, _cut(V, F, loops, other, p, n, width))))
+                    extra.append((d, (k, cut(V, F, loops, other, p, n, width))))
         extra = [c for _, c in sorted(extra, key=lambda dc: -dc[0])]
         res = _parts(adjacency, cut0, cut1, extra, V, p0)
-        if res[4]:
-            raise RegionError(_CONFLICT[conflict])
+        if res.conflict:
+            raise RegionError(_CONFLICT[pieces.conflict])
         for c in list(extra):
             trial = [x for x in extra if x is not c]
             r = _parts(adjacency, cut0, cut1, trial, V, p0)
-            if not r[4]:
+            if not r.conflict:
                 extra, res = trial, r
-        comp, isR, isS, isG, _ = res
+        pieces = res
     labels = np.full(len(V), STATIC, dtype=np.int8)
-    labels[isR[comp]] = REGION
-    labels[isG[comp]] = RIGID
+    labels[pieces.region[pieces.comp]] = REGION
+    labels[pieces.rigid[pieces.comp]] = RIGID
     if not np.any(labels == REGION):
         raise RegionError("no part of the mesh lies between the two ends of the reference "
                           "stroke; draw the stroke along the part to deform")
@@ -344,7 +251,7 @@ def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, 
         loops = plane_loops(V, F, cp.p, cp.n)
         lab = cp.choose(loops)
         if lab >= 0:
-            pcuts.append(_cut(V, F, loops, lab, cp.p, cp.n, width))
+            pcuts.append(cut(V, F, loops, lab, cp.p, cp.n, width))
     if not pcuts:
         return labels, parts, vv, np.zeros(0, dtype=np.int64)
     E = np.vstack([cut0.edges, cut1.edges] + [c.edges for c in pcuts])

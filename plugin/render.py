@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
+from .topology import face_normals  # noqa: F401  (render.face_normals stays importable)
 
 _CTX = None
 _PROG = None
@@ -75,19 +76,6 @@ def clip_coordinates(X, camera: Camera, near: float, far: float) -> np.ndarray:
     out[:, 2] = (far + near) / (far - near) * z - 2.0 * far * near / (far - near)
     out[:, 3] = z
     return out
-
-
-def face_normals(V, F, corners=None) -> np.ndarray:
-    """(m, 3) unit face normals in float64 (zero for degenerate faces); ``corners`` is
-    (V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]) when the caller has them."""
-    a, b, c = corners if corners is not None else (V[F[:, k]] for k in range(3))
-    u, v = b - a, c - a
-    N = np.empty_like(u)                  # the cross product, written out (np.cross is slow)
-    N[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    N[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    N[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    L = np.sqrt(N[:, 0] * N[:, 0] + N[:, 1] * N[:, 1] + N[:, 2] * N[:, 2])[:, None]
-    return np.divide(N, L, out=np.zeros_like(N), where=L > 0)
 
 
 def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import raycast
-from .adjacency import vertex_adjacency
+from .topology import vertex_adjacency
 from .bend import (BendData, SketchPlane, bend_parameters, bend_points, bend_precomputation,
                    bend_solve, segment_directions, turning_angles)
 from .camera import Camera
@@ -23,7 +23,8 @@ from .operations import Bend, Operation, Scale, Twist, View
 from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
 from .refinement import Refinement, refined_mesh
-from .region_of_interest import REGION, CutPlane, Region, region_of_interest
+from .cuts import CutPlane
+from .region_of_interest import REGION, Region, region_of_interest
 from .tolerances import CUT_BAND_PX
 from .spline import control_spline
 from .stroke import filtered_stroke
@@ -116,7 +117,7 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region, with fuzzy cuts and the
     user's cut lines ``partition``, 4.2.1), 4.3 (skinning) and, when ``smooth`` (the default,
     as in sessions), the smoothing system of 5.4. ``adjacency``
-    (``adjacency.vertex_adjacency(F, len(V))``) may be kept per mesh."""
+    (``topology.vertex_adjacency(F, len(V))``) may be kept per mesh."""
     Q, C, plane = lift_reference(V, F, camera, reference, name)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))

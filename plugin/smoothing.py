@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .adjacency import VertexAdjacency
+from .topology import VertexAdjacency, bbox_diagonal
 from .region_of_interest import RIGID
 from .tolerances import (SMOOTHING_CG_RTOL, SMOOTHING_MIN_EDGE_RTOL, SMOOTHING_RATIO,
                          SMOOTHING_SOLVER)
@@ -91,7 +91,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHIN
     V : (n, 3) float array
         Rest positions (the weights are 1 / rest edge length).
     adjacency : VertexAdjacency
-        Of the whole mesh (``adjacency.vertex_adjacency``).
+        Of the whole mesh (``topology.vertex_adjacency``).
     free : (r,) int array
         Sorted, distinct vertex indices.
     ratio : float, optional
@@ -118,7 +118,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHIN
         dk -= x[cols]
         dk *= dk
         L2 += dk
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 1.0
+    diag = bbox_diagonal(V) if len(V) else 1.0
     w = 1.0 / np.maximum(np.sqrt(L2, out=L2), SMOOTHING_MIN_EDGE_RTOL * diag)
     d = np.bincount(rows, weights=w, minlength=r)
     wc = d / ratio
@@ -206,7 +206,7 @@ def region_smoothing(V, adjacency: VertexAdjacency, region, idx, pinned):
     sorted vertex indices) with the rows ``pinned`` (r,) bool held fixed; returns
     (SmoothingData, RingValues, free (r,) bool)."""
     if adjacency is None:
-        raise ValueError("smoothing needs the mesh's adjacency (adjacency.vertex_adjacency(F, "
+        raise ValueError("smoothing needs the mesh's adjacency (topology.vertex_adjacency(F, "
                          "len(V))); pass adjacency=, or smooth=False")
     free = ~np.asarray(pinned, dtype=bool)
     data = smoothing_precomputation(V, adjacency, idx[free])

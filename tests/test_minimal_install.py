@@ -6,7 +6,7 @@ import sys
 
 from helpers import ROOT
 
-KERNELS = ["adjacency", "bend", "camera", "errors", "filters", "frames", "fuzzy_cut", "morph",
+KERNELS = ["topology", "bend", "camera", "errors", "filters", "frames", "cuts", "morph",
            "parallel", "polyline", "raycast", "reference_curve", "refinement",
            "region_of_interest", "session", "skinning", "sketch", "smoothing", "spline",
            "stroke", "tolerances", "twist", "controller", "builtin_meshes", "optional"]

@@ -5,7 +5,8 @@ import pytest
 
 from conftest import STROKES
 from sketchdeform.meshio import load_mesh
-from sketchdeform.refinement import refined_mesh, unique_edges
+from sketchdeform.refinement import refined_mesh
+from sketchdeform.topology import unique_edges
 from sketchdeform.session import read_session
 from sketchdeform.sketch import bend_target, refined_bend, run_operations, \
     sketch_bend_precomputation

@@ -3,8 +3,8 @@ import pytest
 
 from sketchdeform.builtin_meshes import cylinder
 from sketchdeform.errors import RegionError
-from sketchdeform.region_of_interest import (REGION, RIGID, STATIC, plane_loops,
-                                             region_of_interest)
+from sketchdeform.cuts import plane_loops
+from sketchdeform.region_of_interest import REGION, RIGID, STATIC, region_of_interest
 
 
 def test_cylinder_parts(cyl):

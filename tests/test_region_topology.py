@@ -7,12 +7,12 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import pdist
 
 from conftest import diag, shared_mesh
-from sketchdeform.adjacency import components_without_edges, vertex_adjacency
+from sketchdeform.topology import components_without_edges, vertex_adjacency
 from sketchdeform.bend import SketchPlane, bend_precomputation, bend_solve
-from sketchdeform.fuzzy_cut import fuzzy_cut, loop_cut
+from sketchdeform.cuts import fuzzy_cut, loop_cut
 from sketchdeform.meshio import implicit_mesh as implicit
-from sketchdeform.region_of_interest import (REGION, RIGID, STATIC, CutPlane, plane_loops,
-                                             region_of_interest)
+from sketchdeform.cuts import CutPlane, plane_loops
+from sketchdeform.region_of_interest import REGION, RIGID, STATIC, region_of_interest
 
 
 def euler(F):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from conftest import STROKES, diag
-from sketchdeform.adjacency import vertex_adjacency
+from sketchdeform.topology import vertex_adjacency
 from sketchdeform.meshio import load_mesh
 from sketchdeform.refinement import unique_edges
 from sketchdeform.render import face_normals

@@ -1,4 +1,5 @@
-"""Fuzzy cuts (paper 4.2.1): a plane's loop refined by a minimum cut through a band.
+"""Cuts (paper 4.2, 4.2.1): the loops where a plane meets the mesh, the plain cut of a loop,
+and the fuzzy cut, a plane's loop refined by a minimum cut through a band.
 
 A cutting plane meets the surface in loops of triangles, but a plane rarely lies where a
 person would cut: at a crease, where a limb meets the body. Around the chosen loop the
@@ -22,6 +23,124 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, maxi
 from scipy.spatial import cKDTree
 
 from .tolerances import CUT_ANGLE_FLOOR, CUT_FLOW_SCALE
+from .topology import edge_faces, face_normals, face_sides
+
+
+@dataclass
+class PlaneLoops:
+    """The loops where a plane meets a triangle mesh.
+
+    Attributes
+    ----------
+    faces : (c,) int array
+        Indices of the faces that cross the plane.
+    loop : (c,) int array
+        Loop label of each crossing face, 0 .. count-1.
+    count : int
+        Number of loops.
+    points : (e, 3) float array
+        Points where crossing edges meet the plane.
+    point_loop : (e,) int array
+        Loop label of each crossing point.
+    edges : (e, 2) int array
+        The crossing edge of each point.
+    """
+
+    faces: np.ndarray
+    loop: np.ndarray
+    count: int
+    points: np.ndarray
+    point_loop: np.ndarray
+    edges: np.ndarray
+
+    def nearest(self, p) -> int:
+        """Label of the loop holding the crossing nearest ``p`` (-1 when there is none)."""
+        if self.count == 0:
+            return -1
+        d = np.linalg.norm(self.points - np.asarray(p, float), axis=1)
+        return int(self.point_loop[np.argmin(d)])
+
+    def loop_faces(self, label: int) -> np.ndarray:
+        return self.faces[self.loop == label] if label >= 0 else self.faces[:0]
+
+    def loop_edges(self, label: int) -> np.ndarray:
+        return self.edges[self.point_loop == label] if label >= 0 else self.edges[:0]
+
+    def loop_points(self, label: int) -> np.ndarray:
+        return self.points[self.point_loop == label] if label >= 0 else self.points[:0]
+
+    def loop_size(self, label: int) -> float:
+        """Largest distance of a loop's crossing points from their centroid (0 if none)."""
+        X = self.loop_points(label)
+        if len(X) == 0:
+            return 0.0
+        return float(np.linalg.norm(X - X.mean(axis=0), axis=1).max())
+
+
+def plane_loops(V, F, p, n) -> PlaneLoops:
+    """Loops of triangles where the plane through ``p`` with normal ``n`` meets the mesh.
+
+    Parameters
+    ----------
+    V : (nv, 3) float array
+    F : (m, 3) int array
+    p : (3,) float array
+        A point of the plane.
+    n : (3,) float array
+        The plane's normal; vertices with (v - p) . n >= 0 are on its positive side.
+
+    Returns
+    -------
+    PlaneLoops
+    """
+    sd = V @ n
+    sd -= float(np.dot(p, n))
+    side = sd >= 0.0
+    a0 = side[F[:, 0]]
+    crossing = (a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]])
+    cf = np.flatnonzero(crossing)
+    if len(cf) == 0:
+        return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf, np.zeros((0, 2), np.int64))
+    Fc = F[cf]
+    a = Fc
+    b = Fc[:, [1, 2, 0]]
+    ec = side[a] != side[b]                       # the two crossing edges of each face
+    fi = np.broadcast_to(np.arange(len(cf))[:, None], a.shape)[ec]
+    lo = np.minimum(a, b)[ec].astype(np.int64)
+    hi = np.maximum(a, b)[ec].astype(np.int64)
+    key = lo * len(V) + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = ks[1:] == ks[:-1]                      # the same edge seen from its two faces
+    u, w = fi[order[:-1][same]], fi[order[1:][same]]
+    G = sp.coo_matrix((np.ones(len(u)), (u, w)), shape=(len(cf), len(cf)))
+    count, loop = connected_components(G, directed=False)
+    # One crossing point per distinct edge.
+    first = np.concatenate([[True], ~same])
+    eo = order[first]
+    ia, ib = lo[eo], hi[eo]
+    t = sd[ia] / (sd[ia] - sd[ib])
+    X = V[ia] + t[:, None] * (V[ib] - V[ia])
+    return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
+
+
+@dataclass
+class CutPlane:
+    """A cutting plane the user drew (paper 4.2.1): a point, a unit normal and ``choose``,
+    which picks the loop to cut from the plane's ``PlaneLoops`` (the one nearest the viewpoint
+    along the drawn line) and returns its label (-1: none)."""
+
+    p: np.ndarray
+    n: np.ndarray
+    choose: object
+
+
+def cut(V, F, loops, label, p, n, width) -> Cut:
+    """The cut of loop ``label``: fuzzy (a band of half-width ``width``) when ``width`` > 0,
+    else the plain loop."""
+    if width > 0:
+        return fuzzy_cut(V, F, loops, label, p, n, width)
+    return loop_cut(V, F, loops, label, p, n)
 
 
 @dataclass
@@ -60,7 +179,7 @@ class Cut:
 
 
 def loop_cut(V, F, loops, label, p, n) -> Cut:
-    """The plain cut of loop ``label`` of ``loops`` (``region_of_interest.PlaneLoops``): its
+    """The plain cut of loop ``label`` of ``loops`` (a :class:`PlaneLoops`): its
     crossing edges, sides by the plane through ``p`` with normal ``n``."""
     E = np.asarray(loops.loop_edges(label), dtype=np.int64).reshape(-1, 2)
     v = np.unique(E)
@@ -72,10 +191,7 @@ def loop_cut(V, F, loops, label, p, n) -> Cut:
 def _dual_arcs(F, faces, nv):
     """Arcs between faces of ``faces`` that share an edge: (i, j) local indices and the
     shared edge's two vertices, plus the faces' edges seen from outside the set."""
-    Fb = F[faces]
-    a = Fb.ravel()
-    b = Fb[:, [1, 2, 0]].ravel()
-    lo, hi = np.minimum(a, b).astype(np.int64), np.maximum(a, b).astype(np.int64)
+    lo, hi = face_sides(F[faces])
     key = lo * nv + hi
     fi = np.repeat(np.arange(len(faces)), 3)
     order = np.argsort(key, kind="stable")
@@ -152,7 +268,7 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     inband = np.zeros(nv, dtype=bool)
     inband[F[band].ravel()] = True
     ring = local_f[inband[Fl].any(axis=1)]
-    fa, fb = _edge_faces(F, ring, be, nv)
+    fa, fb = edge_faces(F, ring, be, nv)
     bandf = band[bf]
     other = np.where(fa == bandf, fb, fa)
     has = other >= 0
@@ -164,7 +280,7 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     if len(src) == 0 or len(snk) == 0 or len(i) == 0:
         return plain
     # capacities: length x (dihedral angle + floor)
-    N = _face_normals(V, F[band])
+    N = face_normals(V, F[band])
     ang = np.arccos(np.clip((N[i] * N[j]).sum(axis=1), -1.0, 1.0))
     w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1) * (ang + CUT_ANGLE_FLOOR)
     cap = np.maximum(1, np.round(w / max(w.max(), 1e-300) * CUT_FLOW_SCALE)).astype(np.int64)
@@ -196,12 +312,9 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     sigma[on_p & ~on_n] = True
     sigma[on_n & ~on_p] = False
     # the cut: every edge of the triangles touching the band whose ends now disagree
-    Ft = F[ring]
-    A = Ft.ravel()
-    B = Ft[:, [1, 2, 0]].ravel()
-    diff = sigma[A] != sigma[B]
-    lo, hi = np.minimum(A[diff], B[diff]), np.maximum(A[diff], B[diff])
-    key = np.sort(lo.astype(np.int64) * nv + hi)
+    lo, hi = face_sides(F[ring])
+    diff = sigma[lo] != sigma[hi]
+    key = np.sort(lo[diff] * nv + hi[diff])
     key = key[np.concatenate([[True], key[1:] != key[:-1]])] if len(key) else key
     E = np.column_stack([key // nv, key % nv])
     if len(E) == 0:
@@ -210,26 +323,3 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     # the plane's crossing points stay the cut's points: its centre (the virtual vertex) and
     # size are the loop's, so a rigid part beyond an end cut keeps s = 1
     return Cut(E, v[sigma[v]], v[~sigma[v]], band, plain.points)
-
-
-def _face_normals(V, F):
-    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-
-
-def _edge_faces(F, faces, E, nv):
-    """The two faces among ``faces`` of each edge of ``E`` (e, 2) (-1 where there are fewer)."""
-    Fs = np.asarray(F, dtype=np.int64)[faces]
-    a = Fs.ravel()
-    b = Fs[:, [1, 2, 0]].ravel()
-    key = np.minimum(a, b) * nv + np.maximum(a, b)
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    fid = np.repeat(np.asarray(faces), 3)[order]
-    E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
-    q = E.min(axis=1) * nv + E.max(axis=1)
-    lo = np.searchsorted(ks, q, side="left")
-    hi = np.searchsorted(ks, q, side="right")
-    fa = np.where(hi > lo, fid[np.minimum(lo, len(fid) - 1)], -1)
-    fb = np.where(hi - lo >= 2, fid[np.minimum(lo + 1, len(fid) - 1)], -1)
-    return fa, fb

@@ -1,0 +1,154 @@
+"""Topology and per-face geometry of a triangle mesh, in one place for every algorithm: the
+face sides and their edge keys, unique edges, the faces of an edge, the vertex adjacency
+(once per mesh, with cheap per-stroke edge cuts), boundaries, face normals and the
+bounding-box diagonal (the length every relative tolerance multiplies)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+
+@dataclass
+class VertexAdjacency:
+    """Symmetric vertex adjacency (CSR, sorted, no duplicates) of a mesh.
+
+    Attributes
+    ----------
+    n : int
+        Number of vertices.
+    indptr, indices : int arrays
+        The CSR structure.
+    rows : (nnz,) int array
+        Row of each entry.
+    keys : (nnz,) int64 array
+        ``rows * n + indices``, sorted: finds an edge's entries by binary search.
+    """
+
+    n: int
+    indptr: np.ndarray
+    indices: np.ndarray
+    rows: np.ndarray
+    keys: np.ndarray
+
+
+def vertex_adjacency(F, n: int) -> VertexAdjacency:
+    """The vertex adjacency of faces ``F`` (m, 3) over ``n`` vertices (once per mesh)."""
+    F = np.asarray(F, dtype=np.int64)
+    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2], F[:, 1], F[:, 2], F[:, 0]])
+    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0], F[:, 0], F[:, 1], F[:, 2]])
+    A = sp.csr_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
+    A.sum_duplicates()
+    A.sort_indices()
+    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
+    return VertexAdjacency(n, A.indptr.astype(np.int64), A.indices.astype(np.int64), rows,
+                           rows * n + A.indices)
+
+
+def components_without_edges(adj: VertexAdjacency, E) -> np.ndarray:
+    """Connected component of each vertex once the undirected edges ``E`` (e, 2) are cut.
+
+    Returns
+    -------
+    labels : (n,) int array
+    """
+    E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+    n = adj.n
+    q = np.concatenate([E[:, 0] * n + E[:, 1], E[:, 1] * n + E[:, 0]])
+    pos = np.minimum(np.searchsorted(adj.keys, q), len(adj.keys) - 1)
+    pos = np.unique(pos[adj.keys[pos] == q])          # pairs that are not edges cut nothing
+    keep = np.ones(len(adj.keys), dtype=bool)
+    keep[pos] = False
+    removed = np.bincount(adj.rows[pos], minlength=n)
+    indptr = adj.indptr - np.concatenate([[0], np.cumsum(removed)])
+    indices = adj.indices[keep]
+    G = sp.csr_matrix((np.ones(len(indices), dtype=np.int8), indices, indptr), shape=(n, n))
+    # The graph is symmetric, so its strongly connected components are its components (and
+    # scipy finds them without building the transpose).
+    return connected_components(G, directed=True, connection="strong")[1]
+
+
+def face_sides(F):
+    """The three sides of every face, ends sorted: side j of face f runs from ``F[f, j]`` to
+    ``F[f, (j + 1) % 3]`` and is entry ``3 f + j``.
+
+    Returns
+    -------
+    lo, hi : (3 m,) int64 arrays
+        Smaller and larger end of each side.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    a = F.ravel()
+    b = F[:, [1, 2, 0]].ravel()
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def unique_edges(F):
+    """Undirected edges of faces ``F`` (m, 3).
+
+    Returns
+    -------
+    E : (e, 2) int array
+        Each edge once, ends sorted.
+    slot : (m, 3) int array
+        Edge index of face side j (from F[:, j] to F[:, (j + 1) % 3]).
+    """
+    F = np.asarray(F, dtype=np.int64)
+    lo, hi = face_sides(F)
+    key = lo * (int(F.max()) + 1 if len(F) else 1) + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    first = np.concatenate([[True], ks[1:] != ks[:-1]])
+    eid = np.cumsum(first) - 1
+    slot = np.empty(len(key), dtype=np.int64)
+    slot[order] = eid
+    E = np.column_stack([lo[order][first], hi[order][first]])
+    return E, slot.reshape(-1, 3)
+
+
+def edge_faces(F, faces, E, nv: int):
+    """The two faces among ``faces`` of each edge of ``E`` (e, 2) (-1 where there are fewer).
+
+    Returns
+    -------
+    fa, fb : (e,) int arrays
+    """
+    lo, hi = face_sides(np.asarray(F, dtype=np.int64)[faces])
+    key = lo * nv + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    fid = np.repeat(np.asarray(faces), 3)[order]
+    E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+    q = E.min(axis=1) * nv + E.max(axis=1)
+    first = np.searchsorted(ks, q, side="left")
+    last = np.searchsorted(ks, q, side="right")
+    fa = np.where(last > first, fid[np.minimum(first, len(fid) - 1)], -1)
+    fb = np.where(last - first >= 2, fid[np.minimum(first + 1, len(fid) - 1)], -1)
+    return fa, fb
+
+
+def has_boundary(F) -> bool:
+    """True when some edge of faces ``F`` has only one face (the mesh is open)."""
+    _, slot = unique_edges(F)
+    return bool((np.bincount(slot.ravel()) == 1).any())
+
+
+def face_normals(V, F, corners=None) -> np.ndarray:
+    """(m, 3) unit face normals in float64 (zero for degenerate faces); ``corners`` is
+    (V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]) when the caller has them."""
+    a, b, c = corners if corners is not None else (V[F[:, k]] for k in range(3))
+    u, v = b - a, c - a
+    N = np.empty_like(u)                  # the cross product, written out (np.cross is slow)
+    N[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    N[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    N[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    L = np.sqrt(N[:, 0] * N[:, 0] + N[:, 1] * N[:, 1] + N[:, 2] * N[:, 2])[:, None]
+    return np.divide(N, L, out=np.zeros_like(N), where=L > 0)
+
+
+def bbox_diagonal(V) -> float:
+    """Length of the bounding box's diagonal of the points ``V`` (n, 3) (0 for none)."""
+    V = np.asarray(V, dtype=np.float64)
+    return float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 0.0
