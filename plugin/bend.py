@@ -28,8 +28,8 @@ import numpy as np
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
-from .skinning import closest_point_parameters, virtual_vertex_parameters
-from .smoothing import SmoothingData, region_smoothing, smoothing_solve
+from .skinning import SkinnedRegion, skin_region
+from .smoothing import smoothing_solve
 
 
 def turning_angles(C2) -> np.ndarray:
@@ -106,67 +106,31 @@ class SketchPlane:
 
 
 @dataclass
-class BendData:
-    """What ``bend_precomputation`` keeps for ``bend_solve``.
+class BendData(SkinnedRegion):
+    """What ``bend_precomputation`` keeps for ``bend_solve``: the skinned region
+    (``skinning.SkinnedRegion``: ``curve`` is the reference curve, ``s`` smoothed when the bend
+    is) and the bend's own per-stroke values.
 
     Attributes
     ----------
-    V : (n, 3) float array
-        Rest positions (not copied; never written).
-    C : (k, 3) float array
-        Reference curve.
     plane : SketchPlane
-    region : Region
-    idx : (r,) int array
-        Region vertices.
-    s : (r,) float array
-        Their parameters.
-    vr : (r, 3) float array
-        Their reference points R(s).
-    Vr : (r, 3) float array
-        Their rest positions (a contiguous copy, so the update reads no scattered rows).
     flat_idx : (3 r,) int array
-        Positions of their coordinates in the flattened (n, 3) array (for one flat scatter).
+        Positions of the region's coordinates in the flattened (n, 3) array (one flat scatter).
     d1, d2 : (r,) float arrays
-        In-plane components of v - vr.
+        In-plane components of v - R(s).
     a_ref : (r,) float array
         Blended reference direction at s.
-    rigid : (g,) int array
-        Rigid vertices.
-    s_rigid : (g,) float array
-        Parameter of each rigid part's virtual vertex (empty without rigid parts).
-    parts : list of (g_i,) int arrays
-        The vertices of each rigid part (``region.rigid_parts``).
-    smoothing : SmoothingData or None
-        The region's smoothing system (paper 5.4); None when the bend is not smoothed.
-    ring : RingValues or None
-        Values of its fixed ring.
-    free : (r,) bool array or None
-        Region rows in the system (the others, past the curve's far end, are held).
     """
 
-    V: np.ndarray
-    C: np.ndarray
     plane: SketchPlane
-    region: Region
-    idx: np.ndarray
-    s: np.ndarray
-    vr: np.ndarray
-    Vr: np.ndarray
     flat_idx: np.ndarray
     d1: np.ndarray
     d2: np.ndarray
     a_ref: np.ndarray
-    rigid: np.ndarray
-    s_rigid: np.ndarray
-    smoothing: SmoothingData | None = None
-    ring: object = None
-    free: np.ndarray | None = None
-    parts: list = None
 
     @property
     def C2(self):
-        return self.plane.coords(self.C)
+        return self.plane.coords(self.curve)
 
 
 def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None,
@@ -191,27 +155,13 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     -------
     BendData
     """
-    V = np.asarray(V, dtype=np.float64)
-    C = np.asarray(C, dtype=np.float64)
-    C2 = plane.coords(C)
-    t = arc_length_parameters(C)
-    idx = region.region
-    s = closest_point_parameters(V[idx], C)
-    s_rigid = virtual_vertex_parameters(region, C)
-    rigid = region.rigid
-    smoothing = ring = free = None
-    if smooth:
-        # vertices past the far end hang on the curve's last point: held, not smoothed
-        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
-        s = s.copy()
-        s[free] = np.clip(smoothing_solve(smoothing, s[free], ring(s_rigid, s)), 0.0, 1.0)
-    vr = point_at(C, s, t)
-    D = V[idx] - vr
-    a_ref = blended_direction(C2, s, arc_length_parameters(C2))
-    flat_idx = (idx[:, None] * 3 + np.arange(3)).ravel()
-    return BendData(V, C, plane, region, idx, s, vr, V[idx], flat_idx, D @ plane.e1,
-                    D @ plane.e2, a_ref, rigid, s_rigid, smoothing, ring, free,
-                    region.rigid_parts)
+    skin = skin_region(V, C, region, adjacency, smooth, smooth_s=True)
+    D = skin.rest - skin.anchors
+    a_ref = blended_direction(plane.coords(skin.curve), skin.s,
+                              arc_length_parameters(plane.coords(skin.curve)))
+    flat_idx = (skin.idx[:, None] * 3 + np.arange(3)).ravel()
+    return BendData(**skin.shared(), plane=plane, flat_idx=flat_idx, d1=D @ plane.e1,
+                    d2=D @ plane.e2, a_ref=a_ref)
 
 
 def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
@@ -262,15 +212,15 @@ def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
         disp = np.empty((len(s), 3))
         for k in range(3):                # three coordinates, each a vectorized pass
             col = np.interp(s, tt, T[:, k])   # vt = T(s), column k
-            col -= data.vr[sl, k]
+            col -= data.anchors[sl, k]
             col += r1 * pl.e1[k]
             col += r2 * pl.e2[k]
             disp[:, k] = col
-        disp += data.Vr[sl]
+        disp += data.rest[sl]
         U.reshape(-1)[flat[sl].ravel()] = disp.ravel()
 
     def rigid_parts():                    # a few parts, each one transform
-        vr_g = point_at(data.C, data.s_rigid)
+        vr_g = point_at(data.curve, data.s_rigid)
         vt_g = point_at(T, data.s_rigid, tt)
         for g, idx in enumerate(data.parts):
             Xg = data.V[idx]
@@ -306,7 +256,7 @@ def bend_points(data: BendData, T, X, s, theta) -> np.ndarray:
     s = np.asarray(s, dtype=np.float64)
     th = np.asarray(theta, dtype=np.float64)
     pl = data.plane
-    vr = point_at(data.C, s)
+    vr = point_at(data.curve, s)
     D = X - vr
     d1, d2 = D @ pl.e1, D @ pl.e2
     c1, sn = np.cos(th) - 1.0, np.sin(th)

@@ -25,7 +25,7 @@ def _piecewise_direction(C2, s):
 
 def in_between_curve(data: BendData, T, a: float) -> np.ndarray:
     """The in-between curve (j, 3) at fraction ``a`` of the bend of ``data`` into ``T``."""
-    C, pl = data.C, data.plane
+    C, pl = data.curve, data.plane
     C2, T2 = pl.coords(C), pl.coords(T)
     su = np.union1d(arc_length_parameters(C2), arc_length_parameters(T2))
     mid = 0.5 * (su[:-1] + su[1:])

@@ -5,11 +5,18 @@ length is the vertex's parameter s in [0, 1].
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import tolerances as tol
 from .parallel import for_chunks
-from .polyline import arc_length_parameters
+from .polyline import arc_length_parameters, point_at
+
+if TYPE_CHECKING:
+    from .region_of_interest import Region
+    from .smoothing import RingValues, SmoothingData
 
 
 def closest_point_parameters(X, C, chunk: int = tol.CLOSEST_POINT_CHUNK) -> np.ndarray:
@@ -124,3 +131,81 @@ def virtual_vertex_parameters(region, C) -> np.ndarray:
     if len(vv) == 0:
         return np.zeros(0)
     return closest_point_parameters(vv, C)
+
+
+@dataclass
+class SkinnedRegion:
+    """A stroke's region skinned to its curve (paper 4.3): what a bend, a twist and a scale
+    share, built once per stroke by :func:`skin_region`.
+
+    Attributes
+    ----------
+    V : (n, 3) float array
+        Rest positions of the whole mesh (not copied; never written).
+    curve : (k, 3) float array
+        The curve the region hangs on (a bend's reference curve, a twist's axis).
+    region : region_of_interest.Region
+    idx : (r,) int array
+        Region vertices.
+    s : (r,) float array
+        Their parameters (smoothed for a bend, paper 5.4).
+    anchors : (r, 3) float array
+        Their curve points R(s), about which they move.
+    rest : (r, 3) float array
+        Their rest positions (a contiguous copy, so an update reads no scattered rows).
+    rigid : (g,) int array
+        Rigid vertices.
+    s_rigid : (p,) float array
+        Parameter of each rigid part's virtual vertex (empty without rigid parts).
+    parts : list of (g_i,) int arrays
+        The vertices of each rigid part (``region.rigid_parts``).
+    smoothing : smoothing.SmoothingData or None
+        The smoothing system of the region's parameters (paper 5.4), or None.
+    ring : smoothing.RingValues or None
+        Values of its fixed ring.
+    free : (r,) bool array or None
+        Region rows in the system (the others, past the curve's far end, are held).
+    """
+
+    V: np.ndarray
+    curve: np.ndarray
+    region: Region
+    idx: np.ndarray
+    s: np.ndarray
+    anchors: np.ndarray
+    rest: np.ndarray
+    rigid: np.ndarray
+    s_rigid: np.ndarray
+    parts: list
+    smoothing: SmoothingData | None
+    ring: RingValues | None
+    free: np.ndarray | None
+
+    def shared(self) -> dict:
+        """The fields as keyword arguments (for the records that extend this one)."""
+        return {f.name: getattr(self, f.name) for f in fields(SkinnedRegion)}
+
+
+def skin_region(V, C, region: Region, adjacency=None, smooth=False,
+                smooth_s=False) -> SkinnedRegion:
+    """Skin the region to the curve ``C`` (k, 3): each vertex's parameter s, its curve point
+    and the rigid parts' virtual vertices; with ``smooth`` (which needs the mesh's
+    ``adjacency``) the smoothing system of the region's parameters (paper 5.4), and with
+    ``smooth_s`` s itself smoothed by it (a bend's, once per stroke). Vertices past the far end
+    hang on the curve's last point: held, not smoothed."""
+    from .smoothing import region_smoothing, smoothing_solve
+    V = np.asarray(V, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    idx = region.region
+    rest = V[idx]
+    s = closest_point_parameters(rest, C)
+    s_rigid = virtual_vertex_parameters(region, C)
+    smoothing = ring = free = None
+    if smooth:
+        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
+        if smooth_s:
+            s = s.copy()
+            s[free] = np.clip(smoothing_solve(smoothing, s[free], ring(s_rigid, s)), 0.0, 1.0)
+    anchors = point_at(C, s, arc_length_parameters(C))
+    return SkinnedRegion(V, C, region, idx, s, anchors, rest, region.rigid, s_rigid,
+                         region.rigid_parts, smoothing, ring, free)

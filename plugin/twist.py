@@ -19,8 +19,8 @@ from .errors import StrokeError
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
-from .skinning import closest_point_parameters, virtual_vertex_parameters
-from .smoothing import SmoothingData, region_smoothing, smoothing_solve
+from .skinning import SkinnedRegion, skin_region
+from .smoothing import smoothing_solve
 
 
 def axis_joints(hits, name="reference"):
@@ -64,68 +64,34 @@ def blended_tangent(A, s, t=None):
 
 
 @dataclass
-class AxisData:
-    """What ``axis_precomputation`` keeps for ``twist_solve`` / ``scale_solve``.
+class AxisData(SkinnedRegion):
+    """What ``axis_precomputation`` keeps for ``twist_solve`` / ``scale_solve``: the region
+    skinned to the axis (``skinning.SkinnedRegion``: ``curve`` is the axis, ``anchors`` the
+    axis points; the smoothing system, when there is one, smooths the twist angle) and the
+    parts of the twist displacement that do not change with the angle.
 
     Attributes
     ----------
-    V : (n, 3) float array
-        Rest positions (not copied; never written).
-    A : (k, 3) float array
-        The axis.
-    region : Region
-    idx : (r,) int array
-        Region vertices; ``s`` (r,) their parameters, ``vr`` (r, 3) their axis points.
-    Vr, D : (r, 3) float arrays
-        Their rest positions and offsets v - vr.
+    D : (r, 3) float array
+        Offsets v - R(s).
     radial, normal : (r, 3) float arrays
-        The parts of the twist displacement that do not change with the angle (Rodrigues):
-        d - k (k.d) and k x d for the blended tangent k, so a drag update pays only for a
-        sine and a cosine per vertex.
-    rigid : (g,) int array
-    s_rigid : (g,) float array
-        Parameter of each rigid part's virtual vertex; ``parts`` their vertices.
-    smoothing : SmoothingData or None
-        Smoothing system of the twist angle over the region (paper 5.4), or None; ``ring``
-        and ``free`` as in ``bend.BendData``.
+        d - k (k.d) and k x d for the blended tangent k (Rodrigues), so a drag update pays
+        only for a sine and a cosine per vertex.
     """
 
-    V: np.ndarray
-    A: np.ndarray
-    region: Region
-    idx: np.ndarray
-    s: np.ndarray
-    vr: np.ndarray
-    Vr: np.ndarray
     D: np.ndarray
     radial: np.ndarray
     normal: np.ndarray
-    rigid: np.ndarray
-    s_rigid: np.ndarray
-    smoothing: SmoothingData | None = None
-    ring: object = None
-    free: np.ndarray | None = None
-    parts: list = None
 
 
 def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False) -> AxisData:
     """Skin the region to the axis ``A`` (k, 3); with ``smooth`` (which needs the mesh's
     ``adjacency``) also build the smoothing system of the twist angle (paper 5.4)."""
-    V = np.asarray(V, dtype=np.float64)
-    t = arc_length_parameters(A)
-    idx = region.region
-    Vr = V[idx]
-    s = closest_point_parameters(Vr, A)
-    vr = point_at(A, s, t)
-    K = blended_tangent(A, s, t)
-    D = Vr - vr
+    skin = skin_region(V, A, region, adjacency, smooth)
+    K = blended_tangent(skin.curve, skin.s, arc_length_parameters(skin.curve))
+    D = skin.rest - skin.anchors
     kd = (K * D).sum(axis=1)
-    s_rigid = virtual_vertex_parameters(region, A)
-    smoothing = ring = free = None
-    if smooth:
-        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
-    return AxisData(V, A, region, idx, s, vr, Vr, D, D - K * kd[:, None], np.cross(K, D),
-                    region.rigid, s_rigid, smoothing, ring, free, region.rigid_parts)
+    return AxisData(**skin.shared(), D=D, radial=D - K * kd[:, None], normal=np.cross(K, D))
 
 
 def rotate_about(X, P, K, theta):
@@ -160,12 +126,12 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
         sn = np.sin(th, out=th)
         X = data.radial[sl] * c1[:, None]
         X += data.normal[sl] * sn[:, None]
-        X += data.Vr[sl]
+        X += data.rest[sl]
         U[data.idx[sl]] = X
 
     def rigid_parts():                        # a few parts, each one rotation
         th = np.asarray(F(data.s_rigid), float).reshape(-1) * theta_max
-        P, K = point_at(data.A, data.s_rigid), blended_tangent(data.A, data.s_rigid)
+        P, K = point_at(data.curve, data.s_rigid), blended_tangent(data.curve, data.s_rigid)
         for g, idx in enumerate(data.parts):
             X = data.V[idx]
             U[idx] = X + rotate_about(X, P[g], K[g], np.full(len(idx), th[g]))
@@ -181,10 +147,10 @@ def scale_solve(data: AxisData, profile=None) -> np.ndarray:
         return U
     if len(data.idx):
         f = np.asarray(profile(data.s), float) - 1.0
-        U[data.idx] = data.Vr + f[:, None] * data.D
+        U[data.idx] = data.rest + f[:, None] * data.D
     if len(data.rigid):
         f = np.asarray(profile(data.s_rigid), float).reshape(-1) - 1.0
-        P = point_at(data.A, data.s_rigid)
+        P = point_at(data.curve, data.s_rigid)
         for g, idx in enumerate(data.parts):
             U[idx] = data.V[idx] + f[g] * (data.V[idx] - P[g])
     return U

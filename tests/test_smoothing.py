@@ -108,8 +108,8 @@ def test_smoothed_twist_keeps_axis_distances(cow):
     op = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0]
     data = sketch_axis_precomputation(V, F, op.camera, op.reference, smooth=True)
     U = twist_solve(data, np.radians(op.angle))
-    r0 = np.linalg.norm(V[data.idx] - data.vr, axis=1)
-    r1 = np.linalg.norm(U[data.idx] - data.vr, axis=1)
+    r0 = np.linalg.norm(V[data.idx] - data.anchors, axis=1)
+    r1 = np.linalg.norm(U[data.idx] - data.anchors, axis=1)
     assert np.abs(r1 - r0).max() <= 1e-12 * diag(V)
     static = data.region.labels == 0
     assert np.array_equal(U[static], V[static])

@@ -22,7 +22,7 @@ def axis(cyl, front_camera):
 
 def test_axis_is_inside(axis):
     V, F, ref, data = axis
-    assert np.abs(data.A[:, [0, 2]]).max() < 1e-6          # the cylinder's own axis x = z = 0
+    assert np.abs(data.curve[:, [0, 2]]).max() < 1e-6          # the cylinder's own axis x = z = 0
     assert len(data.rigid) > 0 and len(data.idx) > 0
 
 
@@ -38,8 +38,8 @@ def test_twist_keeps_distances_to_the_axis(axis, theta):
     V, F, ref, data = axis
     U = twist_solve(data, theta)
     i = data.idx
-    assert np.allclose(np.linalg.norm(U[i] - data.vr, axis=1),
-                       np.linalg.norm(V[i] - data.vr, axis=1), atol=1e-12)
+    assert np.allclose(np.linalg.norm(U[i] - data.anchors, axis=1),
+                       np.linalg.norm(V[i] - data.anchors, axis=1), atol=1e-12)
     st = data.region.static
     assert U[st].tobytes() == V[st].tobytes()
 
@@ -65,7 +65,7 @@ def test_scale(axis):
     assert np.array_equal(scale_solve(data, control_spline([[0.0, 1.0], [1.0, 1.0]])), V)
     U = scale_solve(data, control_spline([[0.5, 2.0]]))
     i = data.idx
-    assert np.allclose(U[i] - data.vr, 2.0 * (V[i] - data.vr), atol=1e-12)
+    assert np.allclose(U[i] - data.anchors, 2.0 * (V[i] - data.anchors), atol=1e-12)
 
 
 def test_amount_stroke_sets_the_angle(front_camera):
