@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from sketchdeform.frames import session_frames
-from sketchdeform.meshio import load_mesh
+from sketchdeform.meshio import load_session
 from sketchdeform.topology import bbox_diagonal
-from sketchdeform.session import read_session
 from sketchdeform.views import frame_views
 
 
@@ -39,8 +38,7 @@ def case_images(path, perturb=None):
     images : dict name -> (h, w, 4) uint8
     geometry : dict name -> fingerprint
     """
-    session = read_session(path)
-    V, F = load_mesh(session.mesh_path())
+    session, V, F = load_session(path)
     diag = bbox_diagonal(V)
     images, geometry, cache = {}, {}, {}
     for fr in session_frames(session, V, F):

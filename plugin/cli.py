@@ -80,11 +80,9 @@ def session_file(name: str) -> Path:
 
 
 def _apply(args):
-    from .meshio import load_mesh
-    from .session import read_session
+    from .meshio import load_session
     from .sketch import run_operations
-    session = read_session(args.session)
-    V, F = load_mesh(args.mesh if args.mesh else session.mesh_path())
+    session, V, F = load_session(args.session, args.mesh)
     out = Path(args.output)
     if not out.suffix:
         raise SketchDeformError(f"{out}: the output needs a mesh file extension (.ply, .obj, "
@@ -109,12 +107,10 @@ def _save(out, U, F):
 
 def _render(args):
     from .frames import session_frames
-    from .meshio import load_mesh
+    from .meshio import load_session
     from .render import renderer_name
-    from .session import read_session
     from .views import frame_views, save_png
-    session = read_session(args.session)
-    V, F = load_mesh(args.mesh if args.mesh else session.mesh_path())
+    session, V, F = load_session(args.session, args.mesh)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     frames = session_frames(session, V, F)
@@ -144,11 +140,9 @@ def _live(args):
     from .camera import framing_camera
     from .controller import LiveController, controller_from_session
     from .live import run_live
-    from .meshio import load_mesh
-    from .session import read_session
+    from .meshio import load_mesh, load_session
     if args.input.endswith(".json"):
-        session = read_session(args.input)
-        V, F = load_mesh(args.mesh if args.mesh else session.mesh_path())
+        session, V, F = load_session(args.input, args.mesh)
         c = controller_from_session(session, V, F, args.output)
         if args.mesh:
             c.mesh = str(Path(args.mesh).resolve())
@@ -174,12 +168,10 @@ def _meshlab_filter(args):
 
 
 def _demo(args):
-    from .meshio import load_mesh, save_mesh
-    from .session import read_session
+    from .meshio import load_session, save_mesh
     from .sketch import run_operations
     path = session_file(DEMO_SESSION)
-    session = read_session(path)
-    V, F = load_mesh(session.mesh_path())
+    session, V, F = load_session(path)
     U, F = run_operations(V, F, session.operations)[-1]     # the demo's bend does not refine
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .topology import vertex_adjacency
+from .topology import AdjacencyCache
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
 from .region_of_interest import REGION, RIGID
@@ -35,11 +35,33 @@ from .sketch import apply_operation, sketch_axis_precomputation, sketch_bend_pre
 
 MODES = ("navigate", "bend", "twist", "scale", "partition")
 
-KEYS = {"n": "navigate", "b": "bend", "t": "twist", "c": "scale", "p": "partition"}
+#: Every key: its action (a mode, or a command) and what the key map says of it. The
+#: controller dispatches on this table and the live window registers its keys from it.
+KEY_BINDINGS = {
+    "n": ("navigate", "navigate (drag orbit, right/shift-drag pan, scroll zoom)"),
+    "b": ("bend", "bend"),
+    "t": ("twist", "twist"),
+    "c": ("scale", "scale"),
+    "p": ("partition", "cut lines for the next bend"),
+    "f": ("toggle_refine", "refine bends on/off"),
+    "u": ("undo", "undo"), "z": ("undo", "undo"),
+    "r": ("redo", "redo"), "y": ("redo", "redo"),
+    "s": ("save", "save"),
+    "escape": ("cancel", "cancel the stroke"),
+    "h": ("help", "this key map"),
+    "q": ("quit", "quit (saves)"),
+}
 
-KEY_MAP = """keys: n navigate (drag orbit, right/shift-drag pan, scroll zoom) | b bend |
-      t twist | c scale | p partition cut lines | f refine bends on/off | u/z undo |
-      r/y redo | s save | Esc cancel stroke | h this help | q quit (saves)"""
+
+def key_map() -> str:
+    """The key map, from :data:`KEY_BINDINGS` (keys of one action together)."""
+    seen: dict = {}
+    for key, (_, text) in KEY_BINDINGS.items():
+        seen.setdefault(text, []).append("Esc" if key == "escape" else key)
+    return "keys: " + " | ".join(f"{'/'.join(keys)} {text}" for text, keys in seen.items())
+
+
+KEY_MAP = key_map()
 
 #: Orbit speed (radians per pixel) and zoom factor per scroll step.
 ORBIT_RAD_PER_PX = 0.01
@@ -106,7 +128,7 @@ class LiveController:
         self.messages: list[str] = []
         self.version = 0                 # bumps whenever the mesh or its colours change
         self.latencies: list[float] = []  # seconds from a second stroke's release to its mesh
-        self._adjacency = None
+        self._adjacency = AdjacencyCache()
         self._last_view = cam
         self.refine = False              # refine the next bends (key f)
 
@@ -167,24 +189,21 @@ class LiveController:
     def key(self, name: str) -> bool:
         """Handle a key by name ("b", "u", "escape", ...); returns False for "q" (quit)."""
         k = name.lower()
-        if k in KEYS:
-            self.set_mode(KEYS[k])
-        elif k in ("u", "z"):
-            self.undo()
-        elif k in ("r", "y"):
-            self.redo()
-        elif k == "s":
-            self.save()
-        elif k == "f":
-            self.refine = not self.refine
-            self.say(f"refinement of bends (paper 5.5) {'on' if self.refine else 'off'}")
-        elif k == "h":
-            self.say(KEY_MAP)
-        elif k in ("escape", "esc"):
-            self.cancel()
-        elif k == "q":
+        action = KEY_BINDINGS.get("escape" if k == "esc" else k, (None,))[0]
+        if action in MODES:
+            self.set_mode(action)
+        elif action == "quit":
             return False
+        elif action is not None:
+            getattr(self, action)()
         return True
+
+    def toggle_refine(self):
+        self.refine = not self.refine
+        self.say(f"refinement of bends (paper 5.5) {'on' if self.refine else 'off'}")
+
+    def help(self):
+        self.say(KEY_MAP)
 
     def set_mode(self, mode: str):
         if mode not in MODES:
@@ -255,9 +274,7 @@ class LiveController:
             self.say(f"{e} (nothing changed)")
 
     def _adj(self):
-        if self._adjacency is None or self._adjacency.n != len(self.U):
-            self._adjacency = vertex_adjacency(self.F, len(self.U))
-        return self._adjacency
+        return self._adjacency.of(self.F, len(self.U))
 
     def _first_stroke(self, P):
         cam = self._camera
@@ -268,7 +285,7 @@ class LiveController:
             pre = sketch_axis_precomputation(self.U, self.F, cam, P, "reference", self._adj())
             idx, s = pre.idx, pre.s
         col = np.full(len(self.U), np.nan)
-        col[pre.region.labels == RIGID] = 1.0
+        col[pre.region.labels == RIGID] = np.inf
         col[idx] = s
         self.pending = Pending(self.mode, P, cam, pre, col)
         self.version += 1
@@ -391,8 +408,8 @@ class LiveController:
 
     # -- what a window draws ------------------------------------------------------------
     def colours(self):
-        """(n,) region colour values while a first stroke waits (s on the region, 1 on the
-        rigid part, nan elsewhere), else None."""
+        """(n,) region colour values while a first stroke waits (s on the region, inf on the
+        rigid parts, nan elsewhere), else None."""
         return None if self.pending is None else self.pending.s
 
     def strokes_to_draw(self) -> list:

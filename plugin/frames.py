@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .topology import vertex_adjacency
+from .topology import AdjacencyCache
 from .morph import morph_frame
 from .sketch import apply_operation, target_of
 
@@ -36,13 +36,11 @@ def session_frames(session, V, F) -> list:
     frames = [Frame("input", V, F, session.camera)]
     U = V
     cam = session.camera
-    adjacency = vertex_adjacency(F, len(V))               # once per mesh (and per refinement)
+    cache = AdjacencyCache()
     for i, op in enumerate(session.operations):
         key = f"operations[{i}]"
         before, F_before = U, F
-        U, F, pre = apply_operation(U, F_before, op, key, adjacency)
-        if F is not F_before:
-            adjacency = vertex_adjacency(F, len(U))
+        U, F, pre = apply_operation(U, F_before, op, key, cache.of(F_before, len(U)))
         cam = op.camera
         frames.append(Frame(f"op{i}_{op.type}", U, F, cam, op, i, before, pre, F_before))
         if session.morph_operation == i:

@@ -18,12 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SketchDeformError
-from .render import s_colors
+from .colours import BASE, RIGID, STROKE, s_colors
+from .controller import KEY_BINDINGS
 from .topology import has_boundary
-
-BASE = np.array([0.78, 0.76, 0.70])
-RIGID_COLOUR = np.array([0.85, 0.70, 0.20])
-STROKE_COLOURS = {"reference": (0.1, 0.2, 1.0), "target": (1.0, 0.1, 0.1), "cut": (0.1, 0.8, 0.2)}
 
 #: Sleep of an idle loop turn (nothing to draw), seconds.
 IDLE_SLEEP_S = 0.002
@@ -44,13 +41,14 @@ def _open3d():
 
 def vertex_colours(values, n) -> np.ndarray:
     """(n, 3) colours: the base colour, s on the region (blue .. red), gold on the rigid part
-    (values: nan static, s in [0, 1) region, 1 rigid; None: all base)."""
+    (values: nan static, s in [0, 1] region, inf rigid; None: all base)."""
     col = np.tile(BASE, (n, 1))
     if values is None:
         return col
     v = np.asarray(values)
     reg = np.isfinite(v)
     col[reg] = s_colors(v[reg])
+    col[np.isposinf(v)] = RIGID
     return col
 
 
@@ -109,9 +107,9 @@ class LiveWindow:
         v.register_mouse_move_callback(self._on_move)
         v.register_mouse_button_callback(self._on_button)
         v.register_mouse_scroll_callback(self._on_scroll)
-        for ch in "NBTCPFUZRYSHQ":
-            v.register_key_callback(ord(ch), self._key_handler(ch.lower()))
-        v.register_key_callback(_ESCAPE, self._key_handler("escape"))
+        for key in KEY_BINDINGS:
+            code = _ESCAPE if key == "escape" else ord(key.upper())     # GLFW key codes
+            v.register_key_callback(code, self._key_handler(key))
 
     def _key_handler(self, name):
         def cb(vis):
@@ -182,7 +180,7 @@ class LiveWindow:
             pts.append(O + D * (depth / (D @ cam.forward))[:, None])
             i = np.arange(len(P) - 1) + base
             seg.append(np.column_stack([i, i + 1]))
-            col.append(np.tile(STROKE_COLOURS[kind], (len(P) - 1, 1)))
+            col.append(np.tile(STROKE[kind], (len(P) - 1, 1)))
             base += len(P)
         o3d = self.o3d
         if pts:
@@ -262,7 +260,13 @@ class LiveWindow:
 
 
 def _short_key_map():
-    return "keys: b bend, t twist, c scale, p cut lines, n navigate, u undo, r redo, s save, q quit"
+    """The first key of each action, from the controller's one table."""
+    first: dict = {}
+    for key, (action, _) in KEY_BINDINGS.items():
+        if action not in ("help", "cancel", "toggle_refine"):
+            first.setdefault(action, key)
+    return "keys: " + ", ".join(f"{k} {a.replace('partition', 'cut lines')}"
+                                for a, k in first.items())
 
 
 def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=None):

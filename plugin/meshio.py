@@ -68,6 +68,24 @@ def load_mesh(spec: str):
     return check_mesh(m.vertex_matrix(), m.face_matrix(), spec)
 
 
+def load_session(path, mesh=None):
+    """A stroke session and the mesh it replays on: the session's ``mesh`` (relative to the
+    session file) or ``mesh`` when given (a path relative to the working folder, or
+    ``builtin:NAME``). The one "read session, load mesh" of the command line, the live window
+    and the harness.
+
+    Returns
+    -------
+    session : session.Session
+    V : (n, 3) float64 array
+    F : (m, 3) int32 array
+    """
+    from .session import read_session
+    session = read_session(path)
+    V, F = load_mesh(str(mesh) if mesh else session.mesh_path())
+    return session, V, F
+
+
 def check_mesh(V, F, name="mesh"):
     """Checked float64 vertices and int32 faces."""
     V = np.ascontiguousarray(V, dtype=np.float64)

@@ -17,7 +17,7 @@ _CTX = None
 _PROG = None
 
 BACKGROUND = (1.0, 1.0, 1.0, 1.0)
-BASE_COLOR = np.array([0.80, 0.78, 0.72])
+from .colours import BASE as BASE_COLOR, s_colors  # noqa: E402,F401  (render.s_colors stays)
 
 _VS = """
 #version 330
@@ -141,13 +141,3 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     cbo.release()
     fbo.release()
     return img
-
-
-def s_colors(s) -> np.ndarray:
-    """(n, 3) colour ramp for parameters s: blue at 0, red at 1 (the paper's Fig. 3)."""
-    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)[:, None]
-    blue = np.array([0.15, 0.30, 0.95])
-    green = np.array([0.20, 0.85, 0.30])
-    red = np.array([0.95, 0.15, 0.10])
-    lo = blue + (green - blue) * np.clip(2 * s, 0, 1)
-    return np.where(s < 0.5, lo, green + (red - green) * np.clip(2 * s - 1, 0, 1))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import raycast
-from .topology import vertex_adjacency
+from .topology import AdjacencyCache, vertex_adjacency
 from .bend import (BendData, SketchPlane, bend_parameters, bend_points, bend_precomputation,
                    bend_solve, segment_directions, turning_angles)
 from .camera import Camera
@@ -292,11 +292,8 @@ def run_operations(V, F, operations, stop=None) -> list:
     out = []
     U = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
-    adjacency = vertex_adjacency(F, len(U)) if operations[:stop] else None   # once per mesh
+    cache = AdjacencyCache()
     for i, op in enumerate(operations[:stop]):
-        U, F2, _ = apply_operation(U, F, op, f"operations[{i}]", adjacency)
-        if F2 is not F:                               # refined: a new mesh, a new adjacency
-            F = F2
-            adjacency = vertex_adjacency(F, len(U))
+        U, F, _ = apply_operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
         out.append((U, F))
     return out

@@ -47,6 +47,23 @@ def vertex_adjacency(F, n: int) -> VertexAdjacency:
                            rows * n + A.indices)
 
 
+class AdjacencyCache:
+    """The vertex adjacency of the mesh a replay or a live session is at: built once per mesh,
+    and again only when the faces change (a refined bend returns new faces) or the vertex
+    count does. The one rule every replay uses."""
+
+    def __init__(self):
+        self._faces = None
+        self._n = -1
+        self._adjacency: VertexAdjacency | None = None
+
+    def of(self, F, n: int) -> VertexAdjacency:
+        if self._adjacency is None or F is not self._faces or n != self._n:
+            self._adjacency = vertex_adjacency(F, n)
+            self._faces, self._n = F, n
+        return self._adjacency
+
+
 def components_without_edges(adj: VertexAdjacency, E) -> np.ndarray:
     """Connected component of each vertex once the undirected edges ``E`` (e, 2) are cut.
 

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .region_of_interest import RIGID
-from .render import BASE_COLOR, render, s_colors
-
-REFERENCE_RGB = (30, 60, 230)
-TARGET_RGB = (230, 30, 30)
-CUT_RGB = (20, 170, 40)
+from .region_of_interest import RIGID as RIGID_LABEL
+from .colours import BASE, RIGID, STROKE_RGB8, s_colors
+from .render import render
 
 
 def draw_strokes(img, op, width=2):
@@ -18,20 +15,20 @@ def draw_strokes(img, op, width=2):
     Image, ImageDraw = _pil("Image"), _pil("ImageDraw")
     im = Image.fromarray(img)
     d = ImageDraw.Draw(im)
-    for name, rgb in (("reference", REFERENCE_RGB), ("target", TARGET_RGB),
-                      ("amount", TARGET_RGB)):
+    for name, kind in (("reference", "reference"), ("target", "target"), ("amount", "target")):
+        rgb = STROKE_RGB8[kind]
         P = getattr(op, name, None)
         if P is not None and len(P) > 1:
             d.line([tuple(map(float, p)) for p in P], fill=rgb + (255,), width=width)
     for line in getattr(op, "partition", ()):
-        d.line([tuple(map(float, p)) for p in line], fill=CUT_RGB + (255,), width=width)
+        d.line([tuple(map(float, p)) for p in line], fill=STROKE_RGB8["cut"] + (255,), width=width)
     return np.asarray(im).copy()
 
 
 def region_image(V, F, camera, pre) -> np.ndarray:
     """The region coloured by s (blue 0 .. red 1, paper Fig. 3), rigid part in gold."""
-    col = np.tile(BASE_COLOR, (len(V), 1))
-    col[pre.region.labels == RIGID] = (0.85, 0.70, 0.20)
+    col = np.tile(BASE, (len(V), 1))
+    col[pre.region.labels == RIGID_LABEL] = RIGID
     col[pre.region.region] = s_colors(pre.s)
     return render(V, F, camera, vertex_colors=col)
 

@@ -42,6 +42,13 @@ def test_bend_mode_applies_what_a_replay_gives(ctl, cow, leg):
     ctl.key("b")
     drag(ctl, op.reference)
     assert ctl.pending is not None and ctl.colours() is not None
+    from sketchdeform.colours import BASE, RIGID
+    from sketchdeform.live import vertex_colours
+    from sketchdeform.region_of_interest import RIGID as RIGID_LABEL
+    labels = ctl.pending.pre.region.labels
+    col = vertex_colours(ctl.colours(), len(V))          # what the window shows
+    assert (labels == RIGID_LABEL).any() and np.all(col[labels == RIGID_LABEL] == RIGID)
+    assert np.all(col[np.isnan(ctl.colours())] == BASE)
     assert np.array_equal(ctl.U, V)                       # the reference alone moves nothing
     assert any("region of" in m for m in ctl.msgs)
     drag(ctl, op.target)
