@@ -69,9 +69,21 @@ def load_png(path):
 
 
 def save_png(img, path, optimize=False):
+    """Write a PNG atomically (a uniquely named temporary file beside it, then a rename), so a
+    reference being updated is never seen half written."""
+    import os
+    import tempfile
+
     from PIL import Image
     path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(np.asarray(img)).save(str(path), optimize=optimize)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            Image.fromarray(np.asarray(img)).save(f, format="PNG", optimize=optimize)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def compare_frame(img, backend, case, frame):

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
 from scipy.spatial import cKDTree
 
-from .tolerances import CUT_ANGLE_FLOOR, CUT_FLOW_SCALE
+from . import tolerances as tol
 from .topology import edge_faces, face_normals, face_sides
 
 
@@ -282,8 +282,8 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     # capacities: length x (dihedral angle + floor)
     N = face_normals(V, F[band])
     ang = np.arccos(np.clip((N[i] * N[j]).sum(axis=1), -1.0, 1.0))
-    w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1) * (ang + CUT_ANGLE_FLOOR)
-    cap = np.maximum(1, np.round(w / max(w.max(), 1e-300) * CUT_FLOW_SCALE)).astype(np.int64)
+    w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1) * (ang + tol.CUT_ANGLE_FLOOR)
+    cap = np.maximum(1, np.round(w / max(w.max(), 1e-300) * tol.CUT_FLOW_SCALE)).astype(np.int64)
     big = np.iinfo(np.int32).max                           # source and sink arcs
     nb = len(band)
     S, T = nb, nb + 1

@@ -13,11 +13,13 @@ WORKERS = max(1, min(4, os.cpu_count() or 1))
 MIN_ROWS = 16384
 
 
-def for_chunks(fn, n: int, min_rows: int = MIN_ROWS, also=()):
+def for_chunks(fn, n: int, min_rows: int | None = None, also=()):
     """Call ``fn(slice)`` over up to ``WORKERS`` contiguous slices of ``range(n)`` and each
     callable in ``also``, in parallel when there is enough work; each call must write disjoint
     output. Results do not depend on the split (every kernel using this is elementwise)."""
     global _POOL
+    if min_rows is None:
+        min_rows = MIN_ROWS                       # read at call time, like WORKERS
     k = min(WORKERS, max(1, n // min_rows)) if n else 0
     edges = np.linspace(0, n, k + 1).astype(int)
     jobs = [lambda sl=slice(a, b): fn(sl) for a, b in zip(edges[:-1], edges[1:])] + list(also)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .topology import unique_edges
-from .tolerances import REFINE_BEND_ANGLE, REFINE_MAX_ROUNDS, REFINE_MIN_EDGE_RATIO, REFINE_STRETCH
+from . import tolerances as tol
 
 
 @dataclass
@@ -64,8 +64,8 @@ def _angle_below(Ua, Ub, Um, limit):
     return c > np.cos(limit)
 
 
-def refined_mesh(V, F, U, P, region, deform, stretch=REFINE_STRETCH, bend=REFINE_BEND_ANGLE,
-                 max_rounds=REFINE_MAX_ROUNDS) -> Refinement:
+def refined_mesh(V, F, U, P, region, deform, stretch=None, bend=None,
+                 max_rounds=None) -> Refinement:
     """Split the region's stretched and bent edges (paper 5.5).
 
     Parameters
@@ -104,6 +104,9 @@ def refined_mesh(V, F, U, P, region, deform, stretch=REFINE_STRETCH, bend=REFINE
     cnt = np.bincount(E0.ravel(), minlength=len(V))
     h = np.bincount(E0.ravel(), weights=np.repeat(L0, 2), minlength=len(V)) / np.maximum(cnt, 1)
     rounds = 0
+    stretch = tol.REFINE_STRETCH if stretch is None else stretch       # read at call time
+    bend = tol.REFINE_BEND_ANGLE if bend is None else bend
+    max_rounds = tol.REFINE_MAX_ROUNDS if max_rounds is None else max_rounds
     for rounds in range(1, max_rounds + 1):
         E, slot = unique_edges(F)
         a, b = E[:, 0], E[:, 1]
@@ -119,7 +122,7 @@ def refined_mesh(V, F, U, P, region, deform, stretch=REFINE_STRETCH, bend=REFINE
         Pm = 0.5 * (P[a] + P[b])
         Um = np.asarray(deform(Xm, Pm), dtype=np.float64)
         mark = (Ld > stretch * Lr) & (Ld > stretch * href)
-        mark |= (Ld > REFINE_MIN_EDGE_RATIO * href) & _angle_below(U[a], U[b], Um, bend)
+        mark |= (Ld > tol.REFINE_MIN_EDGE_RATIO * href) & _angle_below(U[a], U[b], Um, bend)
         if not mark.any():
             rounds -= 1
             break

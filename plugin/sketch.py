@@ -25,7 +25,7 @@ from .reference_curve import reference_curve, target_curve
 from .refinement import Refinement, refined_mesh
 from .cuts import CutPlane
 from .region_of_interest import REGION, Region, region_of_interest
-from .tolerances import CUT_BAND_PX
+from . import tolerances as tol
 from .spline import control_spline
 from .stroke import filtered_stroke
 from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
@@ -76,7 +76,7 @@ def band_width(camera: Camera, point) -> float:
     """Half-width (world units) of a fuzzy cut's band: ``tolerances.CUT_BAND_PX`` pixels of
     ``camera`` at the depth of ``point``."""
     depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
-    return CUT_BAND_PX * max(depth, 0.0) / float(camera.K[1, 1])
+    return tol.CUT_BAND_PX * max(depth, 0.0) / float(camera.K[1, 1])
 
 
 def cut_planes(camera: Camera, lines, name="partition") -> list:
@@ -101,7 +101,7 @@ def cut_planes(camera: Camera, lines, name="partition") -> list:
             uv, depth = camera.project(loops.points)
             a, b = L[0], L[-1]
             t = np.clip(((uv - a) @ (b - a)) / float((b - a) @ (b - a)), 0.0, 1.0)
-            near = np.linalg.norm(uv - (a + t[:, None] * (b - a)), axis=1) <= CUT_BAND_PX
+            near = np.linalg.norm(uv - (a + t[:, None] * (b - a)), axis=1) <= tol.CUT_BAND_PX
             near &= depth > 0
             if not near.any():
                 raise StrokeError(f"{name}[{j}]: the cut line crosses no part of the model; "

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from .smoothing import RingValues, SmoothingData
 
 
-def closest_point_parameters(X, C, chunk: int = tol.CLOSEST_POINT_CHUNK) -> np.ndarray:
+def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     """Normalized arc length of the closest point of the polyline ``C`` to each point of ``X``.
 
     Vectorized over chunks of points: the squared point-segment distances of a chunk come
@@ -33,14 +33,15 @@ def closest_point_parameters(X, C, chunk: int = tol.CLOSEST_POINT_CHUNK) -> np.n
         Query points.
     C : (k, 3) float array
         Polyline nodes, k >= 2.
-    chunk : int
-        Rows per chunk.
+    chunk : int, optional
+        Rows per chunk (default ``tolerances.CLOSEST_POINT_CHUNK``, read at call time).
 
     Returns
     -------
     s : (n,) float array
         Parameters in [0, 1].
     """
+    chunk = int(tol.CLOSEST_POINT_CHUNK if chunk is None else chunk)     # read at call time
     X = np.asarray(X, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
     origin = C.mean(axis=0)                   # centre to limit cancellation in |x - a|^2

@@ -15,7 +15,7 @@ and strictly diagonally dominant (diagonal (1 + 1/ratio) d_i against off-diagona
 d_i). ``smoothing_precomputation`` builds and factors that matrix once per stroke;
 ``smoothing_solve`` is the cheap per-update solve. The factorization (SuperLU with a
 symmetric ordering) was measured against Jacobi-preconditioned conjugate gradients
-(bench/bench_smoothing.py): see ``SMOOTHING_SOLVER`` in ``tolerances``.
+(bench/bench_smoothing.py): see ``tolerances.SMOOTHING_SOLVER``.
 """
 from __future__ import annotations
 
@@ -27,8 +27,7 @@ import scipy.sparse.linalg as spla
 
 from .topology import VertexAdjacency, bbox_diagonal
 from .region_of_interest import RIGID
-from .tolerances import (SMOOTHING_CG_RTOL, SMOOTHING_MIN_EDGE_RTOL, SMOOTHING_RATIO,
-                         SMOOTHING_SOLVER)
+from . import tolerances as tol
 
 
 @dataclass
@@ -82,8 +81,8 @@ def _rows_of(adj: VertexAdjacency, free):
     return rows, adj.indices[np.repeat(start, count) + offs]
 
 
-def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHING_RATIO,
-                             method=SMOOTHING_SOLVER) -> SmoothingData:
+def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
+                             method=None) -> SmoothingData:
     """Build (and for "lu", factor) the smoothing system of the vertices ``free``.
 
     Parameters
@@ -104,6 +103,8 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHIN
     """
     V = np.asarray(V, dtype=np.float64)
     free = np.asarray(free, dtype=np.int64)
+    ratio = tol.SMOOTHING_RATIO if ratio is None else ratio            # read at call time
+    method = tol.SMOOTHING_SOLVER if method is None else method
     if not ratio > 0:
         raise ValueError(f"smoothing ratio must be positive, got {ratio!r}")
     if method not in ("lu", "cg"):
@@ -119,7 +120,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=SMOOTHIN
         dk *= dk
         L2 += dk
     diag = bbox_diagonal(V) if len(V) else 1.0
-    w = 1.0 / np.maximum(np.sqrt(L2, out=L2), SMOOTHING_MIN_EDGE_RTOL * diag)
+    w = 1.0 / np.maximum(np.sqrt(L2, out=L2), tol.SMOOTHING_MIN_EDGE_RTOL * diag)
     d = np.bincount(rows, weights=w, minlength=r)
     wc = d / ratio
     local = np.full(adjacency.n, -1, dtype=np.int64)
@@ -172,7 +173,7 @@ def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
         if not cols[:, k].any():
             out[:, k] = 0.0
             continue
-        out[:, k], _ = spla.cg(data.A, cols[:, k], x0=x0[:, k], rtol=SMOOTHING_CG_RTOL,
+        out[:, k], _ = spla.cg(data.A, cols[:, k], x0=x0[:, k], rtol=tol.SMOOTHING_CG_RTOL,
                                atol=0.0, M=data.jacobi)
     return out.reshape(b.shape)
 

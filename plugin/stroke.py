@@ -7,8 +7,8 @@ from . import tolerances as tol
 from .errors import StrokeError
 
 
-def filtered_stroke(P, merge_px: float = tol.MERGE_PX,
-                    half_width: int = tol.AVERAGING_HALF_WIDTH, name: str = "stroke") -> np.ndarray:
+def filtered_stroke(P, merge_px: float | None = None, half_width: int | None = None,
+                    name: str = "stroke") -> np.ndarray:
     """Filter a raw screen stroke the way the paper does.
 
     Parameters
@@ -46,7 +46,8 @@ def filtered_stroke(P, merge_px: float = tol.MERGE_PX,
         raise StrokeError(f"{name}: needs at least two distinct points; draw a longer stroke")
     # Averaging filter: a moving mean over 2*h+1 samples, window shrunk near the ends so the
     # end points stay where they were drawn.
-    h = int(half_width)
+    merge_px = tol.MERGE_PX if merge_px is None else merge_px          # read at call time
+    h = int(tol.AVERAGING_HALF_WIDTH if half_width is None else half_width)
     if h > 0 and len(P) > 2:
         c = np.vstack([np.zeros((1, 2)), np.cumsum(P, axis=0)])
         i = np.arange(len(P))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import pdist
 
-from conftest import STROKES, diag, rotation_about, screen_line
+from helpers import STROKES, diag, rotation_about, screen_line
 from sketchdeform.bend import (SketchPlane, bend_precomputation, bend_solve, blended_direction,
                                total_turning_angle, turning_angles)
 from sketchdeform.polyline import point_at

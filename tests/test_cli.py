@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import STROKES
+from helpers import STROKES
 from sketchdeform.meshio import load_mesh
 from sketchdeform.session import read_session
 from sketchdeform.sketch import run_operations

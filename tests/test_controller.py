@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import STROKES
+from helpers import STROKES
 from sketchdeform.controller import LiveController, controller_from_session
 from sketchdeform.session import read_session
 from sketchdeform.sketch import run_operations

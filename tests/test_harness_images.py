@@ -3,17 +3,18 @@
 Geometry first (a fingerprint per frame), then pixels. ``--update-references`` (or
 SKETCHDEFORM_UPDATE_REFERENCES=1) rewrites the references of this backend.
 """
-import json
 import os
+import warnings
 
 import numpy as np
 import pytest
 
-from conftest import STROKES
-from harness.compare import (UPDATE_COMMAND, compare_frame, failing_pixels, geometry_path,
-                             out_dir, reference_path, save_png, write_artifacts, write_report)
-from harness.replay import case_images
-from sketchdeform.render import backend_name, renderer_name
+from harness.cases import check_case as harness_check_case
+from harness.cases import update_case
+from harness.compare import UPDATE_COMMAND, failing_pixels, out_dir, write_report
+from helpers import STROKES
+from sketchdeform.render import renderer_name
+from sketchdeform.topology import bbox_diagonal
 
 SESSIONS = sorted(STROKES.glob("*.strokes.json"))
 RESULTS = {}
@@ -32,55 +33,18 @@ def report():
         print(f"\nimage report: {p}  (rendered by {renderer_name()})")
 
 
-def check_case(path, config, perturb=None, record=True):
-    case = path.name.split(".")[0]
-    images, geometry = case_images(path, perturb)
-    backend = backend_name()
-    gpath = geometry_path(case)
+def check_case(path, config, perturb=None, record=True, artifacts=None):
     if updating(config) and perturb is None:
-        # Rewrite only what changed, so a reference moves only when the result does.
-        old = json.loads(gpath.read_text()) if gpath.is_file() else {}
-        keep = {k: old[k] for k, g in geometry.items()
-                if k in old and old[k]["hash"] == g["hash"] and old[k]["vertices"] == g["vertices"]}
-        geometry = {**geometry, **keep}
-        if geometry != old:
-            gpath.parent.mkdir(parents=True, exist_ok=True)
-            gpath.write_text(json.dumps(geometry, indent=1, sort_keys=True) + "\n")
-        for name, img in images.items():
-            if compare_frame(img, backend, case, name)["status"] != "pass" or \
-                    not reference_path(backend, case, name).is_file():
-                save_png(img, reference_path(backend, case, name), optimize=True)
+        update_case(path)
         return []
-    problems = []
-    if not gpath.is_file():
-        problems.append(f"{case}: no geometry reference {gpath.name}")
-    else:
-        want = json.loads(gpath.read_text())
-        for name, g in geometry.items():
-            w = want.get(name)
-            if w is None:
-                problems.append(f"{case}/{name}: no geometry reference")
-            elif w["hash"] != g["hash"] or w["vertices"] != g["vertices"]:
-                problems.append(f"{case}/{name}: geometry changed (centroid {w['centroid']} -> "
-                                f"{g['centroid']}, volume {w['volume']:.6g} -> {g['volume']:.6g})")
-    results = []
-    for name, img in images.items():
-        r = compare_frame(img, backend, case, name)
-        results.append(r)
-        if r["status"] in ("fail", "missing"):
-            d = write_artifacts(r, out_dir(), case, backend, renderer_name())
-            what = "no reference" if r["status"] == "missing" else \
-                f"{100 * r['fraction']:.4f} % of pixels differ ({r['how']} comparison)"
-            problems.append(f"{case}/{name}: {what}; see {d}")
-        elif r["status"] == "warn":
-            import warnings
-            warnings.warn(f"{case}/{name}: {100 * r['fraction']:.4f} % of pixels differ")
+    c = harness_check_case(path, perturb, artifacts)
+    for w in c.warnings:
+        warnings.warn(w)
     if record:
-        RESULTS[case] = results
-    missing_only = all("no reference" in p or "no geometry reference" in p for p in problems)
-    if problems and missing_only and os.environ.get("CI") != "true":
-        pytest.skip(f"{case}: references missing; make them with: {UPDATE_COMMAND}")
-    return problems
+        RESULTS[c.case] = c.results
+    if c.only_missing and os.environ.get("CI") != "true":
+        pytest.skip(f"{c.case}: references missing; make them with: {UPDATE_COMMAND}")
+    return c.problems
 
 
 @pytest.mark.parametrize("path", SESSIONS, ids=lambda p: p.name.split(".")[0])
@@ -90,7 +54,7 @@ def test_session_images(path, request):
                           f"is intended, look at the images, then run: {UPDATE_COMMAND}")
 
 
-def test_the_harness_catches_a_small_real_bug(request):
+def test_the_harness_catches_a_small_real_bug(request, tmp_path):
     """Move half of the region by 1 % of the diagonal in every bent frame: it must fail."""
     if updating(request.config):
         pytest.skip("updating references")
@@ -101,10 +65,10 @@ def test_the_harness_catches_a_small_real_bug(request):
         if fr.pre is not None:
             idx = fr.pre.region.region
             idx = idx[: len(idx) // 2]
-            diag = np.linalg.norm(U.max(axis=0) - U.min(axis=0))
+            diag = bbox_diagonal(U)
             U[idx] += 0.01 * diag * fr.camera.right
         return U
-    problems = check_case(path, request.config, perturb, record=False)
+    problems = check_case(path, request.config, perturb, record=False, artifacts=tmp_path)
     assert any("geometry changed" in p for p in problems)
     assert any("pixels differ" in p for p in problems)
 

@@ -3,7 +3,7 @@ import numpy as np
 import pymeshlab
 import pytest
 
-from conftest import diag, screen_line
+from helpers import diag, screen_line
 from sketchdeform.morph import in_between_curve, linear_frame, morph_frame, morph_frames
 from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve, target_of
 
@@ -64,7 +64,7 @@ def test_frames_change_monotonically(bend90):
 
 
 def test_morph_filter_adds_layers(cow):
-    from conftest import STROKES
+    from helpers import STROKES
     from sketchdeform.meshio import sample_mesh_dir
     from sketchdeform.session import read_session
     op = read_session(STROKES / "cow_leg.strokes.json").operations[0]

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import STROKES
+from helpers import STROKES
 from sketchdeform.meshio import load_mesh
 from sketchdeform.session import read_session
 from sketchdeform.sketch import (offset_target, sketch_bend_precomputation, sketch_bend_solve,

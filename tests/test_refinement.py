@@ -3,7 +3,7 @@ import numpy as np
 import pymeshlab
 import pytest
 
-from conftest import STROKES
+from helpers import STROKES
 from sketchdeform.meshio import load_mesh
 from sketchdeform.refinement import refined_mesh
 from sketchdeform.topology import unique_edges

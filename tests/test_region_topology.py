@@ -6,7 +6,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import pdist
 
-from conftest import diag, shared_mesh
+from helpers import diag, shared_mesh
 from sketchdeform.topology import components_without_edges, vertex_adjacency
 from sketchdeform.bend import SketchPlane, bend_precomputation, bend_solve
 from sketchdeform.cuts import fuzzy_cut, loop_cut
@@ -230,7 +230,7 @@ def test_genus_4_and_open_real_meshes(name):
 
 
 def session_case(name):
-    from conftest import STROKES
+    from helpers import STROKES
     from sketchdeform.meshio import load_mesh
     from sketchdeform.session import read_session
     s = read_session(STROKES / f"{name}.strokes.json")

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import STROKES
+from helpers import STROKES
 from sketchdeform.errors import SessionError
 from sketchdeform.session import read_session, session_from_dict, write_session
 

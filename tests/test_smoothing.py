@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import STROKES, diag
+from helpers import STROKES, diag
 from sketchdeform.topology import vertex_adjacency
 from sketchdeform.meshio import load_mesh
 from sketchdeform.refinement import unique_edges

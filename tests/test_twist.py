@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import diag, screen_line
+from helpers import diag, screen_line
 from sketchdeform.camera import Camera
 from sketchdeform.errors import StrokeError
 import dataclasses
@@ -89,7 +89,7 @@ def test_axis_node_with_one_hit_is_an_error(front_camera):
 
 
 def test_identity_turning_offset_changes_nothing(cow):
-    from conftest import STROKES
+    from helpers import STROKES
     from sketchdeform.session import read_session
     from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
     V, F = cow
