@@ -17,13 +17,18 @@ import time
 
 import numpy as np
 
+from sketchdeform.bend import bend_solve
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.camera import Camera
 from sketchdeform.meshio import load_mesh
 from sketchdeform.region_of_interest import region_of_interest
-from sketchdeform.sketch import (band_width, lift_reference, sketch_bend_precomputation,
-                                 sketch_bend_solve, target_of)
-from sketchdeform.bend import bend_solve
+from sketchdeform.sketch import (
+    band_width,
+    lift_reference,
+    sketch_bend_precomputation,
+    sketch_bend_solve,
+    target_of,
+)
 from sketchdeform.topology import vertex_adjacency
 
 
@@ -48,8 +53,9 @@ def cylinder_case(n):
 
 
 def cow_case():
-    from sketchdeform.session import read_session
     from pathlib import Path
+
+    from sketchdeform.session import read_session
     s = read_session(Path(__file__).parents[1] / "strokes" / "cow_leg.strokes.json")
     V, F = load_mesh(s.mesh)
     op = s.operations[0]
@@ -111,7 +117,8 @@ def main():
         ratio = f"{ta / tf:.0f}x" if np.isfinite(ta) else "-"
         arap_s = f"{ta * 1e3:.0f} ms" if np.isfinite(ta) else "skipped"
         print(f"| {name} | {n} | {nr} | {tf * 1e3:.1f} ms | {tad * 1e3:.1f} ms | "
-              f"{ts * 1e3:.1f} ms | {tl * 1e3:.1f} ms | {tr * 1e3:.1f} ms ({100 * tr / ts:.0f} %) | "
+              f"{ts * 1e3:.1f} ms | {tl * 1e3:.1f} ms | "
+              f"{tr * 1e3:.1f} ms ({100 * tr / ts:.0f} %) | "
               f"{tu * 1e3:.2f} ms | "
               f"{tuf * 1e3:.2f} ms | {arap_s} | {ratio} |")
 

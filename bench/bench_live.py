@@ -20,12 +20,19 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from harness.xdrive import (LEG_REFERENCE, LEG_TARGET, Display, LiveProcess,  # noqa: E402
-                            missing_tools, start_session)
+from harness.xdrive import (  # noqa: E402
+    LEG_REFERENCE,
+    LEG_TARGET,
+    Display,
+    LiveProcess,
+    missing_tools,
+    start_session,
+)
 
 
 def subdivided_cow(folder) -> Path:
     import pymeshlab
+
     from sketchdeform.meshio import load_mesh, save_mesh
     V, F = load_mesh("builtin:cow")
     ms = pymeshlab.MeshSet()

@@ -15,9 +15,9 @@ import time
 
 import numpy as np
 
-from sketchdeform.topology import vertex_adjacency
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.smoothing import smoothing_precomputation, smoothing_solve
+from sketchdeform.topology import vertex_adjacency
 
 
 def med(fn, k):

@@ -13,11 +13,11 @@ import time
 
 import numpy as np
 
-from sketchdeform.topology import vertex_adjacency
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.camera import Camera
 from sketchdeform.sketch import sketch_axis_precomputation
 from sketchdeform.spline import control_spline
+from sketchdeform.topology import vertex_adjacency
 from sketchdeform.twist import scale_solve, twist_solve
 
 

@@ -7,8 +7,14 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness.compare import (compare_frame, geometry_path, out_dir, reference_path, save_png,
-                             write_artifacts)
+from harness.compare import (
+    compare_frame,
+    geometry_path,
+    out_dir,
+    reference_path,
+    save_png,
+    write_artifacts,
+)
 from harness.replay import case_images
 from sketchdeform.render import backend_name, renderer_name
 

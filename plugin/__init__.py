@@ -13,8 +13,15 @@ moderngl.
 __version__ = "0.1.0"
 
 from .camera import Camera
-from .errors import (CameraError, MeshError, RegionError, SessionError, SketchDeformError,
-                     SplineError, StrokeError)
+from .errors import (
+    CameraError,
+    MeshError,
+    RegionError,
+    SessionError,
+    SketchDeformError,
+    SplineError,
+    StrokeError,
+)
 
 try:
     import pymeshlab as _pymeshlab

@@ -243,6 +243,7 @@ def bend_parameters(data: BendData, T, theta=None) -> np.ndarray:
         theta = rotation_field(data, np.asarray(T, dtype=np.float64))
     th = np.array(theta(data.s, data.a_ref), dtype=np.float64)
     if data.smoothing is not None:
+        assert data.ring is not None                  # built with the smoothing system
         th[data.free] = smoothing_solve(data.smoothing, th[data.free],
                                         data.ring(_rigid_angles(data, theta), th))
     return th

@@ -72,7 +72,8 @@ GENERATED = {"cylinder": cylinder, "cylinder_coarse": coarse_cylinder}
 def _capsule(a, b, r):
     """muparser distance to the capsule from a to b (axis-aligned segment), radius r."""
     (ax, ay, az), (bx, by, bz) = a, b
-    cl = lambda v, lo, hi: f"min(max({v},{min(lo, hi)}),{max(lo, hi)})"
+    def cl(v, lo, hi):
+        return f"min(max({v},{min(lo, hi)}),{max(lo, hi)})"
     return (f"sqrt((x-{cl('x', ax, bx)})^2+(y-{cl('y', ay, by)})^2+(z-{cl('z', az, bz)})^2)"
             f"-{r}")
 

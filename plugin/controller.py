@@ -20,18 +20,18 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .topology import AdjacencyCache
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
-from .region_of_interest import REGION, RIGID
 from .operations import Bend, Scale, Twist, View
+from .region_of_interest import REGION, RIGID
 from .session import Session, write_session
 from .sketch import apply_operation, sketch_axis_precomputation, sketch_bend_precomputation
+from .topology import AdjacencyCache
 
 MODES = ("navigate", "bend", "twist", "scale", "partition")
 
@@ -86,7 +86,7 @@ class Pending:
     reference: np.ndarray
     camera: Camera
     pre: object
-    s: np.ndarray = field(default=None)          # per-vertex colour value (nan: static)
+    s: np.ndarray | None = None                  # per-vertex colour value (nan: static)
 
 
 class LiveController:

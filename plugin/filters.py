@@ -97,8 +97,9 @@ class FilterResult:
         if self.quality is not None:
             rec(b"QUAL", len(self.quality), 0, _f64(self.quality))
         if self.vertex_selection is not None:
-            rec(b"VSEL", len(self.vertex_selection), len(self.face_selection),
-                _u8(self.vertex_selection), _u8(self.face_selection))
+            fsel = self.face_selection if self.face_selection is not None else np.zeros(0)
+            rec(b"VSEL", len(self.vertex_selection), len(fsel), _u8(self.vertex_selection),
+                _u8(fsel))
         for layer in self.layers:
             name = layer.name.encode("utf-8")
             rec(b"LAYR", len(layer.V), len(layer.F), struct.pack("<q", len(name)), name,
@@ -134,7 +135,7 @@ def write_sdmesh(path, V, F) -> Path:
     return Path(path)
 
 
-def read_sdmesh(path):
+def read_sdmesh(path) -> tuple[np.ndarray, np.ndarray]:
     """(V, F) of a ``.sdmesh`` file; a malformed one is a ``MeshError``."""
     from .errors import MeshError
     data = Path(path).read_bytes()
@@ -314,11 +315,12 @@ def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
         return _region(V, F, params, adjacency)
     if name == "apply_sketch_session":
         from .session import read_session
-        session = read_session(_session_path(params))
+        path = _session_path(params)
+        session = read_session(path)
         results = run_operations(V, F, session.operations)
         return FilterResult(mesh=results[-1] if results else (V, F),
                             log=[f"sketchdeform: replayed {len(session.operations)} "
-                                 f"operation(s) of {session.path.name}"])
+                                 f"operation(s) of {path.name}"])
     if name == "generate_sketch_morph_frames":
         return _morph(V, F, params, adjacency)
     if name == "apply_sketch_live_window":

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .topology import AdjacencyCache
 from .morph import morph_frame
 from .sketch import apply_operation, target_of
+from .topology import AdjacencyCache
 
 
 @dataclass

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SketchDeformError
 from .colours import BASE, RIGID, STROKE, s_colors
 from .controller import KEY_BINDINGS
+from .errors import SketchDeformError
 from .topology import has_boundary
 
 #: Sleep of an idle loop turn (nothing to draw), seconds.
@@ -251,7 +251,8 @@ class LiveWindow:
     def stats(self) -> dict:
         ft = np.asarray(self.frame_times[1:] or [np.nan]) * 1e3      # the first includes setup
         return {"triangles": int(len(self.c.F)), "frames": len(self.frame_times),
-                "frame_ms_median": float(np.median(ft)), "frame_ms_p90": float(np.quantile(ft, 0.9)),
+                "frame_ms_median": float(np.median(ft)),
+                "frame_ms_p90": float(np.quantile(ft, 0.9)),
                 "release_to_result_ms": [1e3 * t for t in self.latencies],
                 "compute_ms": [1e3 * t for t in self.c.latencies]}
 

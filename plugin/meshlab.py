@@ -22,6 +22,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +37,7 @@ PYMESHLAB_VERSION = "2025.7.post1"
 
 _HANDLER_TYPE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
                                  ctypes.c_void_p)
-_state = {"lib": None, "handler": None, "path": None}
+_state: dict[str, Any] = {"lib": None, "handler": None, "path": None}
 
 
 class PluginError(SketchDeformError):
@@ -133,7 +134,8 @@ def load(required: bool = False) -> bool:
     except pymeshlab.PyMeshLabException as e:
         if "already loaded" not in str(e):
             raise PluginError(f"pymeshlab cannot load {path} ({e}); rebuild it with "
-                              f"sketchdeform build-plugin (pymeshlab=={PYMESHLAB_VERSION})")
+                              f"sketchdeform build-plugin (pymeshlab=={PYMESHLAB_VERSION})"
+                              ) from None
     lib = ctypes.CDLL(str(path))
     _declare(lib)
     handler = _HANDLER_TYPE(_handle)
@@ -258,7 +260,7 @@ def _method(name, error_type):
             if len(args) > len(keys):
                 raise SketchDeformError(f"{name}: takes at most {len(keys)} positional "
                                         f"parameters ({', '.join(keys)}), got {len(args)}")
-            for k, v in zip(keys, args):
+            for k, v in zip(keys, args, strict=False):
                 if k in kwargs:
                     raise SketchDeformError(f"{k}: given twice (by position and by name)")
                 kwargs[k] = v
@@ -359,7 +361,8 @@ def run_external(name, params_path, mesh_path, result_path) -> int:
     try:
         params = json.loads(Path(params_path).read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
-        raise SketchDeformError(f"{params_path}: cannot read the filter's parameters ({e})")
+        raise SketchDeformError(f"{params_path}: cannot read the filter's parameters ({e})"
+                                ) from None
     V, F = read_sdmesh(mesh_path)
     data = run_filter(name, params, V, F).to_bytes()
     out = Path(result_path)

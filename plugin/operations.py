@@ -261,7 +261,7 @@ class Twist:
 
     def to_dict(self) -> dict:
         d = {**self.extra, "type": self.type, "reference": self.reference.tolist()}
-        if self.angle is not None:
+        if self.amount is None:
             d["angle"] = self.angle
         else:
             d["amount"] = self.amount.tolist()

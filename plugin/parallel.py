@@ -22,7 +22,8 @@ def for_chunks(fn, n: int, min_rows: int | None = None, also=()):
         min_rows = MIN_ROWS                       # read at call time, like WORKERS
     k = min(WORKERS, max(1, n // min_rows)) if n else 0
     edges = np.linspace(0, n, k + 1).astype(int)
-    jobs = [lambda sl=slice(a, b): fn(sl) for a, b in zip(edges[:-1], edges[1:])] + list(also)
+    jobs = [lambda sl=slice(a, b): fn(sl)
+            for a, b in zip(edges[:-1], edges[1:], strict=True)] + list(also)
     if len(jobs) <= 1 or n < min_rows:
         for job in jobs:
             job()

@@ -15,7 +15,6 @@ from . import tolerances as tol
 from .camera import Camera
 from .topology import bbox_diagonal
 
-
 #: Ray-triangle pairs tested per block (bounds the temporary arrays: ~100 bytes a pair).
 PAIRS_PER_BLOCK = 1 << 20
 

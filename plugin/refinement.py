@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .topology import unique_edges
 from . import tolerances as tol
+from .topology import unique_edges
 
 
 @dataclass

@@ -25,14 +25,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from . import tolerances as tol
-from .topology import VertexAdjacency, components_without_edges, vertex_adjacency
+from .cuts import cut, loop_cut, plane_loops
 from .errors import RegionError
-from .cuts import Cut, cut, loop_cut, plane_loops
 from .polyline import arc_length_parameters, point_at
+from .topology import VertexAdjacency, components_without_edges, vertex_adjacency
 
 STATIC, REGION, RIGID = 0, 1, 2
 
@@ -77,10 +75,12 @@ class Region:
     @property
     def rigid_parts(self) -> list:
         """Vertex indices of each rigid part, in part order."""
-        order = np.argsort(self.parts, kind="stable")
-        ps = self.parts[order]
-        cuts = np.searchsorted(ps, np.arange(len(self.virtual_vertices) + 1))
-        return [order[cuts[g]:cuts[g + 1]] for g in range(len(self.virtual_vertices))]
+        parts = np.asarray(self.parts)                 # both set by __post_init__
+        g_count = len(np.asarray(self.virtual_vertices).reshape(-1, 3))
+        order = np.argsort(parts, kind="stable")
+        ps = parts[order]
+        cuts = np.searchsorted(ps, np.arange(g_count + 1))
+        return [order[cuts[g]:cuts[g + 1]] for g in range(g_count)]
 
     @property
     def region(self) -> np.ndarray:
@@ -208,13 +208,13 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     if pieces.conflict:
         # Higher genus: all the planes' other loops join the cut, then each one leaves it again
         # unless that merges the sides (farthest from the curve's ends first).
-        extra = []
-        for k, ((p, n, loops, lab), end) in enumerate(zip(ends, (C[0], C[-1]))):
+        far = []
+        for k, ((p, n, loops, lab), end) in enumerate(zip(ends, (C[0], C[-1]), strict=True)):
             for other in range(loops.count):
                 if other != lab:
                     d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
-                    extra.append((d, (k, cut(V, F, loops, other, p, n, width))))
-        extra = [c for _, c in sorted(extra, key=lambda dc: -dc[0])]
+                    far.append((d, (k, cut(V, F, loops, other, p, n, width))))
+        extra = [c for _, c in sorted(far, key=lambda dc: -dc[0])]
         res = _parts(adjacency, cut0, cut1, extra, V, p0)
         if res.conflict:
             raise RegionError(_CONFLICT[pieces.conflict])

@@ -17,7 +17,7 @@ _CTX = None
 _PROG = None
 
 BACKGROUND = (1.0, 1.0, 1.0, 1.0)
-from .colours import BASE as BASE_COLOR, s_colors  # noqa: E402,F401  (render.s_colors stays)
+from .colours import BASE as BASE_COLOR  # noqa: E402,F401  (render.s_colors stays)
 
 _VS = """
 #version 330

@@ -18,9 +18,20 @@ import numpy as np
 
 from .camera import Camera
 from .errors import SessionError
-from .operations import (OPERATION_TYPES, Bend, Operation, Scale, Twist, View,  # noqa: F401
-                         is_number, operation_from_dict, parse_camera, parse_partition,
-                         spline_points, stroke_points)
+from .operations import (  # noqa: F401
+    OPERATION_TYPES,
+    Bend,
+    Operation,
+    Scale,
+    Twist,
+    View,
+    is_number,
+    operation_from_dict,
+    parse_camera,
+    parse_partition,
+    spline_points,
+    stroke_points,
+)
 
 FORMAT = "sketchdeform-strokes"
 VERSION = 1
@@ -66,7 +77,7 @@ class Session:
         d.update({"format": FORMAT, "version": VERSION, "mesh": self.mesh,
                   "camera": self.camera.to_dict(),
                   "operations": [op.to_dict() for op in self.operations]})
-        if self.morph_operation is not None:
+        if self.morph_operation is not None and self.morph_frames is not None:
             d["morph"] = {"operation": int(self.morph_operation),
                           "frames": [float(a) for a in self.morph_frames]}
         return d
@@ -86,15 +97,17 @@ def read_session(path) -> Session:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SessionError(f"{path}: no such session file; give the path of a *.strokes.json")
+        raise SessionError(f"{path}: no such session file; give the path of a "
+                           f"*.strokes.json") from None
     except (OSError, UnicodeDecodeError) as e:
-        raise SessionError(f"{path}: cannot read it as UTF-8 text ({e})")
+        raise SessionError(f"{path}: cannot read it as UTF-8 text ({e})") from None
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except _NonFinite as e:
-        raise SessionError(f"{path}: contains {e.args[0]}; every number must be finite")
+        raise SessionError(f"{path}: contains {e.args[0]}; every number must be finite") from None
     except json.JSONDecodeError as e:
-        raise SessionError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})")
+        raise SessionError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}: "
+                           f"{e.msg})") from None
     s = session_from_dict(data, where=str(path))
     s.path = path
     return s

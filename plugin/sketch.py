@@ -8,26 +8,33 @@ before; the filters, the command line, the live session and the harness all call
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import raycast
-from .topology import AdjacencyCache, vertex_adjacency
-from .bend import (BendData, SketchPlane, bend_parameters, bend_points, bend_precomputation,
-                   bend_solve, segment_directions, turning_angles)
+from . import tolerances as tol
+from .bend import (
+    BendData,
+    SketchPlane,
+    bend_parameters,
+    bend_points,
+    bend_precomputation,
+    bend_solve,
+    segment_directions,
+    turning_angles,
+)
 from .camera import Camera
+from .cuts import CutPlane
 from .errors import SketchDeformError, StrokeError
 from .operations import Bend, Operation, Scale, Twist, View
 from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
-from .refinement import Refinement, refined_mesh
-from .cuts import CutPlane
+from .refinement import refined_mesh
 from .region_of_interest import REGION, Region, region_of_interest
-from . import tolerances as tol
 from .spline import control_spline
 from .stroke import filtered_stroke
+from .topology import AdjacencyCache, vertex_adjacency
 from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
 
 

@@ -20,14 +20,15 @@ symmetric ordering) was measured against Jacobi-preconditioned conjugate gradien
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .topology import VertexAdjacency, bbox_diagonal
-from .region_of_interest import RIGID
 from . import tolerances as tol
+from .region_of_interest import RIGID
+from .topology import VertexAdjacency, bbox_diagonal
 
 
 @dataclass
@@ -59,7 +60,7 @@ class SmoothingData:
     B: sp.csr_matrix
     wc: np.ndarray
     method: str
-    lu: object = None
+    lu: Any = None                  # scipy SuperLU
     jacobi: object = None
 
     def rhs(self, u, u_ring) -> np.ndarray:

@@ -116,6 +116,7 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
     if sm is not None:
         th_g = np.asarray(F(data.s_rigid), float).reshape(-1) * theta_max
         th_all = np.asarray(F(data.s), float) * theta_max
+        assert data.ring is not None                  # built with the smoothing system
         th_all[data.free] = smoothing_solve(sm, th_all[data.free], data.ring(th_g, th_all))
 
     def part(sl):                             # region rows sl, elementwise

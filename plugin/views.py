@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .region_of_interest import RIGID as RIGID_LABEL
 from .colours import BASE, RIGID, STROKE_RGB8, s_colors
+from .region_of_interest import RIGID as RIGID_LABEL
 from .render import render
 
 

@@ -1,17 +1,22 @@
 """Invariants of the bend (paper 5.1), on a generated cylinder and on the cow."""
-import json
 
 import numpy as np
 import pytest
 from scipy.spatial.distance import pdist
 
 from helpers import STROKES, diag, rotation_about, screen_line
-from sketchdeform.bend import (SketchPlane, bend_precomputation, bend_solve, blended_direction,
-                               total_turning_angle, turning_angles)
+from sketchdeform.bend import (
+    SketchPlane,
+    bend_precomputation,
+    bend_solve,
+    blended_direction,
+    total_turning_angle,
+    turning_angles,
+)
 from sketchdeform.polyline import point_at
 from sketchdeform.region_of_interest import region_of_interest
 from sketchdeform.session import read_session
-from sketchdeform.sketch import (sketch_bend_precomputation, sketch_bend_solve, target_of)
+from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve, target_of
 
 
 def cow_leg():

@@ -67,7 +67,8 @@ def bad_sessions(tmp_path):
 
 KEYS = {"miss": "operations[0].reference: no point of the stroke hits the model",
         "short": "operations[0].reference", "camera": "camera", "spline": "turning_offset",
-        "type": "operations[1].type", "morph": "morph.operation", "mesh": "unknown builtin 'teapot'",
+        "type": "operations[1].type", "morph": "morph.operation",
+        "mesh": "unknown builtin 'teapot'",
         "file": "nowhere.ply", "nan": "NaN"}
 
 

@@ -39,7 +39,7 @@ def check_case(path, config, perturb=None, record=True, artifacts=None):
         return []
     c = harness_check_case(path, perturb, artifacts)
     for w in c.warnings:
-        warnings.warn(w)
+        warnings.warn(w, stacklevel=2)
     if record:
         RESULTS[c.case] = c.results
     if c.only_missing and os.environ.get("CI") != "true":

@@ -8,8 +8,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from harness.xdrive import (LEG_REFERENCE, LEG_TARGET, Display, LiveProcess, missing_tools,
-                            start_session)
+from harness.xdrive import (
+    LEG_REFERENCE,
+    LEG_TARGET,
+    Display,
+    LiveProcess,
+    missing_tools,
+    start_session,
+)
 from sketchdeform.meshio import load_mesh
 from sketchdeform.session import read_session
 

@@ -254,7 +254,9 @@ ms = pymeshlab.MeshSet(); ms.load_new_mesh(sys.argv[2])
 s = json.load(open(sys.argv[3])); op = s["operations"][0]
 ms.apply_filter("apply_coord_sketch_bend", reference=json.dumps(op["reference"]),
                 target=json.dumps(op["target"]), camera=json.dumps(s["camera"]), refine=True)
-m = ms.current_mesh(); np.save(sys.argv[4], m.vertex_matrix()); np.save(sys.argv[5], m.face_matrix())
+m = ms.current_mesh()
+np.save(sys.argv[4], m.vertex_matrix())
+np.save(sys.argv[5], m.face_matrix())
 try:
     ms.apply_filter("apply_coord_sketch_bend", reference="[[1, 1], [2, 2]]",
                     target="[[1, 1], [2, 2]]", camera=json.dumps(s["camera"]))

@@ -36,7 +36,7 @@ def test_threaded_chunks_equal_one_worker(monkeypatch):
     monkeypatch.setattr(parallel, "MIN_ROWS", 64)         # the cow's regions now split
     many = replay_all()
     assert calls                                          # the threaded path ran
-    for a, b in zip(one, many):
+    for a, b in zip(one, many, strict=True):
         assert np.array_equal(a, b)
 
 

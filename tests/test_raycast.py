@@ -25,7 +25,7 @@ def test_hits_are_float64_exact_on_a_cylinder():
     i, X = first_hit_point(V, F, cam, np.array([[150.0, 150.0], [150.0, 160.0]]))
     assert i == 0 and abs(X[2] - 0.1) < 1e-3              # the front of the tube, z ~ r
     (t, face, front), = all_hits(V, F, cam, np.array([[150.0, 150.0]]))
-    assert list(front) == [True, False]                   # enters, leaves; shared-edge repeats merged
+    assert list(front) == [True, False]         # enters, leaves; shared-edge repeats merged
     O, D = cam.rays(np.array([[150.0, 150.0]]))
     mid = O[0] + D[0] * t.mean()
     assert np.abs(mid[[0, 2]]).max() < 1e-12              # midpoint on the axis, float64 exact

@@ -5,8 +5,12 @@ import pytest
 from helpers import STROKES
 from sketchdeform.meshio import load_mesh
 from sketchdeform.session import read_session
-from sketchdeform.sketch import (offset_target, sketch_bend_precomputation, sketch_bend_solve,
-                                 target_of)
+from sketchdeform.sketch import (
+    offset_target,
+    sketch_bend_precomputation,
+    sketch_bend_solve,
+    target_of,
+)
 from sketchdeform.spline import control_spline
 
 SESSIONS = sorted(STROKES.glob("*.strokes.json"))

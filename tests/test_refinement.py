@@ -1,16 +1,19 @@
 """Adaptive refinement (paper 5.5)."""
 import numpy as np
 import pymeshlab
-import pytest
+from test_smoothing import mean_normal_angle
 
 from helpers import STROKES
 from sketchdeform.meshio import load_mesh
 from sketchdeform.refinement import refined_mesh
-from sketchdeform.topology import unique_edges
 from sketchdeform.session import read_session
-from sketchdeform.sketch import bend_target, refined_bend, run_operations, \
-    sketch_bend_precomputation
-from test_smoothing import mean_normal_angle
+from sketchdeform.sketch import (
+    bend_target,
+    refined_bend,
+    run_operations,
+    sketch_bend_precomputation,
+)
+from sketchdeform.topology import unique_edges
 
 
 def topology(F, n):
@@ -43,7 +46,8 @@ def strip(nx=8, ny=3):
     V = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
     i = np.arange(nx - 1)[None, :] + nx * np.arange(ny - 1)[:, None]
     i = i.ravel()
-    F = np.vstack([np.column_stack([i, i + 1, i + nx + 1]), np.column_stack([i, i + nx + 1, i + nx])])
+    F = np.vstack([np.column_stack([i, i + 1, i + nx + 1]),
+                   np.column_stack([i, i + nx + 1, i + nx])])
     return V, F
 
 
@@ -84,7 +88,8 @@ def test_flat_map_refines_nothing():
 
 def test_stretch_splits_until_back_to_the_mesh_resolution():
     V, F = strip()
-    stretch = lambda X, Q: X * np.array([3.0, 1.0, 1.0])        # x stretched 3 times
+    def stretch(X, Q):                                        # x stretched 3 times
+        return X * np.array([3.0, 1.0, 1.0])
     r = refined_mesh(V, F, stretch(V, None), V[:, :1], np.ones(len(V), bool), stretch)
     E, _ = unique_edges(r.F)
     dx = np.abs(r.U[E[:, 0], 0] - r.U[E[:, 1], 0])

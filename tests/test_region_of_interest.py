@@ -1,8 +1,6 @@
 import numpy as np
-import pytest
 
 from sketchdeform.builtin_meshes import cylinder
-from sketchdeform.errors import RegionError
 from sketchdeform.cuts import plane_loops
 from sketchdeform.region_of_interest import REGION, RIGID, STATIC, region_of_interest
 

@@ -7,12 +7,11 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import pdist
 
 from helpers import diag, shared_mesh
-from sketchdeform.topology import components_without_edges, vertex_adjacency
 from sketchdeform.bend import SketchPlane, bend_precomputation, bend_solve
-from sketchdeform.cuts import fuzzy_cut, loop_cut
+from sketchdeform.cuts import CutPlane, fuzzy_cut, loop_cut, plane_loops
 from sketchdeform.meshio import implicit_mesh as implicit
-from sketchdeform.cuts import CutPlane, plane_loops
 from sketchdeform.region_of_interest import REGION, RIGID, STATIC, region_of_interest
+from sketchdeform.topology import components_without_edges, vertex_adjacency
 
 
 def euler(F):
@@ -101,7 +100,8 @@ def tongue_sheet():
     """An open flat sheet: a 20 x 10 body with a 4 x 20 tongue (a limb) on top, unit cells."""
     X, Y = np.meshgrid(np.arange(21.0), np.arange(31.0), indexing="ij")
     V = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)]) * 0.05
-    vid = lambda i, j: i * 31 + j
+    def vid(i, j):
+        return i * 31 + j
     quads = [(i, j) for i in range(20) for j in range(30)
              if j < 10 or 8 <= i < 12]
     F = []
@@ -140,7 +140,8 @@ def test_fuzzy_cut_straightens_a_tilted_plane():
     lab = loops.nearest(p)
     plain = loop_cut(V, F, loops, lab, p, n)
     fuzzy = fuzzy_cut(V, F, loops, lab, p, n, 0.06)
-    span = lambda c: np.ptp(V[c.pos, 1])
+    def span(c):
+        return np.ptp(V[c.pos, 1])
     assert span(fuzzy) < 0.5 * span(plain)            # the band lets it cut square across
     sd = (V[np.unique(fuzzy.edges)] - p) @ n
     assert np.abs(sd).max() <= 0.06 + 1.0 / 128           # and it stays in the band

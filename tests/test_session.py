@@ -21,7 +21,8 @@ SPEC_EXAMPLE = {
          "turning_offset": [[0.0, 0.0], [0.5, 0.2], [1.0, 1.0]], "smooth": True, "refine": False},
         {"type": "twist", "reference": [[300, 120], [310, 200]], "angle": 90.0,
          "speed": [[0.0, 0.0], [1.0, 1.0]]},
-        {"type": "twist", "reference": [[300, 120], [310, 200]], "amount": [[500, 500], [590, 500]]},
+        {"type": "twist", "reference": [[300, 120], [310, 200]],
+         "amount": [[500, 500], [590, 500]]},
         {"type": "scale", "reference": [[200, 100], [200, 400]],
          "profile": [[0.0, 1.0], [0.5, 1.6], [1.0, 1.0]]},
         {"type": "view", "camera": {"width": 800, "height": 600, "eye": [3, 1, 4],
@@ -140,7 +141,7 @@ def test_operations_are_frozen_values_that_check_themselves():
     from sketchdeform.sketch import run_operations
     s = session_from_dict(copy.deepcopy(SPEC_EXAMPLE))
     assert set(OPERATION_TYPES) == {"bend", "twist", "scale", "view"}
-    for op, raw in zip(s.operations, SPEC_EXAMPLE["operations"]):
+    for op, raw in zip(s.operations, SPEC_EXAMPLE["operations"], strict=True):
         assert type(op) is OPERATION_TYPES[raw["type"]]
         with pytest.raises(dataclasses.FrozenInstanceError):
             op.camera = None

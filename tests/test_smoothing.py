@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 
 from helpers import STROKES, diag
-from sketchdeform.topology import vertex_adjacency
 from sketchdeform.meshio import load_mesh
 from sketchdeform.refinement import unique_edges
 from sketchdeform.render import face_normals
 from sketchdeform.session import read_session
 from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
 from sketchdeform.smoothing import smoothing_precomputation, smoothing_solve
+from sketchdeform.topology import vertex_adjacency
 
 
 def mean_normal_angle(U, F, mask, reduce=np.mean):

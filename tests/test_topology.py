@@ -1,14 +1,14 @@
 import numpy as np
 
-from sketchdeform.topology import components_without_edges, vertex_adjacency
 from sketchdeform.builtin_meshes import cylinder
+from sketchdeform.topology import components_without_edges, vertex_adjacency
 
 
 def test_adjacency_is_the_edge_set():
     V, F = cylinder(0.1, 1.0, 8, 5)
     adj = vertex_adjacency(F, len(V))
     E = {tuple(sorted(e)) for f in F for e in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0]))}
-    got = {(int(r), int(c)) for r, c in zip(adj.rows, adj.indices) if r < c}
+    got = {(int(r), int(c)) for r, c in zip(adj.rows, adj.indices, strict=True) if r < c}
     assert got == E
     assert np.all(np.diff(adj.keys) > 0)
 
@@ -28,8 +28,14 @@ def test_cutting_a_ring_of_edges_splits_the_cylinder():
 
 
 def test_edges_faces_boundary_normals_diagonal():
-    from sketchdeform.topology import (bbox_diagonal, edge_faces, face_normals, face_sides,
-                                       has_boundary, unique_edges)
+    from sketchdeform.topology import (
+        bbox_diagonal,
+        edge_faces,
+        face_normals,
+        face_sides,
+        has_boundary,
+        unique_edges,
+    )
     V, F = cylinder(0.1, 1.0, 8, 5)                 # closed (capped)
     E, slot = unique_edges(F)
     lo, hi = face_sides(F)

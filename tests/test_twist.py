@@ -1,12 +1,11 @@
 """Twist (paper 5.2) and local scale (5.3) invariants on a straight capped cylinder."""
+import dataclasses
+
 import numpy as np
 import pytest
 
 from helpers import diag, screen_line
-from sketchdeform.camera import Camera
 from sketchdeform.errors import StrokeError
-import dataclasses
-
 from sketchdeform.operations import Twist
 from sketchdeform.sketch import run_operation, sketch_axis_precomputation, twist_angle
 from sketchdeform.spline import control_spline
