@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -191,10 +190,8 @@ def _demo(args):
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always")
-            {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
-             "build-plugin": _build_plugin, "meshlab-filter": _meshlab_filter}[args.command](args)
+        {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
+         "build-plugin": _build_plugin, "meshlab-filter": _meshlab_filter}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2

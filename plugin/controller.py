@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import os
 import time
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -319,11 +318,7 @@ class LiveController:
     # -- operations, undo, redo ---------------------------------------------------------
     def _apply(self, op):
         key = f"operations[{len(self.session_operations())}]"
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            U, F, _ = apply_operation(self.U, self.F, op, key, self._adj())
-        for w in caught:
-            self.say(str(w.message))
+        U, F, _ = apply_operation(self.U, self.F, op, key, self._adj())
         ops = []
         if not _same_camera(op.camera, self._last_view):
             ops.append(View(op.camera))
