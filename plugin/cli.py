@@ -79,29 +79,33 @@ def session_file(name: str) -> Path:
 
 
 def _apply(args):
-    from .meshio import load_session
+    from .meshio import check_output_path, load_session, save_mesh
     from .sketch import run_operations
-    session, V, F = load_session(args.session, args.mesh)
     out = Path(args.output)
-    if not out.suffix:
-        raise SketchDeformError(f"{out}: the output needs a mesh file extension (.ply, .obj, "
-                                f".off, .stl)")
+    _not_an_input(out, args.session, args.mesh)     # before any work
+    check_output_path(out)
+    session, V, F = load_session(args.session, args.mesh)
+    if not args.mesh:
+        _not_an_input(out, session.mesh_path())
     results = run_operations(V, F, session.operations)
     U, F = results[-1] if results else (V, F)
-    _save(out, U, F)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_mesh(out, U, F)
     print(f"wrote {out} ({len(U)} vertices, {len(F)} faces, "
           f"{len(session.operations)} operation(s))")
 
 
-def _save(out, U, F):
-    """Write the mesh; a half-written file is removed."""
-    from .meshio import save_mesh
-    out.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        save_mesh(out, U, F)
-    except BaseException:
-        out.unlink(missing_ok=True)
-        raise
+def _not_an_input(out: Path, *inputs):
+    """Refuse an output that would overwrite an input (the session or the mesh)."""
+    for p in inputs:
+        if not p or str(p).startswith("builtin:"):
+            continue
+        p = Path(p)
+        same = out.resolve() == p.resolve() or (out.exists() and p.exists() and
+                                                 out.samefile(p))
+        if same:
+            raise SketchDeformError(f"-o {out}: that is an input ({p}); write the result to "
+                                    f"another file")
 
 
 def _render(args):

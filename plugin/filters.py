@@ -348,7 +348,9 @@ def _morph(V, F, params, adjacency):
     pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"),
                                      adjacency=adjacency)
     T = target_of(pre, _stroke(params, "target"))
-    return FilterResult(layers=[Layer(f"morph_{a:.3f}", morph_frame(pre.data, T, a), F)
+    from .sketch import checked_result
+    return FilterResult(layers=[Layer(f"morph_{a:.3f}",
+                                      checked_result(morph_frame(pre.data, T, a), "target"), F)
                                 for a in fr])
 
 

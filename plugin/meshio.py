@@ -102,19 +102,69 @@ def check_mesh(V, F, name="mesh"):
     return V, F.astype(np.int32, copy=False)
 
 
+#: Extensions of the mesh formats the output may have: each holds faces (a point-cloud format
+#: such as .xyz would drop them) and pymeshlab writes it (.sdmesh: the plugin's exact one).
+MESH_FORMATS = (".ply", ".obj", ".off", ".stl", ".wrl", ".dae", ".x3d", ".3ds", ".sdmesh")
+
+#: What a written file may hold beyond positions and faces: nothing the input did not have,
+#: so pymeshlab is told not to add colours, quality, normals or texture coordinates.
+_NO_EXTRAS = ("save_vertex_color", "save_vertex_quality", "save_vertex_normal",
+              "save_vertex_radius", "save_face_color", "save_face_quality", "save_wedge_color",
+              "save_wedge_texcoord", "save_wedge_normal", "save_polygonal")
+_FLAGS: dict = {}
+
+
+def check_output_path(path) -> Path:
+    """``path`` as an output mesh: a known extension of a format that holds faces."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in MESH_FORMATS:
+        what = "has no extension" if not ext else f"ends in {ext!r}"
+        hint = " (a point-cloud format: it cannot hold faces)" if ext in (
+            ".xyz", ".pts", ".asc", ".e57", ".ptx", ".pcd") else ""
+        raise MeshError(f"{path}: the output {what}{hint}; give a mesh file ending in "
+                        f"{', '.join(MESH_FORMATS)}")
+    return path
+
+
 def save_mesh(path, V, F):
-    """Write a mesh in any format pymeshlab saves (chosen by the file extension), or as
-    ``.sdmesh`` (the MeshLab plugin's exact float64 hand-off)."""
-    if str(path).endswith(".sdmesh"):
+    """Write a mesh (format by the extension, one of :data:`MESH_FORMATS`), positions and faces
+    only, atomically: into a uniquely named temporary file in the same folder, renamed over
+    ``path`` only once complete, so whatever was at ``path`` survives every failure (a full
+    disk, an unwritable folder, the process killed)."""
+    import os
+    import tempfile
+    path = check_output_path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
+    os.close(fd)
+    try:
+        _write(tmp, path.suffix.lower(), V, F)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _write(tmp, ext, V, F):
+    if ext == ".sdmesh":
         from .filters import write_sdmesh
-        return write_sdmesh(path, V, F)
+        write_sdmesh(tmp, V, F)
+        return
     import pymeshlab
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),
                                face_matrix=np.asarray(F, np.int32)))
-    try:
-        ms.save_current_mesh(str(path))
-    except pymeshlab.PyMeshLabException as e:
-        raise MeshError(f"{path}: pymeshlab cannot save this ({e}); use an extension such as "
-                        f".ply, .obj, .off or .stl") from None
-    return Path(path)
+    flags = _FLAGS.setdefault(ext, {k: False for k in _NO_EXTRAS})
+    while True:                         # each format takes its own subset of the flags
+        try:
+            ms.save_current_mesh(str(tmp), **flags)
+            return
+        except pymeshlab.PyMeshLabException as e:
+            bad = [k for k in flags if f"Parameter {k} not found" in str(e)]
+            if not bad:
+                raise MeshError(f"{tmp}: pymeshlab cannot save this ({e}); check the folder "
+                                f"and free space") from None
+            for k in bad:
+                del flags[k]

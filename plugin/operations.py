@@ -24,12 +24,41 @@ from .errors import CameraError, SessionError, SplineError
 #: Twists beyond this many degrees are refused (a hundred turns).
 MAX_TWIST_DEGREES = 36000.0
 
+#: The largest image side a camera may have, in pixels.
+MAX_IMAGE_PX = 16384
+
+#: Stroke points may lie this many image sizes outside the image (a stroke begun beside the
+#: view is fine; a sample at 1e300 is not a stroke).
+SCREEN_MARGIN = 1.0
+
+
+def on_screen(P, camera: Camera, key) -> None:
+    """Refuse a stroke with points farther than ``SCREEN_MARGIN`` image sizes outside the
+    camera's image: its rays mean nothing, and the cull's cost follows the stroke's extent."""
+    if P is None or not len(P):
+        return
+    W, H = camera.width, camera.height
+    lo = np.array([-SCREEN_MARGIN * W, -SCREEN_MARGIN * H])
+    hi = np.array([(1 + SCREEN_MARGIN) * W, (1 + SCREEN_MARGIN) * H])
+    bad = np.flatnonzero(~np.all((P >= lo) & (P <= hi), axis=1))
+    if len(bad):
+        i = int(bad[0])
+        raise SessionError(f"{key}: point {i} {P[i].tolist()} lies far outside the {W} x {H} "
+                           f"image; strokes are pixels of the camera's image (x 0..{W}, y "
+                           f"0..{H})")
+
 
 # -- values ------------------------------------------------------------------------------------
 
 def is_number(x) -> bool:
-    """A finite JSON number (booleans are not numbers)."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    """A finite JSON number that a float holds (booleans are not numbers; neither is an
+    integer too large for a float)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:                # an int beyond the float range
+        return False
 
 
 def point_list(v, key, what="[x, y] screen points") -> np.ndarray:
@@ -113,8 +142,9 @@ def parse_camera(c, key="camera") -> Camera:
         raise SessionError(f"{key}: must be an object")
     for k in ("width", "height"):
         v = c.get(k)
-        if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
-            raise SessionError(f"{key}.{k}: required, a positive integer number of pixels")
+        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
+            raise SessionError(f"{key}.{k}: required, a positive integer number of pixels "
+                               f"(at most {MAX_IMAGE_PX})")
     try:
         if "intrinsic" in c or "extrinsic" in c:
             K = _matrix(c.get("intrinsic"), (3, 3), f"{key}.intrinsic")
@@ -193,6 +223,10 @@ class Bend:
                            _frozen(spline_points(_list(self.turning_offset), "turning_offset")))
         object.__setattr__(self, "smooth", flag(self.smooth, "smooth"))
         object.__setattr__(self, "refine", flag(self.refine, "refine"))
+        on_screen(self.reference, self.camera, "reference")
+        on_screen(self.target, self.camera, "target")
+        for j, line in enumerate(self.partition):
+            on_screen(line, self.camera, f"partition[{j}]")
 
     @classmethod
     def from_dict(cls, o: dict, key: str, camera: Camera) -> "Bend":
@@ -247,6 +281,8 @@ class Twist:
             object.__setattr__(self, "amount", _frozen(stroke_points(self.amount, "amount")))
         object.__setattr__(self, "speed", _frozen(spline_points(_list(self.speed), "speed")))
         object.__setattr__(self, "smooth", flag(self.smooth, "smooth"))
+        on_screen(self.reference, self.camera, "reference")
+        on_screen(self.amount, self.camera, "amount")
 
     @classmethod
     def from_dict(cls, o: dict, key: str, camera: Camera) -> "Twist":
@@ -285,6 +321,7 @@ class Scale:
     def __post_init__(self):
         object.__setattr__(self, "reference", _frozen(stroke_points(self.reference, "reference")))
         object.__setattr__(self, "profile", _frozen(spline_points(_list(self.profile), "profile")))
+        on_screen(self.reference, self.camera, "reference")
 
     @classmethod
     def from_dict(cls, o: dict, key: str, camera: Camera) -> "Scale":

@@ -103,11 +103,20 @@ def read_session(path) -> Session:
         raise SessionError(f"{path}: cannot read it as UTF-8 text ({e})") from None
     try:
         data = json.loads(text, parse_constant=_reject_constant)
+        return _from_file(data, path)
+    except RecursionError:
+        raise SessionError(f"{path}: nested too deeply to be a stroke session (see the "
+                           f"format: an object of operations, each a few lists deep)") from None
     except _NonFinite as e:
         raise SessionError(f"{path}: contains {e.args[0]}; every number must be finite") from None
     except json.JSONDecodeError as e:
         raise SessionError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}: "
                            f"{e.msg})") from None
+    except ValueError as e:              # e.g. an integer of more digits than Python reads
+        raise SessionError(f"{path}: not a stroke session ({e})") from None
+
+
+def _from_file(data, path) -> Session:
     s = session_from_dict(data, where=str(path))
     s.path = path
     return s
@@ -130,7 +139,7 @@ def session_from_dict(data, where: str = "session") -> Session:
     if fmt != FORMAT:
         raise SessionError(f'format: expected "{FORMAT}", got {fmt!r}; is this a stroke session?')
     version = data.get("version")
-    if version != VERSION:
+    if not isinstance(version, int) or isinstance(version, bool) or version != VERSION:
         raise SessionError(f"version: this sketchdeform reads version {VERSION}, the file says "
                            f"{version!r}; upgrade sketchdeform or write version {VERSION}")
     mesh = data.get("mesh")
@@ -157,6 +166,9 @@ def session_from_dict(data, where: str = "session") -> Session:
         if not isinstance(m, dict):
             raise SessionError("morph: must be an object with operation and frames")
         k = m.get("operation")
+        if not ops:
+            raise SessionError("morph: the session has no operations to morph; remove 'morph' "
+                               "or add a bend")
         if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k < len(ops):
             raise SessionError(f"morph.operation: must be the index of an operation "
                                f"(0..{len(ops) - 1}), got {k!r}")

@@ -256,21 +256,31 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
             T = bend_target(pre, op.target, _key(key, "target"), op.turning_offset)
             if op.refine:
                 r = refined_bend(pre, F, T)[1]
-                return r.U, r.F, pre
-            return bend_solve(pre.data, T), F, pre
+                return checked_result(r.U, key), r.F, pre
+            return checked_result(bend_solve(pre.data, T), key), F, pre
         case Twist():
             theta = twist_angle(op, key)
             speed = control_spline(op.speed, name=_key(key, "speed"))
             data = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               _key(key, "reference"), adjacency, op.smooth)
-            return twist_solve(data, theta, speed), F, data
+            return checked_result(twist_solve(data, theta, speed), key), F, data
         case Scale():
             profile = control_spline(op.profile, name=_key(key, "profile"))
             data = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               _key(key, "reference"), adjacency)
-            return scale_solve(data, profile), F, data
+            return checked_result(scale_solve(data, profile), key), F, data
     raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
                             f"Twist, Scale or View")
+
+
+def checked_result(U, key: str):
+    """``U``, or an error naming the operation when a coordinate is not finite (no operation
+    may hand on a NaN or an infinity)."""
+    if not np.all(np.isfinite(U)):
+        raise SketchDeformError(f"{key or 'operation'}: the deformation gives non-finite "
+                                f"coordinates (the strokes or the spline values are too "
+                                f"extreme for this mesh); draw a gentler stroke")
+    return U
 
 
 def run_operation(V, F, op, key="operation"):

@@ -1,0 +1,148 @@
+"""Nothing lost, nothing crashes (one test per class of hostile input): outputs survive every
+failure, bad numbers are refused by name, untrusted mesh files are checked before pymeshlab
+reads them, and no result holds a non-finite vertex."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from helpers import STROKES
+from sketchdeform.builtin_meshes import cylinder_with
+from sketchdeform.meshio import load_mesh, save_mesh
+
+SESSION = STROKES / "cow_leg.strokes.json"
+
+
+def run(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "sketchdeform", *map(str, args)],
+                          capture_output=True, text=True, timeout=300, **kw)
+
+
+def one_line_error(r, *words):
+    lines = [line for line in r.stderr.splitlines() if line.strip()]
+    assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
+    assert len(lines) == 1 and lines[0].startswith("sketchdeform: error:"), r.stderr
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+# -- outputs ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name,words", [("report.docx", ["'.docx'", ".ply"]),
+                                        ("cloud.xyz", ["point-cloud", "cannot hold faces"]),
+                                        ("noext", ["no extension"])])
+def test_output_format_refused_before_work_old_file_kept(tmp_path, name, words):
+    out = tmp_path / name
+    out.write_text("precious")
+    r = run("apply", SESSION, "-o", out)
+    one_line_error(r, *words)
+    assert out.read_text() == "precious"
+
+
+def test_output_equal_to_an_input_is_refused(tmp_path):
+    s = tmp_path / "s.strokes.json"
+    s.write_bytes(SESSION.read_bytes())
+    one_line_error(run("apply", s, "-o", s), "that is an input")
+    assert s.read_bytes() == SESSION.read_bytes()
+    mesh = tmp_path / "cow.ply"
+    save_mesh(mesh, *load_mesh("builtin:cow"))
+    before = mesh.read_bytes()
+    one_line_error(run("apply", s, "--mesh", mesh, "-o", mesh), "that is an input")
+    assert mesh.read_bytes() == before
+
+
+def test_kill_during_the_save_leaves_the_old_output(tmp_path):
+    """kill -9 while a large mesh is being written: OUT is the old file, not a truncated one
+    (the write goes to a temporary file that is renamed over OUT only once complete)."""
+    big = tmp_path / "big.sdmesh"
+    save_mesh(big, *cylinder_with(400_000))
+    s = tmp_path / "identity.strokes.json"
+    d = json.loads(SESSION.read_text())
+    d["operations"] = []
+    d.pop("morph", None)
+    s.write_text(json.dumps(d))
+    out = tmp_path / "out.obj"
+    out.write_text("old content")
+    p = subprocess.Popen([sys.executable, "-m", "sketchdeform", "apply", str(s), "--mesh",
+                          str(big), "-o", str(out)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and p.poll() is None:
+        tmp = [f for f in tmp_path.iterdir() if f.name.startswith(".out.")]
+        if tmp and tmp[0].stat().st_size > 0:
+            break
+        time.sleep(0.005)
+    killed = p.poll() is None
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    assert killed, "the save finished before it could be interrupted"
+    assert out.read_text() == "old content"
+
+
+def test_written_files_hold_only_positions_and_faces(tmp_path):
+    V, F = load_mesh("builtin:cow")
+    for ext in (".ply", ".obj", ".off", ".stl"):
+        p = tmp_path / f"m{ext}"
+        save_mesh(p, V, F)
+        head = p.read_bytes()[:400]
+        assert b"red" not in head and b"quality" not in head and b"NCOFF" not in head
+        if ext != ".stl":                                 # STL repeats vertices per face
+            U, G = load_mesh(str(p))
+            assert np.array_equal(G, F) and np.allclose(U, V, atol=1e-6)
+    assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]   # no temp left
+
+
+# -- bad numbers -----------------------------------------------------------------------------
+
+def mutated(tmp_path, fn, text=None):
+    d = json.loads(SESSION.read_text())
+    fn(d)
+    p = tmp_path / "bad.strokes.json"
+    p.write_text(text if text is not None else json.dumps(d))
+    return p
+
+
+@pytest.mark.parametrize("case,fn,words", [
+    ("huge target", lambda d: d["operations"][0].update(target=[[325, 418], [1e300, 1e300]]),
+     ["operations[0].target: point 1", "far outside the 800 x 600 image"]),
+    ("wild sample", lambda d: d["operations"][0]["reference"].insert(5, [-50000, -50000]),
+     ["operations[0].reference: point 5"]),
+    ("string eye", lambda d: d["camera"].update(eye=["2.2", -0.05, 0]), ["camera.eye"]),
+    ("bool target", lambda d: d["camera"].update(target=[True, False, False]),
+     ["camera.target"]),
+    ("bool version", lambda d: d.update(version=True), ["version"]),
+    ("bool smooth", lambda d: d["operations"][0].update(smooth=1), ["operations[0].smooth"]),
+    ("huge width", lambda d: d["camera"].update(width=10 ** 400), ["camera.width"]),
+    ("twist angle", lambda d: d["operations"].append(
+        {"type": "twist", "reference": [[300, 300], [320, 320]], "angle": 1e308}),
+     ["operations[1].angle", "beyond"]),
+    ("non-finite spline", lambda d: d["operations"][0].update(
+        turning_offset=[[0, 0], [0.5, 1e400 * 0 if False else 1e308 * 10]]),
+     ["finite"]),
+])
+def test_bad_numbers_are_refused_by_name(tmp_path, case, fn, words):
+    out = tmp_path / "out.ply"
+    one_line_error(run("apply", mutated(tmp_path, fn), "-o", out), *words)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text,words", [
+    ("[" * 100000 + "]" * 100000, ["nested too deeply"]),
+    ('{"format": "sketchdeform-strokes", "version": 1' + "0" * 5000 + "}", ["not a stroke"]),
+])
+def test_hostile_json_is_one_line(tmp_path, text, words):
+    one_line_error(run("apply", mutated(tmp_path, lambda d: None, text), "-o",
+                       tmp_path / "o.ply"), *words)
+
+
+def test_no_operation_hands_on_a_non_finite_vertex(cow):
+    """A result with a NaN is an error naming the operation, never a mesh."""
+    from sketchdeform.errors import SketchDeformError
+    from sketchdeform.sketch import checked_result
+    with pytest.raises(SketchDeformError, match="operations.3.: the deformation gives non"):
+        checked_result(np.array([[0.0, np.nan, 0.0]]), "operations[3]")
