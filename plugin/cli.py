@@ -201,9 +201,16 @@ def main(argv=None) -> int:
         return 2
     except OSError as e:
         where = f" {e.filename}" if getattr(e, "filename", None) else ""
-        print(f"sketchdeform: error:{where}: {e.strerror or e}; check the path and its "
-              f"permissions", file=sys.stderr)
+        hint = {28: "the disk is full; free some space", 13: "permission denied; check its "
+                "permissions", 30: "the file system is read-only; write elsewhere",
+                20: "a part of the path is a file, not a folder; check the path",
+                2: "no such file or folder; check the path"}.get(
+            e.errno or 0, "check the path and its permissions")
+        print(f"sketchdeform: error:{where}: {e.strerror or e}; {hint}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("sketchdeform: interrupted (nothing was written)", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -57,6 +57,7 @@ def load_mesh(spec: str):
     if spec.endswith(".sdmesh"):                      # the MeshLab plugin's exact hand-off
         from .filters import read_sdmesh
         return check_mesh(*read_sdmesh(spec), spec)
+    declared = check_mesh_file(spec)                  # before pymeshlab's importers see it
     import pymeshlab
     ms = pymeshlab.MeshSet()
     try:
@@ -65,7 +66,130 @@ def load_mesh(spec: str):
         raise MeshError(f"mesh: pymeshlab cannot load {spec!r} ({e}); give a mesh file "
                         f"(ply, obj, off, stl, ...)") from None
     m = ms.current_mesh()
+    if declared is not None and m.vertex_number() != declared:
+        raise MeshError(f"mesh: {spec} declares {declared} vertices but {m.vertex_number()} "
+                        f"could be read (some are not numbers); fix the file")
     return check_mesh(m.vertex_matrix(), m.face_matrix(), spec)
+
+
+def check_mesh_file(path) -> int | None:
+    """Check an untrusted mesh file before pymeshlab's importers read it (they crash the
+    process on an out-of-range face index or allocate whatever a header claims): OBJ vertices
+    must be finite numbers and face indices in range; OFF and PLY counts must fit the file;
+    OFF face indices in range; a binary STL's size must match its triangle count.
+
+    Returns
+    -------
+    n : int or None
+        The number of vertices the file declares (OBJ, OFF, PLY), to compare with what is
+        read; None for other formats.
+    """
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in (".obj", ".off", ".ply", ".stl"):
+        return None
+    data = p.read_bytes()
+    name = p.name
+    if ext == ".obj":
+        return _check_obj(data, name)
+    if ext == ".off":
+        return _check_off(data, name)
+    if ext == ".ply":
+        return _check_ply(data, name)
+    _check_stl(data, name)
+    return None
+
+
+def _bad(name, what):
+    return MeshError(f"mesh: {name}: {what}; the file is damaged or not what its extension "
+                     f"says")
+
+
+def _numbers(tokens, dtype, name, what):
+    try:
+        return np.array(tokens, dtype=dtype)
+    except (ValueError, OverflowError):
+        raise _bad(name, f"{what} that are not numbers") from None
+
+
+def _check_obj(data, name) -> int:
+    lines = data.splitlines()
+    vs = [ln.split() for ln in lines if ln[:2] == b"v " or ln[:2] == b"v\t"]
+    if any(len(v) < 4 for v in vs):
+        raise _bad(name, "a 'v' line with fewer than three coordinates")
+    X = _numbers([t for v in vs for t in v[1:4]], np.float64, name, "vertex coordinates")
+    if not np.all(np.isfinite(X)):
+        raise _bad(name, "vertex coordinates that are NaN or infinite")
+    nv = len(vs)
+    idx = [t.split(b"/")[0] for ln in lines if ln[:2] in (b"f ", b"f\t")
+           for t in ln.split()[1:]]
+    I = _numbers(idx, np.int64, name, "face indices")
+    if len(I) and (np.any(I == 0) or np.any(I > nv) or np.any(I < -nv)):
+        raise _bad(name, f"face indices outside 1..{nv} (the file has {nv} vertices)")
+    return nv
+
+
+def _header_lines(data):
+    for ln in data.splitlines():
+        ln = ln.split(b"#")[0].strip()
+        if ln:
+            yield ln
+
+
+def _check_off(data, name) -> int:
+    it = _header_lines(data)
+    head = next(it, b"")
+    if not head.endswith(b"OFF"):
+        raise _bad(name, "no OFF header")
+    rest = head[:-3].split()                       # "OFF 8 6 0" on one line is allowed too
+    toks = rest if len(rest) >= 2 else next(it, b"").split()
+    c = _numbers(toks[:3], np.int64, name, "counts")
+    if len(c) < 2 or np.any(c < 0):
+        raise _bad(name, "vertex and face counts that are missing or negative")
+    nv, nf = int(c[0]), int(c[1])
+    body = [ln for ln in it]
+    if len(body) < nv + nf:
+        raise _bad(name, f"counts of {nv} vertices and {nf} faces but {len(body)} data lines")
+    for ln in body[nv:nv + nf]:
+        f = ln.split()
+        k = _numbers(f[:1], np.int64, name, "face sizes")
+        if len(k) == 0 or k[0] < 3 or len(f) < 1 + k[0]:
+            raise _bad(name, "a face line that is not 'n i1 .. in' with n >= 3")
+        ids = _numbers(f[1:1 + int(k[0])], np.int64, name, "face indices")
+        if np.any(ids < 0) or np.any(ids >= nv):
+            raise _bad(name, f"face indices outside 0..{nv - 1}")
+    X = _numbers([t for ln in body[:nv] for t in ln.split()[:3]], np.float64, name,
+                 "vertex coordinates")
+    if len(X) != 3 * nv or not np.all(np.isfinite(X)):
+        raise _bad(name, "vertex coordinates that are missing, NaN or infinite")
+    return nv
+
+
+def _check_ply(data, name) -> int:
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise _bad(name, "no PLY header")
+    counts = {}
+    for ln in data[:end].splitlines():
+        f = ln.split()
+        if len(f) == 3 and f[0] == b"element":
+            n = _numbers(f[2:3], np.int64, name, "element counts")
+            counts[f[1].decode("ascii", "replace")] = int(n[0])
+    size = len(data) - end
+    for el, n in counts.items():
+        if n < 0 or n > size:
+            raise _bad(name, f"a header that claims {n} {el} elements in {size} bytes")
+    return counts.get("vertex", 0)
+
+
+def _check_stl(data, name) -> None:
+    if data[:5].lower() == b"solid" and b"facet" in data[:1000]:
+        return                                          # ASCII STL
+    if len(data) < 84:
+        raise _bad(name, "a binary STL shorter than its header")
+    n = int(np.frombuffer(data[80:84], "<u4")[0])
+    if len(data) < 84 + 50 * n:
+        raise _bad(name, f"a binary STL that claims {n} triangles in {len(data)} bytes")
 
 
 def load_session(path, mesh=None):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
+from .errors import SketchDeformError
 from .topology import face_normals  # noqa: F401  (render.face_normals stays importable)
 
 _CTX = None
@@ -34,6 +35,10 @@ void main() { f_color = vec4(v_color, 1.0); }
 """
 
 
+class RenderError(SketchDeformError):
+    """Rendering is not possible here (no EGL driver, an image larger than the GPU draws)."""
+
+
 def context():
     """The process's moderngl standalone EGL context (created on first use)."""
     global _CTX, _PROG
@@ -43,10 +48,10 @@ def context():
         try:
             _CTX = moderngl.create_standalone_context(backend="egl")
         except Exception as e:  # pragma: no cover - depends on the machine
-            raise RuntimeError(
+            raise RenderError(
                 "no EGL OpenGL context could be created; install Mesa's EGL driver "
                 "(Debian: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) or the NVIDIA "
-                f"driver ({e})") from e
+                f"driver ({str(e).splitlines()[0] if str(e) else type(e).__name__})") from None
         _PROG = _CTX.program(vertex_shader=_VS, fragment_shader=_FS)
     return _CTX
 
@@ -123,7 +128,15 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     colors = np.empty((len(F), 3, 3), dtype=np.float32)
     colors[:] = col
     w, h = camera.width, camera.height
-    fbo = ctx.simple_framebuffer((w, h), components=4)
+    limit = int(ctx.info.get("GL_MAX_RENDERBUFFER_SIZE", 16384))
+    if max(w, h) > limit:
+        raise RenderError(f"camera: {w} x {h} is larger than this renderer draws ({limit} "
+                          f"pixels a side, {renderer_name()}); render a smaller image")
+    try:
+        fbo = ctx.simple_framebuffer((w, h), components=4)
+    except Exception as e:
+        raise RenderError(f"camera: cannot make a {w} x {h} framebuffer ({e}); render a "
+                          f"smaller image") from None
     fbo.use()
     ctx.enable(ctx.DEPTH_TEST)
     ctx.disable(ctx.BLEND)

@@ -2,7 +2,6 @@
 failure, bad numbers are refused by name, untrusted mesh files are checked before pymeshlab
 reads them, and no result holds a non-finite vertex."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -59,28 +58,12 @@ def test_output_equal_to_an_input_is_refused(tmp_path):
 def test_kill_during_the_save_leaves_the_old_output(tmp_path):
     """kill -9 while a large mesh is being written: OUT is the old file, not a truncated one
     (the write goes to a temporary file that is renamed over OUT only once complete)."""
-    big = tmp_path / "big.sdmesh"
-    save_mesh(big, *cylinder_with(400_000))
-    s = tmp_path / "identity.strokes.json"
-    d = json.loads(SESSION.read_text())
-    d["operations"] = []
-    d.pop("morph", None)
-    s.write_text(json.dumps(d))
     out = tmp_path / "out.obj"
     out.write_text("old content")
-    p = subprocess.Popen([sys.executable, "-m", "sketchdeform", "apply", str(s), "--mesh",
-                          str(big), "-o", str(out)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and p.poll() is None:
-        tmp = [f for f in tmp_path.iterdir() if f.name.startswith(".out.")]
-        if tmp and tmp[0].stat().st_size > 0:
-            break
-        time.sleep(0.005)
-    killed = p.poll() is None
-    os.kill(p.pid, signal.SIGKILL)
+    p = start_big_save(tmp_path, out, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    assert p is not None, "the save finished before it could be interrupted"
+    p.kill()
     p.wait()
-    assert killed, "the save finished before it could be interrupted"
     assert out.read_text() == "old content"
 
 
@@ -146,3 +129,86 @@ def test_no_operation_hands_on_a_non_finite_vertex(cow):
     from sketchdeform.sketch import checked_result
     with pytest.raises(SketchDeformError, match="operations.3.: the deformation gives non"):
         checked_result(np.array([[0.0, np.nan, 0.0]]), "operations[3]")
+
+
+# -- untrusted mesh files --------------------------------------------------------------------
+
+TETRA_V = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+TETRA_F = "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n"
+
+
+@pytest.mark.parametrize("name,text,words", [
+    ("nan.obj", TETRA_V.replace("v 1 0 0", "v nan nan nan") + TETRA_F, ["NaN or infinite"]),
+    ("abc.obj", TETRA_V.replace("v 1 0 0", "v abc def ghi") + TETRA_F, ["not numbers"]),
+    ("range.obj", TETRA_V + TETRA_F + "f 1 2 999999\n", ["outside 1..4"]),
+    ("zero.obj", TETRA_V + "f 0 1 2\n", ["outside 1..4"]),
+    ("neg.off", "OFF\n-5 -3 0\n", ["negative"]),
+    ("short.off", "OFF\n4 4 0\n0 0 0\n", ["data lines"]),
+    ("range.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 9\n", ["outside 0..3"]),
+    ("huge.ply", "ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\n"
+                 "property float y\nproperty float z\nelement face 1\n"
+                 "property list uchar int vertex_indices\nend_header\n0 0 0\n3 0 0 0\n",
+     ["claims 1000000000 vertex"]),
+])
+def test_untrusted_mesh_files_are_checked_before_the_importer(tmp_path, name, text, words):
+    mesh = tmp_path / name
+    mesh.write_text(text)
+    out = tmp_path / "out.ply"
+    r = run("apply", SESSION, "--mesh", mesh, "-o", out)
+    one_line_error(r, name, *words)
+    assert not out.exists()
+
+
+def test_a_clean_tetrahedron_obj_still_loads(tmp_path):
+    mesh = tmp_path / "t.obj"
+    mesh.write_text(TETRA_V + TETRA_F)
+    V, F = load_mesh(str(mesh))
+    assert V.shape == (4, 3) and F.shape == (4, 3)
+
+
+def identity_session(tmp_path):
+    d = json.loads(SESSION.read_text())
+    d["operations"] = []
+    d.pop("morph", None)
+    s = tmp_path / "identity.strokes.json"
+    s.write_text(json.dumps(d))
+    return s
+
+
+def start_big_save(tmp_path, out, **kw):
+    """``apply`` of a 400k-vertex mesh to ``out`` (an OBJ: a slow text write), returned once
+    its temporary file has started to fill (or None if it finished first)."""
+    big = tmp_path / "big.sdmesh"
+    save_mesh(big, *cylinder_with(400_000))
+    p = subprocess.Popen([sys.executable, "-m", "sketchdeform", "apply",
+                          str(identity_session(tmp_path)), "--mesh", str(big), "-o", str(out)],
+                         **kw)
+    deadline = time.time() + 120
+    while time.time() < deadline and p.poll() is None:
+        tmp = [f for f in out.parent.iterdir() if f.name.startswith(f".{out.stem}.")]
+        if tmp and tmp[0].stat().st_size > 0:
+            return p
+        time.sleep(0.005)
+    return None if p.poll() is not None else p
+
+
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path):
+    out = tmp_path / "out.obj"
+    out.write_text("old content")
+    p = start_big_save(tmp_path, out, stderr=subprocess.PIPE, text=True)
+    assert p is not None, "the save finished before it could be interrupted"
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    assert err.strip() == "sketchdeform: interrupted (nothing was written)"
+    assert out.read_text() == "old content"
+    assert not [f for f in tmp_path.iterdir() if f.name.startswith(".out.")]
+
+
+def test_render_larger_than_a_gpu_draws_is_refused_first(tmp_path):
+    d = json.loads(SESSION.read_text())
+    d["camera"].update(width=20000, height=20000)
+    s = tmp_path / "big.strokes.json"
+    s.write_text(json.dumps(d))
+    one_line_error(run("render", s, "-o", tmp_path / "r"), "camera.width", "at most 16384")
+    assert not (tmp_path / "r").exists()
