@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sketchdeform.frames import session_frames
+from sketchdeform.frames import iter_frames
 from sketchdeform.meshio import load_session
 from sketchdeform.topology import bbox_diagonal
 from sketchdeform.views import frame_views
@@ -41,7 +41,7 @@ def case_images(path, perturb=None):
     session, V, F = load_session(path)
     diag = bbox_diagonal(V)
     images, geometry, cache = {}, {}, {}
-    for fr in session_frames(session, V, F):
+    for fr in iter_frames(session, V, F):
         if perturb is not None:
             fr.U = perturb(fr)
         geometry[fr.name] = fingerprint(fr.U, fr.F, diag)

@@ -80,15 +80,14 @@ def session_file(name: str) -> Path:
 
 def _apply(args):
     from .meshio import check_output_path, load_session, save_mesh
-    from .sketch import run_operations
+    from .sketch import replay
     out = Path(args.output)
     _not_an_input(out, args.session, args.mesh)     # before any work
     check_output_path(out)
     session, V, F = load_session(args.session, args.mesh)
     if not args.mesh:
         _not_an_input(out, session.mesh_path())
-    results = run_operations(V, F, session.operations)
-    U, F = results[-1] if results else (V, F)
+    U, F = replay(V, F, session.operations)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_mesh(out, U, F)
     print(f"wrote {out} ({len(U)} vertices, {len(F)} faces, "
@@ -109,23 +108,23 @@ def _not_an_input(out: Path, *inputs):
 
 
 def _render(args):
-    from .frames import session_frames
+    from .frames import frame_count, iter_frames
     from .meshio import load_session
     from .render import renderer_name
     from .views import frame_views, save_png
     session, V, F = load_session(args.session, args.mesh)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    frames = session_frames(session, V, F)
-    print(f"rendering {len(frames)} frame(s) with {renderer_name()}")
+    n = frame_count(session)
+    print(f"rendering {n} frame(s) with {renderer_name()}")
     morph, cache = [], {}
-    for k, fr in enumerate(frames, 1):
+    for k, fr in enumerate(iter_frames(session, V, F), 1):
         views = frame_views(fr, cache)
         for name, img in views.items():
             save_png(img, out / f"{name}.png")
         if fr.name.startswith("morph"):
             morph.append(views[fr.name])
-        print(f"  [{k}/{len(frames)}] {out / (fr.name + '.png')}", flush=True)
+        print(f"  [{k}/{n}] {out / (fr.name + '.png')}", flush=True)
     if args.gif:
         if not morph:
             raise SketchDeformError("--gif: the session has no 'morph'; add "
@@ -172,10 +171,10 @@ def _meshlab_filter(args):
 
 def _demo(args):
     from .meshio import load_session, save_mesh
-    from .sketch import run_operations
+    from .sketch import replay
     path = session_file(DEMO_SESSION)
     session, V, F = load_session(path)
-    U, F = run_operations(V, F, session.operations)[-1]     # the demo's bend does not refine
+    U, F = replay(V, F, session.operations)                 # the demo's bend does not refine
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     save_mesh(out / "cow_input.ply", V, F)

@@ -304,7 +304,7 @@ def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
         A bad parameter or a stroke that cannot be used; the message names the parameter.
     """
     from .meshio import check_mesh
-    from .sketch import run_operation, run_operations
+    from .sketch import replay, run_operation
     params = check_params(name, params)
     V, F = check_mesh(V, F, "current mesh")
     if name in ("apply_coord_sketch_bend", "apply_coord_sketch_twist",
@@ -317,8 +317,7 @@ def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
         from .session import read_session
         path = _session_path(params)
         session = read_session(path)
-        results = run_operations(V, F, session.operations)
-        return FilterResult(mesh=results[-1] if results else (V, F),
+        return FilterResult(mesh=replay(V, F, session.operations),
                             log=[f"sketchdeform: replayed {len(session.operations)} "
                                  f"operation(s) of {path.name}"])
     if name == "generate_sketch_morph_frames":
@@ -358,7 +357,7 @@ def _live_window(V, F, params):
     """Open ``sketchdeform live`` on the mesh (unless the session exists and ``edit`` is off),
     then replay the session it saved."""
     from .session import read_session
-    from .sketch import run_operations
+    from .sketch import replay
     path = _session_path(params, must_exist=False)
     if _flag(params, "edit") or not path.is_file():
         with tempfile.TemporaryDirectory(prefix="sketchdeform-") as tmp:
@@ -375,8 +374,7 @@ def _live_window(V, F, params):
             raise SketchDeformError(f"session: the window closed without saving {path}; "
                                     f"draw an operation and quit with q")
     session = read_session(path)
-    results = run_operations(V, F, session.operations)
-    return FilterResult(mesh=results[-1] if results else (V, F),
+    return FilterResult(mesh=replay(V, F, session.operations),
                         log=[f"sketchdeform: applied {len(session.operations)} operation(s) "
                              f"of {path}"])
 

@@ -29,11 +29,23 @@ class Frame:
     F_before: np.ndarray | None = None
 
 
+def frame_count(session) -> int:
+    """How many frames :func:`iter_frames` yields: the input, one per operation, the morph's."""
+    return 1 + len(session.operations) + (0 if session.morph_operation is None
+                                          else len(session.morph_frames))
+
+
 def session_frames(session, V, F) -> list:
     """All frames of ``session`` applied to (V, F), in order."""
+    return list(iter_frames(session, V, F))
+
+
+def iter_frames(session, V, F):
+    """The frames of ``session`` applied to (V, F), one at a time (a caller that does not keep
+    them holds one operation's meshes at a time, whatever the session's length)."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
-    frames = [Frame("input", V, F, session.camera)]
+    yield Frame("input", V, F, session.camera)
     U = V
     cam = session.camera
     cache = AdjacencyCache()
@@ -42,11 +54,10 @@ def session_frames(session, V, F) -> list:
         before, F_before = U, F
         U, F, pre = apply_operation(U, F_before, op, key, cache.of(F_before, len(U)))
         cam = op.camera
-        frames.append(Frame(f"op{i}_{op.type}", U, F, cam, op, i, before, pre, F_before))
+        yield Frame(f"op{i}_{op.type}", U, F, cam, op, i, before, pre, F_before)
         if session.morph_operation == i:
             # the in-betweens bend the mesh as it was (refinement applies to the result only)
             T = target_of(pre, op.target, f"{key}.target")
             for a in session.morph_frames:
-                frames.append(Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), F_before,
-                                    cam, op, i, before, pre, F_before))
-    return frames
+                yield Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), F_before, cam,
+                            op, i, before, pre, F_before)

@@ -289,6 +289,17 @@ def run_operation(V, F, op, key="operation"):
     return U, F2
 
 
+def replay(V, F, operations) -> tuple:
+    """(U, F) after every operation, each on the result of the one before, keeping only the
+    current mesh (memory stays flat in the number of operations)."""
+    U = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    cache = AdjacencyCache()
+    for i, op in enumerate(operations):
+        U, F, _ = apply_operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
+    return U, F
+
+
 def run_operations(V, F, operations, stop=None) -> list:
     """Replay operations in order, each on the result of the one before.
 

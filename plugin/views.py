@@ -54,17 +54,25 @@ def before_after_png(V, U, F, op, path):
     return save_png(side_by_side(a, b), path)
 
 
+#: Renders ``frame_views`` keeps for the next frames (the input's, a morph's base, the last).
+RENDER_CACHE = 4
+
+
 def frame_views(frame, cache=None) -> dict:
     """Every picture of one frame (``frames.Frame``), by file-safe name: the result; for an
     operation also its strokes over the mesh before it, before | after, and the region
-    coloured by s. ``cache`` (a dict) shares renders of the same positions between frames."""
+    coloured by s. ``cache`` (a dict) shares renders of the same positions between frames:
+    it keeps the last ``RENDER_CACHE`` renders (a frame's "before" is the frame before's
+    result), so memory stays flat over a long session."""
     cache = {} if cache is None else cache
 
     def shot(U, F):
         key = (id(U), id(F), id(frame.camera))
         if key not in cache:
-            cache[key] = (U, F, render(U, F, frame.camera))   # kept so the ids stay unique
-        return cache[key][2]
+            cache[key] = (U, F, frame.camera, render(U, F, frame.camera))  # kept: ids unique
+            while len(cache) > RENDER_CACHE:
+                del cache[next(iter(cache))]                 # the oldest (insertion order)
+        return cache[key][3]
     img = shot(frame.U, frame.F)
     out = {frame.name: img}
     if frame.op is not None and frame.name.startswith("op"):

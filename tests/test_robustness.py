@@ -2,6 +2,7 @@
 failure, bad numbers are refused by name, untrusted mesh files are checked before pymeshlab
 reads them, and no result holds a non-finite vertex."""
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -212,3 +213,41 @@ def test_render_larger_than_a_gpu_draws_is_refused_first(tmp_path):
     s.write_text(json.dumps(d))
     one_line_error(run("render", s, "-o", tmp_path / "r"), "camera.width", "at most 16384")
     assert not (tmp_path / "r").exists()
+
+
+# -- memory bounds ---------------------------------------------------------------------------
+
+def test_memory_stays_flat_in_the_number_of_operations(cow):
+    """A long session: the replay keeps one mesh, the frames come one at a time, and the
+    views keep a bounded number of renders."""
+    from sketchdeform.frames import frame_count, iter_frames
+    from sketchdeform.operations import Bend
+    from sketchdeform.session import Session, read_session
+    from sketchdeform.sketch import replay
+    from sketchdeform.views import RENDER_CACHE
+    s = read_session(SESSION)
+    op = s.operations[0]
+    ident = Bend(op.camera, op.reference, op.reference)         # a bend that moves nothing
+    long = Session(s.mesh, s.camera, [ident] * 200)
+    V, F = cow
+    U, _ = replay(V, F, long.operations)
+    assert np.array_equal(U, V)
+
+    def rss_mb():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+    marks = []
+    for k, fr in enumerate(iter_frames(long, V, F)):
+        assert fr.U.shape == V.shape
+        if k in (20, 200):
+            marks.append(rss_mb())
+    assert frame_count(long) == k + 1 == 201
+    assert marks[1] - marks[0] < 20, marks                    # MB: not 180 operations' worth
+    from sketchdeform.meshio import load_session
+    from sketchdeform.views import frame_views
+    j, V, F = load_session(STROKES / "cylinder_letter_j.strokes.json")
+    cache, renders = {}, 0
+    for fr in iter_frames(j, V, F):
+        renders += len(frame_views(fr, cache))
+        assert len(cache) <= RENDER_CACHE
+    assert renders > RENDER_CACHE                             # the bound was reached
