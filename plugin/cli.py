@@ -21,6 +21,9 @@ from .errors import SketchDeformError
 
 DEMO_SESSION = "cow_leg.strokes.json"
 
+#: The largest live window side (X11 refuses windows beyond 32767; screens are far smaller).
+MAX_WINDOW_PX = 8192
+
 
 def _parser():
     p = argparse.ArgumentParser(prog="sketchdeform",
@@ -153,8 +156,9 @@ def _live(args):
     else:
         V, F = load_mesh(args.input)
         w, h = args.size
-        if w < 16 or h < 16:
-            raise SketchDeformError("--size: give a window of at least 16 x 16 pixels")
+        if not (16 <= w <= MAX_WINDOW_PX and 16 <= h <= MAX_WINDOW_PX):
+            raise SketchDeformError(f"--size: give a window from 16 x 16 to {MAX_WINDOW_PX} x "
+                                    f"{MAX_WINDOW_PX} pixels, got {w} x {h}")
         c = LiveController(V, F, args.input, framing_camera(V, w, h), args.output)
     run_live(c, args.screenshots, args.dump_vertices, args.stats, args.max_seconds)
 

@@ -34,6 +34,38 @@ class LiveError(SketchDeformError):
     """The live window cannot start (no display, no OpenGL)."""
 
 
+def check_display():
+    """Refuse to start without a display that answers: Open3D would otherwise fall back to an
+    invisible offscreen context (or wait forever on a display with no X server behind it)."""
+    name = os.environ.get("DISPLAY")
+    if not (name or os.environ.get("WAYLAND_DISPLAY")):
+        raise LiveError("no display: run it in a desktop session, or headless under Xvfb: "
+                        "xvfb-run -a sketchdeform live ...")
+    if name:
+        import ctypes
+        import ctypes.util
+        lib = ctypes.util.find_library("X11")
+        if lib is None:
+            return                                      # cannot ask; Open3D will say
+        x11 = ctypes.CDLL(lib)
+        x11.XOpenDisplay.restype = ctypes.c_void_p
+        x11.XOpenDisplay.argtypes = [ctypes.c_char_p]
+        x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+        d = x11.XOpenDisplay(name.encode())
+        if not d:
+            raise LiveError(f"the display {name!r} does not answer (no X server there); "
+                            f"check DISPLAY, or run headless: xvfb-run -a sketchdeform live ...")
+        x11.XCloseDisplay(d)
+
+
+class _Terminated(Exception):
+    pass
+
+
+def _terminate(signum, frame):
+    raise _Terminated()
+
+
 def _open3d():
     from .optional import require
     return require("open3d", "the live window")
@@ -64,10 +96,7 @@ class LiveWindow:
     """
 
     def __init__(self, controller, screenshots=None, title="sketchdeform live"):
-        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            # (Open3D would fall back to an invisible offscreen context and wait forever)
-            raise LiveError("no display: run it in a desktop session, or headless under Xvfb: "
-                            "xvfb-run -a sketchdeform live ...")
+        check_display()
         o3d = _open3d()
         self.o3d = o3d
         self.c = controller
@@ -274,13 +303,22 @@ def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=No
     """Open the window, run until it closes or ``q``, then save the session (and, when asked,
     write the shown vertices as .npy and the timings as JSON)."""
     w = LiveWindow(controller, screenshots)
+    import signal
+    import threading
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main else None
     try:
-        w.run(max_seconds)
+        try:
+            w.run(max_seconds)
+        except (_Terminated, KeyboardInterrupt):     # closing is closing: the session is saved
+            controller.say("interrupted: saving the session")
         controller.save()
         if dump:
             np.save(dump, w.shown_vertices())
         if stats:
             Path(stats).write_text(json.dumps(w.stats(), indent=1) + "\n")
     finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
         w.close()
     return w

@@ -85,3 +85,35 @@ def test_stroke_that_misses_says_so_and_changes_nothing(display, tmp_path):
     assert read_session(live.out).operations == []
     V, _ = load_mesh("builtin:cow")
     assert np.array_equal(np.load(live.shown), V)
+
+
+def test_a_display_with_no_server_and_a_huge_size_are_one_line(tmp_path):
+    import os
+    env = dict(os.environ, DISPLAY=":4321")              # nothing listens there
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "live", "builtin:cow", "-o",
+                        str(tmp_path / "s.strokes.json")], capture_output=True, text=True,
+                       env=env, timeout=120)
+    assert r.returncode == 2 and "does not answer" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "live", "builtin:cow",
+                        "--size", "100000", "100000"], capture_output=True, text=True,
+                       env=env, timeout=120)
+    assert r.returncode == 2 and "--size" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sigterm_saves_the_session(display, tmp_path):
+    import signal
+    live = LiveProcess(display, tmp_path, start_session(tmp_path))
+    try:
+        live.wait_for_shots(1)
+        live.key("b")
+        live.drag(LEG_REFERENCE)
+        live.wait_for_shots(2)
+        live.drag(LEG_TARGET)
+        live.wait_for_shots(3)
+        live.proc.send_signal(signal.SIGTERM)
+        assert live.proc.wait(60) == 0, live.read_log()
+    finally:
+        live.kill()
+    s = read_session(live.out)
+    assert [o.type for o in s.operations][-1] == "bend"

@@ -251,3 +251,33 @@ def test_memory_stays_flat_in_the_number_of_operations(cow):
         renders += len(frame_views(fr, cache))
         assert len(cache) <= RENDER_CACHE
     assert renders > RENDER_CACHE                             # the bound was reached
+
+
+def test_concurrent_session_writers_never_show_a_partial_file(tmp_path):
+    """Two writers of one session (an autosave and a save, say) and a reader: every read is
+    a whole session (unique temporary names, an atomic rename)."""
+    import threading
+
+    from sketchdeform.session import read_session, write_session
+    s = read_session(SESSION)
+    target = tmp_path / "live.autosave.strokes.json"
+    write_session(s, target)
+    errors = []
+
+    def writer():
+        for _ in range(150):
+            try:
+                write_session(s, target)
+            except Exception as e:                   # noqa: BLE001 (collected, asserted)
+                errors.append(e)
+    threads = [threading.Thread(target=writer) for _ in range(2)]
+    for t in threads:
+        t.start()
+    reads = 0
+    while any(t.is_alive() for t in threads):
+        read_session(target)
+        reads += 1
+    for t in threads:
+        t.join()
+    assert not errors and reads > 0
+    assert not [f for f in tmp_path.iterdir() if f.suffix == ".tmp"]
