@@ -25,23 +25,56 @@ DEMO_SESSION = "cow_leg.strokes.json"
 MAX_WINDOW_PX = 8192
 
 
+SESSION_HELP = ("a *.strokes.json file, the name of a packaged session (see 'sketchdeform "
+                "sessions'), or - for standard input")
+
+
+def _epilog(*examples):
+    from .meshio import builtin_names
+    return ("examples:\n" + "\n".join(f"  {e}" for e in examples) + "\n\nbuiltin meshes: " +
+            ", ".join(f"builtin:{n}" for n in builtin_names()))
+
+
 def _parser():
-    p = argparse.ArgumentParser(prog="sketchdeform",
-                                description="Sketch-based mesh deformation (Kho & Garland 2005).")
+    from . import __version__
+    from .controller import KEY_MAP
+    raw = argparse.RawDescriptionHelpFormatter
+    p = argparse.ArgumentParser(prog="sketchdeform", formatter_class=raw,
+                                description="Sketch-based mesh deformation (Kho & Garland 2005).",
+                                epilog=_epilog("sketchdeform demo -o demo-out",
+                                               "sketchdeform apply cow_leg -o bent.ply",
+                                               "sketchdeform render cow_leg -o frames --gif",
+                                               "sketchdeform live builtin:cow -o my.strokes.json",
+                                               "sketchdeform sessions"))
+    p.add_argument("-V", "--version", action="version", version=f"sketchdeform {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    a = sub.add_parser("apply", help="replay a stroke session and write the result mesh")
-    a.add_argument("session", help="a *.strokes.json file")
+    a = sub.add_parser("apply", help="replay a stroke session and write the result mesh",
+                       formatter_class=raw, epilog=_epilog(
+                           "sketchdeform apply cow_leg -o bent.ply",
+                           "sketchdeform apply my.strokes.json --mesh scan.obj -o out.obj",
+                           "cat my.strokes.json | sketchdeform apply - -o out.ply"))
+    a.add_argument("session", help=SESSION_HELP)
     a.add_argument("-o", "--output", required=True,
-                   help="output mesh; any format pymeshlab saves (.ply, .obj, .off, .stl, ...)")
-    a.add_argument("--mesh", help="use this mesh instead of the session's 'mesh'")
+                   help="output mesh: .ply, .obj, .off, .stl, .wrl, .dae, .x3d, .3ds or .sdmesh "
+                        "(positions and faces; written atomically)")
+    a.add_argument("--mesh", help="use this mesh (a path relative to the current folder, or "
+                                  "builtin:NAME) instead of the session's 'mesh'")
     r = sub.add_parser("render", help="render a session's frames (input, each operation, "
-                                      "morph) to PNGs")
-    r.add_argument("session", help="a *.strokes.json file")
+                                      "morph) to PNGs", formatter_class=raw,
+                       epilog=_epilog("sketchdeform render cow_leg -o frames",
+                                      "sketchdeform render cylinder_letter_j -o j --gif"))
+    r.add_argument("session", help=SESSION_HELP)
     r.add_argument("-o", "--output", required=True, help="folder for the PNGs")
     r.add_argument("--gif", action="store_true", help="also write the morph as an animated GIF")
-    r.add_argument("--mesh", help="use this mesh instead of the session's 'mesh'")
+    r.add_argument("--mesh", help="use this mesh (a path relative to the current folder, or "
+                                  "builtin:NAME) instead of the session's 'mesh'")
     lv = sub.add_parser("live", help="sketch in an Open3D window; the strokes are saved as a "
-                                     "session that 'apply' replays to the same vertices")
+                                     "session that 'apply' replays to the same vertices",
+                        formatter_class=raw,
+                        epilog=KEY_MAP.replace(" | ", "\n  ").replace("keys: ", "keys:\n  ") +
+                        "\n\n" + _epilog("sketchdeform live builtin:cow -o my.strokes.json",
+                                          "xvfb-run -a sketchdeform live scan.obj",
+                                          "sketchdeform live my.strokes.json"))
     lv.add_argument("input", help="a mesh (file or builtin:NAME) or a *.strokes.json session "
                                   "to go on from")
     lv.add_argument("-o", "--output", default="live.strokes.json",
@@ -70,6 +103,8 @@ def _parser():
     mf.add_argument("params", help="the filter's parameters, a JSON file")
     mf.add_argument("mesh", help="the input mesh, a .sdmesh file")
     mf.add_argument("result", help="where to write the result (.sdres)")
+    sub.add_parser("sessions", help="list the sessions that ship with sketchdeform (use their "
+                                    "names with apply, render, live)")
     d = sub.add_parser("demo", help="bend a leg of the pymeshlab cow from a recorded session")
     d.add_argument("-o", "--output", default="sketchdeform-demo",
                    help="folder for the demo's files (default: ./sketchdeform-demo)")
@@ -81,16 +116,55 @@ def session_file(name: str) -> Path:
     return Path(str(resources.files("sketchdeform.strokes") / name))
 
 
+def packaged_sessions() -> dict:
+    """name -> path of the sessions in ``strokes/``."""
+    folder = Path(str(resources.files("sketchdeform.strokes")))
+    return {p.name[:-len(".strokes.json")]: p for p in sorted(folder.glob("*.strokes.json"))}
+
+
+def _session_arg(value: str):
+    """A session argument: a file, a packaged session's name, or - (standard input, read into
+    a temporary file so that relative mesh paths resolve from the current folder)."""
+    if value == "-":
+        import tempfile
+        f = tempfile.NamedTemporaryFile("w", suffix=".strokes.json", dir=".", delete=False)
+        with f:
+            f.write(sys.stdin.read())
+        _TEMPORARY.append(Path(f.name))
+        return Path(f.name)
+    p = Path(value)
+    if not p.exists() and value in packaged_sessions():
+        return packaged_sessions()[value]
+    return p
+
+
+_TEMPORARY: list = []
+
+
+def _sessions(args):
+    from .session import read_session
+    for name, path in packaged_sessions().items():
+        s = read_session(path)
+        ops = ", ".join(op.type for op in s.operations)
+        print(f"{name:24s} {s.mesh:26s} {ops}{' + morph' if s.morph_operation is not None else ''}")
+
+
 def _apply(args):
     from .meshio import check_output_path, load_session, save_mesh
     from .sketch import replay
     out = Path(args.output)
-    _not_an_input(out, args.session, args.mesh)     # before any work
+    path = _session_arg(args.session)
+    _not_an_input(out, path, args.mesh)             # before any work
     check_output_path(out)
-    session, V, F = load_session(args.session, args.mesh)
+    session, V, F = load_session(path, args.mesh)
     if not args.mesh:
         _not_an_input(out, session.mesh_path())
-    U, F = replay(V, F, session.operations)
+    n = len(session.operations)
+
+    def progress(i, op):                            # long work says where it is
+        if n > 1 or len(V) > 200_000:
+            print(f"  [{i + 1}/{n}] {op.type} ({len(V)} vertices)", flush=True)
+    U, F = replay(V, F, session.operations, progress)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_mesh(out, U, F)
     print(f"wrote {out} ({len(U)} vertices, {len(F)} faces, "
@@ -115,7 +189,10 @@ def _render(args):
     from .meshio import load_session
     from .render import renderer_name
     from .views import frame_views, save_png
-    session, V, F = load_session(args.session, args.mesh)
+    session, V, F = load_session(_session_arg(args.session), args.mesh)
+    if args.gif and session.morph_operation is None:    # before anything is written
+        raise SketchDeformError("--gif: the session has no 'morph'; add "
+                                '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     n = frame_count(session)
@@ -146,8 +223,8 @@ def _live(args):
     from .controller import LiveController, controller_from_session
     from .live import run_live
     from .meshio import load_mesh, load_session
-    if args.input.endswith(".json"):
-        session, V, F = load_session(args.input, args.mesh)
+    if args.input.endswith(".json") or args.input in packaged_sessions():
+        session, V, F = load_session(_session_arg(args.input), args.mesh)
         c = controller_from_session(session, V, F, args.output)
         if args.mesh:
             c.mesh = str(Path(args.mesh).resolve())
@@ -198,7 +275,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
-         "build-plugin": _build_plugin, "meshlab-filter": _meshlab_filter}[args.command](args)
+         "sessions": _sessions, "build-plugin": _build_plugin,
+         "meshlab-filter": _meshlab_filter}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2
@@ -214,6 +292,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("sketchdeform: interrupted (nothing was written)", file=sys.stderr)
         return 130
+    finally:
+        for t in _TEMPORARY:
+            t.unlink(missing_ok=True)
+        _TEMPORARY.clear()
     return 0
 
 

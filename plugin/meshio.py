@@ -29,7 +29,8 @@ def implicit_mesh(expr, lo, hi, voxel):
 
 
 def builtin_names():
-    return sorted(set(SAMPLES) | set(GENERATED))
+    """The names ``builtin:NAME`` takes: pymeshlab's samples, generated and implicit meshes."""
+    return sorted(set(SAMPLES) | set(GENERATED) | set(IMPLICIT))
 
 
 def load_mesh(spec: str):

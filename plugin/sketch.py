@@ -289,13 +289,16 @@ def run_operation(V, F, op, key="operation"):
     return U, F2
 
 
-def replay(V, F, operations) -> tuple:
+def replay(V, F, operations, progress=None) -> tuple:
     """(U, F) after every operation, each on the result of the one before, keeping only the
-    current mesh (memory stays flat in the number of operations)."""
+    current mesh (memory stays flat in the number of operations); ``progress(i, op)``, when
+    given, is called before each."""
     U = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     cache = AdjacencyCache()
     for i, op in enumerate(operations):
+        if progress is not None:
+            progress(i, op)
         U, F, _ = apply_operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
     return U, F
 

@@ -111,6 +111,27 @@ def test_render_with_gif(tmp_path):
 def test_render_gif_without_morph(tmp_path):
     r = run("render", STROKES / "bunny_ear.strokes.json", "-o", tmp_path / "r", "--gif")
     assert r.returncode == 2 and "morph" in r.stderr
+    assert not (tmp_path / "r").exists()                 # refused before anything is written
+
+
+def test_version_sessions_names_and_stdin(tmp_path):
+    from sketchdeform import __version__
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"sketchdeform {__version__}"
+    r = run("sessions")
+    names = [line.split()[0] for line in r.stdout.splitlines()]
+    assert r.returncode == 0 and "cow_leg" in names and len(names) == len(
+        list(STROKES.glob("*.strokes.json")))
+    a, b = tmp_path / "a.ply", tmp_path / "b.ply"
+    assert run("apply", "cow_leg", "-o", a).returncode == 0              # a packaged name
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", "-", "-o", str(b)],
+                       input=(STROKES / "cow_leg.strokes.json").read_text(), text=True,
+                       capture_output=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert a.read_bytes() == b.read_bytes()
+    assert not list(tmp_path.glob("*.strokes.json"))                    # stdin's copy removed
+    h = run("live", "--help")
+    assert "keys:" in h.stdout and "u/z undo" in h.stdout and "builtin:cow" in h.stdout
 
 
 def test_unwritable_output_is_a_clear_error(tmp_path):
