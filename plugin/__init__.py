@@ -32,7 +32,20 @@ if _pymeshlab is not None:
     _meshlab.load()
 
 
+#: The numpy API (``sketchdeform.api``), exported under the package's names.
+_API = {"sketch_bend": "bend", "sketch_bend_refined": "bend_refined",
+        "sketch_twist": "twist", "sketch_scale": "scale", "sketch_region": "region",
+        "sketch_morph": "morph", "sketch_bend_precomputation": "bend_precomputation",
+        "sketch_bend_update": "bend_update",
+        "sketch_axis_precomputation": "axis_precomputation",
+        "sketch_twist_update": "twist_update", "sketch_scale_update": "scale_update",
+        "RegionResult": "RegionResult"}
+
+
 def __getattr__(name):
+    if name in _API:
+        from . import api
+        return getattr(api, _API[name])
     if name == "SketchFilterError":
         from .errors import filter_error_type
         return filter_error_type()
@@ -44,4 +57,4 @@ def __getattr__(name):
 
 __all__ = ["Camera", "Session", "read_session", "write_session", "SketchDeformError",
            "SketchFilterError", "StrokeError", "CameraError", "SessionError", "SplineError",
-           "RegionError", "MeshError"]
+           "RegionError", "MeshError", *_API]

@@ -1,0 +1,226 @@
+"""The numpy API: arrays in, arrays out, for every operation of the paper.
+
+One-call functions (:func:`bend`, :func:`twist`, :func:`scale`, :func:`region`,
+:func:`morph`) build the same operation records a session holds and run the replay's code
+path, so a call gives bitwise what ``sketchdeform apply`` gives for the same strokes. For
+interactive use, each deformation also has a precompute / update pair (libigl's habit): the
+precomputation is everything that depends on the first stroke (region, skinning, the
+smoothing system), the update is the cheap part a drag pays for.
+
+Cameras are a :class:`~sketchdeform.camera.Camera` or a dict in either form of the session's
+``camera`` key (``eye``/``target``/``up``/``fov_y`` or ``intrinsic``/``extrinsic``, with
+``width`` and ``height``). Strokes are (k, 2) arrays of pixels of that camera's image, origin
+at the top-left corner, y down. Errors are :class:`~sketchdeform.errors.SketchDeformError`
+naming the argument.
+
+Examples
+--------
+>>> from sketchdeform import api
+>>> from sketchdeform.builtin_meshes import cylinder
+>>> V, F = cylinder(0.1, 1.0, 24, 33)
+>>> cam = {"width": 600, "height": 600, "eye": [0, 0.5, 3], "target": [0, 0.5, 0],
+...        "up": [0, 1, 0], "fov_y": 30}
+>>> ref = [[300, 400], [300, 300], [300, 200]]
+>>> U = api.bend(V, F, cam, ref, [[300, 400], [330, 300], [400, 230]])
+>>> U.shape == V.shape
+True
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import Camera
+from .errors import MeshError
+from .operations import Bend, Scale, Twist, parse_camera
+
+
+def _mesh(V, F):
+    from .meshio import check_mesh
+    return check_mesh(V, F, "mesh")
+
+
+def _cam(camera) -> Camera:
+    return parse_camera(camera, "camera")
+
+
+def _result(U, F, F_in):
+    if F is not F_in and len(F) != len(F_in):
+        raise MeshError("the bend refined the mesh: use bend_refined, which returns the new "
+                        "faces too")
+    return U
+
+
+def bend(V, F, camera, reference, target, *, turning_offset=None, partition=(),
+         smooth=True) -> np.ndarray:
+    """Bend the mesh the way ``reference`` would bend into ``target`` (paper 5.1).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    F : (m, 3) int array
+    camera : Camera or dict
+    reference, target : (k, 2) array-like
+        Raw screen strokes (filtered as in paper 4.1).
+    turning_offset : (c, 2) array-like, optional
+        Spline control points [s, F(s)] offsetting the target's turning angles (5.3).
+    partition : sequence of (2, 2) array-like, optional
+        Cut lines (4.2.1): each part they cut off the region moves rigidly.
+    smooth : bool
+        Smooth the deformation parameters (5.4).
+
+    Returns
+    -------
+    U : (n, 3) float array
+        Deformed positions; static rows are bitwise copies of ``V``.
+    """
+    from .sketch import apply_operation
+    V, F = _mesh(V, F)
+    op = Bend(_cam(camera), reference, target, partition, turning_offset, smooth)
+    U, F2, _ = apply_operation(V, F, op, "")
+    return _result(U, F2, F)
+
+
+def bend_refined(V, F, camera, reference, target, *, turning_offset=None, partition=(),
+                 smooth=True) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`bend` with adaptive refinement (paper 5.5).
+
+    Returns
+    -------
+    U : (n', 3) float array
+        The input's vertices, deformed, then the new ones.
+    F : (m', 3) int array
+    """
+    from .sketch import apply_operation
+    V, F = _mesh(V, F)
+    op = Bend(_cam(camera), reference, target, partition, turning_offset, smooth, refine=True)
+    U, F2, _ = apply_operation(V, F, op, "")
+    return U, F2
+
+
+def twist(V, F, camera, reference, *, angle=None, amount=None, speed=None,
+          smooth=True) -> np.ndarray:
+    """Twist about the axis inside the model under ``reference`` (paper 5.2) by ``angle``
+    degrees or by the ``amount`` stroke (one degree per pixel, positive rightwards): exactly
+    one of the two. ``speed``: [s, F(s)] control points, theta(s) = F(s) theta_max.
+
+    Returns
+    -------
+    U : (n, 3) float array
+    """
+    from .sketch import apply_operation
+    V, F = _mesh(V, F)
+    op = Twist(_cam(camera), reference, angle, amount, speed, smooth)
+    return apply_operation(V, F, op, "")[0]
+
+
+def scale(V, F, camera, reference, profile) -> np.ndarray:
+    """Scale each region vertex's offset from the axis under ``reference`` by the spline
+    ``profile`` ([s, F(s)] control points; paper 5.3).
+
+    Returns
+    -------
+    U : (n, 3) float array
+    """
+    from .sketch import apply_operation
+    V, F = _mesh(V, F)
+    return apply_operation(V, F, Scale(_cam(camera), reference, profile), "")[0]
+
+
+@dataclass(frozen=True)
+class RegionResult:
+    """The region of a reference stroke (paper 4.2, 4.3).
+
+    Attributes
+    ----------
+    labels : (n,) int8 array
+        ``region_of_interest.STATIC`` (0), ``REGION`` (1) or ``RIGID`` (2) per vertex.
+    s : (n,) float array
+        The curve parameter of each region vertex (smoothed, paper 5.4), 1 on the rigid
+        parts, 0 on the static part: the paper's Fig. 3 ramp.
+    curve : (k, 3) float array
+        The reference curve on its sketch plane.
+    """
+
+    labels: np.ndarray
+    s: np.ndarray
+    curve: np.ndarray
+
+
+def region(V, F, camera, reference, *, partition=()) -> RegionResult:
+    """Static, deformable and rigid parts of the mesh for ``reference``, and each vertex's
+    parameter s."""
+    from .region_of_interest import RIGID
+    from .sketch import sketch_bend_precomputation
+    V, F = _mesh(V, F)
+    pre = sketch_bend_precomputation(V, F, _cam(camera), reference, "reference",
+                                     partition=partition)
+    s = np.zeros(len(V))
+    s[pre.region.labels == RIGID] = 1.0
+    s[pre.region.region] = pre.s
+    return RegionResult(pre.region.labels.copy(), s, pre.C.copy())
+
+
+def morph(V, F, camera, reference, target, fractions=(0.0, 0.25, 0.5, 0.75, 1.0)) -> list:
+    """In-between frames of a bend (paper 6.1): one (n, 3) array per fraction (0 the input,
+    1 the full bend)."""
+    from .morph import morph_frame
+    from .sketch import checked_result, sketch_bend_precomputation, target_of
+    V, F = _mesh(V, F)
+    fr = np.asarray(fractions, dtype=np.float64).reshape(-1)
+    if len(fr) == 0 or not np.all((fr >= 0) & (fr <= 1)):
+        raise MeshError("fractions: give numbers in [0, 1] (0 the input, 1 the full bend)")
+    pre = sketch_bend_precomputation(V, F, _cam(camera), reference)
+    T = target_of(pre, np.asarray(target, dtype=np.float64))
+    return [checked_result(morph_frame(pre.data, T, a), "target") for a in fr]
+
+
+# -- precompute / update pairs -----------------------------------------------------------------
+
+def bend_precomputation(V, F, camera, reference, *, partition=(), smooth=True):
+    """The per-stroke work of a bend (region, skinning, smoothing system): pass the result to
+    :func:`bend_update` for every target (a drag)."""
+    from .operations import parse_partition, stroke_points
+    from .sketch import sketch_bend_precomputation
+    V, F = _mesh(V, F)
+    return sketch_bend_precomputation(V, F, _cam(camera),
+                                      stroke_points(np.asarray(reference, float), "reference"),
+                                      "reference", smooth=smooth,
+                                      partition=parse_partition(list(partition), "partition"))
+
+
+def bend_update(pre, target, *, turning_offset=None) -> np.ndarray:
+    """The drag update of a bend: positions (n, 3) for ``target``."""
+    from .operations import stroke_points
+    from .sketch import checked_result, sketch_bend_solve
+    T = stroke_points(np.asarray(target, float), "target")
+    return checked_result(sketch_bend_solve(pre, T, "target", turning_offset), "target")
+
+
+def axis_precomputation(V, F, camera, reference, *, smooth=True):
+    """The per-stroke work of a twist or scale (the axis inside the model, region, skinning):
+    pass the result to :func:`twist_update` or :func:`scale_update`."""
+    from .operations import stroke_points
+    from .sketch import sketch_axis_precomputation
+    V, F = _mesh(V, F)
+    return sketch_axis_precomputation(V, F, _cam(camera),
+                                      stroke_points(np.asarray(reference, float), "reference"),
+                                      smooth=smooth)
+
+
+def twist_update(pre, angle, *, speed=None) -> np.ndarray:
+    """Positions (n, 3) after a twist by ``angle`` degrees at s = 1."""
+    from .sketch import checked_result
+    from .spline import control_spline
+    from .twist import twist_solve
+    return checked_result(twist_solve(pre, float(np.radians(angle)),
+                                      control_spline(speed, name="speed")), "angle")
+
+
+def scale_update(pre, profile) -> np.ndarray:
+    """Positions (n, 3) with the region's offsets from the axis scaled by ``profile``."""
+    from .sketch import checked_result
+    from .spline import control_spline
+    from .twist import scale_solve
+    return checked_result(scale_solve(pre, control_spline(profile, name="profile")), "profile")

@@ -1,0 +1,53 @@
+"""The numpy API: one-call functions and precompute/update pairs give what a session replay
+gives, bitwise; the invariants hold through it; dict cameras work."""
+import numpy as np
+import pytest
+
+import sketchdeform
+from helpers import STROKES
+from sketchdeform import api
+from sketchdeform.errors import SketchDeformError
+from sketchdeform.meshio import load_session
+from sketchdeform.region_of_interest import REGION, STATIC
+from sketchdeform.sketch import replay
+
+
+def test_one_call_functions_equal_the_replay():
+    s, V, F = load_session(STROKES / "cow_leg.strokes.json")
+    op = s.operations[0]
+    U = sketchdeform.sketch_bend(V, F, op.camera.to_dict(), op.reference, op.target)
+    assert np.array_equal(U, replay(V, F, s.operations)[0])
+    pre = sketchdeform.sketch_bend_precomputation(V, F, op.camera, op.reference)
+    assert np.array_equal(sketchdeform.sketch_bend_update(pre, op.target), U)
+    assert np.array_equal(sketchdeform.sketch_bend_update(pre, op.reference), V)   # identity
+    r = sketchdeform.sketch_region(V, F, op.camera, op.reference)
+    moved = np.any(U != V, axis=1)
+    assert not moved[r.labels == STATIC].any() and moved[r.labels == REGION].any()
+    assert np.all((r.s >= 0) & (r.s <= 1))
+    frames = sketchdeform.sketch_morph(V, F, op.camera, op.reference, op.target, [0, 1])
+    assert np.allclose(frames[0], V, atol=1e-9) and np.allclose(frames[1], U, atol=1e-9)
+
+
+def test_twist_and_scale_pairs():
+    s, V, F = load_session(STROKES / "cow_neck_twist.strokes.json")
+    op = s.operations[-1]
+    U = api.twist(V, F, op.camera, op.reference, angle=op.angle, amount=op.amount)
+    assert np.array_equal(U, replay(V, F, s.operations)[0])
+    pre = api.axis_precomputation(V, F, op.camera, op.reference)
+    assert np.array_equal(api.twist_update(pre, 0.0), V)
+    assert np.array_equal(api.scale_update(pre, [[0.0, 1.0], [1.0, 1.0]]), V)
+    with pytest.raises(SketchDeformError, match="angle: a twist needs exactly one"):
+        api.twist(V, F, op.camera, op.reference)
+
+
+def test_bend_refined_returns_new_faces():
+    s, V, F = load_session(STROKES / "cylinder_coarse_refine.strokes.json")
+    op = s.operations[0]
+    U, F2 = api.bend_refined(V, F, op.camera, op.reference, op.target)
+    W, G = replay(V, F, s.operations)
+    assert np.array_equal(U, W) and np.array_equal(F2, G) and len(F2) > len(F)
+
+
+def test_the_docstring_example_runs():
+    import doctest
+    assert doctest.testmod(api).failed == 0
