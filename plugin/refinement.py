@@ -107,6 +107,7 @@ def refined_mesh(V, F, U, P, region, deform, stretch=None, bend=None,
     stretch = tol.REFINE_STRETCH if stretch is None else stretch       # read at call time
     bend = tol.REFINE_BEND_ANGLE if bend is None else bend
     max_rounds = tol.REFINE_MAX_ROUNDS if max_rounds is None else max_rounds
+    budget = tol.REFINE_MAX_GROWTH * len(F)
     for rounds in range(1, max_rounds + 1):
         E, slot = unique_edges(F)
         a, b = E[:, 0], E[:, 1]
@@ -143,6 +144,9 @@ def refined_mesh(V, F, U, P, region, deform, stretch=None, bend=None,
             break
         # new vertices
         sid = np.flatnonzero(split)
+        if len(F) + 2 * len(sid) > budget:           # bounded: stop, refined as far as allowed
+            rounds -= 1
+            break
         pos = np.searchsorted(cand, sid)
         new = np.full(len(E), -1, dtype=np.int64)
         new[sid] = len(V) + np.arange(len(sid))

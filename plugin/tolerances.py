@@ -58,6 +58,10 @@ REFINE_MIN_EDGE_RATIO = 0.25
 #: Safety bound on the rounds of splits.
 REFINE_MAX_ROUNDS = 40
 
+#: Refinement stops before the mesh would have more than this many times its faces (a wild
+#: target would otherwise double them round after round: the cost must follow the mesh).
+REFINE_MAX_GROWTH = 8
+
 #: Fuzzy cuts (paper 4.2.1): half-width of the band around a cutting plane, in pixels of the
 #: stroke's camera at the stroke's depth.
 CUT_BAND_PX = 5.0

@@ -143,3 +143,20 @@ def test_refine_through_sessions_and_filter():
     assert m.label() == "coarse" and ms.mesh_number() == 1
     assert np.array_equal(m.face_matrix(), F2)
     assert np.allclose(m.vertex_matrix(), U, atol=1e-12)
+
+
+def test_a_wild_refined_bend_stays_bounded(monkeypatch):
+    """A target far longer than the reference would double the faces round after round:
+    refinement stops at REFINE_MAX_GROWTH times the faces (here 2: this bend wants 5.4),
+    and the mesh stays manifold."""
+    from sketchdeform import tolerances as tol
+    from sketchdeform.operations import Bend
+    from sketchdeform.sketch import apply_operation
+    from sketchdeform.topology import unique_edges
+    V, F, op = coarse_case()
+    T = op.reference[0] + (op.reference - op.reference[0]) * 3.0
+    monkeypatch.setattr(tol, "REFINE_MAX_GROWTH", 2)
+    U, F2, _ = apply_operation(V, F, Bend(op.camera, op.reference, T, refine=True), "")
+    assert len(F) < len(F2) <= tol.REFINE_MAX_GROWTH * len(F)
+    _, slot = unique_edges(F2)
+    assert np.all(np.bincount(slot.ravel()) <= 2) and np.isfinite(U).all()
