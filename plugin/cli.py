@@ -141,6 +141,10 @@ def _session_arg(value: str):
 _TEMPORARY: list = []
 
 
+def _say(message: str):
+    print(f"sketchdeform: {message}", flush=True)
+
+
 def _sessions(args):
     from .session import read_session
     for name, path in packaged_sessions().items():
@@ -156,7 +160,7 @@ def _apply(args):
     path = _session_arg(args.session)
     _not_an_input(out, path, args.mesh)             # before any work
     check_output_path(out)
-    session, V, F = load_session(path, args.mesh)
+    session, V, F = load_session(path, args.mesh, _say)
     if not args.mesh:
         _not_an_input(out, session.mesh_path())
     n = len(session.operations)
@@ -189,7 +193,7 @@ def _render(args):
     from .meshio import load_session
     from .render import renderer_name
     from .views import frame_views, save_png
-    session, V, F = load_session(_session_arg(args.session), args.mesh)
+    session, V, F = load_session(_session_arg(args.session), args.mesh, _say)
     if args.gif and session.morph_operation is None:    # before anything is written
         raise SketchDeformError("--gif: the session has no 'morph'; add "
                                 '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
@@ -224,14 +228,14 @@ def _live(args):
     from .live import run_live
     from .meshio import load_mesh, load_session
     if args.input.endswith(".json") or args.input in packaged_sessions():
-        session, V, F = load_session(_session_arg(args.input), args.mesh)
+        session, V, F = load_session(_session_arg(args.input), args.mesh, _say)
         c = controller_from_session(session, V, F, args.output)
         if args.mesh:
             c.mesh = str(Path(args.mesh).resolve())
         elif session.path is not None and not session.mesh.startswith("builtin:"):
             c.mesh = session.mesh_path()
     else:
-        V, F = load_mesh(args.input)
+        V, F = load_mesh(args.input, log=_say)
         w, h = args.size
         if not (16 <= w <= MAX_WINDOW_PX and 16 <= h <= MAX_WINDOW_PX):
             raise SketchDeformError(f"--size: give a window from 16 x 16 to {MAX_WINDOW_PX} x "

@@ -304,9 +304,35 @@ def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
         A bad parameter or a stroke that cannot be used; the message names the parameter.
     """
     from .meshio import check_mesh
-    from .sketch import replay, run_operation
+    from .topology import weld
     params = check_params(name, params)
     V, F = check_mesh(V, F, "current mesh")
+    w = weld(V, F)                       # a triangle soup bends like the surface it shows
+    if w.merged == 0:
+        return _run(name, params, V, F, adjacency)
+    r = _run(name, params, w.V, w.F, None)
+    return _unwelded(r, w, F)
+
+
+def _unwelded(r: FilterResult, w, F) -> FilterResult:
+    """A result computed on the welded mesh, on the caller's vertices again (every copy of a
+    position moves alike); a refined mesh stays welded."""
+    inv = w.inverse
+    mesh = r.mesh
+    if mesh is not None:
+        U, F2 = mesh
+        mesh = (U[inv], F) if F2 is w.F else (U, F2)
+    vsel = None if r.vertex_selection is None else r.vertex_selection[inv]
+    return FilterResult(
+        mesh=mesh, quality=None if r.quality is None else r.quality[inv],
+        vertex_selection=vsel, face_selection=None if vsel is None else vsel[F].all(axis=1),
+        layers=[Layer(layer.name, layer.V[inv], F) for layer in r.layers],
+        log=[f"sketchdeform: welded {w.merged} coincident vertices for the computation"] +
+            r.log)
+
+
+def _run(name, params, V, F, adjacency) -> FilterResult:
+    from .sketch import replay, run_operation
     if name in ("apply_coord_sketch_bend", "apply_coord_sketch_twist",
                 "apply_coord_sketch_scale"):
         op = operation(name, params)

@@ -33,14 +33,30 @@ def builtin_names():
     return sorted(set(SAMPLES) | set(GENERATED) | set(IMPLICIT))
 
 
-def load_mesh(spec: str):
-    """Vertices and faces of ``builtin:NAME`` or of a mesh file pymeshlab loads.
+def load_mesh(spec: str, weld: bool = True, log=None):
+    """Vertices and faces of ``builtin:NAME`` or of a mesh file pymeshlab loads, coincident
+    vertices welded (``weld``; a triangle soup from a scanner or an exporter then bends like
+    the surface it shows; ``log(message)``, when given, hears how many).
 
     Returns
     -------
     V : (n, 3) float64 array
     F : (m, 3) int32 array
     """
+    V, F = _load(spec)
+    if not weld:
+        return V, F
+    from .topology import weld as weld_mesh
+    w = weld_mesh(V, F)
+    if w.merged:
+        msg = (f"{spec}: welded {w.merged} coincident vertices ({len(V)} -> {len(w.V)}) so "
+               f"that the surface is connected")
+        if log is not None:
+            log(msg)
+    return w.V, w.F
+
+
+def _load(spec: str):
     if spec.startswith("builtin:"):
         name = spec[len("builtin:"):]
         if name in GENERATED:
@@ -193,7 +209,7 @@ def _check_stl(data, name) -> None:
         raise _bad(name, f"a binary STL that claims {n} triangles in {len(data)} bytes")
 
 
-def load_session(path, mesh=None):
+def load_session(path, mesh=None, log=None):
     """A stroke session and the mesh it replays on: the session's ``mesh`` (relative to the
     session file) or ``mesh`` when given (a path relative to the working folder, or
     ``builtin:NAME``). The one "read session, load mesh" of the command line, the live window
@@ -207,7 +223,7 @@ def load_session(path, mesh=None):
     """
     from .session import read_session
     session = read_session(path)
-    V, F = load_mesh(str(mesh) if mesh else session.mesh_path())
+    V, F = load_mesh(str(mesh) if mesh else session.mesh_path(), log=log)
     return session, V, F
 
 

@@ -169,3 +169,46 @@ def bbox_diagonal(V) -> float:
     """Length of the bounding box's diagonal of the points ``V`` (n, 3) (0 for none)."""
     V = np.asarray(V, dtype=np.float64)
     return float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 0.0
+
+
+@dataclass
+class Weld:
+    """A mesh with its coincident vertices merged (see :func:`weld`).
+
+    Attributes
+    ----------
+    V : (nw, 3) float array
+        One vertex per distinct position, in order of first appearance.
+    F : (m, 3) int array
+        The faces on those vertices.
+    inverse : (n,) int array
+        The welded vertex of each input vertex: ``V[inverse]`` is the input's positions.
+    merged : int
+        How many input vertices were merged into others (0: nothing welded; then ``V`` and
+        ``F`` are the input arrays themselves).
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    inverse: np.ndarray
+    merged: int
+
+
+def weld(V, F) -> Weld:
+    """Merge vertices at exactly the same position (a triangle soup, an unwelded seam from a
+    scanner or an exporter), so that a cut and a flood fill see one connected surface. The
+    first occurrence of each position is kept, in input order."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    if len(V) == 0:
+        return Weld(V, F, np.zeros(0, dtype=np.int64), 0)
+    rows = np.ascontiguousarray(V + 0.0).view(np.dtype((np.void, 24))).ravel()   # -0.0 == 0.0
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    merged = len(V) - len(first)
+    if merged == 0:
+        return Weld(V, F, np.arange(len(V)), 0)
+    order = np.argsort(first)                       # welded ids in order of first appearance
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[order] = np.arange(len(first))
+    inverse = rank[inverse.ravel()]
+    return Weld(V[first[order]], inverse[F].astype(F.dtype), inverse, merged)

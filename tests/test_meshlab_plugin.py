@@ -19,6 +19,7 @@ from sketchdeform.filters import FILTERS, read_sdmesh, write_sdmesh
 from sketchdeform.meshio import load_mesh, sample_mesh_dir
 from sketchdeform.session import read_session
 from sketchdeform.sketch import run_operations
+from sketchdeform.topology import weld
 
 SESSION = STROKES / "cow_leg.strokes.json"
 COW = str(sample_mesh_dir() / "cow.obj")
@@ -72,12 +73,15 @@ def test_apply_filter_method_and_command_line_agree_bitwise(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     U, F = read_sdmesh(out)
-    for ms in (a, b):
-        m = ms.current_mesh()
-        assert np.array_equal(m.vertex_matrix(), U) and np.array_equal(m.face_matrix(), F)
-        assert ms.current_mesh_id() == 0 and ms.mesh_number() == 1
+    assert "welded 1 coincident vertices" in r.stdout       # the cow has one pinched seam
     c = cow_set()
-    assert np.any(U != c.current_mesh().vertex_matrix())
+    w = weld(c.current_mesh().vertex_matrix(), c.current_mesh().face_matrix())
+    for ms in (a, b):       # the filter keeps MeshLab's vertices: every copy moves alike
+        m = ms.current_mesh()
+        assert np.array_equal(m.vertex_matrix(), U[w.inverse])
+        assert np.array_equal(w.F, F) and len(m.face_matrix()) == len(F)
+        assert ms.current_mesh_id() == 0 and ms.mesh_number() == 1
+    assert np.any(U[w.inverse] != c.current_mesh().vertex_matrix())
 
 
 def test_mlx_script_replays_the_pipeline_bitwise(tmp_path):

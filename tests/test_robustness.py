@@ -281,3 +281,39 @@ def test_concurrent_session_writers_never_show_a_partial_file(tmp_path):
         t.join()
     assert not errors and reads > 0
     assert not [f for f in tmp_path.iterdir() if f.suffix == ".tmp"]
+
+
+# -- dirty meshes ----------------------------------------------------------------------------
+
+def test_a_triangle_soup_bends_like_the_welded_mesh(tmp_path):
+    """Each face its own three vertices (an exporter's soup): welded before deforming, so the
+    bend is the clean mesh's bend, coincident copies stay together; the filter keeps the
+    caller's vertices (every copy moves alike)."""
+    import pymeshlab
+
+    import sketchdeform  # noqa: F401  (the filters)
+    from sketchdeform.session import read_session
+    from sketchdeform.sketch import replay
+    s = read_session(STROKES / "cylinder_s_curve.strokes.json")
+    V, F = load_mesh(s.mesh)
+    clean, _ = replay(V, F, s.operations)
+    soup_V = V[F].reshape(-1, 3)
+    soup_F = np.arange(len(soup_V), dtype=np.int32).reshape(-1, 3)
+    mesh = tmp_path / "soup.sdmesh"
+    save_mesh(mesh, soup_V, soup_F)
+    out = tmp_path / "out.sdmesh"
+    r = run("apply", STROKES / "cylinder_s_curve.strokes.json", "--mesh", mesh, "-o", out)
+    assert r.returncode == 0 and "welded" in r.stdout, r.stderr
+    from sketchdeform.filters import read_sdmesh
+    U, G = read_sdmesh(out)
+    from sketchdeform.topology import bbox_diagonal, weld
+    w = weld(soup_V, soup_F)
+    assert len(U) == len(V) and len(G) == len(F)                 # welded back to the surface
+    tol = 1e-9 * bbox_diagonal(V)                                # same mesh, numbered anew
+    assert np.abs(U[w.inverse] - clean[F].reshape(-1, 3)).max() < tol
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(soup_V, soup_F))
+    ms.apply_sketch_session(session=STROKES / "cylinder_s_curve.strokes.json")
+    Us = ms.current_mesh().vertex_matrix()
+    assert len(Us) == len(soup_V)
+    assert np.array_equal(Us, U[w.inverse])                      # the CLI's, copies alike
