@@ -69,15 +69,19 @@ def test_kill_during_the_save_leaves_the_old_output(tmp_path):
 
 
 def test_written_files_hold_only_positions_and_faces(tmp_path):
+    """Every written format reads back, in pymeshlab and in Open3D, to the same triangles."""
+    import open3d as o3d
     V, F = load_mesh("builtin:cow")
     for ext in (".ply", ".obj", ".off", ".stl"):
         p = tmp_path / f"m{ext}"
         save_mesh(p, V, F)
         head = p.read_bytes()[:400]
         assert b"red" not in head and b"quality" not in head and b"NCOFF" not in head
-        if ext != ".stl":                                 # STL repeats vertices per face
-            U, G = load_mesh(str(p))
-            assert np.array_equal(G, F) and np.allclose(U, V, atol=1e-6)
+        U, G = load_mesh(str(p))                          # pymeshlab (STL welded back)
+        assert len(G) == len(F) and np.allclose(U[G], V[F], atol=1e-6), ext
+        m = o3d.io.read_triangle_mesh(str(p))
+        U3, G3 = np.asarray(m.vertices), np.asarray(m.triangles)
+        assert len(G3) == len(F) and np.allclose(U3[G3], V[F], atol=1e-6), ext
     assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]   # no temp left
 
 
