@@ -204,3 +204,26 @@ def framing_camera(V, width=800, height=600, direction=(0.0, 0.0, 1.0), up=(0.0,
     half = min(half, np.arctan(np.tan(half) * width / height))
     dist = margin * r / np.sin(half)
     return Camera.look_at(width, height, c + d * dist, c, up, fov_y)
+
+
+#: Open3D (like OpenCV's calibration files) puts the centre of pixel (0, 0) at (0, 0);
+#: sketchdeform puts that pixel's top-left corner there (mouse-event coordinates), so its
+#: principal point is Open3D's plus half a pixel. Converted here, at the boundary, only.
+OPEN3D_PIXEL_OFFSET = 0.5
+
+
+def to_open3d(camera: Camera) -> tuple:
+    """(width, height, fx, fy, cx, cy, extrinsic) in Open3D's convention."""
+    K = camera.K
+    return (camera.width, camera.height, float(K[0, 0]), float(K[1, 1]),
+            float(K[0, 2]) - OPEN3D_PIXEL_OFFSET, float(K[1, 2]) - OPEN3D_PIXEL_OFFSET,
+            camera.E.copy())
+
+
+def from_open3d(width, height, intrinsic_matrix, extrinsic) -> Camera:
+    """The camera an Open3D ``PinholeCameraParameters`` describes (``intrinsic_matrix`` 3x3
+    in Open3D's pixel-centre convention, ``extrinsic`` 4x4 world-to-camera)."""
+    K = np.array(intrinsic_matrix, dtype=np.float64).reshape(3, 3)
+    K[0, 2] += OPEN3D_PIXEL_OFFSET
+    K[1, 2] += OPEN3D_PIXEL_OFFSET
+    return Camera(int(width), int(height), K, np.asarray(extrinsic, dtype=np.float64))

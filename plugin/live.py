@@ -180,12 +180,11 @@ class LiveWindow:
         if self._shown_camera is cam:
             return False
         o3d = self.o3d
+        from .camera import to_open3d
         p = o3d.camera.PinholeCameraParameters()
-        K = cam.K
-        p.intrinsic = o3d.camera.PinholeCameraIntrinsic(cam.width, cam.height, K[0, 0], K[1, 1],
-                                                        cam.width / 2.0 - 0.5,
-                                                        cam.height / 2.0 - 0.5)
-        p.extrinsic = cam.E
+        w, h, fx, fy, cx, cy, E = to_open3d(cam)
+        p.intrinsic = o3d.camera.PinholeCameraIntrinsic(w, h, fx, fy, cx, cy)
+        p.extrinsic = E
         self.vis.get_view_control().convert_from_pinhole_camera_parameters(p, True)
         self._shown_camera = cam
         self._stroke_key = None                               # strokes are placed per view

@@ -209,9 +209,9 @@ def _jsonable(v):
     if isinstance(v, Camera):
         return v.to_dict()
     if hasattr(v, "intrinsic") and hasattr(v, "extrinsic"):        # Open3D camera parameters
-        K = np.asarray(v.intrinsic.intrinsic_matrix, dtype=np.float64)
-        return {"width": int(v.intrinsic.width), "height": int(v.intrinsic.height),
-                "intrinsic": K.tolist(), "extrinsic": np.asarray(v.extrinsic, float).tolist()}
+        from .camera import from_open3d
+        return from_open3d(v.intrinsic.width, v.intrinsic.height,
+                           np.asarray(v.intrinsic.intrinsic_matrix), v.extrinsic).to_dict()
     if isinstance(v, np.ndarray):
         return v.tolist()
     if isinstance(v, dict):

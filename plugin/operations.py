@@ -140,6 +140,8 @@ def parse_camera(c, key="camera") -> Camera:
         return c
     if not isinstance(c, dict):
         raise SessionError(f"{key}: must be an object")
+    if c.get("class_name") == "PinholeCameraParameters":
+        return _open3d_camera(c, key)
     for k in ("width", "height"):
         v = c.get(k)
         if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
@@ -161,6 +163,29 @@ def parse_camera(c, key="camera") -> Camera:
         raise SessionError(f"{key}: {e}") from None
     raise SessionError(f"{key}: give either intrinsic and extrinsic (pinhole form) or eye, target, "
                        f"up and fov_y (look-at form)")
+
+
+def _open3d_camera(c, key) -> Camera:
+    """The JSON ``open3d.io.write_pinhole_camera_parameters`` writes: ``intrinsic`` with
+    ``width``, ``height`` and a column-major ``intrinsic_matrix`` (pixel-centre convention),
+    a column-major ``extrinsic``."""
+    from .camera import from_open3d
+    intr = c.get("intrinsic")
+    if not isinstance(intr, dict):
+        raise SessionError(f"{key}.intrinsic: an Open3D camera needs an intrinsic object with "
+                           f"width, height and intrinsic_matrix")
+    for k in ("width", "height"):
+        v = intr.get(k)
+        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
+            raise SessionError(f"{key}.intrinsic.{k}: required, a positive integer number of "
+                               f"pixels (at most {MAX_IMAGE_PX})")
+    K = _matrix(intr.get("intrinsic_matrix"), (9,), f"{key}.intrinsic.intrinsic_matrix")
+    E = _matrix(c.get("extrinsic"), (16,), f"{key}.extrinsic")
+    try:
+        return from_open3d(intr["width"], intr["height"], K.reshape(3, 3).T,
+                           E.reshape(4, 4).T)                    # column-major in the file
+    except CameraError as e:
+        raise SessionError(f"{key}: {e}") from None
 
 
 def _frozen(a):

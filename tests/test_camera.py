@@ -46,3 +46,35 @@ def test_bad_look_at():
         Camera.look_at(10, 10, [0, 0, 0], [0, 0, 0], [0, 1, 0], 40)
     with pytest.raises(CameraError, match="parallel"):
         Camera.look_at(10, 10, [0, 0, 1], [0, 0, 0], [0, 0, 1], 40)
+
+
+def test_open3d_cameras_round_trip_bitwise(tmp_path):
+    """One convention (pixel (0, 0)'s corner at 0), converted at Open3D's boundary: a camera
+    through Open3D's PinholeCameraParameters, its JSON file and back is the same camera, and
+    the same strokes bend the cow the same, bitwise."""
+    import json
+
+    import open3d as o3d
+
+    from helpers import STROKES
+    from sketchdeform.camera import from_open3d, to_open3d
+    from sketchdeform.meshio import load_session
+    from sketchdeform.operations import Bend, parse_camera
+    from sketchdeform.sketch import replay
+    s, V, F = load_session(STROKES / "cow_leg.strokes.json")
+    cam = s.camera
+    w, h, fx, fy, cx, cy, E = to_open3d(cam)
+    assert (cx, cy) == (cam.K[0, 2] - 0.5, cam.K[1, 2] - 0.5)
+    p = o3d.camera.PinholeCameraParameters()
+    p.intrinsic = o3d.camera.PinholeCameraIntrinsic(w, h, fx, fy, cx, cy)
+    p.extrinsic = E
+    back = from_open3d(w, h, np.asarray(p.intrinsic.intrinsic_matrix), p.extrinsic)
+    assert np.array_equal(back.K, cam.K) and np.array_equal(back.E, cam.E)
+    path = tmp_path / "cam.json"
+    o3d.io.write_pinhole_camera_parameters(str(path), p)
+    read = parse_camera(json.loads(path.read_text()), "camera")
+    assert np.array_equal(read.K, cam.K) and np.array_equal(read.E, cam.E)
+    op = s.operations[0]
+    a = replay(V, F, [op])[0]
+    b = replay(V, F, [Bend(read, op.reference, op.target)])[0]
+    assert np.array_equal(a, b)

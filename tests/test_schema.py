@@ -4,6 +4,7 @@ import copy
 import json
 
 import jsonschema
+import numpy as np
 import pytest
 from test_session import SPEC_EXAMPLE
 
@@ -44,3 +45,17 @@ def test_what_the_reader_refuses_the_schema_refuses(mutate):
         jsonschema.validate(d, SCHEMA)
     with pytest.raises(SessionError):
         session_from_dict(d)
+
+
+def test_the_open3d_camera_form_validates(tmp_path):
+    import open3d as o3d
+    p = o3d.camera.PinholeCameraParameters()
+    p.intrinsic = o3d.camera.PinholeCameraIntrinsic(800, 600, 700.0, 700.0, 399.5, 299.5)
+    p.extrinsic = np.eye(4)
+    path = tmp_path / "c.json"
+    o3d.io.write_pinhole_camera_parameters(str(path), p)
+    d = copy.deepcopy(SPEC_EXAMPLE)
+    d["camera"] = json.loads(path.read_text())
+    jsonschema.validate(d, SCHEMA)
+    from sketchdeform.session import session_from_dict
+    assert session_from_dict(d).camera.K[0, 2] == 400.0
