@@ -110,8 +110,8 @@ def build(precision: str = "double", common_lib=None, qt_lib_dir=None, log=print
 
 def _stale(path: Path) -> bool:
     built = path.stat().st_mtime
-    return any(p.stat().st_mtime > built for p in SOURCE_DIR.glob("*.[ch]*")
-               if p.suffix in (".cpp", ".h", ".txt"))
+    return any(p.stat().st_mtime > built for p in SOURCE_DIR.iterdir()
+               if p.suffix in (".cpp", ".h", ".txt", ".cmake"))
 
 
 def load(required: bool = False) -> bool:
