@@ -104,8 +104,10 @@ def build(precision: str = "double", common_lib=None, qt_lib_dir=None, log=print
             raise PluginError(f"build-plugin: {' '.join(cmd[:2])} failed:\n{tail}\n(the build "
                               f"needs g++ cmake make qtbase5-dev libqt5opengl5-dev "
                               f"libeigen3-dev libglew-dev)")
-    log(f"built {out / PLUGIN_NAME} ({precision})")
-    return out / PLUGIN_NAME
+    so = out / PLUGIN_NAME
+    os.utime(so)            # up to date now, even where an unchanged build relinked nothing
+    log(f"built {so} ({precision})")
+    return so
 
 
 def _stale(path: Path) -> bool:
