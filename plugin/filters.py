@@ -1,6 +1,6 @@
 """The sketch filters' computation, apart from MeshLab: parameters in, a :class:`FilterResult` out.
 
-The compiled MeshLab plugin (``plugin/meshlab/``) owns the filters: their names, parameters,
+The compiled MeshLab plugin (``plugin/meshlab_cpp/``) owns the filters: their names, parameters,
 help text, ``.mlx`` recording and the document. It hands every call to :func:`run_filter`,
 either in-process (pymeshlab: ``sketchdeform.meshlab`` installs a ctypes handler) or, in the
 MeshLab GUI, through ``sketchdeform meshlab-filter`` on a copy of the mesh. Both paths run this

@@ -2,7 +2,7 @@
 filters in-process, and bind them as ``pymeshlab.MeshSet`` methods.
 
 ``import sketchdeform`` calls :func:`load` where pymeshlab is installed. The plugin
-(``plugin/meshlab/filter_sketchdeform.cpp``) is then one of MeshLab's own filter plugins:
+(``plugin/meshlab_cpp/filter_sketchdeform.cpp``) is then one of MeshLab's own filter plugins:
 listed by ``pymeshlab.filter_list()``, run by ``apply_filter``, recorded by
 ``save_filter_script`` and replayed from ``.mlx``. Its ``applyFilter`` calls back into this
 process through a ctypes handler (ctypes takes the GIL itself), which runs
@@ -30,7 +30,7 @@ from .errors import SketchDeformError
 from .filters import FILTERS, run_filter
 
 PLUGIN_NAME = "libfilter_sketchdeform.so"
-SOURCE_DIR = Path(__file__).resolve().parent / "meshlab"
+SOURCE_DIR = Path(__file__).resolve().parent / "meshlab_cpp"
 VENDORED = Path(__file__).resolve().parent.parent / "third_party" / "meshlab-2025.07"
 #: The pymeshlab the plugin is built against (the host checks MeshLab's version).
 PYMESHLAB_VERSION = "2025.7.post1"
@@ -46,7 +46,7 @@ class PluginError(SketchDeformError):
 
 def build_dir(precision: str = "double") -> Path:
     """Where ``build-plugin`` puts the plugin of ``precision`` ("double" or "float"):
-    ``$SKETCHDEFORM_PLUGIN_DIR/<precision>`` or ``plugin/meshlab/build-<precision>``."""
+    ``$SKETCHDEFORM_PLUGIN_DIR/<precision>`` or ``plugin/meshlab_cpp/build-<precision>``."""
     root = os.environ.get("SKETCHDEFORM_PLUGIN_DIR")
     return Path(root) / precision if root else SOURCE_DIR / f"build-{precision}"
 

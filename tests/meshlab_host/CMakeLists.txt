@@ -8,7 +8,7 @@ project(sketchdeform_meshlab_host CXX)
 
 set(MESHLAB_SCALAR "float" CACHE STRING "float (MeshLab2025.07) or double (MeshLab2025.07d)")
 set(MESHLAB_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/../../third_party/meshlab-2025.07" CACHE PATH "vendored MeshLab")
-include(${CMAKE_CURRENT_SOURCE_DIR}/../../plugin/meshlab/meshlab_build.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/../../plugin/meshlab_cpp/meshlab_build.cmake)
 set(CMAKE_AUTORCC ON)
 find_package(Qt5 REQUIRED COMPONENTS Core Gui Widgets OpenGL Xml Network)
 find_package(Eigen3 REQUIRED NO_MODULE)

@@ -1,4 +1,4 @@
-# Settings shared by the plugin (plugin/meshlab) and the test host (tests/meshlab_host): the
+# Settings shared by the plugin (plugin/meshlab_cpp) and the test host (tests/meshlab_host): the
 # MeshLab version string and scalar its headers need (they #error without them), and how to
 # compile against MeshLab 2025.07.
 # SPDX-License-Identifier: GPL-3.0-or-later
