@@ -7,6 +7,9 @@ interactive use, each deformation also has a precompute / update pair (libigl's 
 precomputation is everything that depends on the first stroke (region, skinning, the
 smoothing system), the update is the cheap part a drag pays for.
 
+Meshes are (V, F) arrays, or one mesh object in place of both (``F=None``): an
+``open3d.geometry.TriangleMesh``, a ``trimesh.Trimesh`` or a ``pymeshlab.Mesh``.
+
 Cameras are a :class:`~sketchdeform.camera.Camera` or a dict in either form of the session's
 ``camera`` key (``eye``/``target``/``up``/``fov_y`` or ``intrinsic``/``extrinsic``, with
 ``width`` and ``height``). Strokes are (k, 2) arrays of pixels of that camera's image, origin
@@ -36,8 +39,23 @@ from .errors import MeshError
 from .operations import Bend, Scale, Twist, parse_camera
 
 
-def _mesh(V, F):
+def _mesh(V, F=None):
+    """(V, F) arrays, or a mesh object in ``V`` with ``F`` None: an
+    ``open3d.geometry.TriangleMesh`` (``vertices``, ``triangles``), a ``trimesh.Trimesh``
+    (``vertices``, ``faces``) or a ``pymeshlab.Mesh`` (``vertex_matrix()``,
+    ``face_matrix()``)."""
     from .meshio import check_mesh
+    if F is None:
+        m = V
+        if hasattr(m, "vertex_matrix") and hasattr(m, "face_matrix"):
+            V, F = m.vertex_matrix(), m.face_matrix()
+        elif hasattr(m, "vertices") and hasattr(m, "triangles"):
+            V, F = np.asarray(m.vertices), np.asarray(m.triangles)
+        elif hasattr(m, "vertices") and hasattr(m, "faces"):
+            V, F = np.asarray(m.vertices), np.asarray(m.faces)
+        else:
+            raise MeshError("mesh: give (V, F) arrays, an open3d TriangleMesh, a "
+                            "trimesh.Trimesh or a pymeshlab.Mesh")
     return check_mesh(V, F, "mesh")
 
 

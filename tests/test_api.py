@@ -51,3 +51,18 @@ def test_bend_refined_returns_new_faces():
 def test_the_docstring_example_runs():
     import doctest
     assert doctest.testmod(api).failed == 0
+
+
+def test_mesh_objects_in_place_of_arrays():
+    """An Open3D TriangleMesh or a pymeshlab.Mesh (F=None) gives the arrays' result."""
+    import open3d as o3d
+    import pymeshlab
+    s, V, F = load_session(STROKES / "cow_leg.strokes.json")
+    op = s.operations[0]
+    U = api.bend(V, F, op.camera, op.reference, op.target)
+    m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F))
+    assert np.array_equal(api.bend(m, None, op.camera, op.reference, op.target), U)
+    pm = pymeshlab.Mesh(V, F)
+    assert np.array_equal(api.bend(pm, None, op.camera, op.reference, op.target), U)
+    with pytest.raises(SketchDeformError, match="give .V, F. arrays"):
+        api.bend(object(), None, op.camera, op.reference, op.target)
