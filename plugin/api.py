@@ -37,6 +37,7 @@ import numpy as np
 from .camera import Camera
 from .errors import MeshError
 from .operations import Bend, Scale, Twist, parse_camera
+from .parallel import pinned_blas
 
 
 def _mesh(V, F=None):
@@ -227,6 +228,7 @@ def axis_precomputation(V, F, camera, reference, *, smooth=True):
                                       smooth=smooth)
 
 
+@pinned_blas
 def twist_update(pre, angle, *, speed=None) -> np.ndarray:
     """Positions (n, 3) after a twist by ``angle`` degrees at s = 1."""
     from .sketch import checked_result
@@ -236,6 +238,7 @@ def twist_update(pre, angle, *, speed=None) -> np.ndarray:
                                       control_spline(speed, name="speed")), "angle")
 
 
+@pinned_blas
 def scale_update(pre, profile) -> np.ndarray:
     """Positions (n, 3) with the region's offsets from the axis scaled by ``profile``."""
     from .sketch import checked_result

@@ -1,8 +1,10 @@
 """Split vectorized work over the machine's cores (numpy releases the GIL in its loops)."""
 from __future__ import annotations
 
+import functools
 import os
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -32,3 +34,39 @@ def for_chunks(fn, n: int, min_rows: int | None = None, also=()):
         _POOL = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="sketchdeform")
     for f in [_POOL.submit(job) for job in jobs]:
         f.result()
+
+
+_CONTROLLER = None
+
+
+@contextmanager
+def blas_threads():
+    """BLAS pinned to ``tolerances.BLAS_THREADS`` threads while an operation runs: the
+    kernels split their own work over the cores (``for_chunks``), and BLAS threads on top of
+    that thrash when other processes load the machine (measured: a 100k bend's drag update,
+    median under two busy processes, 555 ms with two OpenBLAS threads, 40 ms with one).
+    threadpoolctl, when installed; a cached controller costs microseconds per use."""
+    global _CONTROLLER
+    from . import tolerances as tol
+    n = tol.BLAS_THREADS
+    if n is None:
+        yield
+        return
+    if _CONTROLLER is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:                                   # pragma: no cover
+            yield
+            return
+        _CONTROLLER = ThreadpoolController()
+    with _CONTROLLER.limit(limits=n, user_api="blas"):
+        yield
+
+
+def pinned_blas(fn):
+    """Run ``fn`` under :func:`blas_threads`."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with blas_threads():
+            return fn(*args, **kwargs)
+    return wrapper

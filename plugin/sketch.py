@@ -28,6 +28,7 @@ from .camera import Camera
 from .cuts import CutPlane
 from .errors import SketchDeformError, StrokeError
 from .operations import Bend, Operation, Scale, Twist, View
+from .parallel import pinned_blas
 from .polyline import arc_length_parameters
 from .reference_curve import reference_curve, target_curve
 from .refinement import refined_mesh
@@ -119,6 +120,7 @@ def cut_planes(camera: Camera, lines, name="partition") -> list:
     return out
 
 
+@pinned_blas
 def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference",
                                adjacency=None, smooth=True, partition=None) -> SketchBend:
     """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region, with fuzzy cuts and the
@@ -165,6 +167,7 @@ def bend_target(pre: SketchBend, target, name="target", turning_offset=None) -> 
     return T
 
 
+@pinned_blas
 def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
     """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke;
     ``turning_offset`` ([s, F(s)] control points) bends the target's turning angles (5.3)."""
@@ -206,6 +209,7 @@ def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
     return O + D * depth[:, None]
 
 
+@pinned_blas
 def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference",
                                adjacency=None, smooth=False):
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
@@ -233,6 +237,7 @@ def _key(key: str, name: str) -> str:
     return f"{key}.{name}" if key else name
 
 
+@pinned_blas
 def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
     """One session operation (``operations.Bend``, ``Twist``, ``Scale`` or ``View``) applied
     to ``V`` (``adjacency``: the mesh's vertex adjacency, if the caller keeps it).

@@ -14,6 +14,10 @@ AVERAGING_HALF_WIDTH = 1
 #: Two screen samples closer than this (pixels) count as the same point.
 DISTINCT_PX = 1e-9
 
+#: BLAS threads while an operation runs (None: leave BLAS as it is). The kernels use the
+#: cores themselves; one BLAS thread keeps them steady under load (parallel.blas_threads).
+BLAS_THREADS = 1
+
 #: Rows per chunk in the closest-point-on-polyline kernel (keeps the N x K work in cache).
 CLOSEST_POINT_CHUNK = 2048
 

@@ -45,3 +45,19 @@ def test_tolerances_are_read_at_call_time(monkeypatch):
     n0 = len(filtered_stroke(P))
     monkeypatch.setattr(tol, "MERGE_PX", 20.0)
     assert len(filtered_stroke(P)) < n0
+
+
+def test_blas_is_pinned_while_an_operation_runs(monkeypatch):
+    """One BLAS thread inside an operation (the kernels use the cores themselves), the
+    caller's setting restored after; BLAS_THREADS = None leaves BLAS alone."""
+    from threadpoolctl import threadpool_info
+
+    def blas_threads_now():
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+    before = blas_threads_now()
+    with parallel.blas_threads():
+        assert blas_threads_now() == {1}
+    assert blas_threads_now() == before
+    monkeypatch.setattr(tol, "BLAS_THREADS", None)
+    with parallel.blas_threads():
+        assert blas_threads_now() == before
