@@ -133,39 +133,101 @@ def write_artifacts(res, out_dir, case, backend, renderer):
     return d
 
 
-def write_report(results, out_dir, renderer):
-    """One report.html for the run: every case, pass / warn / fail, images side by side,
-    morph frames as a strip."""
+def _thumb(img, width=320):
+    """A small copy of ``img`` for the report (full images are linked)."""
+    from PIL import Image
+    im = Image.fromarray(np.asarray(img))
+    h = max(1, round(im.height * width / im.width))
+    return np.asarray(im.resize((width, h), Image.BILINEAR))
+
+
+def write_report(results, out_dir, renderer, geometry=None):
+    """``report.html`` and ``report.json`` for the run.
+
+    Parameters
+    ----------
+    results : dict case -> list of ``compare_frame`` results
+    geometry : dict case -> list of str, optional
+        Geometry problems per case: a case with any fails, whatever its pixels say.
+
+    The page counts pass / warn / fail, lists failing cases first (largest differences
+    first), labels expected / actual / diff, shows thumbnails linked to the full images, and
+    has a switch to show failures only; the JSON holds the same per frame.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rows = [f"<h1>sketchdeform image harness</h1><p>GL_RENDERER: {html.escape(renderer)}</p>",
-            f"<p>Update references: <code>{UPDATE_COMMAND}</code></p>"]
+    geometry = geometry or {}
     colors = {"pass": "#2a2", "warn": "#d90", "fail": "#d22", "missing": "#d22"}
-    for case, frames in results.items():
-        rows.append(f"<h2>{html.escape(case)}</h2><table>")
+    summary = {"renderer": renderer, "update": UPDATE_COMMAND, "cases": {}}
+    counts = {"pass": 0, "warn": 0, "fail": 0}
+
+    def case_status(case):
+        st = {r["status"] for r in results.get(case, [])}
+        if geometry.get(case) or st & {"fail", "missing"}:
+            return "fail"
+        return "warn" if "warn" in st else "pass"
+
+    def worst(case):
+        return max([r.get("fraction") or 0.0 for r in results.get(case, [])] + [0.0])
+    cases = sorted(set(results) | set(geometry),
+                   key=lambda c: ({"fail": 0, "warn": 1, "pass": 2}[case_status(c)], -worst(c), c))
+    body = []
+    for case in cases:
+        st = case_status(case)
+        counts[st] += 1
+        frames = sorted(results.get(case, []),
+                        key=lambda r: ({"fail": 0, "missing": 0, "warn": 1, "pass": 2}[r["status"]],
+                                       -(r.get("fraction") or 0.0)))
+        summary["cases"][case] = {"status": st, "geometry": list(geometry.get(case, [])),
+                                  "frames": [{k: r.get(k) for k in ("frame", "status", "how",
+                                                                    "fraction", "reference")}
+                                             for r in frames]}
+        body.append(f"<div class='case {st}'><h2 style='color:{colors[st]}'>"
+                    f"{html.escape(case)}: {st}</h2>")
+        for g in geometry.get(case, []):
+            body.append(f"<p style='color:{colors['fail']}'>geometry: {html.escape(g)}</p>")
+        body.append("<table><tr><th>frame</th><th>expected</th><th>actual</th><th>diff</th></tr>")
         strip = []
         for r in frames:
             p = out / "images" / case
-            act = p / f"{r['frame']}.actual.png"
-            save_png(r["actual"], act)
-            cells = [f"<td><img src='{act.relative_to(out)}' width=320></td>"]
-            if "expected" in r:
-                exp = p / f"{r['frame']}.expected.png"
-                save_png(r["expected"], exp)
-                cells.insert(0, f"<td><img src='{exp.relative_to(out)}' width=320></td>")
+            cells = []
+            for label in ("expected", "actual", "diff"):
+                img = r.get(label)
+                if label == "diff" and "mask" in r and r.get("expected") is not None and \
+                        r["expected"].shape == r["actual"].shape:
+                    img = diff_image(r["actual"], r["expected"], r["mask"])
+                if img is None:
+                    cells.append("<td></td>")
+                    continue
+                full = p / f"{r['frame']}.{label}.png"
+                thumb = p / f"{r['frame']}.{label}.thumb.png"
+                save_png(img, full)
+                save_png(_thumb(img), thumb)
+                cells.append(f"<td><a href='{full.relative_to(out)}'><img src="
+                             f"'{thumb.relative_to(out)}'></a></td>")
             if r["frame"].startswith("morph"):
-                strip.append(f"<img src='{act.relative_to(out)}' width=200>")
+                t = (p / f"{r['frame']}.actual.thumb.png").relative_to(out)
+                strip.append(f"<img src='{t}' width=160>")
             frac = r.get("fraction")
-            fs = "" if frac is None else f" {100 * frac:.4f} %"
-            rows.append(f"<tr><td style='color:{colors[r['status']]}'><b>{r['status']}</b>"
-                        f"<br>{html.escape(r['frame'])}<br>{r.get('how', '')}{fs}</td>"
-                        + "".join(cells) + "</tr>")
-        rows.append("</table>")
+            fs = "" if frac is None else f"<br>{100 * frac:.4f} % of pixels"
+            body.append(f"<tr class='{r['status']}'><td style='color:{colors[r['status']]}'>"
+                        f"<b>{r['status']}</b><br>{html.escape(r['frame'])}<br>"
+                        f"{r.get('how', '')}{fs}</td>" + "".join(cells) + "</tr>")
+        body.append("</table>")
         if strip:
-            rows.append("<p>morph:</p><div>" + "".join(strip) + "</div>")
+            body.append("<p>morph:</p><div>" + "".join(strip) + "</div>")
+        body.append("</div>")
+    summary["counts"] = counts
+    head = (f"<h1>sketchdeform image harness</h1><p>GL_RENDERER: {html.escape(renderer)}</p>"
+            f"<p><b>{counts['fail']} fail, {counts['warn']} warn, {counts['pass']} pass</b> "
+            f"(cases)</p><p>Update references: <code>{UPDATE_COMMAND}</code></p>"
+            "<label><input type='checkbox' onchange=\"document.querySelectorAll('.case.pass')"
+            ".forEach(e => e.style.display = this.checked ? 'none' : '')\"> failures and "
+            "warnings only</label>")
     path = out / "report.html"
-    path.write_text("<html><body style='font-family:sans-serif'>" + "\n".join(rows)
+    path.write_text("<html><body style='font-family:sans-serif'>" + head + "\n".join(body)
                     + "</body></html>")
+    (out / "report.json").write_text(json.dumps(summary, indent=1) + "\n")
     return path
 
 

@@ -18,6 +18,7 @@ from sketchdeform.topology import bbox_diagonal
 
 SESSIONS = sorted(STROKES.glob("*.strokes.json"))
 RESULTS = {}
+GEOMETRY = {}
 
 
 def updating(config):
@@ -29,7 +30,7 @@ def updating(config):
 def report():
     yield
     if RESULTS:
-        p = write_report(RESULTS, out_dir(), renderer_name())
+        p = write_report(RESULTS, out_dir(), renderer_name(), GEOMETRY)
         print(f"\nimage report: {p}  (rendered by {renderer_name()})")
 
 
@@ -42,9 +43,8 @@ def check_case(path, config, perturb=None, record=True, artifacts=None):
         warnings.warn(w, stacklevel=2)
     if record:
         RESULTS[c.case] = c.results
-    if c.only_missing and os.environ.get("CI") != "true":
-        pytest.skip(f"{c.case}: references missing; make them with: {UPDATE_COMMAND}")
-    return c.problems
+        GEOMETRY[c.case] = [p for p in c.problems if "geometry" in p]
+    return c.problems                   # a missing reference fails too, locally as in CI
 
 
 @pytest.mark.parametrize("path", SESSIONS, ids=lambda p: p.name.split(".")[0])
@@ -84,3 +84,46 @@ def test_tolerant_metric():
     D[10:14, 10:14, :3] = 255 - D[10:14, 10:14, :3]
     m = failing_pixels(A, D)
     assert m[10:14, 10:14].sum() >= 8 and m.sum() <= 16
+
+
+def test_no_reference_without_a_session(request):
+    """References whose session is gone are reported (and removed by the update)."""
+    import shutil
+
+    from harness.compare import REFERENCES
+    cases = {p.name.split(".")[0] for p in SESSIONS}
+    orphans = [p for p in REFERENCES.glob("*.geometry.json") if p.name.split(".")[0] not in cases]
+    orphans += [d for d in REFERENCES.glob("*/*") if d.is_dir() and d.name not in cases]
+    if updating(request.config):
+        for p in orphans:
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
+        return
+    assert not orphans, f"references without a session: {orphans}; remove them with: " \
+                        f"{UPDATE_COMMAND}"
+
+
+def test_the_report_shows_failures_first_with_diffs(tmp_path):
+    """A geometry-only failure shows as a failing case; counts, labels, diff and JSON."""
+    import json
+    rng = np.random.default_rng(1)
+    A = rng.integers(0, 255, size=(30, 40, 4), dtype=np.uint8)
+    B = A.copy()
+    B[5:9, 5:9, :3] = 255 - B[5:9, 5:9, :3]
+    mask = failing_pixels(B, A)
+    results = {"good": [{"frame": "input", "status": "pass", "how": "exact", "fraction": 0.0,
+                         "actual": A, "expected": A}],
+               "bad": [{"frame": "op0_bend", "status": "fail", "how": "exact",
+                        "fraction": float(mask.mean()), "actual": B, "expected": A,
+                        "mask": mask}],
+               "geo": [{"frame": "input", "status": "pass", "how": "exact", "fraction": 0.0,
+                        "actual": A, "expected": A}]}
+    page = write_report(results, tmp_path, "test", {"geo": ["geo/input: geometry changed"]})
+    text = page.read_text()
+    assert "2 fail, 0 warn, 1 pass" in text
+    assert text.index("bad: fail") < text.index("good: pass")
+    assert text.index("geo: fail") < text.index("good: pass")
+    assert "<th>expected</th><th>actual</th><th>diff</th>" in text
+    assert (tmp_path / "images" / "bad" / "op0_bend.diff.png").is_file()
+    summary = json.loads((tmp_path / "report.json").read_text())
+    assert summary["counts"] == {"pass": 1, "warn": 0, "fail": 2}
+    assert summary["cases"]["geo"]["geometry"] == ["geo/input: geometry changed"]
