@@ -194,12 +194,6 @@ def refined_bend(pre: SketchBend, F, T) -> tuple:
                            lambda X, Q: bend_points(data, T, X, Q[:, 0], Q[:, 1]))
 
 
-def sketch_bend(V, F, camera: Camera, reference, target, smooth=True) -> np.ndarray:
-    """Bend in one call: positions (n, 3) for a reference and a target screen stroke."""
-    return sketch_bend_solve(sketch_bend_precomputation(V, F, camera, reference,
-                                                        smooth=smooth), target)
-
-
 def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
     """The twist axis (paper 5.2): per filtered stroke node, the midpoint of the nearest
     front-face hit and the back-face hit behind it. Returns (k, 3)."""

@@ -31,7 +31,7 @@ for k in {KERNELS!r}:
     importlib.import_module("sketchdeform." + k)
 from sketchdeform.builtin_meshes import cylinder
 from sketchdeform.camera import Camera
-from sketchdeform.sketch import sketch_bend
+from sketchdeform.api import bend as sketch_bend
 V, F = cylinder(0.1, 1.0, 24, 33)
 cam = Camera.look_at(600, 600, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
 ref = cam.project(np.linspace([0, 0.2, 0.1], [0, 0.8, 0.1], 30))[0]
