@@ -179,14 +179,14 @@ SPLINE_WHAT = "spline control points [[s, F(s)], ...] with s increasing in [0, 1
 
 
 def _stroke(params, key, optional=False):
-    from .session import stroke_points
+    from .operations import stroke_points
     if optional and params.get(key, "") in ("", None):
         return None
     return stroke_points(_json(_required(params, key, STROKE_WHAT), key, STROKE_WHAT), key)
 
 
 def _spline(params, key):
-    from .session import spline_points
+    from .operations import spline_points
     text = params.get(key, "")
     if text in ("", None):
         return None
@@ -194,7 +194,7 @@ def _spline(params, key):
 
 
 def _camera(params):
-    from .session import parse_camera
+    from .operations import parse_camera
     what = ('a camera object, e.g. {"width": 800, "height": 600, "eye": [0, 0, 3], '
             '"target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40}')
     return parse_camera(_json(_required(params, "camera", what), "camera", what), "camera")
@@ -280,7 +280,7 @@ def _session_path(params, must_exist=True) -> Path:
 
 # -- the filters -------------------------------------------------------------------------------
 
-def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
+def run_filter(name: str, params: dict, V, F) -> FilterResult:
     """Compute one filter call on the mesh (``V`` (n, 3), ``F`` (m, 3)).
 
     Parameters
@@ -291,8 +291,6 @@ def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
         Parameter values as MeshLab holds them (JSON text, booleans, numbers).
     V : (n, 3) float array
     F : (m, 3) int array
-    adjacency : adjacency.VertexAdjacency, optional
-        The mesh's vertex adjacency, if the caller keeps it.
 
     Returns
     -------
@@ -309,9 +307,8 @@ def run_filter(name: str, params: dict, V, F, adjacency=None) -> FilterResult:
     V, F = check_mesh(V, F, "current mesh")
     w = weld(V, F)                       # a triangle soup bends like the surface it shows
     if w.merged == 0:
-        return _run(name, params, V, F, adjacency)
-    r = _run(name, params, w.V, w.F, None)
-    return _unwelded(r, w, F)
+        return _run(name, params, V, F)
+    return _unwelded(_run(name, params, w.V, w.F), w, F)
 
 
 def _unwelded(r: FilterResult, w, F) -> FilterResult:
@@ -331,14 +328,14 @@ def _unwelded(r: FilterResult, w, F) -> FilterResult:
             r.log)
 
 
-def _run(name, params, V, F, adjacency) -> FilterResult:
+def _run(name, params, V, F) -> FilterResult:
     from .sketch import replay, run_operation
     if name in ("apply_coord_sketch_bend", "apply_coord_sketch_twist",
                 "apply_coord_sketch_scale"):
         op = operation(name, params)
         return FilterResult(mesh=run_operation(V, F, op, ""))
     if name == "compute_selection_sketch_region":
-        return _region(V, F, params, adjacency)
+        return _region(V, F, params)
     if name == "apply_sketch_session":
         from .session import read_session
         path = _session_path(params)
@@ -347,17 +344,16 @@ def _run(name, params, V, F, adjacency) -> FilterResult:
                             log=[f"sketchdeform: replayed {len(session.operations)} "
                                  f"operation(s) of {path.name}"])
     if name == "generate_sketch_morph_frames":
-        return _morph(V, F, params, adjacency)
+        return _morph(V, F, params)
     if name == "apply_sketch_live_window":
         return _live_window(V, F, params)
     raise SketchDeformError(f"{name}: not a sketchdeform filter")   # check_params caught it
 
 
-def _region(V, F, params, adjacency):
+def _region(V, F, params):
     from .region_of_interest import REGION, RIGID
     from .sketch import sketch_bend_precomputation
-    pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"),
-                                     adjacency=adjacency)
+    pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
     q = np.zeros(len(V))
     q[pre.region.labels == RIGID] = 1.0
     q[pre.region.region] = pre.s
@@ -366,14 +362,12 @@ def _region(V, F, params, adjacency):
                         log=[f"sketchdeform: region of {int(vsel.sum())} vertices"])
 
 
-def _morph(V, F, params, adjacency):
+def _morph(V, F, params):
     from .morph import morph_frame
-    from .sketch import sketch_bend_precomputation, target_of
+    from .sketch import checked_result, sketch_bend_precomputation, target_of
     fr = _frames(params)
-    pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"),
-                                     adjacency=adjacency)
+    pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
     T = target_of(pre, _stroke(params, "target"))
-    from .sketch import checked_result
     return FilterResult(layers=[Layer(f"morph_{a:.3f}",
                                       checked_result(morph_frame(pre.data, T, a), "target"), F)
                                 for a in fr])
@@ -392,7 +386,8 @@ def _live_window(V, F, params):
             cmd = [sys.executable, "-m", "sketchdeform", "live", start, "-o", str(path)]
             if path.is_file():
                 cmd += ["--mesh", str(mesh)]
-            done = subprocess.run(cmd, stderr=subprocess.PIPE, text=True, env=_child_env())
+            env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+            done = subprocess.run(cmd, stderr=subprocess.PIPE, text=True, env=env)
             if done.returncode != 0:
                 lines = done.stderr.strip().splitlines() or [f"exit {done.returncode}"]
                 raise SketchDeformError(lines[-1].removeprefix("sketchdeform: error: "))
@@ -403,10 +398,3 @@ def _live_window(V, F, params):
     return FilterResult(mesh=replay(V, F, session.operations),
                         log=[f"sketchdeform: applied {len(session.operations)} operation(s) "
                              f"of {path}"])
-
-
-def _child_env():
-    env = dict(os.environ)
-    for k in ("LD_PRELOAD",):
-        env.pop(k, None)
-    return env
