@@ -227,3 +227,40 @@ def from_open3d(width, height, intrinsic_matrix, extrinsic) -> Camera:
     K[0, 2] += OPEN3D_PIXEL_OFFSET
     K[1, 2] += OPEN3D_PIXEL_OFFSET
     return Camera(int(width), int(height), K, np.asarray(extrinsic, dtype=np.float64))
+
+
+#: Open3D's legacy visualizer keeps its field of view in [5, 90] degrees; below 5 it projects
+#: orthographically, which no pinhole camera describes.
+OPEN3D_FOV_RANGE = (5.0, 90.0)
+
+
+def from_open3d_view(width, height, front, lookat, up, zoom, field_of_view, bbox_min,
+                     bbox_max) -> Camera:
+    """The camera an Open3D view (the JSON the legacy Visualizer copies with Ctrl+C: one
+    entry of a ``ViewTrajectory``) shows in a ``width`` x ``height`` window.
+
+    Open3D's ``ViewControl`` places the eye at ``lookat + front * d`` with
+    ``d = zoom * max_extent / tan(field_of_view / 2)``, ``max_extent`` the largest side of the
+    geometry's bounding box, and renders with a look-at (``up`` orthogonalised) and a vertical
+    ``field_of_view`` in degrees, the principal point at the image centre.
+    """
+    front, lookat, up = (np.asarray(a, dtype=np.float64) for a in (front, lookat, up))
+    lo, hi = np.asarray(bbox_min, dtype=np.float64), np.asarray(bbox_max, dtype=np.float64)
+    for name, a in (("front", front), ("lookat", lookat), ("up", up),
+                    ("boundingbox_min", lo), ("boundingbox_max", hi)):
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise CameraError(f"{name} must be 3 finite numbers")
+    fov, zoom = float(field_of_view), float(zoom)
+    a, b = OPEN3D_FOV_RANGE
+    if not a <= fov <= b:
+        raise CameraError(f"field_of_view must be from {a:g} to {b:g} degrees (Open3D's "
+                          f"perspective range; below {a:g} it is orthographic), got {fov:g}")
+    extent = float((hi - lo).max())
+    if not (np.isfinite(zoom) and zoom > 0):
+        raise CameraError(f"zoom must be a positive number, got {zoom:g}")
+    if not (np.isfinite(extent) and extent > 0):
+        raise CameraError("boundingbox_max must exceed boundingbox_min (the view's geometry)")
+    if np.linalg.norm(front) == 0:
+        raise CameraError("front must not be zero")
+    distance = zoom * extent / np.tan(np.radians(fov) / 2.0)
+    return Camera.look_at(width, height, lookat + _unit(front) * distance, lookat, up, fov)

@@ -84,6 +84,10 @@ def _parser():
                                    "of the session's 'mesh'")
     lv.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=[800, 600],
                     help="window size in pixels for a mesh input (default 800 600)")
+    lv.add_argument("--camera", help="with a mesh input: start in this view, a JSON file in "
+                    "any camera form of the session format (look-at, pinhole, Open3D's "
+                    "write_pinhole_camera_parameters file, or the view Open3D's window copies "
+                    "with Ctrl+C; --size gives a view's window size)")
     lv.add_argument("--screenshots", help="folder for a PNG at start and after every change")
     lv.add_argument("--dump-vertices", help="write the shown vertices to this .npy on exit")
     lv.add_argument("--stats", help="write frame times and latencies to this JSON on exit")
@@ -228,6 +232,9 @@ def _live(args):
     from .live import run_live
     from .meshio import load_mesh, load_session
     if args.input.endswith(".json") or args.input in packaged_sessions():
+        if args.camera:
+            raise SketchDeformError("--camera: a session starts in its own camera; give a mesh "
+                                    "to start in another view, or turn the view in the window")
         session, V, F = load_session(_session_arg(args.input), args.mesh, _say)
         c = controller_from_session(session, V, F, args.output)
         if args.mesh:
@@ -240,8 +247,26 @@ def _live(args):
         if not (16 <= w <= MAX_WINDOW_PX and 16 <= h <= MAX_WINDOW_PX):
             raise SketchDeformError(f"--size: give a window from 16 x 16 to {MAX_WINDOW_PX} x "
                                     f"{MAX_WINDOW_PX} pixels, got {w} x {h}")
-        c = LiveController(V, F, args.input, framing_camera(V, w, h), args.output)
+        camera = _camera_file(args.camera, (w, h)) if args.camera else framing_camera(V, w, h)
+        c = LiveController(V, F, args.input, camera, args.output)
     run_live(c, args.screenshots, args.dump_vertices, args.stats, args.max_seconds)
+
+
+def _camera_file(path, size):
+    """The camera in a JSON file (any form of the session format's ``camera``)."""
+    import json
+
+    from .errors import SessionError
+    from .operations import parse_camera
+    try:
+        data = json.loads(Path(path).read_text())
+    except json.JSONDecodeError as e:
+        raise SketchDeformError(f"--camera {path}: not JSON ({e.msg} at line {e.lineno}); "
+                                f"give a camera JSON file") from None
+    try:
+        return parse_camera(data, "--camera", size=size)
+    except SessionError as e:
+        raise SketchDeformError(f"{e} (in {path})") from None
 
 
 def _build_plugin(args):

@@ -134,14 +134,23 @@ def _has_bool(v):
     return isinstance(v, (bool, str))
 
 
-def parse_camera(c, key="camera") -> Camera:
-    """A :class:`Camera` from either form of the spec's ``camera`` object."""
+def parse_camera(c, key="camera", size=None) -> Camera:
+    """A :class:`Camera` from any form of the spec's ``camera`` object: look-at, pinhole, and
+    the two Open3D forms (``PinholeCameraParameters`` and a ``ViewTrajectory`` view).
+
+    ``size`` ``(width, height)`` stands in for missing ``width`` and ``height`` (the command
+    line's ``--size``; an Open3D view does not record its window's size).
+    """
     if isinstance(c, Camera):
         return c
     if not isinstance(c, dict):
         raise SessionError(f"{key}: must be an object")
     if c.get("class_name") == "PinholeCameraParameters":
         return _open3d_camera(c, key)
+    if size is not None:
+        c = {"width": size[0], "height": size[1], **c}
+    if c.get("class_name") == "ViewTrajectory" or "front" in c or "lookat" in c:
+        return _open3d_view(c, key)
     for k in ("width", "height"):
         v = c.get(k)
         if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
@@ -186,6 +195,45 @@ def _open3d_camera(c, key) -> Camera:
                            E.reshape(4, 4).T)                    # column-major in the file
     except CameraError as e:
         raise SessionError(f"{key}: {e}") from None
+
+
+#: The keys of one Open3D view (an entry of a ``ViewTrajectory``'s ``trajectory``).
+OPEN3D_VIEW_KEYS = ("front", "lookat", "up", "zoom", "field_of_view", "boundingbox_min",
+                    "boundingbox_max")
+
+
+def _open3d_view(c, key) -> Camera:
+    """The view JSON Open3D's legacy Visualizer copies (Ctrl+C): a ``ViewTrajectory`` with one
+    view, or that view alone, plus the window's ``width`` and ``height`` (not in the file)."""
+    from .camera import from_open3d_view
+    for k in ("width", "height"):
+        v = c.get(k)
+        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
+            raise SessionError(f"{key}.{k}: an Open3D view does not record its window's size; "
+                               f"add {k} (the window's, a positive integer number of pixels, "
+                               f"at most {MAX_IMAGE_PX})")
+    view, where = c, key
+    if c.get("class_name") == "ViewTrajectory":
+        t = c.get("trajectory")
+        if not isinstance(t, list) or len(t) != 1 or not isinstance(t[0], dict):
+            raise SessionError(f"{key}.trajectory: give exactly one view (Open3D's copied view "
+                               f"holds one); a trajectory of several is not a camera")
+        view, where = t[0], f"{key}.trajectory[0]"
+    for k in OPEN3D_VIEW_KEYS:
+        if k not in view:
+            raise SessionError(f"{where}.{k}: required in an Open3D view (copy the view again "
+                               f"with Ctrl+C in Open3D's window)")
+    for k in ("zoom", "field_of_view"):
+        if not is_number(view[k]):
+            raise SessionError(f"{where}.{k}: must be a number")
+    vecs = {k: _matrix(view[k], (3,), f"{where}.{k}") for k in OPEN3D_VIEW_KEYS
+            if k not in ("zoom", "field_of_view")}
+    try:
+        return from_open3d_view(c["width"], c["height"], vecs["front"], vecs["lookat"],
+                                vecs["up"], view["zoom"], view["field_of_view"],
+                                vecs["boundingbox_min"], vecs["boundingbox_max"])
+    except CameraError as e:
+        raise SessionError(f"{where}: {e}") from None
 
 
 def _frozen(a):

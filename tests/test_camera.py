@@ -78,3 +78,83 @@ def test_open3d_cameras_round_trip_bitwise(tmp_path):
     a = replay(V, F, [op])[0]
     b = replay(V, F, [Bend(read, op.reference, op.target)])[0]
     assert np.array_equal(a, b)
+
+
+def _open3d_view_and_pinhole(tmp_path):
+    """A real Open3D Visualizer under Xvfb, its view moved by hand: the view JSON it copies
+    (``get_view_status``, what Ctrl+C puts on the clipboard) and its own pinhole camera."""
+    import os
+
+    import open3d as o3d
+
+    from harness.xdrive import Display, missing_tools
+    if missing_tools():
+        pytest.skip(f"needs {', '.join(missing_tools())} (apt-get install xvfb xdotool)")
+    d = Display()
+    old = {k: os.environ.get(k) for k in ("DISPLAY", "XDG_RUNTIME_DIR")}
+    os.environ.update(DISPLAY=d.name, XDG_RUNTIME_DIR=str(tmp_path))
+    try:
+        mesh = o3d.geometry.TriangleMesh.create_sphere(1.0)
+        mesh.translate([0.3, 0.1, -0.2])
+        mesh.scale(1.7, [0, 0, 0])
+        vis = o3d.visualization.Visualizer()
+        assert vis.create_window(width=640, height=480)
+        vis.add_geometry(mesh)
+        vc = vis.get_view_control()
+        vc.rotate(120, -40)
+        vc.scale(-3)
+        vc.translate(20, 10)
+        vc.change_field_of_view(step=-5)
+        vis.poll_events()
+        vis.update_renderer()
+        view = vis.get_view_status()
+        p = vc.convert_to_pinhole_camera_parameters()
+        vis.destroy_window()
+    finally:
+        for k, v in old.items():
+            os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)
+        d.close()
+    return view, np.asarray(p.intrinsic.intrinsic_matrix), np.asarray(p.extrinsic)
+
+
+def test_open3d_view_json_is_the_camera_open3d_renders(tmp_path):
+    """The ViewTrajectory JSON the Visualizer copies (plus the window's size) is read as the
+    camera Open3D itself reports for that view."""
+    import json
+
+    from sketchdeform.camera import to_open3d
+    from sketchdeform.operations import parse_camera
+    text, K, E = _open3d_view_and_pinhole(tmp_path)
+    d = json.loads(text)
+    assert d["class_name"] == "ViewTrajectory"
+    for c in (parse_camera({**d, "width": 640, "height": 480}),
+              parse_camera(d["trajectory"][0], size=(640, 480))):     # the bare view, --size
+        w, h, fx, fy, cx, cy, E2 = to_open3d(c)
+        assert (w, h) == (640, 480)
+        assert np.allclose([[fx, 0, cx], [0, fy, cy], [0, 0, 1]], K, rtol=0, atol=1e-9)
+        assert np.allclose(E2, E, rtol=0, atol=1e-12)
+
+
+VIEW = {"front": [0.0, 0.0, 1.0], "lookat": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
+        "zoom": 0.7, "field_of_view": 60.0, "boundingbox_min": [-1.0, -1.0, -1.0],
+        "boundingbox_max": [1.0, 1.0, 1.0]}
+
+
+@pytest.mark.parametrize("c,msg", [
+    (VIEW, r"camera\.width: an Open3D view does not record its window's size"),
+    ({"class_name": "ViewTrajectory", "trajectory": [VIEW, VIEW], "width": 8, "height": 8},
+     r"camera\.trajectory: give exactly one view"),
+    ({**VIEW, "width": 8, "height": 8, "field_of_view": 3.0},
+     r"camera: field_of_view must be from 5 to 90 degrees .*orthographic"),
+    ({**VIEW, "width": 8, "height": 8, "zoom": 0}, r"camera: zoom must be a positive number"),
+    ({**VIEW, "width": 8, "height": 8, "up": [0, 0, 1]}, r"camera: .*up is parallel"),
+    ({**{k: v for k, v in VIEW.items() if k != "lookat"}, "width": 8, "height": 8},
+     r"camera\.lookat: required in an Open3D view"),
+    ({**VIEW, "width": 8, "height": 8, "boundingbox_max": [-1, -1, -1]},
+     r"camera: boundingbox_max must exceed boundingbox_min"),
+])
+def test_bad_open3d_views_name_the_key(c, msg):
+    from sketchdeform.errors import SessionError
+    from sketchdeform.operations import parse_camera
+    with pytest.raises(SessionError, match=msg):
+        parse_camera(c)

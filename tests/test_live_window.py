@@ -117,3 +117,32 @@ def test_sigterm_saves_the_session(display, tmp_path):
         live.kill()
     s = read_session(live.out)
     assert [o.type for o in s.operations][-1] == "bend"
+
+
+def test_live_starts_in_an_open3d_view(display, tmp_path):
+    """``live --camera`` with the view JSON Open3D copies (no window size in it: --size gives
+    it): the window opens in that view, and the session records it as its camera."""
+    import json
+
+    from test_camera import VIEW
+
+    from sketchdeform.operations import parse_camera
+    view = tmp_path / "view.json"
+    view.write_text(json.dumps({"class_name": "ViewTrajectory", "trajectory": [VIEW]}))
+    out = tmp_path / "v.strokes.json"
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "live", "builtin:cow", "--camera",
+                        str(view), "--size", "640", "480", "-o", str(out), "--max-seconds",
+                        "2"], capture_output=True, text=True, env=display.env(tmp_path),
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    cam, want = read_session(out).camera, parse_camera(VIEW, size=(640, 480))
+    assert np.allclose(cam.K, want.K, rtol=0, atol=1e-9)
+    assert np.allclose(cam.E, want.E, rtol=0, atol=1e-12)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(VIEW | {"zoom": -1}))
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "live", "builtin:cow", "--camera",
+                        str(bad), "-o", str(tmp_path / "w.strokes.json")], capture_output=True,
+                       text=True, env=display.env(tmp_path), timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "--camera: zoom must be a positive number" in r.stderr
+    assert not (tmp_path / "w.strokes.json").exists()

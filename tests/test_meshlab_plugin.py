@@ -377,3 +377,24 @@ def test_twist_angle_travels_in_double_precision():
     ms.apply_coord_sketch_twist(reference=tw.reference, camera=tw.camera, angle=30.1)
     U, _ = run_operations(V, F, [Twist(tw.camera, tw.reference, angle=30.1)])[-1]
     assert np.array_equal(ms.current_mesh().vertex_matrix(), U) and np.any(U != V)
+
+
+def test_an_open3d_view_is_a_filter_camera():
+    """The view JSON Open3D's Visualizer copies (Ctrl+C), with the window's size, is a camera
+    for the filters: the same bend as the pinhole camera it stands for, bitwise."""
+    from sketchdeform.operations import parse_camera
+    op = bend_op()
+    zoom = 2.2 * np.tan(np.radians(20)) / 2.0            # the cow session's eye, 2.2 away
+    view = {"class_name": "ViewTrajectory", "interval": 29, "is_loop": False,
+            "trajectory": [{"front": [1, 0, 0], "lookat": [0, -0.05, 0], "up": [0, 1, 0],
+                            "zoom": zoom, "field_of_view": 40.0,
+                            "boundingbox_min": [-1, -1, -1], "boundingbox_max": [1, 1, 1]}],
+            "version_major": 1, "version_minor": 0, "width": 800, "height": 600}
+    cam = parse_camera(view)
+    assert np.allclose(cam.eye, [2.2, -0.05, 0], atol=1e-12)
+    a, b = cow_set(), cow_set()
+    a.apply_filter("apply_coord_sketch_bend", reference=json.dumps(op.reference.tolist()),
+                   target=json.dumps(op.target.tolist()), camera=json.dumps(view))
+    b.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=cam.to_dict())
+    A, B = a.current_mesh().vertex_matrix(), b.current_mesh().vertex_matrix()
+    assert np.array_equal(A, B) and np.any(A != cow_set().current_mesh().vertex_matrix())

@@ -59,3 +59,21 @@ def test_the_open3d_camera_form_validates(tmp_path):
     jsonschema.validate(d, SCHEMA)
     from sketchdeform.session import session_from_dict
     assert session_from_dict(d).camera.K[0, 2] == 400.0
+
+
+@pytest.mark.parametrize("wrap", [True, False], ids=["ViewTrajectory", "bare view"])
+def test_the_open3d_view_form_validates(wrap):
+    from test_camera import VIEW
+
+    from sketchdeform.session import session_from_dict
+    d = copy.deepcopy(SPEC_EXAMPLE)
+    cam = ({"class_name": "ViewTrajectory", "interval": 29, "is_loop": False,
+            "trajectory": [VIEW], "version_major": 1, "version_minor": 0} if wrap else
+           dict(VIEW))
+    d["camera"] = {**cam, "width": 800, "height": 600}
+    jsonschema.validate(d, SCHEMA)
+    c = session_from_dict(d).camera
+    assert c.width == 800 and np.allclose(c.eye, [0, 0, 0.7 * 2 / np.tan(np.radians(30))])
+    del d["camera"]["width"]                     # Open3D does not write the window's size
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(d, SCHEMA)

@@ -395,7 +395,9 @@ static const char* STROKE = "A JSON list of [x, y] screen points in pixels of th
 static const char* CAMERA =
 	"The camera the strokes were drawn in, as JSON in the stroke-session camera form: "
 	"{\"width\", \"height\", \"eye\", \"target\", \"up\", \"fov_y\"} or {\"width\", \"height\", "
-	"\"intrinsic\" (3x3), \"extrinsic\" (4x4 world-to-camera)}.";
+	"\"intrinsic\" (3x3), \"extrinsic\" (4x4 world-to-camera)}; or Open3D's camera JSON "
+	"(write_pinhole_camera_parameters), or the view Open3D's window copies with Ctrl+C with "
+	"\"width\" and \"height\" added.";
 static const char* SPLINE = "Spline control points as JSON [[s, F(s)], ...], s strictly increasing in "
                             "[0, 1]; empty for none.";
 
