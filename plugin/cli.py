@@ -52,11 +52,15 @@ def _parser():
                        formatter_class=raw, epilog=_epilog(
                            "sketchdeform apply cow_leg -o bent.ply",
                            "sketchdeform apply my.strokes.json --mesh scan.obj -o out.obj",
-                           "cat my.strokes.json | sketchdeform apply - -o out.ply"))
+                           "cat my.strokes.json | sketchdeform apply - -o out.ply",
+                           "sketchdeform apply cow_leg -o - --format obj > bent.obj"))
     a.add_argument("session", help=SESSION_HELP)
     a.add_argument("-o", "--output", required=True,
                    help="output mesh: .ply, .obj, .off, .stl, .wrl, .dae, .x3d, .3ds or .sdmesh "
-                        "(positions and faces; written atomically)")
+                        "(positions and faces; written atomically), or - for standard output "
+                        "(in --format; the messages go to standard error)")
+    a.add_argument("--format", default="ply", metavar="EXT",
+                   help="the format written to standard output with -o - (default: ply)")
     a.add_argument("--mesh", help="use this mesh (a path relative to the current folder, or "
                                   "builtin:NAME) instead of the session's 'mesh'")
     r = sub.add_parser("render", help="render a session's frames (input, each operation, "
@@ -145,8 +149,16 @@ def _session_arg(value: str):
 _TEMPORARY: list = []
 
 
+#: Where messages go: standard output, or standard error when the mesh goes there (-o -).
+_LOG = None
+
+
+def _log(message: str):
+    print(message, file=_LOG or sys.stdout, flush=True)
+
+
 def _say(message: str):
-    print(f"sketchdeform: {message}", flush=True)
+    _log(f"sketchdeform: {message}")
 
 
 def _sessions(args):
@@ -160,6 +172,8 @@ def _sessions(args):
 def _apply(args):
     from .meshio import check_output_path, load_session, save_mesh
     from .sketch import replay
+    if args.output == "-":
+        return _apply_to_stdout(args)
     out = Path(args.output)
     path = _session_arg(args.session)
     _not_an_input(out, path, args.mesh)             # before any work
@@ -171,12 +185,33 @@ def _apply(args):
 
     def progress(i, op):                            # long work says where it is
         if n > 1 or len(V) > 200_000:
-            print(f"  [{i + 1}/{n}] {op.type} ({len(V)} vertices)", flush=True)
+            _log(f"  [{i + 1}/{n}] {op.type} ({len(V)} vertices)")
     U, F = replay(V, F, session.operations, progress)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_mesh(out, U, F)
-    print(f"wrote {out} ({len(U)} vertices, {len(F)} faces, "
-          f"{len(session.operations)} operation(s))")
+    _log(f"wrote {getattr(args, 'shown_as', out)} ({len(U)} vertices, {len(F)} faces, "
+         f"{len(session.operations)} operation(s))")
+
+
+def _apply_to_stdout(args):
+    """``apply -o -``: the mesh in ``--format`` on standard output, every message on standard
+    error; nothing reaches standard output unless the whole mesh was written."""
+    import tempfile
+
+    from .meshio import MESH_FORMATS
+    ext = "." + args.format.lower().lstrip(".")
+    if ext not in MESH_FORMATS:
+        raise SketchDeformError(f"--format {args.format}: not a mesh format; give one of "
+                                f"{', '.join(e[1:] for e in MESH_FORMATS)}")
+    global _LOG
+    _LOG = sys.stderr
+    with tempfile.TemporaryDirectory() as d:
+        args.output = str(Path(d) / f"result{ext}")
+        args.shown_as = f"{ext[1:]} to standard output"
+        _apply(args)
+        data = Path(args.output).read_bytes()
+    sys.stdout.buffer.write(data)
+    sys.stdout.buffer.flush()
 
 
 def _not_an_input(out: Path, *inputs):
@@ -322,6 +357,8 @@ def main(argv=None) -> int:
         print("sketchdeform: interrupted (nothing was written)", file=sys.stderr)
         return 130
     finally:
+        global _LOG
+        _LOG = None
         for t in _TEMPORARY:
             t.unlink(missing_ok=True)
         _TEMPORARY.clear()

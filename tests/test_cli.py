@@ -151,3 +151,24 @@ def test_live_without_a_display_says_how_to_run_it(tmp_path):
     assert r.returncode == 2
     assert "no display" in r.stderr and "xvfb-run" in r.stderr
     assert not (tmp_path / "s.strokes.json").exists()
+
+
+@pytest.mark.parametrize("fmt", ["ply", "obj", "off", "stl"])
+def test_apply_to_standard_output(tmp_path, fmt):
+    """``-o -``: the mesh on standard output, byte for byte what ``-o FILE`` writes but for the
+    name a format records; the messages on standard error; a bad --format is one line."""
+    f = tmp_path / f"f.{fmt}"
+    assert run("apply", "cow_leg", "-o", f).returncode == 0
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", "cow_leg", "-o", "-",
+                        "--format", fmt], capture_output=True, timeout=300, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert b"wrote " + fmt.encode() + b" to standard output" in r.stderr
+    s = tmp_path / f"s.{fmt}"
+    s.write_bytes(r.stdout)
+    (A, FA), (B, FB) = load_mesh(str(f)), load_mesh(str(s))
+    assert np.array_equal(A, B) and np.array_equal(FA, FB)
+    if fmt in ("ply", "off", "stl"):
+        assert r.stdout == f.read_bytes()
+    assert sorted(tmp_path.iterdir()) == sorted([f, s])             # no temporary left
+    r = run("apply", "cow_leg", "-o", "-", "--format", "xyz")
+    assert r.returncode == 2 and r.stdout == "" and "--format xyz: not a mesh format" in r.stderr
