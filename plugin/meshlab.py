@@ -161,6 +161,7 @@ def _declare(lib):
     lib.sd_add_layer.argtypes = [vp, cp, dp, i64, ip, i64]
     lib.sd_set_error.argtypes = lib.sd_log.argtypes = [vp, cp]
     lib.sd_progress.argtypes = [vp, ctypes.c_int, cp]
+    lib.sketchdeform_filter_docs.restype = cp
 
 
 def _ptr(a):
@@ -290,21 +291,69 @@ def _details(message: str) -> str:
     return tail.strip() if sep and head.startswith("Failed to apply filter") else message
 
 
+#: What the bound methods take for each kind of parameter (``filters.FILTERS``), and its unit.
+PARAMETER_KINDS = {
+    "stroke": ("(k, 2) array-like or JSON text", "pixels of the camera's image, x right, y down"),
+    "stroke?": ("(k, 2) array-like or JSON text, optional", "pixels, as a stroke"),
+    "strokes": ("list of (2, 2) array-like or JSON text", "pixels, two points per cut line"),
+    "camera": ("Camera, dict (a stroke-session camera form), open3d PinholeCameraParameters or "
+               "JSON text", "pixels (size, intrinsics), the mesh's units (eye, extrinsic)"),
+    "spline": ("(c, 2) array-like or JSON text, optional", "s in [0, 1] (fraction of the "
+               "curve's length) to F(s), a factor"),
+    "frames": ("list of float", "fractions of the bend, 0 the input, 1 the full bend"),
+    "bool": ("bool", ""),
+    "number": ("float (or its text)", "degrees"),
+    "file": ("str or path", "a path"),
+}
+
+
+def filter_docs() -> list:
+    """Every filter's MeshLab name, help and parameters (name, label, help, type, default,
+    hidden) as the compiled plugin declares them: what MeshLab's GUI shows."""
+    load(required=True)
+    return json.loads(_state["lib"].sketchdeform_filter_docs().decode())
+
+
 def _doc(name):
-    kinds = {"stroke": "(k, 2) array-like or JSON text: screen points in pixels",
-             "stroke?": "(k, 2) array-like or JSON text, optional",
-             "strokes": "list of (2, 2) array-like or JSON text: cut lines",
-             "camera": "Camera, dict (stroke-session camera form), open3d "
-                       "PinholeCameraParameters or JSON text",
-             "spline": "(c, 2) array-like or JSON text: [s, F(s)] control points, optional",
-             "frames": "list of float in [0, 1]", "bool": "bool",
-             "number": "float (or its text)",
-             "file": "str or path"}
-    lines = [f"The MeshLab filter ``{name}`` (see ``pymeshlab.print_filter_parameter_list"
-             f"('{name}')`` for the help of each parameter).", "", "Parameters", "----------"]
+    doc = next(f for f in filter_docs() if f["python_name"] == name)
+    help_ = doc["help"].split("<br>")[0]
+    lines = [f"{doc['name']} (MeshLab filter ``{name}``): {help_}", "", "Parameters",
+             "----------"]
+    params = {p["name"]: p for p in doc["parameters"]}
     for k, kind in FILTERS[name].items():
-        lines += [f"{k} : {kinds[kind]}"]
+        what, unit = PARAMETER_KINDS[kind]
+        p = params[k]
+        lines += [f"{k} : {what}, default {p['default']!r}",
+                  f"    {p['label']}: {p['help']}" + (f" Unit: {unit}." if unit else "")]
     return "\n".join(lines)
+
+
+def reference_markdown() -> str:
+    """``docs/FILTERS.md``: every filter and parameter, with its help, default and unit, from
+    the compiled plugin (a test keeps the file equal to this)."""
+    def cell(t):
+        return str(t).replace("|", "\\|").replace("\n", " ")
+    out = ["# The MeshLab filters: reference", "",
+           "Generated from the compiled plugin by `python docs/make_reference.py` (a test "
+           "keeps this file equal to what the plugin declares). Every filter is a MeshLab "
+           "filter: `ms.apply_filter(NAME, ...)` or the bound method `ms.NAME(...)`; in the "
+           "MeshLab GUI, the label. Strokes, cameras, splines and frames travel as JSON text "
+           "(MeshLab string parameters); the bound methods also take arrays, lists and dicts. "
+           "Pixels are those of the camera's image, origin at its top-left corner, y down "
+           "(`docs/STROKES.md`).", ""]
+    for f in filter_docs():
+        name = f["python_name"]
+        out += [f"## `{name}` ({f['name']})", "", f["help"].replace("<br>", "\n\n")
+                .replace("<i>", "*").replace("</i>", "*"), "",
+                "| parameter | label | type | default | unit | help |", "|---|---|---|---|---|---|"]
+        for p in f["parameters"]:
+            kind = FILTERS[name].get(p["name"])
+            unit = PARAMETER_KINDS[kind][1] if kind else ""
+            label = p["label"] + (" (hidden)" if p["hidden"] else "")
+            out.append(f"| `{p['name']}` | {cell(label)} | {p['type']} | "
+                       f"`{json.dumps(p['default'])}` | {cell(unit)} | {cell(p['help'])} |")
+        out.append("")
+    return "\n".join(out)
 
 
 #: MeshSets whose last filter call failed, kept alive until a later call succeeds.

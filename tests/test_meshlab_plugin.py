@@ -398,3 +398,22 @@ def test_an_open3d_view_is_a_filter_camera():
     b.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=cam.to_dict())
     A, B = a.current_mesh().vertex_matrix(), b.current_mesh().vertex_matrix()
     assert np.array_equal(A, B) and np.any(A != cow_set().current_mesh().vertex_matrix())
+
+
+def test_the_filter_reference_is_what_the_plugin_declares():
+    """docs/FILTERS.md is made from the compiled plugin's own help: every filter and parameter
+    has help text and the file is current; the bound methods' docstrings carry the same."""
+    docs = meshlab.filter_docs()
+    assert [f["python_name"] for f in docs] == list(FILTERS)
+    for f in docs:
+        assert len(f["help"]) > 40
+        assert [p["name"] for p in f["parameters"]] == list(FILTERS[f["python_name"]]) + [
+            "executable"]
+        for p in f["parameters"]:
+            assert p["label"] and len(p["help"]) > 20, (f["python_name"], p["name"])
+            doc = getattr(pymeshlab.MeshSet, f["python_name"]).__doc__
+            assert p["name"] == "executable" or p["help"] in doc
+    text = (ROOT / "docs" / "FILTERS.md").read_text()
+    assert text == meshlab.reference_markdown() + "\n", (
+        "docs/FILTERS.md is stale: run python docs/make_reference.py")
+    assert "| `angle` | Angle (degrees) |" in text and "| degrees |" in text

@@ -8,6 +8,7 @@
 
 #include <QDir>
 #include <QFile>
+#include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QProcess>
@@ -294,7 +295,16 @@ SketchDeformPlugin::SketchDeformPlugin()
 
 QString SketchDeformPlugin::pluginName() const { return "FilterSketchDeform"; }
 
-QString SketchDeformPlugin::filterName(ActionIDType f) const
+/* The filters' ids for the helpers below, which are not members (the reference documentation
+ * asks them without a plugin instance). */
+enum : int {
+	FP_BEND = SketchDeformPlugin::FP_BEND, FP_TWIST = SketchDeformPlugin::FP_TWIST,
+	FP_SCALE = SketchDeformPlugin::FP_SCALE, FP_REGION = SketchDeformPlugin::FP_REGION,
+	FP_SESSION = SketchDeformPlugin::FP_SESSION, FP_MORPH = SketchDeformPlugin::FP_MORPH,
+	FP_LIVE = SketchDeformPlugin::FP_LIVE
+};
+
+static QString nameOf(int f)
 {
 	switch (f) {
 	case FP_BEND: return "Sketch Bend";
@@ -308,7 +318,7 @@ QString SketchDeformPlugin::filterName(ActionIDType f) const
 	return QString();
 }
 
-QString SketchDeformPlugin::pythonFilterName(ActionIDType f) const
+static QString pythonNameOf(int f)
 {
 	switch (f) {
 	case FP_BEND: return "apply_coord_sketch_bend";
@@ -325,7 +335,7 @@ QString SketchDeformPlugin::pythonFilterName(ActionIDType f) const
 static const char* PAPER = "<br>Kho and Garland, <i>Sketching Mesh Deformations</i>, I3D 2005. "
                            "Computed by the sketchdeform package (its Python kernels).";
 
-QString SketchDeformPlugin::filterInfo(ActionIDType f) const
+static QString infoOf(int f)
 {
 	QString s;
 	switch (f) {
@@ -368,6 +378,10 @@ QString SketchDeformPlugin::filterInfo(ActionIDType f) const
 	return s + PAPER;
 }
 
+QString SketchDeformPlugin::filterName(ActionIDType f) const { return nameOf(f); }
+QString SketchDeformPlugin::pythonFilterName(ActionIDType f) const { return pythonNameOf(f); }
+QString SketchDeformPlugin::filterInfo(ActionIDType f) const { return infoOf(f); }
+
 SketchDeformPlugin::FilterClass SketchDeformPlugin::getClass(const QAction* a) const
 {
 	switch (ID(a)) {
@@ -409,10 +423,11 @@ static void addCommon(RichParameterList& p)
 	                      "pymeshlab the filter runs in-process and ignores this.", true));
 }
 
-RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const MeshModel&)
+/* The parameters of a filter; they do not depend on the mesh. */
+static RichParameterList parametersOf(int id)
 {
 	RichParameterList p;
-	switch (ID(a)) {
+	switch (id) {
 	case FP_BEND:
 		p.addParam(RichString("reference", "", "Reference stroke", QString("Drawn along the part to bend. ") + STROKE));
 		p.addParam(RichString("target", "", "Target stroke", QString("Where the reference should go. ") + STROKE));
@@ -465,6 +480,49 @@ RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const 
 	}
 	addCommon(p);
 	return p;
+}
+
+RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const MeshModel&)
+{
+	return parametersOf(ID(a));
+}
+
+/* Every filter's names, help and parameters (name, label, help, type, default, hidden) as
+ * JSON: the reference documentation and the Python docstrings are made from it, so that they
+ * say what MeshLab shows. */
+SD_EXPORT const char* sketchdeform_filter_docs()
+{
+	static std::string out;
+	if (out.empty()) {
+		QJsonArray filters;
+		for (int id = SketchDeformPlugin::FP_BEND; id <= SketchDeformPlugin::FP_LIVE; ++id) {
+			QJsonArray params;
+			RichParameterList pl = parametersOf(id);
+			for (unsigned int i = 0; i < pl.size(); ++i) {
+				const RichParameter& rp = pl.at(i);
+				QJsonObject q;
+				q["name"] = rp.name();
+				q["label"] = rp.fieldDescription();
+				q["help"] = rp.toolTip();
+				q["type"] = rp.stringType();
+				q["hidden"] = rp.isAdvanced();
+				const Value& v = rp.value();
+				if (v.isBool())
+					q["default"] = v.getBool();
+				else if (v.isString())
+					q["default"] = v.getString();
+				params.append(q);
+			}
+			QJsonObject f;
+			f["python_name"] = pythonNameOf(id);
+			f["name"] = nameOf(id);
+			f["help"] = infoOf(id);
+			f["parameters"] = params;
+			filters.append(f);
+		}
+		out = QJsonDocument(filters).toJson(QJsonDocument::Compact).toStdString();
+	}
+	return out.c_str();
 }
 
 std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(

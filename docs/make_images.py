@@ -1,0 +1,80 @@
+"""Make the pictures and GIFs in ``docs/images`` that show twist, local scale and the morph.
+
+    python docs/make_images.py [--out docs/images]
+
+Every mesh here is one any machine has: the cow that ships with pymeshlab and sketchdeform's
+generated ``builtin:`` meshes, through the recorded sessions in ``strokes/``. Each picture is
+what ``sketchdeform render`` draws (moderngl, flat-shaded), arranged side by side; the
+strokes are drawn where they were drawn (reference blue, target or amount red).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from sketchdeform.frames import iter_frames
+from sketchdeform.meshio import load_session
+from sketchdeform.views import frame_views, save_png, side_by_side
+
+ROOT = Path(__file__).resolve().parents[1]
+STROKES = ROOT / "strokes"
+
+
+def _frames(name, morph=None):
+    session, V, F = load_session(STROKES / f"{name}.strokes.json")
+    if morph is not None:
+        session = dataclasses.replace(session, morph_frames=tuple(morph))
+    cache: dict = {}
+    return [(fr, frame_views(fr, cache)) for fr in iter_frames(session, V, F)]
+
+
+def operation_picture(name, out):
+    """strokes over the input | result | region coloured by s, of a one-operation session."""
+    (_, _), (fr, views) = _frames(name)[:2]
+    parts = [views[fr.name + "_strokes"], views[fr.name]]
+    if fr.name + "_region" in views:
+        parts.append(views[fr.name + "_region"])
+    return save_png(side_by_side(*parts), out)
+
+
+def morph_pictures(name, strip_out, gif_out, steps=9, strip_steps=5, crop=None):
+    """The morph of a session's bend (paper 6.1, Fig. 15): a strip of in-betweens and a GIF
+    that goes there and back."""
+    from PIL import Image
+    a = np.linspace(0.0, 1.0, steps)
+    frames = [views[fr.name] for fr, views in _frames(name, morph=a)
+              if fr.name.startswith("morph")]
+    if crop is not None:
+        x0, y0, x1, y1 = crop
+        frames = [f[y0:y1, x0:x1] for f in frames]
+    pick = np.linspace(0, steps - 1, strip_steps).round().astype(int)
+    save_png(side_by_side(*[frames[i] for i in pick]), strip_out)
+    ims = [Image.fromarray(f).convert("RGB") for f in frames]
+    ims = ims + ims[-2:0:-1]
+    ims[0].save(gif_out, save_all=True, append_images=ims[1:], duration=90, loop=0,
+                optimize=True)
+    return strip_out, gif_out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=str(ROOT / "docs" / "images"))
+    out = Path(p.parse_args(argv).out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [
+        operation_picture("cow_neck_twist", out / "twist_cow_neck.png"),
+        operation_picture("cylinder_inflate", out / "scale_cylinder_inflate.png"),
+        *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
+                        crop=(150, 190, 470, 550)),
+        *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",
+                        out / "morph_letter_j.gif", crop=(120, 60, 480, 540)),
+    ]
+    for w in written:
+        print(w)
+
+
+if __name__ == "__main__":
+    main()
