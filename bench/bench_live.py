@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from harness.xdrive import (  # noqa: E402
+from sketchdeform.harness.xdrive import (  # noqa: E402
     LEG_REFERENCE,
     LEG_TARGET,
     Display,

@@ -1,44 +1,54 @@
-"""One recorded session checked against its references: geometry first (a fingerprint per
-frame), then pixels; or, when updating, the references rewritten where the result changed.
-The image tests and any other caller share this."""
+"""One case (a recorded session, or any mesh and camera) checked against its references:
+geometry first (a fingerprint per frame, and which vertices moved), then pixels; or, when
+updating, the references rewritten where the result changed. The image tests, the pytest
+plugin and any other caller share this."""
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness.compare import (
+import numpy as np
+
+from .compare import (
+    DEFAULT_TOLERANCE,
+    REPO_REFERENCES,
+    UPDATE_COMMAND,
+    References,
+    Tolerance,
     compare_frame,
-    geometry_path,
     out_dir,
-    reference_path,
     save_png,
     write_artifacts,
+    write_atomic,
 )
-from harness.replay import case_images
-from sketchdeform.render import backend_name, renderer_name
+from .replay import CaseFrames, session_frames
 
 
 @dataclass
 class CaseCheck:
-    """What checking one session found.
+    """What checking one case found.
 
     Attributes
     ----------
     case : str
-        The session's name.
+        The case's name.
     problems : list of str
         One line per frame that differs (empty: the case passes).
     results : list of dict
         ``compare_frame`` per image (for the report).
     warnings : list of str
         Frames that differ a little (within the warn threshold).
+    geometry : list of str
+        The geometry problems among ``problems``.
     """
 
     case: str
     problems: list = field(default_factory=list)
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    geometry: list = field(default_factory=list)
 
     @property
     def only_missing(self) -> bool:
@@ -47,59 +57,123 @@ class CaseCheck:
                                            for p in self.problems)
 
 
-def update_case(path: Path, perturb=None) -> CaseCheck:
-    """Rewrite the references of ``path``'s frames on this backend, only where the result
-    changed (so a reference moves only when the result does)."""
-    case = Path(path).name.split(".")[0]
-    images, geometry = case_images(path, perturb)
+def case_name(path) -> str:
+    return Path(path).name.split(".")[0]
+
+
+def _read_positions(path: Path) -> dict:
+    if not path.is_file():
+        return {}
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _write_positions(path: Path, positions: dict):
+    buf = io.BytesIO()
+    arrays: dict = {k: np.asarray(v, np.float32) for k, v in positions.items()}
+    np.savez_compressed(buf, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+def moved_vertices(want, got, diag) -> str:
+    """Which vertices moved between a reference frame's positions and this run's, and by how
+    much (in units and in % of the input's diagonal)."""
+    if want is None:
+        return "no reference positions to say which vertices moved"
+    if len(want) != len(got):
+        return f"vertex count {len(want)} -> {len(got)}"
+    d = np.linalg.norm(np.asarray(got, np.float64) - np.asarray(want, np.float64), axis=1)
+    moved = np.flatnonzero(d > 1e-6 * diag)
+    if not len(moved):
+        return "no vertex moved by more than 1e-6 of the diagonal (faces or rounding changed)"
+    k = int(moved[np.argmax(d[moved])])
+    return (f"{len(moved)} of {len(d)} vertices moved, by up to {d[k]:.3g} "
+            f"({100 * d[k] / diag:.3g} % of the diagonal; mean {d[moved].mean():.3g}), the "
+            f"most vertex {k}")
+
+
+def same_geometry(want: dict, got: dict, diag: float) -> bool:
+    """Whether two fingerprints describe the same frame: counts and the rounded positions'
+    hash equal, and the bounding boxes within 1e-6 of the diagonal (the hash rounds relative
+    to the diagonal, so it alone misses a uniform scale)."""
+    if want["hash"] != got["hash"] or want["vertices"] != got["vertices"] or \
+            want.get("faces", got["faces"]) != got["faces"]:
+        return False
+    box = np.abs(np.subtract(want["bbox_min"] + want["bbox_max"],
+                             got["bbox_min"] + got["bbox_max"]))
+    return bool(box.max() <= 1e-6 * diag)
+
+
+def update_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES) -> CaseCheck:
+    """Rewrite ``case``'s references on this backend, only where the result changed (so a
+    reference moves only when the result does)."""
+    from sketchdeform.render import backend_name
     backend = backend_name()
-    gpath = geometry_path(case)
+    gpath = refs.geometry(case)
     old = json.loads(gpath.read_text()) if gpath.is_file() else {}
-    keep = {k: old[k] for k, g in geometry.items()
-            if k in old and old[k]["hash"] == g["hash"] and old[k]["vertices"] == g["vertices"]}
-    geometry = {**geometry, **keep}
+    keep = {k: old[k] for k, g in frames.geometry.items()
+            if k in old and same_geometry(old[k], g, frames.diag)}
+    geometry = {**frames.geometry, **keep}
     if geometry != old:
-        gpath.parent.mkdir(parents=True, exist_ok=True)
-        tmp = gpath.with_name(f".{gpath.name}.tmp")
-        tmp.write_text(json.dumps(geometry, indent=1, sort_keys=True) + "\n")
-        tmp.replace(gpath)
-    for name, img in images.items():
-        if compare_frame(img, backend, case, name)["status"] != "pass" or \
-                not reference_path(backend, case, name).is_file():
-            save_png(img, reference_path(backend, case, name), optimize=True)
+        write_atomic(gpath, (json.dumps(geometry, indent=1, sort_keys=True) + "\n").encode())
+    vpath = refs.vertices(case)
+    oldpos = _read_positions(vpath)
+    if set(oldpos) != set(frames.positions) or any(k not in keep for k in frames.positions):
+        _write_positions(vpath, {k: oldpos[k] if k in keep and k in oldpos else v
+                                 for k, v in frames.positions.items()})
+    for name, img in frames.images.items():
+        if compare_frame(img, backend, case, name, refs)["status"] != "pass" or \
+                not refs.image(backend, case, name).is_file():
+            save_png(img, refs.image(backend, case, name), optimize=True)
     return CaseCheck(case)
 
 
-def check_case(path: Path, perturb=None, artifacts=None) -> CaseCheck:
-    """Compare ``path``'s frames with the references: every geometry fingerprint exactly,
-    then every image (exact on the backend that made the references, tolerant elsewhere).
-    Failing frames get their artefacts (expected, actual, diff) under ``artifacts``
-    (default ``harness_out/``)."""
-    case = Path(path).name.split(".")[0]
-    images, geometry = case_images(path, perturb)
+def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
+                 tol: Tolerance = DEFAULT_TOLERANCE, artifacts=None,
+                 update=UPDATE_COMMAND) -> CaseCheck:
+    """Compare ``frames`` with ``case``'s references: every geometry fingerprint exactly (a
+    changed one says which vertices moved), then every image (exact on the backend that made
+    the references, tolerant elsewhere). Failing frames get their artefacts (expected,
+    actual, diff) under ``artifacts`` (default ``harness_out/``)."""
+    from sketchdeform.render import backend_name, renderer_name
     backend = backend_name()
     out = CaseCheck(case)
-    gpath = geometry_path(case)
+    gpath = refs.geometry(case)
     if not gpath.is_file():
-        out.problems.append(f"{case}: no geometry reference {gpath.name}")
+        out.geometry.append(f"{case}: no geometry reference {gpath.name}")
     else:
         want = json.loads(gpath.read_text())
-        for name, g in geometry.items():
+        pos = _read_positions(refs.vertices(case))
+        for name, g in frames.geometry.items():
             w = want.get(name)
             if w is None:
-                out.problems.append(f"{case}/{name}: no geometry reference")
-            elif w["hash"] != g["hash"] or w["vertices"] != g["vertices"]:
-                out.problems.append(
-                    f"{case}/{name}: geometry changed (centroid {w['centroid']} -> "
-                    f"{g['centroid']}, volume {w['volume']:.6g} -> {g['volume']:.6g})")
-    for name, img in images.items():
-        r = compare_frame(img, backend, case, name)
+                out.geometry.append(f"{case}/{name}: no geometry reference")
+            elif not same_geometry(w, g, frames.diag):
+                out.geometry.append(
+                    f"{case}/{name}: geometry changed: "
+                    f"{moved_vertices(pos.get(name), frames.positions[name], frames.diag)}; "
+                    f"volume {w['volume']:.6g} -> {g['volume']:.6g}")
+    out.problems += out.geometry
+    for name, img in frames.images.items():
+        r = compare_frame(img, backend, case, name, refs, tol)
         out.results.append(r)
         if r["status"] in ("fail", "missing"):
-            d = write_artifacts(r, artifacts or out_dir(), case, backend, renderer_name())
+            d = write_artifacts(r, artifacts or out_dir(), case, backend, renderer_name(),
+                                update)
             what = "no reference" if r["status"] == "missing" else \
                 f"{100 * r['fraction']:.4f} % of pixels differ ({r['how']} comparison)"
             out.problems.append(f"{case}/{name}: {what}; see {d}")
         elif r["status"] == "warn":
             out.warnings.append(f"{case}/{name}: {100 * r['fraction']:.4f} % of pixels differ")
     return out
+
+
+def update_case(path, refs: References = REPO_REFERENCES) -> CaseCheck:
+    """:func:`update_frames` of a recorded session."""
+    return update_frames(case_name(path), session_frames(path), refs)
+
+
+def check_case(path, perturb=None, artifacts=None, refs: References = REPO_REFERENCES,
+               tol: Tolerance = DEFAULT_TOLERANCE) -> CaseCheck:
+    """:func:`check_frames` of a recorded session."""
+    return check_frames(case_name(path), session_frames(path, perturb), refs, tol, artifacts)

@@ -1,8 +1,12 @@
-"""Image comparison against reference_images/, failure artefacts and the HTML report.
+"""Image comparison against a folder of references, failure artefacts and the HTML report.
 
-Exact match (hash of the RGBA bytes) against references made on the same backend; otherwise a
-tolerant metric: a pixel fails when its worst channel differs by more than 2 levels and it has
-no match within 1 pixel in the other image; warn above 0.02 %, fail above 0.1 % of pixels.
+A folder of references (:class:`References`) holds, per case, a geometry fingerprint per frame
+(``CASE.geometry.json``), the frames' positions (``CASE.vertices.npz``, to say which vertices
+moved) and one PNG per frame and backend (``BACKEND/CASE/FRAME.png``). Images are compared
+exactly (hash of the RGBA bytes) against references made on the same backend; otherwise with
+a tolerant metric (:class:`Tolerance`): a pixel fails when its worst channel differs by more
+than ``levels`` and it has no match within ``shift`` pixels in the other image; a frame warns
+above ``warn`` and fails above ``fail`` (fractions of its pixels).
 """
 from __future__ import annotations
 
@@ -10,24 +14,94 @@ import hashlib
 import html
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+#: This repository's own references (a checkout; an installed package has none).
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCES = ROOT / "reference_images"
-LEVELS = 2
-WARN, FAIL = 0.0002, 0.001
 UPDATE_COMMAND = "python -m pytest tests/test_harness_images.py --update-references"
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """How far a frame may differ from a reference made on another backend.
+
+    Attributes
+    ----------
+    levels : int
+        A pixel differs when a channel differs by more than this (0..255). Default 2.
+    shift : int
+        ... and no pixel within this many pixels in the other image matches it. Default 1.
+    warn, fail : float
+        Fractions of a frame's pixels: above ``warn`` it warns, above ``fail`` it fails.
+        Defaults 0.0002 and 0.001.
+    """
+
+    levels: int = 2
+    shift: int = 1
+    warn: float = 0.0002
+    fail: float = 0.001
+
+    def __post_init__(self):
+        if not (isinstance(self.levels, int) and 0 <= self.levels <= 255):
+            raise ValueError(f"levels: an integer from 0 to 255, got {self.levels!r}")
+        if not (isinstance(self.shift, int) and 0 <= self.shift <= 8):
+            raise ValueError(f"shift: an integer from 0 to 8 pixels, got {self.shift!r}")
+        if not 0 <= self.warn <= self.fail <= 1:
+            raise ValueError(f"warn, fail: fractions with 0 <= warn <= fail <= 1, got "
+                             f"{self.warn!r}, {self.fail!r}")
+
+
+@dataclass(frozen=True)
+class References:
+    """A folder of references: ``ROOT/CASE.geometry.json``, ``ROOT/CASE.vertices.npz``,
+    ``ROOT/BACKEND/CASE/FRAME.png``."""
+
+    root: Path
+
+    def image(self, backend, case, frame) -> Path:
+        return Path(self.root) / backend / case / f"{frame}.png"
+
+    def geometry(self, case) -> Path:
+        return Path(self.root) / f"{case}.geometry.json"
+
+    def vertices(self, case) -> Path:
+        return Path(self.root) / f"{case}.vertices.npz"
+
+    def other_backends(self, case, frame) -> list:
+        return sorted(Path(self.root).glob(f"*/{case}/{frame}.png"))
+
+    def cases(self) -> set:
+        """Every case that has a reference of any kind."""
+        r = Path(self.root)
+        names = {p.name.split(".")[0] for p in r.glob("*.geometry.json")}
+        names |= {p.name.split(".")[0] for p in r.glob("*.vertices.npz")}
+        return names | {d.name for d in r.glob("*/*") if d.is_dir()}
+
+    def shown(self, p: Path) -> str:
+        """``p`` as the report shows it: relative to the folder's parent when inside it."""
+        try:
+            return str(Path(p).relative_to(Path(self.root).parent))
+        except ValueError:
+            return str(p)
+
+
+#: The tolerances a check uses unless told otherwise.
+DEFAULT_TOLERANCE = Tolerance()
+
+#: This repository's references.
+REPO_REFERENCES = References(ROOT / "reference_images")
 
 
 def rgba_hash(img) -> str:
     return hashlib.sha256(np.ascontiguousarray(img).tobytes()).hexdigest()
 
 
-def failing_pixels(A, B, levels=LEVELS):
+def failing_pixels(A, B, levels=2, shift=1):
     """(h, w) bool: pixels that differ by more than ``levels`` in some channel and have no
-    pixel within 1 px in the other image that matches them."""
+    pixel within ``shift`` px in the other image that matches them."""
     A = A.astype(np.int16)
     B = B.astype(np.int16)
     if A.shape != B.shape:
@@ -36,10 +110,10 @@ def failing_pixels(A, B, levels=LEVELS):
 
     def matched(X, Y):
         ok = np.zeros(X.shape[:2], bool)
-        P = np.pad(Y, ((1, 1), (1, 1), (0, 0)), mode="edge")
+        P = np.pad(Y, ((shift, shift), (shift, shift), (0, 0)), mode="edge")
         h, w = X.shape[:2]
-        for dy in (0, 1, 2):
-            for dx in (0, 1, 2):
+        for dy in range(2 * shift + 1):
+            for dx in range(2 * shift + 1):
                 ok |= np.abs(X - P[dy:dy + h, dx:dx + w]).max(axis=2) <= levels
         return ok
     if not bad.any():
@@ -55,14 +129,6 @@ def diff_image(A, B, mask):
     return out
 
 
-def reference_path(backend, case, frame):
-    return REFERENCES / backend / case / f"{frame}.png"
-
-
-def geometry_path(case):
-    return REFERENCES / f"{case}.geometry.json"
-
-
 def load_png(path):
     from PIL import Image
     return np.asarray(Image.open(path).convert("RGBA"))
@@ -71,10 +137,10 @@ def load_png(path):
 def save_png(img, path, optimize=False):
     """Write a PNG atomically (a uniquely named temporary file beside it, then a rename), so a
     reference being updated is never seen half written."""
-    import os
     import tempfile
 
     from PIL import Image
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -86,45 +152,55 @@ def save_png(img, path, optimize=False):
         raise
 
 
-def compare_frame(img, backend, case, frame):
+def write_atomic(path: Path, data: bytes):
+    """Write ``data`` to ``path`` atomically (temporary file beside it, then a rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
+
+
+def compare_frame(img, backend, case, frame, refs: References = REPO_REFERENCES,
+                  tol: Tolerance = DEFAULT_TOLERANCE):
     """Compare one image with its reference.
 
     Returns
     -------
     result : dict
         status ('pass', 'warn', 'fail', 'missing'), how ('exact', 'tolerant'), fraction of
-        failing pixels, the reference's backend, and the images.
+        failing pixels, the reference's path as shown, and the images.
     """
-    ref = reference_path(backend, case, frame)
+    ref = refs.image(backend, case, frame)
     how = "exact"
     if not ref.is_file():
-        others = sorted(p for p in REFERENCES.glob(f"*/{case}/{frame}.png"))
+        others = refs.other_backends(case, frame)
         if not others:
             return {"status": "missing", "frame": frame, "actual": img}
         ref, how = others[0], "tolerant"
     expected = load_png(ref)
-    res = {"frame": frame, "how": how, "reference": str(ref.relative_to(ROOT)),
+    res = {"frame": frame, "how": how, "reference": refs.shown(ref),
            "actual": img, "expected": expected}
     if how == "exact" and expected.shape == img.shape and rgba_hash(expected) == rgba_hash(img):
         res.update(status="pass", fraction=0.0)
         return res
-    mask = failing_pixels(img, expected)
+    mask = failing_pixels(img, expected, tol.levels, tol.shift)
     frac = float(mask.mean())
     res.update(fraction=frac, mask=mask)
     if how == "exact":
         res["status"] = "fail"
     else:
-        res["status"] = "fail" if frac > FAIL else "warn" if frac > WARN else "pass"
+        res["status"] = "fail" if frac > tol.fail else "warn" if frac > tol.warn else "pass"
     return res
 
 
-def write_artifacts(res, out_dir, case, backend, renderer):
+def write_artifacts(res, out_dir, case, backend, renderer, update=UPDATE_COMMAND):
     """expected.png, actual.png, diff.png and meta.json for one failing frame."""
     d = Path(out_dir) / case / res["frame"]
     d.mkdir(parents=True, exist_ok=True)
     save_png(res["actual"], d / "actual.png")
     meta = {k: v for k, v in res.items() if k not in ("actual", "expected", "mask")}
-    meta.update(case=case, backend=backend, renderer=renderer, update=UPDATE_COMMAND)
+    meta.update(case=case, backend=backend, renderer=renderer, update=update)
     if "expected" in res:
         save_png(res["expected"], d / "expected.png")
         if res["expected"].shape == res["actual"].shape:
@@ -141,92 +217,98 @@ def _thumb(img, width=320):
     return np.asarray(im.resize((width, h), Image.BILINEAR))
 
 
-def write_report(results, out_dir, renderer, geometry=None):
-    """``report.html`` and ``report.json`` for the run.
+_ORDER = {"fail": 0, "missing": 0, "warn": 1, "pass": 2}
 
-    Parameters
-    ----------
-    results : dict case -> list of ``compare_frame`` results
-    geometry : dict case -> list of str, optional
-        Geometry problems per case: a case with any fails, whatever its pixels say.
+
+def record_case(out_dir, case, results, geometry=(), quality=None):
+    """Write one case's part of the report: its images (full and thumbnails) under
+    ``OUT/images/CASE/`` and ``OUT/cases/CASE.json``. Parallel workers each write their own
+    cases; :func:`write_report` joins them."""
+    out = Path(out_dir)
+    p = out / "images" / case
+    frames = []
+    for r in sorted(results, key=lambda r: (_ORDER[r["status"]], -(r.get("fraction") or 0.0))):
+        rec = {k: r.get(k) for k in ("frame", "status", "how", "fraction", "reference")}
+        for label in ("expected", "actual", "diff"):
+            img = r.get(label)
+            if label == "diff" and "mask" in r and r.get("expected") is not None and \
+                    r["expected"].shape == r["actual"].shape:
+                img = diff_image(r["actual"], r["expected"], r["mask"])
+            if img is None:
+                continue
+            full = p / f"{r['frame']}.{label}.png"
+            thumb = p / f"{r['frame']}.{label}.thumb.png"
+            save_png(img, full)
+            save_png(_thumb(img), thumb)
+            rec[label] = [str(full.relative_to(out)), str(thumb.relative_to(out))]
+        frames.append(rec)
+    st = {r["status"] for r in results}
+    status = "fail" if geometry or st & {"fail", "missing"} else "warn" if "warn" in st else "pass"
+    data = {"status": status, "geometry": list(geometry), "frames": frames}
+    if quality is not None:
+        data["quality"] = quality
+    write_atomic(out / "cases" / f"{case}.json", (json.dumps(data, indent=1) + "\n").encode())
+
+
+def write_report(out_dir, renderer, update=UPDATE_COMMAND) -> Path:
+    """``report.html`` and ``report.json`` from every case :func:`record_case` wrote.
 
     The page counts pass / warn / fail, lists failing cases first (largest differences
     first), labels expected / actual / diff, shows thumbnails linked to the full images, and
     has a switch to show failures only; the JSON holds the same per frame.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    geometry = geometry or {}
+    cases = {p.stem: json.loads(p.read_text()) for p in sorted((out / "cases").glob("*.json"))}
     colors = {"pass": "#2a2", "warn": "#d90", "fail": "#d22", "missing": "#d22"}
-    summary = {"renderer": renderer, "update": UPDATE_COMMAND, "cases": {}}
     counts = {"pass": 0, "warn": 0, "fail": 0}
 
-    def case_status(case):
-        st = {r["status"] for r in results.get(case, [])}
-        if geometry.get(case) or st & {"fail", "missing"}:
-            return "fail"
-        return "warn" if "warn" in st else "pass"
-
-    def worst(case):
-        return max([r.get("fraction") or 0.0 for r in results.get(case, [])] + [0.0])
-    cases = sorted(set(results) | set(geometry),
-                   key=lambda c: ({"fail": 0, "warn": 1, "pass": 2}[case_status(c)], -worst(c), c))
+    def worst(c):
+        return max([f.get("fraction") or 0.0 for f in cases[c]["frames"]] + [0.0])
+    order = sorted(cases, key=lambda c: (_ORDER[cases[c]["status"]], -worst(c), c))
     body = []
-    for case in cases:
-        st = case_status(case)
+    for case in order:
+        d = cases[case]
+        st = d["status"]
         counts[st] += 1
-        frames = sorted(results.get(case, []),
-                        key=lambda r: ({"fail": 0, "missing": 0, "warn": 1, "pass": 2}[r["status"]],
-                                       -(r.get("fraction") or 0.0)))
-        summary["cases"][case] = {"status": st, "geometry": list(geometry.get(case, [])),
-                                  "frames": [{k: r.get(k) for k in ("frame", "status", "how",
-                                                                    "fraction", "reference")}
-                                             for r in frames]}
         body.append(f"<div class='case {st}'><h2 style='color:{colors[st]}'>"
                     f"{html.escape(case)}: {st}</h2>")
-        for g in geometry.get(case, []):
+        for g in d["geometry"]:
             body.append(f"<p style='color:{colors['fail']}'>geometry: {html.escape(g)}</p>")
+        q = d.get("quality")
+        if q:
+            body.append("<p>" + html.escape(", ".join(f"{k}: {v}" for k, v in q.items()))
+                        + "</p>")
         body.append("<table><tr><th>frame</th><th>expected</th><th>actual</th><th>diff</th></tr>")
         strip = []
-        for r in frames:
-            p = out / "images" / case
+        for f in d["frames"]:
             cells = []
             for label in ("expected", "actual", "diff"):
-                img = r.get(label)
-                if label == "diff" and "mask" in r and r.get("expected") is not None and \
-                        r["expected"].shape == r["actual"].shape:
-                    img = diff_image(r["actual"], r["expected"], r["mask"])
-                if img is None:
+                if label not in f:
                     cells.append("<td></td>")
                     continue
-                full = p / f"{r['frame']}.{label}.png"
-                thumb = p / f"{r['frame']}.{label}.thumb.png"
-                save_png(img, full)
-                save_png(_thumb(img), thumb)
-                cells.append(f"<td><a href='{full.relative_to(out)}'><img src="
-                             f"'{thumb.relative_to(out)}'></a></td>")
-            if r["frame"].startswith("morph"):
-                t = (p / f"{r['frame']}.actual.thumb.png").relative_to(out)
-                strip.append(f"<img src='{t}' width=160>")
-            frac = r.get("fraction")
+                full, thumb = f[label]
+                cells.append(f"<td><a href='{full}'><img src='{thumb}'></a></td>")
+            if f["frame"].startswith("morph") and "actual" in f:
+                strip.append(f"<img src='{f['actual'][1]}' width=160>")
+            frac = f.get("fraction")
             fs = "" if frac is None else f"<br>{100 * frac:.4f} % of pixels"
-            body.append(f"<tr class='{r['status']}'><td style='color:{colors[r['status']]}'>"
-                        f"<b>{r['status']}</b><br>{html.escape(r['frame'])}<br>"
-                        f"{r.get('how', '')}{fs}</td>" + "".join(cells) + "</tr>")
+            body.append(f"<tr class='{f['status']}'><td style='color:{colors[f['status']]}'>"
+                        f"<b>{f['status']}</b><br>{html.escape(f['frame'])}<br>"
+                        f"{f.get('how') or ''}{fs}</td>" + "".join(cells) + "</tr>")
         body.append("</table>")
         if strip:
             body.append("<p>morph:</p><div>" + "".join(strip) + "</div>")
         body.append("</div>")
-    summary["counts"] = counts
     head = (f"<h1>sketchdeform image harness</h1><p>GL_RENDERER: {html.escape(renderer)}</p>"
             f"<p><b>{counts['fail']} fail, {counts['warn']} warn, {counts['pass']} pass</b> "
-            f"(cases)</p><p>Update references: <code>{UPDATE_COMMAND}</code></p>"
+            f"(cases)</p><p>Update references: <code>{html.escape(update)}</code></p>"
             "<label><input type='checkbox' onchange=\"document.querySelectorAll('.case.pass')"
             ".forEach(e => e.style.display = this.checked ? 'none' : '')\"> failures and "
             "warnings only</label>")
     path = out / "report.html"
     path.write_text("<html><body style='font-family:sans-serif'>" + head + "\n".join(body)
                     + "</body></html>")
+    summary = {"renderer": renderer, "update": update, "counts": counts, "cases": cases}
     (out / "report.json").write_text(json.dumps(summary, indent=1) + "\n")
     return path
 

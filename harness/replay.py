@@ -1,7 +1,9 @@
-"""Replay a stroke session into images and geometry fingerprints."""
+"""Replay a stroke session (or take any mesh and camera) into images and geometry
+fingerprints."""
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +14,33 @@ from sketchdeform.topology import bbox_diagonal
 from sketchdeform.views import frame_views
 
 
+@dataclass
+class CaseFrames:
+    """What a case rendered.
+
+    Attributes
+    ----------
+    images : dict name -> (h, w, 4) uint8
+        Every picture of every frame (results, strokes, before | after, regions).
+    geometry : dict name -> dict
+        A :func:`fingerprint` per frame.
+    positions : dict name -> (n, 3) float64
+        Each frame's vertex positions (kept as references, to say which vertices moved).
+    diag : float
+        The input's bounding-box diagonal (the scale of the tolerances).
+    """
+
+    images: dict = field(default_factory=dict)
+    geometry: dict = field(default_factory=dict)
+    positions: dict = field(default_factory=dict)
+    diag: float = 1.0
+
+
 def fingerprint(U, F, diag) -> dict:
     """Small geometry summary of a frame: counts, bounding box, centroid, volume, and a hash of
     the positions rounded at 1e-6 of the input's diagonal."""
     U = np.asarray(U, dtype=np.float64)
+    F = np.asarray(F)
     a, b, c = U[F[:, 0]], U[F[:, 1]], U[F[:, 2]]
     vol = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
     q = np.round(U / (1e-6 * diag)).astype(np.int64)
@@ -25,28 +50,45 @@ def fingerprint(U, F, diag) -> dict:
             "hash": hashlib.sha256(q.tobytes()).hexdigest()[:16]}
 
 
-def case_images(path, perturb=None):
-    """Images and fingerprints of every frame of the session at ``path``.
+def _not_blank(name, images):
+    for frame, img in images.items():
+        if not np.any(img[..., :3] != img[0, 0, :3]):
+            raise AssertionError(f"{name}: frame {frame} rendered blank")
+
+
+def session_frames(path, perturb=None) -> CaseFrames:
+    """Images, fingerprints and positions of every frame of the session at ``path``.
 
     Parameters
     ----------
     perturb : callable, optional
         ``perturb(frame) -> U``: a deliberate change (for the harness's own self-test).
-
-    Returns
-    -------
-    images : dict name -> (h, w, 4) uint8
-    geometry : dict name -> fingerprint
     """
     session, V, F = load_session(path)
-    diag = bbox_diagonal(V)
-    images, geometry, cache = {}, {}, {}
+    out = CaseFrames(diag=bbox_diagonal(V))
+    cache: dict = {}
     for fr in iter_frames(session, V, F):
         if perturb is not None:
             fr.U = perturb(fr)
-        geometry[fr.name] = fingerprint(fr.U, fr.F, diag)
-        images.update(frame_views(fr, cache))
-    for name, img in images.items():
-        if not np.any(img[..., :3] != img[0, 0, :3]):
-            raise AssertionError(f"{Path(path).name}: frame {name} rendered blank")
-    return images, geometry
+        out.geometry[fr.name] = fingerprint(fr.U, fr.F, out.diag)
+        out.positions[fr.name] = np.asarray(fr.U, dtype=np.float64)
+        out.images.update(frame_views(fr, cache))
+    _not_blank(Path(path).name, out.images)
+    return out
+
+
+def mesh_frames(V, F, camera, name="result") -> CaseFrames:
+    """One frame: the mesh (V, F) seen through ``camera`` (a ``Camera`` or any session camera
+    form), for meshes that no session made."""
+    from sketchdeform.operations import parse_camera
+    from sketchdeform.render import render
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    cam = parse_camera(camera, "camera")
+    out = CaseFrames(diag=bbox_diagonal(V))
+    out.geometry[name] = fingerprint(V, F, out.diag)
+    out.positions[name] = V
+    out.images[name] = render(V, F, cam)
+    _not_blank(name, out.images)
+    return out
+

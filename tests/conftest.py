@@ -6,11 +6,6 @@ from sketchdeform.camera import Camera
 from sketchdeform.meshio import load_mesh
 
 
-def pytest_addoption(parser):
-    parser.addoption("--update-references", action="store_true", default=False,
-                     help="rewrite reference_images/ from the current renders")
-
-
 @pytest.fixture(scope="session")
 def cow():
     return load_mesh("builtin:cow")

@@ -87,7 +87,7 @@ def _open3d_view_and_pinhole(tmp_path):
 
     import open3d as o3d
 
-    from harness.xdrive import Display, missing_tools
+    from sketchdeform.harness.xdrive import Display, missing_tools
     if missing_tools():
         pytest.skip(f"needs {', '.join(missing_tools())} (apt-get install xvfb xdotool)")
     d = Display()

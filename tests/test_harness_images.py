@@ -1,61 +1,42 @@
-"""Every recorded session, replayed headlessly and compared with reference_images/.
+"""Every recorded session, replayed headlessly and compared with reference_images/, through
+the package's own pytest plugin (the ``sketch_images`` fixture, as a user's project would).
 
-Geometry first (a fingerprint per frame), then pixels. ``--update-references`` (or
-SKETCHDEFORM_UPDATE_REFERENCES=1) rewrites the references of this backend.
+Geometry first (a fingerprint per frame, and which vertices moved), then pixels.
+``--update-references`` (or SKETCHDEFORM_UPDATE_REFERENCES=1) rewrites the references of this
+backend. Runs in parallel too (``-n auto``, pytest-xdist): the report joins the workers' cases.
 """
-import os
-import warnings
+import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from harness.cases import check_case as harness_check_case
-from harness.cases import update_case
-from harness.compare import UPDATE_COMMAND, failing_pixels, out_dir, write_report
-from helpers import STROKES
-from sketchdeform.render import renderer_name
+from helpers import ROOT, STROKES
+from sketchdeform.harness.cases import check_case, moved_vertices
+from sketchdeform.harness.compare import (
+    REPO_REFERENCES,
+    UPDATE_COMMAND,
+    Tolerance,
+    failing_pixels,
+    record_case,
+    write_report,
+)
+from sketchdeform.harness.pytest_plugin import updating
 from sketchdeform.topology import bbox_diagonal
 
 SESSIONS = sorted(STROKES.glob("*.strokes.json"))
-RESULTS = {}
-GEOMETRY = {}
-
-
-def updating(config):
-    return config.getoption("--update-references") or \
-        os.environ.get("SKETCHDEFORM_UPDATE_REFERENCES") == "1"
-
-
-@pytest.fixture(scope="module", autouse=True)
-def report():
-    yield
-    if RESULTS:
-        p = write_report(RESULTS, out_dir(), renderer_name(), GEOMETRY)
-        print(f"\nimage report: {p}  (rendered by {renderer_name()})")
-
-
-def check_case(path, config, perturb=None, record=True, artifacts=None):
-    if updating(config) and perturb is None:
-        update_case(path)
-        return []
-    c = harness_check_case(path, perturb, artifacts)
-    for w in c.warnings:
-        warnings.warn(w, stacklevel=2)
-    if record:
-        RESULTS[c.case] = c.results
-        GEOMETRY[c.case] = [p for p in c.problems if "geometry" in p]
-    return c.problems                   # a missing reference fails too, locally as in CI
 
 
 @pytest.mark.parametrize("path", SESSIONS, ids=lambda p: p.name.split(".")[0])
-def test_session_images(path, request):
-    problems = check_case(path, request.config)
-    assert not problems, ("\n".join(problems) + f"\nrendered by {renderer_name()}; if the change "
-                          f"is intended, look at the images, then run: {UPDATE_COMMAND}")
+def test_session_images(path, sketch_images):
+    assert sketch_images.references.root == ROOT / "reference_images"      # the ini's folder
+    sketch_images.session(path)
 
 
 def test_the_harness_catches_a_small_real_bug(request, tmp_path):
-    """Move half of the region by 1 % of the diagonal in every bent frame: it must fail."""
+    """Move half of the region by 1 % of the diagonal in every bent frame: it must fail, and
+    say which vertices moved and by how much."""
     if updating(request.config):
         pytest.skip("updating references")
     path = STROKES / "cow_leg.strokes.json"
@@ -68,9 +49,20 @@ def test_the_harness_catches_a_small_real_bug(request, tmp_path):
             diag = bbox_diagonal(U)
             U[idx] += 0.01 * diag * fr.camera.right
         return U
-    problems = check_case(path, request.config, perturb, record=False, artifacts=tmp_path)
-    assert any("geometry changed" in p for p in problems)
-    assert any("pixels differ" in p for p in problems)
+    c = check_case(path, perturb, artifacts=tmp_path)
+    geo = [p for p in c.problems if "geometry changed" in p]
+    assert geo and any("pixels differ" in p for p in c.problems)
+    assert any(" vertices moved, by up to " in p and "1 % of the diagonal" in p for p in geo), geo
+
+
+def test_moved_vertices_says_how_many_and_how_far():
+    A = np.zeros((10, 3))
+    B = A.copy()
+    B[3] = [0.0, 0.5, 0.0]
+    B[7] = [0.1, 0.0, 0.0]
+    assert moved_vertices(A, B, 10.0) == ("2 of 10 vertices moved, by up to 0.5 (5 % of the "
+                                          "diagonal; mean 0.3), the most vertex 3")
+    assert moved_vertices(A, B[:9], 10.0) == "vertex count 10 -> 9"
 
 
 def test_tolerant_metric():
@@ -80,20 +72,26 @@ def test_tolerant_metric():
     B = A.copy()
     B[..., :3] = np.clip(B[..., :3].astype(int) + 2, 0, 255)     # within 2 levels
     assert not failing_pixels(A, B).any()
+    assert failing_pixels(A, B, levels=1).any()
     D = A.copy()
     D[10:14, 10:14, :3] = 255 - D[10:14, 10:14, :3]
     m = failing_pixels(A, D)
     assert m[10:14, 10:14].sum() >= 8 and m.sum() <= 16
+    S = np.roll(A, 2, axis=1)                                     # a 2 px shift
+    assert failing_pixels(A, S, shift=1).mean() > 0.5 and not failing_pixels(A, S, shift=2)[
+        :, 2:-2].any()
+    with pytest.raises(ValueError, match="warn, fail"):
+        Tolerance(warn=0.1, fail=0.01)
 
 
 def test_no_reference_without_a_session(request):
     """References whose session is gone are reported (and removed by the update)."""
     import shutil
-
-    from harness.compare import REFERENCES
     cases = {p.name.split(".")[0] for p in SESSIONS}
-    orphans = [p for p in REFERENCES.glob("*.geometry.json") if p.name.split(".")[0] not in cases]
-    orphans += [d for d in REFERENCES.glob("*/*") if d.is_dir() and d.name not in cases]
+    root = REPO_REFERENCES.root
+    orphans = [p for p in list(root.glob("*.geometry.json")) + list(root.glob("*.vertices.npz"))
+               if p.name.split(".")[0] not in cases]
+    orphans += [d for d in root.glob("*/*") if d.is_dir() and d.name not in cases]
     if updating(request.config):
         for p in orphans:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
@@ -104,20 +102,19 @@ def test_no_reference_without_a_session(request):
 
 def test_the_report_shows_failures_first_with_diffs(tmp_path):
     """A geometry-only failure shows as a failing case; counts, labels, diff and JSON."""
-    import json
     rng = np.random.default_rng(1)
     A = rng.integers(0, 255, size=(30, 40, 4), dtype=np.uint8)
     B = A.copy()
     B[5:9, 5:9, :3] = 255 - B[5:9, 5:9, :3]
     mask = failing_pixels(B, A)
-    results = {"good": [{"frame": "input", "status": "pass", "how": "exact", "fraction": 0.0,
-                         "actual": A, "expected": A}],
-               "bad": [{"frame": "op0_bend", "status": "fail", "how": "exact",
-                        "fraction": float(mask.mean()), "actual": B, "expected": A,
-                        "mask": mask}],
-               "geo": [{"frame": "input", "status": "pass", "how": "exact", "fraction": 0.0,
-                        "actual": A, "expected": A}]}
-    page = write_report(results, tmp_path, "test", {"geo": ["geo/input: geometry changed"]})
+    ok = {"frame": "input", "status": "pass", "how": "exact", "fraction": 0.0, "actual": A,
+          "expected": A}
+    record_case(tmp_path, "good", [ok])
+    record_case(tmp_path, "bad", [{"frame": "op0_bend", "status": "fail", "how": "exact",
+                                   "fraction": float(mask.mean()), "actual": B, "expected": A,
+                                   "mask": mask}])
+    record_case(tmp_path, "geo", [ok], ["geo/input: geometry changed"])
+    page = write_report(tmp_path, "test")
     text = page.read_text()
     assert "2 fail, 0 warn, 1 pass" in text
     assert text.index("bad: fail") < text.index("good: pass")
@@ -127,3 +124,65 @@ def test_the_report_shows_failures_first_with_diffs(tmp_path):
     summary = json.loads((tmp_path / "report.json").read_text())
     assert summary["counts"] == {"pass": 1, "warn": 0, "fail": 2}
     assert summary["cases"]["geo"]["geometry"] == ["geo/input: geometry changed"]
+
+
+USER_TEST = '''
+import numpy as np
+import pytest
+from sketchdeform.builtin_meshes import cylinder
+
+CAMERA = {"width": 160, "height": 120, "eye": [0, 0.5, 3], "target": [0, 0.5, 0],
+          "up": [0, 1, 0], "fov_y": 30}
+
+def test_mesh(sketch_images):
+    V, F = cylinder(0.1, 1.0, 12, 9)
+    sketch_images.mesh("tube", V * SCALE, F, CAMERA)
+
+@pytest.mark.sketch_images(levels=255)
+def test_callable(sketch_images):
+    sketch_images.mesh("tube_fn", lambda: (*cylinder(0.1, 1.0, 12, 9), CAMERA))
+'''
+
+
+def _pytest(folder, *args, scale="1.0"):
+    (folder / "test_user.py").write_text(USER_TEST.replace("SCALE", scale))
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           "-p", "no:dash", *args], cwd=folder, capture_output=True, text=True,
+                          timeout=300, env={**__import__("os").environ,
+                                            "SKETCHDEFORM_HARNESS_OUT": str(folder / "out")})
+
+
+def test_the_plugin_in_a_users_project(tmp_path):
+    """A project of its own, with only the installed package: references beside its test
+    file, missing ones fail until --update-references writes them, a change fails with the
+    vertices that moved, and the report is written."""
+    r = _pytest(tmp_path)
+    assert r.returncode == 1 and "tube_fn: no geometry reference" in r.stdout, r.stdout
+    r = _pytest(tmp_path, "--update-references")
+    assert r.returncode == 0, r.stdout
+    refs = tmp_path / "reference_images"
+    assert (refs / "tube.geometry.json").is_file() and (refs / "tube.vertices.npz").is_file()
+    assert len(list(refs.glob("*/tube/result.png"))) == 1
+    r = _pytest(tmp_path)
+    assert r.returncode == 0, r.stdout
+    assert "sketchdeform image report:" in r.stdout
+    r = _pytest(tmp_path, scale="1.01")
+    assert r.returncode == 1 and "tube/result: geometry changed: 109 of 110 vertices moved" \
+        in r.stdout, r.stdout
+    summary = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert summary["counts"] == {"pass": 1, "warn": 0, "fail": 1}
+
+
+def test_the_image_suite_in_parallel_gives_the_same_report(tmp_path):
+    """pytest-xdist (-n 2): every session checked on some worker, the controller's report
+    joins them, each case as a serial run finds it (all pass)."""
+    import os
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "2", "-p", "no:dash",
+                        "-p", "no:cacheprovider", str(ROOT / "tests" / "test_harness_images.py"),
+                        "-k", "test_session_images"], capture_output=True, text=True,
+                       timeout=600, cwd=ROOT,
+                       env={**os.environ, "SKETCHDEFORM_HARNESS_OUT": str(tmp_path)})
+    assert r.returncode == 0, r.stdout[-3000:]
+    summary = json.loads((tmp_path / "report.json").read_text())
+    assert set(summary["cases"]) == {p.name.split(".")[0] for p in SESSIONS}
+    assert summary["counts"] == {"pass": len(SESSIONS), "warn": 0, "fail": 0}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from harness.xdrive import (
+from sketchdeform.harness.xdrive import (
     LEG_REFERENCE,
     LEG_TARGET,
     Display,

@@ -63,3 +63,11 @@ raise SystemExit(main(["render", "strokes/cow_leg.strokes.json", "-o", {str(tmp_
     assert r.stderr.strip() == ("sketchdeform: error: rendering needs moderngl, which cannot "
                                 "be imported (import of moderngl halted; None in sys.modules); "
                                 "pip install 'sketchdeform[render]'")
+
+
+def test_the_pytest_plugin_loads_without_the_render_extra():
+    """pytest loads the plugin wherever sketchdeform is installed: it must not need moderngl or
+    pillow until a test asks for sketch_images."""
+    r = run(BLOCKED + "import sketchdeform.harness.pytest_plugin as p\n"
+                      "assert callable(p.sketch_images)\nprint('ok')")
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
