@@ -53,22 +53,32 @@ def _parser():
                            "sketchdeform apply cow_leg -o bent.ply",
                            "sketchdeform apply my.strokes.json --mesh scan.obj -o out.obj",
                            "cat my.strokes.json | sketchdeform apply - -o out.ply",
-                           "sketchdeform apply cow_leg -o - --format obj > bent.obj"))
-    a.add_argument("session", help=SESSION_HELP)
+                           "sketchdeform apply cow_leg -o - --format obj > bent.obj",
+                           "sketchdeform apply corpus/ -o results/ --jobs 2",
+                           "sketchdeform apply 'corpus/*.strokes.json' -o results/ --dask",
+                           "sketchdeform apply corpus/ -o results/ --dask tcp://sched:8786"))
+    a.add_argument("session", nargs="+", help=SESSION_HELP + "; several, a folder of sessions "
+                   "or a quoted glob pattern make a batch, written into the -o folder")
     a.add_argument("-o", "--output", required=True,
                    help="output mesh: .ply, .obj, .off, .stl, .wrl, .dae, .x3d, .3ds or .sdmesh "
                         "(positions and faces; written atomically), or - for standard output "
-                        "(in --format; the messages go to standard error)")
+                        "(in --format; the messages go to standard error); for a batch, a "
+                        "folder: NAME.FORMAT per session and batch.json")
     a.add_argument("--format", default="ply", metavar="EXT",
-                   help="the format written to standard output with -o - (default: ply)")
+                   help="the format written to standard output with -o -, or of a batch's "
+                        "meshes (default: ply)")
+    _batch_arguments(a)
     a.add_argument("--mesh", help="use this mesh (a path relative to the current folder, or "
                                   "builtin:NAME) instead of the session's 'mesh'")
     r = sub.add_parser("render", help="render a session's frames (input, each operation, "
                                       "morph) to PNGs", formatter_class=raw,
                        epilog=_epilog("sketchdeform render cow_leg -o frames",
-                                      "sketchdeform render cylinder_letter_j -o j --gif"))
-    r.add_argument("session", help=SESSION_HELP)
+                                      "sketchdeform render cylinder_letter_j -o j --gif",
+                                      "sketchdeform render corpus/ -o frames/ --jobs 2"))
+    r.add_argument("session", nargs="+", help=SESSION_HELP + "; several, a folder or a quoted "
+                   "glob pattern make a batch: a subfolder of -o per session")
     r.add_argument("-o", "--output", required=True, help="folder for the PNGs")
+    _batch_arguments(r)
     r.add_argument("--gif", action="store_true", help="also write the morph as an animated GIF")
     r.add_argument("--mesh", help="use this mesh (a path relative to the current folder, or "
                                   "builtin:NAME) instead of the session's 'mesh'")
@@ -117,6 +127,15 @@ def _parser():
     d.add_argument("-o", "--output", default="sketchdeform-demo",
                    help="folder for the demo's files (default: ./sketchdeform-demo)")
     return p
+
+
+def _batch_arguments(p):
+    p.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                   help="a batch's sessions on N local processes (default 1; 0: one per core)")
+    p.add_argument("--dask", nargs="?", const="local", metavar="ADDRESS",
+                   help="run a batch on Dask (pip install 'sketchdeform[dask]'): a LocalCluster "
+                        "of --jobs workers, or the scheduler at ADDRESS; the workers need the "
+                        "sessions, meshes and -o folder at the same paths")
 
 
 def session_file(name: str) -> Path:
@@ -169,9 +188,86 @@ def _sessions(args):
         print(f"{name:24s} {s.mesh:26s} {ops}{' + morph' if s.morph_operation is not None else ''}")
 
 
+def _batch_or_one(args):
+    """The sessions of a command: one (returned as the argument) or a batch (run here)."""
+    from .batch import expand_sessions
+    if args.session == ["-"]:
+        return "-"
+    paths, many = expand_sessions(args.session, packaged_sessions())
+    if not many:
+        return str(paths[0])
+    if "-" in args.session:
+        raise SketchDeformError("-: standard input is one session; give files for a batch")
+    _run_batch(args, paths)
+    return None
+
+
+def _run_batch(args, paths):
+    import time
+
+    from .batch import (
+        BatchItem,
+        apply_task,
+        default_jobs,
+        render_task,
+        run_batch,
+        session_name,
+        table,
+        write_summary,
+    )
+    from .meshio import MESH_FORMATS
+    out = Path(args.output)
+    if out.exists() and not out.is_dir() or args.output == "-":
+        raise SketchDeformError(f"-o {args.output}: a batch writes into a folder; give a "
+                                f"folder (it is made if missing)")
+    if args.jobs < 0:
+        raise SketchDeformError(f"--jobs {args.jobs}: give a number of processes, 0 for one "
+                                f"per core")
+    jobs = args.jobs or default_jobs()
+    mesh = args.mesh
+    if mesh and not mesh.startswith("builtin:"):
+        mesh = str(Path(mesh).resolve())          # the workers may run elsewhere
+    if args.command == "apply":
+        ext = "." + args.format.lower().lstrip(".")
+        if ext not in MESH_FORMATS:
+            raise SketchDeformError(f"--format {args.format}: not a mesh format; give one of "
+                                    f"{', '.join(e[1:] for e in MESH_FORMATS)}")
+        task, suffix, gif = apply_task, ext, False
+    else:
+        task, suffix, gif = render_task, "", args.gif
+    items = [BatchItem(session_name(p), str(Path(p).resolve()),
+                       str((out / f"{session_name(p)}{suffix}").resolve()), mesh, gif)
+             for p in paths]
+    out.mkdir(parents=True, exist_ok=True)
+    if not args.dask:
+        how = f"{jobs} process{'es' if jobs > 1 else ''}"
+    elif args.dask == "local":
+        how = f"Dask LocalCluster of {jobs} workers"
+    else:
+        how = f"Dask at {args.dask}"
+    _log(f"{args.command}: {len(items)} sessions on {how}")
+
+    def progress(k, n, r):
+        _log(f"  [{k}/{n}] {r.name}: {r.status}{'' if r.status == 'ok' else ' (' + r.error + ')'}"
+             f" {r.seconds:.2f} s")
+    t = time.perf_counter()
+    results = run_batch(task, items, jobs, args.dask, progress)
+    seconds = time.perf_counter() - t
+    _log(table(results, seconds, how))
+    write_summary(out / "batch.json", results, seconds, how)
+    failed = [r for r in results if r.status != "ok"]
+    if failed:
+        raise SketchDeformError(f"{len(failed)} of {len(results)} sessions failed (see the "
+                                f"table, and {out / 'batch.json'}); the others were written")
+
+
 def _apply(args):
     from .meshio import check_output_path, load_session, save_mesh
     from .sketch import replay
+    one = _batch_or_one(args)
+    if one is None:
+        return
+    args.session = one
     if args.output == "-":
         return _apply_to_stdout(args)
     out = Path(args.output)
@@ -206,6 +302,7 @@ def _apply_to_stdout(args):
     global _LOG
     _LOG = sys.stderr
     with tempfile.TemporaryDirectory() as d:
+        args.session = [args.session]
         args.output = str(Path(d) / f"result{ext}")
         args.shown_as = f"{ext[1:]} to standard output"
         _apply(args)
@@ -231,8 +328,11 @@ def _render(args):
     from .frames import frame_count, iter_frames
     from .meshio import load_session
     from .render import renderer_name
-    from .views import frame_views, save_png
-    session, V, F = load_session(_session_arg(args.session), args.mesh, _say)
+    from .views import frame_views, save_gif, save_png
+    one = _batch_or_one(args)
+    if one is None:
+        return
+    session, V, F = load_session(_session_arg(one), args.mesh, _say)
     if args.gif and session.morph_operation is None:    # before anything is written
         raise SketchDeformError("--gif: the session has no 'morph'; add "
                                 '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
@@ -252,12 +352,7 @@ def _render(args):
         if not morph:
             raise SketchDeformError("--gif: the session has no 'morph'; add "
                                     '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
-        from .views import _pil
-        Image = _pil("Image")
-        ims = [Image.fromarray(m).convert("RGB") for m in morph]
-        ims = ims + ims[-2:0:-1]                 # there and back
-        ims[0].save(out / "morph.gif", save_all=True, append_images=ims[1:], duration=120,
-                    loop=0)
+        save_gif(morph, out / "morph.gif")
         print(f"  {out / 'morph.gif'}")
 
 

@@ -10,7 +10,8 @@ from .errors import SketchDeformError
 
 #: module -> (pip requirement, extra that brings it)
 PROVIDERS = {"moderngl": ("moderngl", "render"), "PIL": ("pillow", "render"),
-             "open3d": ("open3d", "live"), "pymeshlab": ("pymeshlab", None)}
+             "open3d": ("open3d", "live"), "pymeshlab": ("pymeshlab", None),
+             "distributed": ("distributed", "dask")}
 
 
 class MissingDependency(SketchDeformError):

@@ -47,6 +47,15 @@ def save_png(img, path):
     return path
 
 
+def save_gif(frames, path, duration=120):
+    """An animated GIF of ``frames`` (RGBA images) that goes there and back, looping."""
+    Image = _pil("Image")
+    ims = [Image.fromarray(np.asarray(m)).convert("RGB") for m in frames]
+    ims = ims + ims[-2:0:-1]
+    ims[0].save(str(path), save_all=True, append_images=ims[1:], duration=duration, loop=0)
+    return path
+
+
 def before_after_png(V, U, F, op, path):
     """Write before (with strokes) | after, side by side."""
     a = draw_strokes(render(V, F, op.camera), op)

@@ -172,3 +172,77 @@ def test_apply_to_standard_output(tmp_path, fmt):
     assert sorted(tmp_path.iterdir()) == sorted([f, s])             # no temporary left
     r = run("apply", "cow_leg", "-o", "-", "--format", "xyz")
     assert r.returncode == 2 and r.stdout == "" and "--format xyz: not a mesh format" in r.stderr
+
+
+BATCH = ["cow_leg", "cylinder_coarse_bend", "cylinder_letter_j"]
+
+
+def _corpus(folder):
+    c = folder / "corpus"
+    c.mkdir()
+    for n in BATCH:
+        (c / f"{n}.strokes.json").write_text((STROKES / f"{n}.strokes.json").read_text())
+    (c / "broken.strokes.json").write_text('{"format": "sketchdeform-strokes", "version": 7}')
+    return c
+
+
+@pytest.mark.parametrize("how", [[], ["--jobs", "2"], ["--dask", "--jobs", "2"]],
+                         ids=["serial", "processes", "dask"])
+def test_apply_a_batch(tmp_path, how):
+    """A folder of sessions: each result as the single-session apply writes it, byte for
+    byte, however it runs; the broken session is one row of the table and exit code 2, and
+    the others are written all the same."""
+    if "--dask" in how:
+        pytest.importorskip("distributed")
+    corpus = _corpus(tmp_path)
+    r = run("apply", corpus, "-o", tmp_path / "out", *how, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert "3 of 4 sessions" not in r.stderr and "1 of 4 sessions failed" in r.stderr
+    rows = {line.split()[0]: line.split()[1] for line in r.stdout.splitlines()
+            if line.split() and line.split()[0] in BATCH + ["broken"]}
+    assert rows == {**{n: "ok" for n in BATCH}, "broken": "error"}, r.stdout
+    assert "version: must be 1" in r.stdout or "version" in r.stdout
+    summary = json.loads((tmp_path / "out" / "batch.json").read_text())
+    assert (summary["ok"], summary["failed"]) == (3, 1)
+    for n in BATCH:
+        one = tmp_path / f"{n}.ply"
+        assert run("apply", STROKES / f"{n}.strokes.json", "-o", one).returncode == 0
+        assert (tmp_path / "out" / f"{n}.ply").read_bytes() == one.read_bytes()
+
+
+def test_render_a_batch_and_batch_errors(tmp_path):
+    corpus = _corpus(tmp_path)
+    (corpus / "broken.strokes.json").unlink()
+    r = run("render", str(corpus / "cyl*.strokes.json"), "-o", tmp_path / "frames", "--gif",
+            cwd=tmp_path)
+    assert r.returncode == 2 and "cylinder_coarse_bend" in r.stdout       # no morph: its row
+    assert (tmp_path / "frames" / "cylinder_letter_j" / "morph.gif").is_file()
+    assert not (tmp_path / "frames" / "cow_leg").exists()                # not in the pattern
+    for args, msg in [
+        ((corpus, "-o", STROKES / "cow_leg.strokes.json"), "a batch writes into a folder"),
+        ((str(tmp_path / "nothing*.json"), "-o", tmp_path / "x"), "the pattern matches no file"),
+        ((corpus, STROKES / "cow_leg.strokes.json", "-o", tmp_path / "y"),
+         "two sessions named cow_leg"),
+        ((corpus, "-o", tmp_path / "z", "--jobs", "-1"), "--jobs -1"),
+    ]:
+        r = run("apply", *args, cwd=tmp_path)
+        assert r.returncode == 2 and msg in r.stderr, (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_apply_a_batch_on_a_dask_scheduler(tmp_path):
+    """--dask ADDRESS: the sessions run on a cluster that is already up (here a LocalCluster
+    this test starts), with the same outputs."""
+    distributed = pytest.importorskip("distributed")
+    corpus = _corpus(tmp_path)
+    (corpus / "broken.strokes.json").unlink()
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        r = run("apply", corpus, "-o", tmp_path / "out", "--dask", cluster.scheduler_address,
+                cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "3 ok, 0 failed" in r.stdout and f"Dask at {cluster.scheduler_address}" in r.stdout
+    one = tmp_path / "one.ply"
+    assert run("apply", STROKES / "cow_leg.strokes.json", "-o", one).returncode == 0
+    assert (tmp_path / "out" / "cow_leg.ply").read_bytes() == one.read_bytes()

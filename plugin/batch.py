@@ -1,0 +1,256 @@
+"""Many sessions at once: ``sketchdeform apply`` and ``render`` over a folder, a glob or a list,
+serially, on local processes (``--jobs``) or on a Dask cluster (``--dask``, the ``[dask]``
+extra: a LocalCluster by default, or a scheduler's address). Every session is one task that
+reads its own files and writes its own outputs, so a task runs anywhere the files are (a
+cluster's workers need the sessions, the meshes and the output folder on a shared file
+system). A session that fails is one row of the table; it does not stop the rest.
+"""
+from __future__ import annotations
+
+import glob
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from .errors import SketchDeformError
+
+
+@dataclass(frozen=True)
+class BatchItem:
+    """One session to run: its name (the output's stem), the session file, where its output
+    goes, an optional mesh that replaces the session's, and the render's ``gif`` flag."""
+
+    name: str
+    session: str
+    output: str
+    mesh: str | None = None
+    gif: bool = False
+
+
+@dataclass
+class BatchResult:
+    """What one session did: ``status`` "ok" or "error", the seconds it took, the result's
+    vertex and face counts (apply) or frame count (render), and the error's one line."""
+
+    name: str
+    status: str
+    seconds: float
+    output: str
+    vertices: int = 0
+    faces: int = 0
+    frames: int = 0
+    error: str = ""
+
+
+def expand_sessions(args, packaged: dict) -> tuple[list, bool]:
+    """Session paths from command-line arguments: files, packaged names, folders (their
+    ``*.strokes.json``, sorted) and glob patterns.
+
+    Returns
+    -------
+    paths : list of Path
+    many : bool
+        True when the arguments name a batch (several paths, a folder or a pattern), so the
+        output is a folder.
+    """
+    paths, many = [], len(args) > 1
+    for a in args:
+        p = Path(a)
+        if p.is_dir():
+            found = sorted(p.glob("*.strokes.json"))
+            if not found:
+                raise SketchDeformError(f"{a}: a folder with no *.strokes.json sessions; give "
+                                        f"session files, a folder of them or a pattern")
+            paths += found
+            many = True
+        elif any(c in a for c in "*?[") and not p.exists():
+            found = sorted(Path(m) for m in glob.glob(a))
+            if not found:
+                raise SketchDeformError(f"{a}: the pattern matches no file; check it (quote it "
+                                        f"so that the shell does not expand it)")
+            paths += found
+            many = True
+        elif not p.exists() and a in packaged:
+            paths.append(packaged[a])
+        else:
+            paths.append(p)
+    names = [session_name(p) for p in paths]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise SketchDeformError(f"two sessions named {twice[0]} would write the same output; "
+                                f"rename one, or run them apart")
+    return paths, many
+
+
+def session_name(path) -> str:
+    """A session's name: the file name without ``.strokes.json`` (or ``.json``)."""
+    n = Path(path).name
+    for ext in (".strokes.json", ".json"):
+        if n.endswith(ext):
+            return n[: -len(ext)]
+    return Path(n).stem
+
+
+def _run(fn, item: BatchItem) -> BatchResult:
+    """Run one task; its failure becomes its row (one line), never the batch's end."""
+    t = time.perf_counter()
+    try:
+        out = fn(item)
+        return BatchResult(item.name, "ok", time.perf_counter() - t, item.output, **out)
+    except SketchDeformError as e:
+        msg = str(e)
+    except OSError as e:
+        msg = f"{e.filename or ''}: {e.strerror or e}".lstrip(": ")
+    except Exception as e:                       # noqa: BLE001 - a bug in one session
+        msg = f"{type(e).__name__}: {e}"
+    return BatchResult(item.name, "error", time.perf_counter() - t, item.output,
+                       error=msg.splitlines()[0] if msg else "failed")
+
+
+def apply_task(item: BatchItem) -> BatchResult:
+    """``apply`` of one session (a top-level function, so processes and Dask can run it)."""
+    return _run(_apply, item)
+
+
+def render_task(item: BatchItem) -> BatchResult:
+    """``render`` of one session."""
+    return _run(_render, item)
+
+
+def _apply(item: BatchItem) -> dict:
+    from .meshio import load_session, save_mesh
+    from .sketch import replay
+    session, V, F = load_session(item.session, item.mesh)
+    U, F = replay(V, F, session.operations)
+    save_mesh(item.output, U, F)
+    return {"vertices": len(U), "faces": len(F)}
+
+
+def _render(item: BatchItem) -> dict:
+    from .frames import iter_frames
+    from .meshio import load_session
+    from .views import frame_views, save_gif, save_png
+    session, V, F = load_session(item.session, item.mesh)
+    if item.gif and session.morph_operation is None:
+        raise SketchDeformError("--gif: the session has no 'morph'")
+    out = Path(item.output)
+    out.mkdir(parents=True, exist_ok=True)
+    n, morph, cache = 0, [], {}
+    for fr in iter_frames(session, V, F):
+        views = frame_views(fr, cache)
+        for name, img in views.items():
+            save_png(img, out / f"{name}.png")
+        if fr.name.startswith("morph"):
+            morph.append(views[fr.name])
+        n += 1
+    if item.gif:
+        save_gif(morph, out / "morph.gif")
+    return {"frames": n}
+
+
+def run_batch(task, items, jobs=1, dask=None, progress=None) -> list:
+    """Run ``task`` (:func:`apply_task` or :func:`render_task`) over ``items``.
+
+    Parameters
+    ----------
+    jobs : int
+        Local processes (1: in this process). With ``dask``, the LocalCluster's workers.
+    dask : str, optional
+        "local" for a LocalCluster of ``jobs`` single-threaded worker processes, or a Dask
+        scheduler's address (``tcp://host:8786``).
+    progress : callable, optional
+        ``progress(done, total, result)`` as each session finishes.
+
+    Returns
+    -------
+    results : list of BatchResult, in the order of ``items``.
+    """
+    items = list(items)
+    out: dict = {}
+
+    def done(i, r):
+        out[i] = r
+        if progress is not None:
+            progress(len(out), len(items), r)
+    if dask:
+        _on_dask(task, items, jobs, dask, done)
+    elif jobs <= 1 or len(items) <= 1:
+        for i, it in enumerate(items):
+            done(i, task(it))
+    else:
+        _on_processes(task, items, jobs, done)
+    return [out[i] for i in range(len(items))]
+
+
+def _on_processes(task, items, jobs, done):
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+    ctx = multiprocessing.get_context("spawn")        # no forked pymeshlab / Qt state
+    with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=ctx) as pool:
+        futures = {pool.submit(task, it): i for i, it in enumerate(items)}
+        for f in as_completed(futures):
+            i = futures[f]
+            try:
+                r = f.result()
+            except BrokenProcessPool:
+                r = BatchResult(items[i].name, "error", 0.0, items[i].output,
+                                error="its worker process died (out of memory?)")
+            done(i, r)
+
+
+def _on_dask(task, items, jobs, address, done):
+    from .optional import require
+    distributed = require("distributed", "--dask")
+    if address == "local":
+        cluster = distributed.LocalCluster(n_workers=max(1, jobs), threads_per_worker=1,
+                                           processes=True, dashboard_address=None)
+        client = distributed.Client(cluster)
+    else:
+        cluster, client = None, distributed.Client(address)
+    try:
+        futures = client.map(task, items, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for f in distributed.as_completed(futures):
+            i = index[f.key]
+            try:
+                r = f.result()
+            except Exception as e:                   # noqa: BLE001 - a lost worker
+                r = BatchResult(items[i].name, "error", 0.0, items[i].output,
+                                error=f"on the cluster: {type(e).__name__}: {e}")
+            done(i, r)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def table(results, seconds, how) -> str:
+    """The per-session result table and a last line of counts."""
+    w = max([len(r.name) for r in results] + [7])
+    lines = [f"{'session':{w}s}  status  {'vertices':>8s}  {'frames':>6s}  {'seconds':>7s}  "
+             f"output / error"]
+    for r in results:
+        lines.append(f"{r.name:{w}s}  {r.status:6s}  {r.vertices or '':>8}  {r.frames or '':>6}"
+                     f"  {r.seconds:7.2f}  {r.output if r.status == 'ok' else r.error}")
+    bad = sum(r.status != "ok" for r in results)
+    lines.append(f"{len(results) - bad} ok, {bad} failed in {seconds:.1f} s ({how})")
+    return "\n".join(lines)
+
+
+def write_summary(path, results, seconds, how):
+    """``batch.json`` beside the outputs: the table as data."""
+    import json
+    data = {"how": how, "seconds": seconds, "ok": sum(r.status == "ok" for r in results),
+            "failed": sum(r.status != "ok" for r in results),
+            "sessions": [asdict(r) for r in results]}
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    tmp.replace(path)
+
+
+def default_jobs() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+               else os.cpu_count() or 1)
