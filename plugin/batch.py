@@ -136,7 +136,8 @@ def _render(item: BatchItem) -> dict:
         raise SketchDeformError("--gif: the session has no 'morph'")
     out = Path(item.output)
     out.mkdir(parents=True, exist_ok=True)
-    n, morph, cache = 0, [], {}
+    n, morph = 0, []
+    cache: dict = {}
     for fr in iter_frames(session, V, F):
         views = frame_views(fr, cache)
         for name, img in views.items():
