@@ -5,7 +5,9 @@ the cow Loop-subdivided twice (93k triangles).
     python bench/bench_live.py
 
 Frame time: the time between loop steps while the window is idle and while a stroke is drawn
-(every step asks Open3D for a frame). Latency: from a stroke's mouse release to the end of the
+(every step asks Open3D for a frame). Drag updates per second: while the target stroke is
+dragged, how many times a second the bent mesh reached the screen (the mesh follows the
+stroke: one cheap update per frame). Latency: from a stroke's mouse release to the end of the
 frame that shows its result (the region after the reference stroke, the bent mesh after the
 target stroke); "compute" is the controller's part of the second (ray casts, region,
 skinning, smoothing, solve).
@@ -44,16 +46,28 @@ def subdivided_cow(folder) -> Path:
     return path
 
 
+def dense(P, n=120):
+    """``P`` resampled to ``n`` points along its length (a drag with many mouse moves)."""
+    P = np.asarray(P, float)
+    t = np.r_[0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
+    u = np.linspace(0, t[-1], n)
+    return [(int(round(x)), int(round(y))) for x, y in
+            zip(np.interp(u, t, P[:, 0]), np.interp(u, t, P[:, 1]), strict=True)]
+
+
 def one(display, folder, mesh):
+    """A bend drawn in a window with no screenshots (they would cost frames): the target is
+    dragged with moves faster than frames, so the window's update rate is what it can do."""
     folder.mkdir()
-    live = LiveProcess(display, folder, start_session(folder, mesh), max_seconds=300)
+    live = LiveProcess(display, folder, start_session(folder, mesh), max_seconds=300,
+                       screenshots=False)
     try:
-        live.wait_for_shots(1, timeout=120)
+        live.wait_for_log("keys:", timeout=120)
         live.key("b")
         live.drag(LEG_REFERENCE)
-        live.wait_for_shots(2, timeout=120)
-        live.drag(LEG_TARGET)
-        live.wait_for_shots(3, timeout=120)
+        live.wait_for_log("region of", timeout=120)
+        live.drag(dense(LEG_TARGET, 60), pause=0.02)
+        live.wait_for_log("bend applied", timeout=120)
         live.quit(120)
     finally:
         live.kill()
@@ -72,13 +86,15 @@ def main():
                     one(d, tmp / "cow100k", str(subdivided_cow(tmp)))]
         finally:
             d.close()
-    print("| triangles | frame median | frame p90 | reference release -> region shown | "
-          "target release -> bend shown | of which compute |")
-    print("|---|---|---|---|---|---|")
+    print("| triangles | frame median | frame p90 | drag updates per second | "
+          "reference release -> region shown | target release -> bend shown | "
+          "of which compute |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         lat = r["release_to_result_ms"] + [float("nan")] * 2
         comp = (r["compute_ms"] or [float("nan")])[0]
         print(f"| {r['triangles']} | {r['frame_ms_median']:.1f} ms | {r['frame_ms_p90']:.1f} ms "
+              f"| {r['drag_updates_per_s']:.1f} ({r['drag_updates']} updates) "
               f"| {lat[0]:.0f} ms | {lat[1]:.0f} ms | {comp:.0f} ms |")
 
 

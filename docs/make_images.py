@@ -1,11 +1,14 @@
 """Make the pictures and GIFs in ``docs/images`` that show twist, local scale and the morph.
 
-    python docs/make_images.py [--out docs/images]
+    python docs/make_images.py [--out docs/images] [--live]
 
 Every mesh here is one any machine has: the cow that ships with pymeshlab and sketchdeform's
 generated ``builtin:`` meshes, through the recorded sessions in ``strokes/``. Each picture is
 what ``sketchdeform render`` draws (moderngl, flat-shaded), arranged side by side; the
-strokes are drawn where they were drawn (reference blue, target or amount red).
+strokes are drawn where they were drawn (reference blue, target or amount red). ``--live``
+also records a live sketch (a real ``sketchdeform live`` window under Xvfb, driven by
+xdotool: a bend on the cow's leg, the mesh following the target stroke, then a spline handle
+dragged) as ``live_drag.gif``.
 """
 from __future__ import annotations
 
@@ -59,10 +62,57 @@ def morph_pictures(name, strip_out, gif_out, steps=9, strip_steps=5, crop=None):
     return strip_out, gif_out
 
 
+def live_gif(out):
+    """Drive a live window (Xvfb, xdotool) through a bend and a handle drag; its screenshots
+    become a GIF."""
+    import tempfile
+    import time
+
+    from PIL import Image
+
+    from sketchdeform.harness.xdrive import (
+        LEG_REFERENCE,
+        LEG_TARGET,
+        Display,
+        LiveProcess,
+        start_session,
+    )
+    display = Display()
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            live = LiveProcess(display, d, start_session(d))
+            try:
+                live.wait_for_shots(1)
+                live.key("b")
+                live.drag(LEG_REFERENCE, pause=0.05)
+                live.wait_for_shots(2)
+                live.drag(LEG_TARGET, pause=0.08)
+                t = time.time()
+                while len(list(live.shots.glob("*_mesh.png"))) < 2 and time.time() - t < 60:
+                    time.sleep(0.1)
+                live.drag([(400, 550), (400, 545), (400, 540), (400, 535), (400, 530)],
+                          pause=0.1)
+                while len(list(live.shots.glob("*_mesh.png"))) < 3 and time.time() - t < 60:
+                    time.sleep(0.1)
+                live.quit()
+            finally:
+                live.kill()
+            ims = [Image.open(p).convert("RGB").resize((480, 360), Image.LANCZOS)
+                   for p in sorted(live.shots.glob("*.png"))]
+    finally:
+        display.close()
+    durations = [600] + [120] * (len(ims) - 2) + [1500]
+    ims[0].save(out, save_all=True, append_images=ims[1:], duration=durations, loop=0,
+                optimize=True)
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", default=str(ROOT / "docs" / "images"))
-    out = Path(p.parse_args(argv).out)
+    p.add_argument("--live", action="store_true", help="also record the live window's GIF")
+    a = p.parse_args(argv)
+    out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     written = [
         operation_picture("cow_neck_twist", out / "twist_cow_neck.png"),
@@ -72,6 +122,8 @@ def main(argv=None):
         *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",
                         out / "morph_letter_j.gif", crop=(120, 60, 480, 540)),
     ]
+    if a.live:
+        written.append(live_gif(out / "live_drag.gif"))
     for w in written:
         print(w)
 

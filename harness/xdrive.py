@@ -65,7 +65,7 @@ class LiveProcess:
 
     TITLE = "sketchdeform live"
 
-    def __init__(self, display: Display, folder, session, max_seconds=120):
+    def __init__(self, display: Display, folder, session, max_seconds=120, screenshots=True):
         self.folder = Path(folder)
         self.env = display.env(self.folder)
         self.out = self.folder / "out.strokes.json"
@@ -75,8 +75,9 @@ class LiveProcess:
         self.log = open(self.folder / "live.log", "w")
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "sketchdeform.cli", "live", str(session), "-o", str(self.out),
-             "--screenshots", str(self.shots), "--dump-vertices", str(self.shown),
-             "--stats", str(self.stats), "--max-seconds", str(max_seconds)],
+             *(["--screenshots", str(self.shots)] if screenshots else []),
+             "--dump-vertices", str(self.shown), "--stats", str(self.stats),
+             "--max-seconds", str(max_seconds)],
             env=self.env, stdout=self.log, stderr=subprocess.STDOUT, cwd=self.folder)
         self.window = self._find_window()
 
@@ -126,6 +127,18 @@ class LiveProcess:
                 break
             time.sleep(0.1)
         raise RuntimeError(f"waited for {n} screenshots: {self.read_log()}")
+
+    def wait_for_log(self, text, count=1, timeout=60.0):
+        """Wait until the window's log holds ``text`` ``count`` times."""
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            if self.read_log().count(text) >= count:
+                time.sleep(0.2)                 # let the frame that shows it be drawn
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        raise RuntimeError(f"waited for {text!r} in the log: {self.read_log()}")
 
     def quit(self, timeout=60.0) -> int:
         # the window may close between the key's press and release, which xdotool reports as

@@ -11,7 +11,8 @@ import numpy as np
 BASE = np.array([0.80, 0.78, 0.72])
 RIGID = np.array([0.85, 0.70, 0.20])
 
-STROKE_RGB8 = {"reference": (30, 60, 230), "target": (230, 30, 30), "cut": (20, 170, 40)}
+STROKE_RGB8 = {"reference": (30, 60, 230), "target": (230, 30, 30), "cut": (20, 170, 40),
+               "ui": (120, 120, 120), "handle": (200, 110, 0), "text": (20, 20, 20)}
 STROKE = {kind: tuple(c / 255.0 for c in rgb) for kind, rgb in STROKE_RGB8.items()}
 
 _S_BLUE = np.array([0.15, 0.30, 0.95])

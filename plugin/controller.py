@@ -11,9 +11,16 @@ bend (b: a reference stroke, then a target stroke), twist (t: an axis stroke ins
 then an amount stroke, one degree per pixel), scale (c: an axis stroke, then a stroke whose
 horizontal extent sets the bulge at the middle of the axis: +1 % per pixel to the right),
 partition (p: two-point cut lines for the next bend; each part they cut off the region
-moves rigidly, paper 4.2.1). Refinement of bends on / off (f),
-undo (u or z), redo (r or y), save (s), cancel the stroke in progress (Esc), key map (h),
-quit (q).
+moves rigidly, paper 4.2.1). Refinement of bends on / off (f), play the last bend's morph
+and keep it in the session (m, paper 6.1), undo (u or z), redo (r or y), save (s), cancel the
+stroke in progress (Esc), key map (h), quit (q).
+
+While a second stroke is drawn the mesh follows it (``preview``: the per-stroke
+precomputation's cheap update, at most once per frame); the release applies the operation
+through the replay's code path. After an operation its spline controls (paper 5.3: a bend's
+turning offsets, a twist's speed, a scale's profile) show as a strip of handles at the bottom
+of the view (:class:`SplineEditor`); dragging one reshapes the last operation live, and the
+release records the control points in the session.
 """
 from __future__ import annotations
 
@@ -43,6 +50,7 @@ KEY_BINDINGS = {
     "c": ("scale", "scale"),
     "p": ("partition", "cut lines for the next bend"),
     "f": ("toggle_refine", "refine bends on/off"),
+    "m": ("play_morph", "play the last bend's morph (kept in the session)"),
     "u": ("undo", "undo"), "z": ("undo", "undo"),
     "r": ("redo", "redo"), "y": ("redo", "redo"),
     "s": ("save", "save"),
@@ -70,11 +78,94 @@ ZOOM_PER_STEP = 0.9
 @dataclass
 class Step:
     """One undoable step: the operations it added to the session (a "view" when the camera
-    moved since the last one, then the operation) and the mesh after it."""
+    moved since the last one, then the operation), the mesh after it, its per-stroke state
+    (kept for the last step only, for its spline handles and its morph) and, for a spline
+    edit, the step it replaced (undo puts that back)."""
 
     ops: list
     U: np.ndarray
     F: np.ndarray
+    pre: object = None
+    replaced: "Step | None" = None
+
+
+#: Spline controls per operation type: (the operation's field, label, value range, default
+#: F(s) when the operation has none).
+SPLINES = {"bend": ("turning_offset", "turning offset F(s)", (-1.0, 2.0), lambda s: s),
+           "twist": ("speed", "twist speed F(s)", (-1.0, 2.0), lambda s: s),
+           "scale": ("profile", "scale profile F(s)", (0.0, 3.0), lambda s: np.ones_like(s))}
+
+#: Handles of a spline strip (at these s), its margins and height in pixels, and how near a
+#: press must be to a handle to take it.
+SPLINE_S = (0.0, 0.25, 0.5, 0.75, 1.0)
+STRIP_MARGIN_PX, STRIP_HEIGHT_PX, STRIP_BOTTOM_PX, HANDLE_PICK_PX = 40, 70, 14, 12
+
+
+@dataclass
+class SplineEditor:
+    """The spline strip of the last operation: control points [s, F(s)] the user drags
+    vertically (s stays), drawn in a ``width`` x ``height`` view."""
+
+    kind: str                      # "bend", "twist" or "scale"
+    points: np.ndarray             # (5, 2)
+    width: int
+    height: int
+    grabbed: int | None = None
+    changed: bool = False
+
+    @property
+    def field(self) -> str:
+        return SPLINES[self.kind][0]
+
+    @property
+    def label(self) -> str:
+        return SPLINES[self.kind][1]
+
+    def _box(self):
+        x0, x1 = STRIP_MARGIN_PX, self.width - STRIP_MARGIN_PX
+        y1 = self.height - STRIP_BOTTOM_PX
+        return x0, x1, y1 - STRIP_HEIGHT_PX, y1
+
+    def to_screen(self, P) -> np.ndarray:
+        x0, x1, y0, y1 = self._box()
+        lo, hi = SPLINES[self.kind][2]
+        P = np.asarray(P, float)
+        return np.column_stack([x0 + P[:, 0] * (x1 - x0),
+                                y1 - (P[:, 1] - lo) / (hi - lo) * (y1 - y0)])
+
+    def value_at(self, y) -> float:
+        x0, x1, y0, y1 = self._box()
+        lo, hi = SPLINES[self.kind][2]
+        return float(np.clip(lo + (y1 - y) / (y1 - y0) * (hi - lo), lo, hi))
+
+    def pick(self, x, y) -> int | None:
+        if self.width < 4 * STRIP_MARGIN_PX or self.height < 3 * STRIP_HEIGHT_PX:
+            return None                                   # too small a view for a strip
+        d = np.linalg.norm(self.to_screen(self.points) - [x, y], axis=1)
+        i = int(np.argmin(d))
+        return i if d[i] <= HANDLE_PICK_PX else None
+
+    def drag(self, y):
+        P = self.points.copy()
+        P[self.grabbed, 1] = self.value_at(y)
+        self.points = P
+        self.changed = True
+
+    def polylines(self) -> list:
+        """(kind, (k, 2) screen points): the frame, the identity line, the curve, the
+        handles (small squares)."""
+        from .spline import control_spline
+        x0, x1, y0, y1 = self._box()
+        out = [("ui", np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]], float))]
+        s = np.linspace(0.0, 1.0, 41)
+        default = SPLINES[self.kind][3]
+        out.append(("ui", self.to_screen(np.column_stack([s, default(s)]))))
+        f = control_spline(self.points, name=self.field)
+        out.append(("handle", self.to_screen(np.column_stack([s, f(s)]))))
+        for q in self.to_screen(self.points):
+            r = 4.0
+            out.append(("handle", q + np.array([[-r, -r], [r, -r], [r, r], [-r, r], [-r, -r]])))
+        return out
 
 
 @dataclass
@@ -130,6 +221,13 @@ class LiveController:
         self._adjacency = AdjacencyCache()
         self._last_view = cam
         self.refine = False              # refine the next bends (key f)
+        self.preview: np.ndarray | None = None    # positions following the stroke in progress
+        self._preview_asked = False
+        self.previews = 0                # drag updates computed (bench_live counts them)
+        self.spline: SplineEditor | None = None
+        self.playback: list = []         # morph frames still to show
+        self.morph: tuple | None = None  # (operation index, fractions) kept in the session
+        self.last_error = ""
 
     # -- camera -------------------------------------------------------------------------
     def _set_view_from(self, cam: Camera):
@@ -184,6 +282,31 @@ class LiveController:
         if self.log is not None:
             self.log(text)
 
+    def status(self) -> str:
+        """The status line: the mode, what the next stroke is, and the last error."""
+        if self.playback:
+            what = "playing the morph"
+        elif self.mode == "navigate":
+            what = "drag to orbit, right-drag to pan, scroll to zoom"
+        elif self.mode == "partition":
+            what = f"draw cut lines for the next bend ({len(self.cuts)} so far)"
+        elif self.pending is None:
+            what = {"bend": "draw the reference stroke", "twist": "draw the twist axis",
+                    "scale": "draw the axis to scale"}[self.mode]
+        else:
+            what = {"bend": "draw the target stroke", "twist": "draw the amount stroke",
+                    "scale": "drag sideways (right inflates)"}[self.pending.type]
+            if self.pending.type == "bend" and self.refine:
+                what += " (the drag shows it unrefined; refined on release)"
+        line = f"{self.mode}: {what}"
+        if self.spline is not None:
+            line += f" | drag the handles: {self.spline.label}"
+        if self.refine:
+            line += " | refine on"
+        if self.last_error:
+            line += f" | last error: {self.last_error}"
+        return line
+
     # -- keys ---------------------------------------------------------------------------
     def key(self, name: str) -> bool:
         """Handle a key by name ("b", "u", "escape", ...); returns False for "q" (quit)."""
@@ -229,11 +352,23 @@ class LiveController:
     # -- pointer ------------------------------------------------------------------------
     def press(self, x, y, button="left"):
         self.button = button
+        if button == "left" and self.spline is not None and self.pending is None:
+            i = self.spline.pick(float(x), float(y))
+            if i is not None:                         # a spline handle, in any mode
+                self.spline.grabbed = i
+                self.stroke = None
+                return
         self.stroke = [[float(x), float(y)]]
 
     def move(self, x, y):
+        if self.spline is not None and self.spline.grabbed is not None:
+            self.spline.drag(float(y))
+            self._preview_asked = True
+            return
         if self.stroke is None:
             return
+        if self.pending is not None and self.button == "left" and self.mode != "navigate":
+            self._preview_asked = True                 # the mesh follows (once per frame)
         if self.mode == "navigate" or self.button == "right":
             px, py = self.stroke[-1]
             dx, dy = float(x) - px, float(y) - py
@@ -244,11 +379,20 @@ class LiveController:
         self.stroke.append([float(x), float(y)])
 
     def release(self, x, y):
+        if self.spline is not None and self.spline.grabbed is not None:
+            self.spline.drag(float(y))
+            self.spline.grabbed = None
+            self._preview_asked = False
+            self.preview = None
+            self._edit_spline()
+            return
         if self.stroke is None:
             return
         self.move(x, y)
         P = np.asarray(self.stroke, dtype=np.float64)
         self.stroke = None
+        self._preview_asked = False
+        self.preview = None
         if self.mode == "navigate" or self.button == "right":
             return
         self.stroke_done(P)
@@ -257,6 +401,66 @@ class LiveController:
         self.zoom(dy)
 
     # -- strokes ------------------------------------------------------------------------
+    def update_preview(self) -> bool:
+        """Recompute the positions that follow the stroke (or the spline handle) being
+        dragged, when a move asked for it since the last call (a window calls this once per
+        frame). A stroke too short to say anything yet keeps the last preview; True when the
+        preview changed."""
+        if not self._preview_asked:
+            return False
+        self._preview_asked = False
+        try:
+            U = self._spline_preview() if self.spline is not None and \
+                self.spline.grabbed is not None else self._stroke_preview()
+        except (SketchDeformError, ValueError, np.linalg.LinAlgError):
+            return False
+        if U is None or not np.all(np.isfinite(U)):
+            return False
+        self.preview = U
+        self.previews += 1
+        self.version += 1
+        return True
+
+    def _stroke_preview(self):
+        p = self.pending
+        if p is None or self.stroke is None or len(self.stroke) < 2:
+            return None
+        P = np.asarray(self.stroke, dtype=np.float64)
+        if np.linalg.norm(P[-1] - P[0]) < 2.0:
+            return None
+        from .bend import bend_solve
+        from .sketch import bend_target, twist_angle
+        from .twist import scale_solve, twist_solve
+        if p.type == "bend":
+            return bend_solve(p.pre.data, bend_target(p.pre, P, "target"))
+        if p.type == "twist":
+            return twist_solve(p.pre, twist_angle(Twist(p.camera, reference=p.reference,
+                                                        amount=P)))
+        from .spline import control_spline
+        return scale_solve(p.pre, control_spline(_bulge_profile(P)))
+
+    def _spline_preview(self):
+        st = self.steps[-1] if self.steps else None
+        if st is None or st.pre is None:
+            return None
+        from .bend import bend_solve
+        from .sketch import bend_target, twist_angle
+        from .spline import control_spline
+        from .twist import scale_solve, twist_solve
+        op, pts = st.ops[-1], self.spline.points
+        if op.type == "bend":
+            return bend_solve(st.pre.data, bend_target(st.pre, op.target, "target", pts))
+        f = control_spline(pts, name=self.spline.field)
+        if op.type == "twist":
+            return twist_solve(st.pre, twist_angle(op), f)
+        return scale_solve(st.pre, f)
+
+    def shown_positions(self) -> np.ndarray:
+        """What a window shows: the preview while one is dragged, else the mesh."""
+        if self.preview is not None and len(self.preview) == len(self.U):
+            return self.preview
+        return self.U
+
     def stroke_done(self, P):
         """A finished stroke (k, 2) in the current mode."""
         P = np.asarray(P, dtype=np.float64)
@@ -270,23 +474,31 @@ class LiveController:
             else:
                 self._second_stroke(P)
         except SketchDeformError as e:
-            self.say(f"{e} (nothing changed)")
+            self.error(f"{e} (nothing changed)")
+
+    def error(self, text: str):
+        self.last_error = text
+        self.say(text)
+        self.version += 1
 
     def _adj(self):
         return self._adjacency.of(self.F, len(self.U))
 
     def _first_stroke(self, P):
         cam = self._camera
-        if self.mode == "bend":
-            pre = sketch_bend_precomputation(self.U, self.F, cam, P, "reference", self._adj())
+        if self.mode == "bend":             # with the cut lines: the drag shows the real bend
+            pre = sketch_bend_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
+                                             partition=tuple(self.cuts))
             idx, s = pre.region.region, pre.s
-        else:
-            pre = sketch_axis_precomputation(self.U, self.F, cam, P, "reference", self._adj())
+        else:                                # a twist smooths its angle, as its operation does
+            pre = sketch_axis_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
+                                             smooth=self.mode == "twist")
             idx, s = pre.idx, pre.s
         col = np.full(len(self.U), np.nan)
         col[pre.region.labels == RIGID] = np.inf
         col[idx] = s
         self.pending = Pending(self.mode, P, cam, pre, col)
+        self.last_error = ""
         self.version += 1
         n = int((pre.region.labels == REGION).sum())
         second = {"bend": "now draw the target stroke",
@@ -303,12 +515,7 @@ class LiveController:
         elif p.type == "twist":
             op = Twist(p.camera, reference=p.reference, amount=P)
         else:
-            bulge = 1.0 + 0.01 * float(P[-1, 0] - P[0, 0])
-            if bulge <= 0:
-                raise SketchDeformError("scale: the drag shrinks the part to nothing; drag "
-                                        "less far to the left")
-            op = Scale(p.camera, reference=p.reference,
-                       profile=np.array([[0.0, 1.0], [0.5, bulge], [1.0, 1.0]]))
+            op = Scale(p.camera, reference=p.reference, profile=_bulge_profile(P))
         self._apply(op)
         self.latencies.append(time.perf_counter() - t0)
         self.pending = None
@@ -318,17 +525,98 @@ class LiveController:
     # -- operations, undo, redo ---------------------------------------------------------
     def _apply(self, op):
         key = f"operations[{len(self.session_operations())}]"
-        U, F, _ = apply_operation(self.U, self.F, op, key, self._adj())
+        U, F, pre = apply_operation(self.U, self.F, op, key, self._adj())
         ops = []
         if not _same_camera(op.camera, self._last_view):
             ops.append(View(op.camera))
         ops.append(op)
-        self.steps.append(Step(ops, U, F))
+        self._push(Step(ops, U, F, pre))
         self.redo_steps.clear()
         self._last_view = op.camera
         self._show(U, F)
-        self.say(f"{op.type} applied ({len(self.steps)} operation(s); u undoes)")
+        self.last_error = ""
+        self.say(f"{op.type} applied ({len(self.steps)} operation(s); u undoes; drag the "
+                 f"handles below to adjust its {SPLINES[op.type][1]})")
         self.autosave()
+
+    def _push(self, step: Step):
+        """Append a step; only the last one keeps its per-stroke state (memory)."""
+        if self.steps:
+            self.steps[-1].pre = None
+        self.steps.append(step)
+        self._sync_spline()
+
+    def _sync_spline(self):
+        """The spline strip of the last operation (none after a view or with no steps)."""
+        st = self.steps[-1] if self.steps else None
+        op = st.ops[-1] if st is not None else None
+        if st is None or st.pre is None or isinstance(op, View) or op.type not in SPLINES:
+            self.spline = None
+            return
+        field, _, _, default = SPLINES[op.type]
+        s = np.array(SPLINE_S)
+        have = getattr(op, field)
+        if have is not None:
+            from .spline import control_spline
+            f = control_spline(have, name=field)(s)
+        else:
+            f = default(s)
+        self.spline = SplineEditor(op.type, np.column_stack([s, f]), self.width, self.height)
+
+    def _edit_spline(self):
+        """A spline handle released: the last operation redone with the new control points
+        (through the replay's code path), as one undoable step that replaces it."""
+        import dataclasses
+        ed, st = self.spline, self.steps[-1]
+        if not ed.changed:
+            return
+        op = dataclasses.replace(st.ops[-1], **{ed.field: ed.points.copy()})
+        before = self.steps[-2] if len(self.steps) > 1 else None
+        V, F = (before.U, before.F) if before is not None else (self.V0, self.F0)
+        key = f"operations[{len(self.session_operations()) - 1}]"
+        try:
+            U, F2, pre = apply_operation(V, F, op, key, self._adjacency.of(F, len(V)))
+        except SketchDeformError as e:
+            self._sync_spline()
+            self.version += 1
+            self.error(f"{e} (the spline was not changed)")
+            return
+        self.steps[-1] = Step(st.ops[:-1] + [op], U, F2, pre, replaced=st)
+        self.redo_steps.clear()
+        self._show(U, F2)
+        self._sync_spline()
+        self.say(f"{op.type}: {ed.label} set to "
+                 f"{', '.join(f'{v:.2f}' for v in ed.points[:, 1])} (u undoes)")
+        self.autosave()
+
+    def play_morph(self):
+        """Show the last bend's in-between frames (paper 6.1), there and back, and keep the
+        morph in the session (``morph``: that operation, frames 0, 0.25 .. 1)."""
+        st = self.steps[-1] if self.steps else None
+        op = st.ops[-1] if st is not None else None
+        if st is None or st.pre is None or getattr(op, "type", None) != "bend" or op.refine:
+            self.error("morph: the last operation is no bend (or a refined one); bend first")
+            return
+        from .morph import morph_frame
+        from .sketch import bend_target
+        T = bend_target(st.pre, op.target, "target", op.turning_offset)
+        fractions = np.linspace(0.0, 1.0, 13)
+        frames = [morph_frame(st.pre.data, T, a) for a in fractions]
+        self.playback = frames + frames[-2::-1] + [st.U]
+        self.morph = (len(self.session_operations()) - 1, (0.0, 0.25, 0.5, 0.75, 1.0))
+        self.say("morph: playing the in-betweens of the last bend; kept in the session "
+                 "(sketchdeform render --gif draws it)")
+        self.autosave()
+
+    def advance_playback(self) -> bool:
+        """Show the next morph frame (a window calls this once per frame); False when none."""
+        if not self.playback:
+            return False
+        self.preview = self.playback.pop(0)
+        if not self.playback:
+            self.preview = None
+        self.version += 1
+        return True
 
     def _show(self, U, F):
         self.U, self.F = U, F
@@ -338,7 +626,7 @@ class LiveController:
         """Apply a session operation (as read from a file) as one undoable step."""
         if isinstance(op, View):
             self._last_view = op.camera
-            self.steps.append(Step([op], self.U, self.F))
+            self._push(Step([op], self.U, self.F))
             self._set_view_from(op.camera)
             return
         self._apply(op)
@@ -348,7 +636,12 @@ class LiveController:
             self.say("nothing to undo")
             return
         self.cancel(quiet=True)
-        self.redo_steps.append(self.steps.pop())
+        last = self.steps.pop()
+        if last.replaced is not None:                  # a spline edit: back to before it
+            self.steps.append(last.replaced)
+        self.redo_steps.append(last)
+        self._drop_morph()
+        self._sync_spline()
         U, F = (self.steps[-1].U, self.steps[-1].F) if self.steps else (self.V0, self.F0)
         self._last_view = self._view_before(len(self.steps))
         self._show(U, F)
@@ -361,11 +654,18 @@ class LiveController:
             return
         self.cancel(quiet=True)
         step = self.redo_steps.pop()
+        if step.replaced is not None:
+            self.steps.pop()
         self.steps.append(step)
+        self._sync_spline()
         self._last_view = self._view_before(len(self.steps))
         self._show(step.U, step.F)
         self.say(f"redone ({len(self.steps)} operation(s))")
         self.autosave()
+
+    def _drop_morph(self):
+        if self.morph is not None and self.morph[0] >= len(self.session_operations()):
+            self.morph = None
 
     def _view_before(self, k):
         cam = self.first_camera
@@ -384,7 +684,11 @@ class LiveController:
         mesh = self.mesh
         if not mesh.startswith("builtin:") and path is not None:
             mesh = os.path.relpath(Path(mesh).resolve(), Path(path).resolve().parent)
-        return Session(mesh, self.first_camera, self.session_operations())
+        ops = self.session_operations()
+        morph = self.morph if self.morph is not None and self.morph[0] < len(ops) else None
+        return Session(mesh, self.first_camera, ops,
+                       None if morph is None else morph[0],
+                       None if morph is None else np.array(morph[1]))
 
     def save(self, path=None) -> Path:
         path = Path(path) if path is not None else self.output
@@ -409,8 +713,9 @@ class LiveController:
 
     def strokes_to_draw(self) -> list:
         """(kind, (k, 2) points) of the strokes to draw over the mesh: the stroke in progress,
-        the waiting first stroke and the cut lines."""
-        out = []
+        the waiting first stroke, the cut lines and the spline strip ("ui", "handle")."""
+        out = [] if self.spline is None or self.pending is not None else \
+            self.spline.polylines()
         if self.pending is not None:
             out.append(("reference", self.pending.reference))
         for c in self.cuts:
@@ -420,6 +725,16 @@ class LiveController:
                 "reference" if self.pending is None else "target")
             out.append((kind, np.asarray(self.stroke)))
         return out
+
+
+def _bulge_profile(P) -> np.ndarray:
+    """A scale's profile from its sideways drag: F = 1 at the ends, 1 + 1 % per pixel right
+    at the middle."""
+    bulge = 1.0 + 0.01 * float(P[-1, 0] - P[0, 0])
+    if bulge <= 0:
+        raise SketchDeformError("scale: the drag shrinks the part to nothing; drag less far "
+                                "to the left")
+    return np.array([[0.0, 1.0], [0.5, bulge], [1.0, 1.0]])
 
 
 def _rotate(v, axis, angle):
@@ -439,4 +754,6 @@ def controller_from_session(session, V, F, output, log=print) -> LiveController:
     for op in session.operations:
         c.apply_operation(op)
     c.redo_steps.clear()
+    if session.morph_operation is not None:
+        c.morph = (session.morph_operation, tuple(float(a) for a in session.morph_frames))
     return c

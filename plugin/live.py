@@ -24,6 +24,10 @@ from .topology import has_boundary
 
 #: Sleep of an idle loop turn (nothing to draw), seconds.
 IDLE_SLEEP_S = 0.002
+#: The least time between two morph frames played in the window, and the status text's
+#: height, in pixels.
+PLAYBACK_FRAME_S = 1 / 15
+STATUS_PX = 16.0
 
 # GLFW codes
 _ESCAPE = 256
@@ -108,10 +112,15 @@ class LiveWindow:
             raise LiveError("cannot open a window: no display or no OpenGL; run it in a desktop "
                             "session, or headless under Xvfb: xvfb-run -a sketchdeform live ...")
         self.mesh = o3d.geometry.TriangleMesh()
+        self._mesh_key = None
         self._set_mesh()
         self.vis.add_geometry(self.mesh)
         self.lines = o3d.geometry.LineSet()
         self.vis.add_geometry(self.lines, reset_bounding_box=False)
+        self.text = o3d.geometry.TriangleMesh()      # the status line, in front of the view
+        self.vis.add_geometry(self.text, reset_bounding_box=False)
+        self._text_key = None
+        self._last_playback = 0.0
         opt = self.vis.get_render_option()
         # back faces cost ~40 % of a frame on llvmpipe; only open meshes show them
         opt.mesh_show_back_face = has_boundary(controller.F)
@@ -121,7 +130,8 @@ class LiveWindow:
         self.frame_times: list[float] = []
         self.latencies: list[float] = []
         self._released = None
-        self._shown_at_release = None
+        self._changed: tuple | None = None
+        self.drag_frames: list[float] = []            # when each drag update reached the screen
         self._render_asked = False
         self._shown_version = controller.version
         self._shown_camera = None
@@ -168,12 +178,54 @@ class LiveWindow:
 
     # -- drawing ------------------------------------------------------------------------
     def _set_mesh(self):
+        """Hand the controller's shown positions to Open3D; faces and colours only when they
+        changed (a drag changes positions alone)."""
         o3d = self.o3d
         c = self.c
-        self.mesh.vertices = o3d.utility.Vector3dVector(np.ascontiguousarray(c.U))
-        self.mesh.triangles = o3d.utility.Vector3iVector(np.ascontiguousarray(c.F, dtype=np.int32))
+        U = c.shown_positions()
+        self.mesh.vertices = o3d.utility.Vector3dVector(np.ascontiguousarray(U))
+        key = (id(c.F), len(U), id(c.colours()))
+        if key != self._mesh_key:
+            self.mesh.triangles = o3d.utility.Vector3iVector(
+                np.ascontiguousarray(c.F, dtype=np.int32))
+            self.mesh.vertex_colors = o3d.utility.Vector3dVector(
+                vertex_colours(c.colours(), len(U)))
+            self._mesh_key = key
         self.mesh.compute_vertex_normals()
-        self.mesh.vertex_colors = o3d.utility.Vector3dVector(vertex_colours(c.colours(), len(c.U)))
+
+    def _sync_status(self):
+        """The status line (mode, next stroke, last error) as text in the view's top-left
+        corner: a flat text mesh (Open3D's create_text) placed through the camera's rays."""
+        text = self.c.status()
+        key = (text, id(self.c.camera))
+        if key == self._text_key:
+            return False
+        self._text_key = key
+        o3d = self.o3d
+        try:
+            t = o3d.t.geometry.TriangleMesh.create_text(text, depth=0.0).to_legacy()
+        except (AttributeError, RuntimeError):       # an Open3D without text meshes
+            return False
+        P = np.asarray(t.vertices)
+        T = np.asarray(t.triangles)
+        if not len(P):
+            self.text.clear()
+            self.vis.update_geometry(self.text)
+            return True
+        cam = self.c.camera
+        px = 8.0 + P[:, 0] * STATUS_PX / 14.0
+        py = 6.0 + (14.0 - P[:, 1]) * STATUS_PX / 14.0
+        depth = 0.5 * float(np.linalg.norm(self.c.target - self.c.eye))
+        O, D = cam.rays(np.column_stack([px, py]))
+        X = O + D * (depth / (D @ cam.forward))[:, None]
+        self.text.vertices = o3d.utility.Vector3dVector(X)
+        self.text.triangles = o3d.utility.Vector3iVector(
+            np.ascontiguousarray(T[:, ::-1], dtype=np.int32))        # y flipped: facing us
+        self.text.vertex_colors = o3d.utility.Vector3dVector(
+            np.tile(STROKE["text"], (len(X), 1)))
+        self.text.compute_vertex_normals()
+        self.vis.update_geometry(self.text)
+        return True
 
     def _sync_camera(self):
         cam = self.c.camera
@@ -192,7 +244,7 @@ class LiveWindow:
 
     def _sync_strokes(self):
         strokes = self.c.strokes_to_draw()
-        key = tuple((k, len(P)) for k, P in strokes)
+        key = tuple((k, np.asarray(P, np.float64).tobytes()) for k, P in strokes)
         if key == self._stroke_key:
             return False
         self._stroke_key = key
@@ -239,22 +291,37 @@ class LiveWindow:
         if self._render_asked:
             self.frame_times.append(now - t0)
             self._render_asked = False
-            if self._shown_at_release is not None:    # the changed mesh is now on screen
-                self.latencies.append(now - self._shown_at_release)
-                self._shown_at_release = None
-                self.screenshot("mesh")
+            if self._changed is not None:             # the changed mesh is now on screen
+                kind, since = self._changed
+                self._changed = None
+                if kind == "drag":
+                    self.drag_frames.append(now)
+                else:
+                    self.latencies.append(now - since)
+                self.screenshot("drag" if kind == "drag" else "mesh")
         if not alive or not self.running:
             return False
         need = False
+        if self.c.playback:
+            moved = now - self._last_playback >= PLAYBACK_FRAME_S
+            if moved:
+                self._last_playback = now
+                self.c.advance_playback()
+        else:
+            moved = self.c.update_preview()          # the mesh follows the drag, once a frame
         if self.c.version != self._shown_version:
             self._set_mesh()
             self.vis.update_geometry(self.mesh)
             self._shown_version = self.c.version
-            self._shown_at_release = self._released if self._released is not None else now
+            if self._released is not None:
+                self._changed = ("release", self._released)
+            else:
+                self._changed = ("drag" if moved else "change", now)
             self._released = None
             need = True
         need |= self._sync_camera()
         need |= self._sync_strokes()
+        need |= self._sync_status()
         if need:
             self.vis.update_renderer()
             self._render_asked = True
@@ -264,6 +331,7 @@ class LiveWindow:
 
     def run(self, max_seconds=None):
         self.c.say(_short_key_map() + " (h: the full key map)")
+        self._sync_status()
         self.vis.poll_events()
         self.vis.update_renderer()
         self.screenshot("start")
@@ -282,10 +350,23 @@ class LiveWindow:
                 "frame_ms_median": float(np.median(ft)),
                 "frame_ms_p90": float(np.quantile(ft, 0.9)),
                 "release_to_result_ms": [1e3 * t for t in self.latencies],
-                "compute_ms": [1e3 * t for t in self.c.latencies]}
+                "compute_ms": [1e3 * t for t in self.c.latencies],
+                "drag_updates": len(self.drag_frames),
+                "drag_updates_per_s": drag_rate(self.drag_frames)}
 
     def close(self):
         self.vis.destroy_window()
+
+
+def drag_rate(times, gap=0.5) -> float:
+    """Median updates per second over the drags in ``times`` (screen times of drag updates;
+    a pause longer than ``gap`` seconds starts another drag); nan without a drag."""
+    t = np.asarray(times, float)
+    if len(t) < 2:
+        return float("nan")
+    cut = np.flatnonzero(np.diff(t) > gap) + 1
+    rates = [(len(d) - 1) / (d[-1] - d[0]) for d in np.split(t, cut) if len(d) > 2]
+    return float(np.median(rates)) if rates else float("nan")
 
 
 def _short_key_map():

@@ -174,3 +174,117 @@ def test_escape_cancels_and_help_prints_keys(ctl, leg):
     ctl.key("h")
     assert "undo" in ctl.msgs[-1] and "twist" in ctl.msgs[-1]
     assert ctl.key("q") is False
+
+
+def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, cow, leg):
+    """Each frame's preview is the bend into the stroke drawn so far (the per-stroke
+    precomputation's cheap update); the release applies the operation as a replay does."""
+    from sketchdeform.operations import Bend
+    from sketchdeform.sketch import apply_operation
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    T = np.asarray(op.target)
+    ctl.press(*T[0])
+    shown = []
+    for k in range(2, len(T) + 1, max(1, len(T) // 6)):
+        ctl.move(*T[k - 1])
+        assert ctl.update_preview() and not ctl.update_preview()     # once per frame
+        shown.append(ctl.shown_positions().copy())
+        part = Bend(op.camera, reference=op.reference, target=np.array(ctl.stroke))
+        want = apply_operation(V, F, part)[0]
+        assert np.array_equal(shown[-1], want)
+    assert len(shown) >= 3 and not np.array_equal(shown[0], shown[-1])
+    assert np.array_equal(ctl.U, V)                       # nothing applied during the drag
+    ctl.release(*T[-1])
+    assert ctl.preview is None and np.array_equal(ctl.shown_positions(), ctl.U)
+    U, _ = replay(ctl.save(), V, F)
+    assert np.array_equal(U, ctl.U)
+
+
+def test_spline_handles_reshape_the_last_operation_and_replay(ctl, cow, leg):
+    """After a bend its turning-offset strip shows; dragging a handle previews, the release
+    redoes the bend with the control points, which the session records; undo goes back."""
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    drag(ctl, op.target)
+    bent = ctl.U.copy()
+    ed = ctl.spline
+    assert ed is not None and ed.kind == "bend" and ed.field == "turning_offset"
+    assert np.allclose(ed.points[:, 1], ed.points[:, 0])      # F(s) = s: no offset yet
+    assert any(k == "handle" for k, _ in ctl.strokes_to_draw())
+    x, y = ed.to_screen(ed.points)[2]
+    ctl.press(x, y)
+    assert ed.grabbed == 2 and ctl.stroke is None            # a handle, not a stroke
+    ctl.move(x, y - 30)
+    assert ctl.update_preview() and not np.array_equal(ctl.shown_positions(), bent)
+    ctl.release(x, y - 30)
+    assert len(ctl.steps) == 1 and not np.array_equal(ctl.U, bent)
+    saved = read_session(ctl.save())
+    to = saved.operations[0].turning_offset
+    assert to is not None and to[2, 1] > 0.5 + 0.2
+    U, _ = replay(ctl.autosave_path, V, F)
+    assert np.array_equal(U, ctl.U)
+    ctl.undo()
+    assert np.array_equal(ctl.U, bent) and len(ctl.steps) == 1
+    assert read_session(ctl.autosave_path).operations[0].turning_offset is None
+    ctl.redo()
+    assert np.array_equal(ctl.U, U)
+
+
+def test_twist_and_scale_handles(cyl, tmp_path):
+    from sketchdeform.camera import Camera
+    V, F = cyl
+    cam = Camera.look_at(600, 600, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
+    c = LiveController(V, F, "builtin:cylinder", cam, tmp_path / "t.strokes.json", log=None)
+    axis = cam.project(np.linspace([0, 0.25, 0], [0, 0.85, 0], 20))[0]
+    for mode, second, field in (("t", [[300, 300], [360, 300]], "speed"),
+                                ("c", [[300, 300], [340, 300]], "profile")):
+        c.key(mode)
+        drag(c, axis)
+        drag(c, second)
+        ed = c.spline
+        assert ed.field == field
+        x, y = ed.to_screen(ed.points)[3]
+        c.press(x, y)
+        c.move(x, y - 20)
+        assert c.update_preview()
+        c.release(x, y - 20)
+        op = read_session(c.save()).operations[-1]
+        assert getattr(op, field) is not None
+        U, _ = replay(c.output, V, F)
+        assert np.array_equal(U, c.U)
+
+
+def test_morph_playback_is_kept_in_the_session(ctl, cow, leg):
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("m")
+    assert "morph" in ctl.last_error                     # nothing to morph yet
+    ctl.key("b")
+    drag(ctl, op.reference)
+    drag(ctl, op.target)
+    ctl.key("m")
+    frames = []
+    while ctl.advance_playback():
+        frames.append(ctl.shown_positions().copy())
+    assert len(frames) >= 20 and np.array_equal(frames[0], V) is False
+    assert np.allclose(frames[0], V, atol=1e-9 * np.ptp(V))        # there: from the input
+    assert np.array_equal(frames[-1], ctl.U)                        # and back to the result
+    s = read_session(ctl.save())
+    assert s.morph_operation == 0 and list(s.morph_frames) == [0, 0.25, 0.5, 0.75, 1]
+
+
+def test_status_line_says_mode_next_stroke_and_last_error(ctl, leg):
+    assert ctl.status().startswith("navigate:")
+    ctl.key("b")
+    assert ctl.status() == "bend: draw the reference stroke"
+    drag(ctl, [[5, 5], [6, 40], [8, 80]])                # misses the cow
+    assert "last error: " in ctl.status() and "hits the model" in ctl.status()
+    drag(ctl, leg.operations[0].reference)
+    assert ctl.status() == "bend: draw the target stroke"
+    ctl.key("f")
+    assert "refined on release" in ctl.status() and "refine on" in ctl.status()

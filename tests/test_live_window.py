@@ -1,8 +1,10 @@
 """End to end in a real Open3D window under Xvfb, driven by xdotool: a bend drawn on the
 cow's leg, saved, replayed by ``sketchdeform apply`` to exactly the vertices the window
 showed."""
+import json
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -40,7 +42,12 @@ def test_drawn_bend_replays_to_the_shown_vertices(display, tmp_path):
         live.drag(LEG_REFERENCE)
         live.wait_for_shots(2)                       # region coloured by s
         live.drag(LEG_TARGET)
-        shots = live.wait_for_shots(3)               # the bent mesh
+        live.wait_for_log("bend applied")
+        shots = live.wait_for_shots(3)
+        for _ in range(600):                          # the bent mesh on screen
+            if len(list(live.shots.glob("*_mesh.png"))) >= 2:
+                break
+            time.sleep(0.1)
         rc = live.quit()
     finally:
         live.kill()
@@ -61,7 +68,8 @@ def test_drawn_bend_replays_to_the_shown_vertices(display, tmp_path):
     assert np.array_equal(U, shown)                  # exactly what the window showed
     # the window's picture changed with the drag
     before = np.asarray(Image.open(shots[0]).convert("RGB"), dtype=np.int16)
-    after = np.asarray(Image.open(shots[2]).convert("RGB"), dtype=np.int16)
+    after = np.asarray(Image.open(sorted(live.shots.glob("*_mesh.png"))[-1]).convert("RGB"),
+                       dtype=np.int16)
     changed = (np.abs(before - after).max(axis=2) > 16).mean()
     assert changed > 0.002, changed
     region = np.asarray(Image.open(shots[1]).convert("RGB"), dtype=np.int16)
@@ -110,7 +118,7 @@ def test_sigterm_saves_the_session(display, tmp_path):
         live.drag(LEG_REFERENCE)
         live.wait_for_shots(2)
         live.drag(LEG_TARGET)
-        live.wait_for_shots(3)
+        live.wait_for_log("bend applied")
         live.proc.send_signal(signal.SIGTERM)
         assert live.proc.wait(60) == 0, live.read_log()
     finally:
@@ -146,3 +154,47 @@ def test_live_starts_in_an_open3d_view(display, tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "--camera: zoom must be a positive number" in r.stderr
     assert not (tmp_path / "w.strokes.json").exists()
+
+
+def test_the_mesh_follows_the_drag_and_the_last_frame_is_the_replay(display, tmp_path):
+    """A target stroke dragged slowly: the window shows the mesh following it (drag frames
+    that differ from each other), and what it shows at the end is what ``apply`` replays; a
+    spline handle dragged after the bend reshapes it, and the session records it."""
+    live = LiveProcess(display, tmp_path, start_session(tmp_path))
+    try:
+        live.wait_for_shots(1)
+        live.key("b")
+        live.drag(LEG_REFERENCE)
+        live.wait_for_shots(2)
+        live.drag(LEG_TARGET, pause=0.08)
+        t = time.time()
+        while len(list(live.shots.glob("*_mesh.png"))) < 2 and time.time() - t < 60:
+            time.sleep(0.1)
+        live.drag([(400, 550), (400, 540), (400, 530), (400, 520)], pause=0.08)  # s = 0.5
+        t = time.time()
+        while len(list(live.shots.glob("*_mesh.png"))) < 3 and time.time() - t < 60:
+            time.sleep(0.1)
+        rc = live.quit()
+    finally:
+        live.kill()
+    log = live.read_log()
+    assert rc == 0, log
+    drags = sorted(live.shots.glob("*_drag.png"))
+    assert len(drags) >= 3, (sorted(p.name for p in live.shots.iterdir()), log)
+    imgs = [np.asarray(Image.open(p).convert("RGB"), dtype=np.int16) for p in drags]
+    differ = [(np.abs(a - b).max(axis=2) > 16).mean() for a, b in zip(imgs[:-1], imgs[1:],
+                                                                      strict=True)]
+    assert sum(d > 1e-4 for d in differ) >= 2, differ          # it moved while dragged
+    stats = json.loads(live.stats.read_text())
+    assert stats["drag_updates"] >= 3
+    session = read_session(live.out)
+    assert "turning offset F(s) set to" in log
+    assert session.operations[-1].turning_offset is not None
+    out = tmp_path / "replayed.ply"
+    r = subprocess.run([sys.executable, "-m", "sketchdeform.cli", "apply", str(live.out), "-o",
+                        str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    U, _ = load_mesh(str(out))
+    assert np.array_equal(U, np.load(live.shown))
+    first = np.asarray(Image.open(sorted(live.shots.glob("*.png"))[0]).convert("RGB"))
+    assert (first[4:24, 4:300].max(axis=2) < 80).sum() > 100        # the status line's text
