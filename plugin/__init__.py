@@ -3,7 +3,8 @@ I3D 2005) for the Python geometry ecosystem.
 
 ``import sketchdeform`` loads the compiled MeshLab filter plugin into pymeshlab (where
 pymeshlab is installed and the plugin is built: ``sketchdeform build-plugin``) and binds its
-filters onto ``pymeshlab.MeshSet``: ``apply_coord_sketch_bend``, ``apply_coord_sketch_twist``,
+filters onto ``pymeshlab.MeshSet`` (at once when pymeshlab is already imported, else as soon as
+it is): ``apply_coord_sketch_bend``, ``apply_coord_sketch_twist``,
 ``apply_coord_sketch_scale``, ``compute_selection_sketch_region``, ``apply_sketch_session``,
 ``generate_sketch_morph_frames`` and ``apply_sketch_live_window`` (see
 ``sketchdeform.filters``). The kernels (camera, stroke, reference_curve, region_of_interest,
@@ -23,13 +24,46 @@ from .errors import (
     StrokeError,
 )
 
-try:
-    import pymeshlab as _pymeshlab
-except ImportError:              # the kernels work without it; the filters need it
-    _pymeshlab = None
-if _pymeshlab is not None:
-    from . import meshlab as _meshlab
-    _meshlab.load()
+
+def _bind_filters():
+    from . import meshlab
+    meshlab.load()
+
+
+class _BindWhenImported:
+    """A meta-path finder that binds the filters right after pymeshlab's own import, so that
+    ``import sketchdeform`` stays light (the command line's ``--help``, the kernels) and a
+    later ``import pymeshlab`` finds the filters on ``MeshSet`` all the same."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name != "pymeshlab":
+            return None
+        import importlib.util
+        import sys
+        sys.meta_path[:] = [f for f in sys.meta_path if f is not _BindWhenImported]
+        spec = importlib.util.find_spec(name)            # the real one
+        loader = getattr(spec, "loader", None)
+        if loader is None or not hasattr(loader, "exec_module"):
+            return spec
+        run = loader.exec_module
+
+        def exec_module(module):
+            run(module)
+            _bind_filters()
+        loader.exec_module = exec_module
+        return spec
+
+
+def _install():
+    import sys
+    if sys.modules.get("pymeshlab") is not None:        # already imported: bind now
+        _bind_filters()
+    elif _BindWhenImported not in sys.meta_path:
+        sys.meta_path.insert(0, _BindWhenImported)      # type: ignore[arg-type]
+
+
+_install()
 
 
 #: The numpy API (``sketchdeform.api``), exported under the package's names.

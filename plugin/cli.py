@@ -37,7 +37,7 @@ def _epilog(*examples):
 
 def _parser():
     from . import __version__
-    from .controller import KEY_MAP
+    from .keys import KEY_MAP
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(prog="sketchdeform", formatter_class=raw,
                                 description="Sketch-based mesh deformation (Kho & Garland 2005).",

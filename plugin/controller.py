@@ -33,6 +33,7 @@ import numpy as np
 
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
+from .keys import KEY_BINDINGS, KEY_MAP, key_map  # noqa: F401 (re-exported)
 from .operations import Bend, Scale, Twist, View
 from .region_of_interest import REGION, RIGID
 from .session import Session, write_session
@@ -41,34 +42,6 @@ from .topology import AdjacencyCache
 
 MODES = ("navigate", "bend", "twist", "scale", "partition")
 
-#: Every key: its action (a mode, or a command) and what the key map says of it. The
-#: controller dispatches on this table and the live window registers its keys from it.
-KEY_BINDINGS = {
-    "n": ("navigate", "navigate (drag orbit, right/shift-drag pan, scroll zoom)"),
-    "b": ("bend", "bend"),
-    "t": ("twist", "twist"),
-    "c": ("scale", "scale"),
-    "p": ("partition", "cut lines for the next bend"),
-    "f": ("toggle_refine", "refine bends on/off"),
-    "m": ("play_morph", "play the last bend's morph (kept in the session)"),
-    "u": ("undo", "undo"), "z": ("undo", "undo"),
-    "r": ("redo", "redo"), "y": ("redo", "redo"),
-    "s": ("save", "save"),
-    "escape": ("cancel", "cancel the stroke"),
-    "h": ("help", "this key map"),
-    "q": ("quit", "quit (saves)"),
-}
-
-
-def key_map() -> str:
-    """The key map, from :data:`KEY_BINDINGS` (keys of one action together)."""
-    seen: dict = {}
-    for key, (_, text) in KEY_BINDINGS.items():
-        seen.setdefault(text, []).append("Esc" if key == "escape" else key)
-    return "keys: " + " | ".join(f"{'/'.join(keys)} {text}" for text, keys in seen.items())
-
-
-KEY_MAP = key_map()
 
 #: Orbit speed (radians per pixel) and zoom factor per scroll step.
 ORBIT_RAD_PER_PX = 0.01

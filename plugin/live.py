@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from .colours import BASE, RIGID, STROKE, s_colors
-from .controller import KEY_BINDINGS
 from .errors import SketchDeformError
+from .keys import KEY_BINDINGS
 from .topology import has_boundary
 
 #: Sleep of an idle loop turn (nothing to draw), seconds.

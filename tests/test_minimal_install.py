@@ -71,3 +71,20 @@ def test_the_pytest_plugin_loads_without_the_render_extra():
     r = run(BLOCKED + "import sketchdeform.harness.pytest_plugin as p\n"
                       "assert callable(p.sketch_images)\nprint('ok')")
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def test_import_and_help_do_not_load_pymeshlab_and_a_later_import_binds_the_filters():
+    """``import sketchdeform`` and ``sketchdeform --help`` stay light (no pymeshlab, scipy,
+    Open3D); importing pymeshlab afterwards finds the filters bound all the same."""
+    r = run("import sys, sketchdeform\n"
+            "assert not {'pymeshlab', 'scipy', 'open3d', 'moderngl'} & set(sys.modules)\n"
+            "import pymeshlab\n"
+            "assert 'apply_coord_sketch_bend' in pymeshlab.filter_list()\n"
+            "assert callable(pymeshlab.MeshSet.apply_coord_sketch_bend)\nprint('ok')")
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+    r = run("import sys, runpy\nsys.argv = ['sketchdeform', '--help']\n"
+            "try:\n    runpy.run_module('sketchdeform', run_name='__main__')\n"
+            "except SystemExit:\n    pass\n"
+            "assert not {'pymeshlab', 'scipy', 'open3d'} & set(sys.modules), sorted(m for m in "
+            "sys.modules if m.split('.')[0] in ('pymeshlab', 'scipy', 'open3d'))\n")
+    assert r.returncode == 0, r.stderr
