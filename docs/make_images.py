@@ -107,6 +107,15 @@ def live_gif(out):
     return out
 
 
+def tremor_picture(out, crop=(110, 90, 600, 480)):
+    """Paper Fig. 9: the tremor sessions' strokes | raw bend | smoothed bend."""
+    (_, _), (raw, rv) = _frames("cylinder_tremor_raw")[:2]
+    (_, _), (sm, sv) = _frames("cylinder_tremor_smooth")[:2]
+    x0, y0, x1, y1 = crop
+    parts = [rv[raw.name + "_strokes"], rv[raw.name], sv[sm.name]]
+    return save_png(side_by_side(*[p[y0:y1, x0:x1] for p in parts]), out)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", default=str(ROOT / "docs" / "images"))
@@ -117,6 +126,7 @@ def main(argv=None):
     written = [
         operation_picture("cow_neck_twist", out / "twist_cow_neck.png"),
         operation_picture("cylinder_inflate", out / "scale_cylinder_inflate.png"),
+        tremor_picture(out / "smooth_tremor.png"),
         *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
                         crop=(150, 190, 470, 550)),
         *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",

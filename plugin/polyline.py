@@ -49,3 +49,28 @@ def point_at(C, s, t=None) -> np.ndarray:
 def length(C) -> float:
     """Total length of the polyline ``C`` (k, d)."""
     return float(np.linalg.norm(np.diff(np.asarray(C, float), axis=0), axis=1).sum())
+
+
+def smoothed_curve(C, sigma: float) -> np.ndarray:
+    """The polyline ``C`` (k, d) low-passed along its arc length: resampled every
+    ``sigma / 4``, each coordinate convolved with a Gaussian of standard deviation ``sigma``
+    (a length), the ends extended by point reflection so that both end points and the
+    directions at the ends stay. ``sigma <= 0`` or a curve shorter than ``sigma`` is returned
+    as is. A length scale of the curve's own, so the result does not depend on any mesh."""
+    C = np.asarray(C, dtype=np.float64)
+    L = length(C)
+    if not sigma > 0 or len(C) < 3 or L <= sigma:
+        return C.copy()
+    h = sigma / 4.0
+    n = int(np.ceil(L / h)) + 1
+    P = point_at(C, np.linspace(0.0, 1.0, n))
+    m = min(n - 1, int(np.ceil(3 * sigma / h)))
+    head = 2 * P[0] - P[m:0:-1]                 # point reflection about the ends
+    tail = 2 * P[-1] - P[-2:-m - 2:-1]
+    X = np.vstack([head, P, tail])
+    k = np.arange(-m, m + 1) * h
+    w = np.exp(-0.5 * (k / sigma) ** 2)
+    w /= w.sum()
+    out = np.column_stack([np.convolve(X[:, j], w, mode="valid") for j in range(X.shape[1])])
+    out[0], out[-1] = P[0], P[-1]
+    return out

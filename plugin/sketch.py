@@ -29,7 +29,7 @@ from .cuts import CutPlane
 from .errors import SketchDeformError, StrokeError
 from .operations import Bend, Operation, Scale, Twist, View
 from .parallel import pinned_blas
-from .polyline import arc_length_parameters
+from .polyline import arc_length_parameters, smoothed_curve
 from .reference_curve import reference_curve, target_curve
 from .refinement import refined_mesh
 from .region_of_interest import REGION, Region, region_of_interest
@@ -128,6 +128,8 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     as in sessions), the smoothing system of 5.4. ``adjacency``
     (``topology.vertex_adjacency(F, len(V))``) may be kept per mesh."""
     Q, C, plane = lift_reference(V, F, camera, reference, name)
+    if smooth:
+        C = smoothed_curve(C, curve_sigma(camera, plane.origin))
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     region = region_of_interest(V, F, C, adjacency, band_width(camera, C[0]),
@@ -137,11 +139,29 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
                       bend_precomputation(V, C, plane, region, adjacency, smooth))
 
 
-def target_of(pre: SketchBend, target, name="target") -> np.ndarray:
-    """The target curve (j, 3): filtered like the reference, on its sketch plane, translated to
-    start where the reference starts."""
+def curve_sigma(camera: Camera, point) -> float:
+    """The curves' smoothing length (world units): ``tolerances.CURVE_SMOOTHING_PX`` pixels of
+    ``camera`` at the depth of ``point``."""
+    depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
+    return tol.CURVE_SMOOTHING_PX * max(depth, 0.0) / float(camera.K[1, 1])
+
+
+def _raw_target(pre: SketchBend, target, name) -> np.ndarray:
     Qt = filtered_stroke(target, name=name)
     return target_curve(Qt, pre.camera, pre.plane.origin, pre.C[0])
+
+
+def _smoothed_target(pre: SketchBend, T) -> np.ndarray:
+    """With smoothing on, the target low-passed like the reference (``curve_sigma``)."""
+    if pre.data.smoothing is None:
+        return T
+    return smoothed_curve(T, curve_sigma(pre.camera, pre.plane.origin))
+
+
+def target_of(pre: SketchBend, target, name="target") -> np.ndarray:
+    """The target curve (j, 3): filtered like the reference, on its sketch plane, translated to
+    start where the reference starts, and with smoothing on low-passed like the reference."""
+    return _smoothed_target(pre, _raw_target(pre, target, name))
 
 
 def offset_target(T, plane: SketchPlane, F) -> np.ndarray:
@@ -160,11 +180,11 @@ def offset_target(T, plane: SketchPlane, F) -> np.ndarray:
 def bend_target(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
     """The target curve (j, 3) of a target stroke, with turning offsets (eq. 8) when
     ``turning_offset`` ([s, F(s)] control points) is given (paper 5.3)."""
-    T = target_of(pre, target, name)
-    if turning_offset is not None:
+    T = _raw_target(pre, target, name)
+    if turning_offset is not None:          # per node of the filtered stroke, as drawn (eq. 8)
         F = control_spline(turning_offset, name=name.replace("target", "turning_offset"))
         T = offset_target(T, pre.plane, F)
-    return T
+    return _smoothed_target(pre, T)
 
 
 @pinned_blas

@@ -38,6 +38,13 @@ LOOP_SEARCH_MAX = 0.45
 #: paper's 10).
 SMOOTHING_RATIO = 10.0
 
+#: With smoothing on (5.4), the reference and target curves of a bend are also low-passed
+#: along their length by a Gaussian of this many pixels (of the stroke's camera, at the
+#: curve's depth) before the bend: the tremor a stroke carries goes the same way on a mesh of
+#: 1k or 1M vertices (the mesh smoothing's reach is a few rings, a length that shrinks with
+#: the edges). 0 gives the paper's smoothing alone.
+CURVE_SMOOTHING_PX = 6.0
+
 #: Edges shorter than this (times the mesh diagonal) weigh as if they had this length.
 SMOOTHING_MIN_EDGE_RTOL = 1e-12
 

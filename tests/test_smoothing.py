@@ -114,3 +114,41 @@ def test_smoothed_twist_keeps_axis_distances(cow):
     static = data.region.labels == 0
     assert np.array_equal(U[static], V[static])
     assert np.array_equal(twist_solve(data, 0.0), V)
+
+
+def tremor_residual(V, F, op):
+    """The share of a tremor's excess jaggedness that smoothing leaves: (smoothed tremor -
+    clean) / (raw tremor - clean), each the mean neighbour-normal angle in the region."""
+    j = {}
+    for smooth in (False, True):
+        pre = sketch_bend_precomputation(V, F, op.camera, op.reference, smooth=smooth)
+        reg = pre.region.labels == 1
+        j[smooth] = (mean_normal_angle(sketch_bend_solve(pre, clean_target(op)), F, reg),
+                     mean_normal_angle(sketch_bend_solve(pre, op.target), F, reg))
+    return (j[True][1] - j[True][0]) / (j[False][1] - j[False][0])
+
+
+@pytest.mark.parametrize("columns,rows", [(16, 33), (48, 97), (128, 257)],
+                         ids=["530", "4.7k", "33k"])
+def test_the_same_tremor_is_smoothed_alike_at_every_resolution(columns, rows):
+    """Same strokes, one shape at three resolutions: smoothing leaves at most 20 % of the
+    tremor's excess jaggedness (the curves are low-passed by a length in pixels, which no
+    mesh resolution changes)."""
+    from sketchdeform.builtin_meshes import cylinder
+    _, _, op = tremor_case()
+    V, F = cylinder(0.1, 1.0, columns, rows)
+    assert tremor_residual(V, F, op) <= 0.20
+
+
+def test_the_papers_smoothing_alone_is_kept_as_an_option(monkeypatch):
+    """``tolerances.CURVE_SMOOTHING_PX = 0``: the paper's weights alone, whose reach is a few
+    rings, so a finer mesh keeps more of the tremor (why the curves are low-passed too)."""
+    from sketchdeform import tolerances
+    from sketchdeform.builtin_meshes import cylinder
+    _, _, op = tremor_case()
+    coarse, fine = cylinder(0.1, 1.0, 16, 33), cylinder(0.1, 1.0, 128, 257)
+    monkeypatch.setattr(tolerances, "CURVE_SMOOTHING_PX", 0.0)
+    paper = tremor_residual(*coarse, op), tremor_residual(*fine, op)
+    assert paper[1] > 2 * paper[0] and paper[1] > 0.3
+    monkeypatch.undo()
+    assert tremor_residual(*fine, op) < 0.5 * paper[1]
