@@ -42,6 +42,8 @@ class CaseCheck:
         Frames that differ a little (within the warn threshold).
     geometry : list of str
         The geometry problems among ``problems``.
+    quality : sketchdeform.quality.Quality or None
+        The frames' quality numbers (reported, not compared).
     """
 
     case: str
@@ -49,6 +51,7 @@ class CaseCheck:
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
     geometry: list = field(default_factory=list)
+    quality: object = None
 
     @property
     def only_missing(self) -> bool:
@@ -137,7 +140,7 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
     actual, diff) under ``artifacts`` (default ``harness_out/``)."""
     from sketchdeform.render import backend_name, renderer_name
     backend = backend_name()
-    out = CaseCheck(case)
+    out = CaseCheck(case, quality=frames.quality)
     gpath = refs.geometry(case)
     if not gpath.is_file():
         out.geometry.append(f"{case}: no geometry reference {gpath.name}")

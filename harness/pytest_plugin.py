@@ -154,7 +154,8 @@ class SketchImages:
             return update_frames(case, frames, self.references)
         c = check_frames(case, frames, self.references, self.tolerance,
                          report_dir(config) / "failures", _update_command(config))
-        record_case(report_dir(config), case, c.results, c.geometry)
+        record_case(report_dir(config), case, c.results, c.geometry,
+                    None if c.quality is None else c.quality.to_dict())
         self.checked.append(c)
         for w in c.warnings:
             warnings.warn(w, stacklevel=3)

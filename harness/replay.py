@@ -28,12 +28,16 @@ class CaseFrames:
         Each frame's vertex positions (kept as references, to say which vertices moved).
     diag : float
         The input's bounding-box diagonal (the scale of the tolerances).
+    quality : sketchdeform.quality.Quality or None
+        Intersecting and folded faces and the volume change, input against the last
+        operation's result (for the report).
     """
 
     images: dict = field(default_factory=dict)
     geometry: dict = field(default_factory=dict)
     positions: dict = field(default_factory=dict)
     diag: float = 1.0
+    quality: object = None
 
 
 def fingerprint(U, F, diag) -> dict:
@@ -64,16 +68,22 @@ def session_frames(path, perturb=None) -> CaseFrames:
     perturb : callable, optional
         ``perturb(frame) -> U``: a deliberate change (for the harness's own self-test).
     """
+    from sketchdeform.quality import quality
     session, V, F = load_session(path)
     out = CaseFrames(diag=bbox_diagonal(V))
     cache: dict = {}
+    last = None
     for fr in iter_frames(session, V, F):
         if perturb is not None:
             fr.U = perturb(fr)
         out.geometry[fr.name] = fingerprint(fr.U, fr.F, out.diag)
         out.positions[fr.name] = np.asarray(fr.U, dtype=np.float64)
         out.images.update(frame_views(fr, cache))
+        if fr.name.startswith("op"):
+            last = fr
     _not_blank(Path(path).name, out.images)
+    if last is not None:
+        out.quality = quality(V, F, last.U, last.F)
     return out
 
 

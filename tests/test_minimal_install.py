@@ -9,7 +9,8 @@ from helpers import ROOT
 KERNELS = ["topology", "bend", "camera", "errors", "filters", "frames", "cuts", "morph",
            "parallel", "polyline", "raycast", "reference_curve", "refinement",
            "region_of_interest", "session", "skinning", "sketch", "smoothing", "spline",
-           "stroke", "tolerances", "twist", "controller", "builtin_meshes", "optional"]
+           "stroke", "tolerances", "twist", "controller", "builtin_meshes", "optional",
+           "quality", "keys", "batch"]
 
 BLOCKED = r'''
 import sys

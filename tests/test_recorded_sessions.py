@@ -6,12 +6,11 @@ from helpers import STROKES
 from sketchdeform.meshio import load_mesh
 from sketchdeform.session import read_session
 from sketchdeform.sketch import (
-    offset_target,
+    bend_target,
     sketch_bend_precomputation,
     sketch_bend_solve,
     target_of,
 )
-from sketchdeform.spline import control_spline
 
 SESSIONS = sorted(STROKES.glob("*.strokes.json"))
 
@@ -31,7 +30,7 @@ def test_bent_part_ends_where_the_target_ends(path):
         end_px = op.camera.project(T[-1:])[0][0]
         assert np.allclose(end_px, op.target[-1], atol=1.0)
         if op.turning_offset is not None:   # the offset curve ends elsewhere: that is the end
-            T = offset_target(T, pre.plane, control_spline(op.turning_offset))
+            T = bend_target(pre, op.target, turning_offset=op.turning_offset)
             end_px = op.camera.project(T[-1:])[0][0]
         target_end = end_px
         idx, sv = pre.region.region, pre.s
@@ -48,3 +47,44 @@ def test_bent_part_ends_where_the_target_ends(path):
         st = pre.region.static
         assert U[st].tobytes() == V[st].tobytes()
         V = U
+
+
+#: Sessions that may add intersecting or folded faces, and why.
+DRAWN_INTO_ITSELF = {
+    "cylinder_tremor_raw": "smoothing is off: the raw 3 px tremor is what it shows (paper Fig. 9)",
+}
+#: Known defects, failing strictly until they are fixed.
+KNOWN = {
+    "bunny_ear": "the ear's base creases along the start cut, where the bend's global rotation "
+                 "theta(0) meets the static head (9 intersecting, 20 folded faces)",
+}
+
+
+def _length(P):
+    from sketchdeform.stroke import filtered_stroke
+    return float(np.linalg.norm(np.diff(filtered_stroke(P), axis=0), axis=1).sum())
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.xfail(
+    strict=True, reason=KNOWN[p.name.split(".")[0]])) if p.name.split(".")[0] in KNOWN else p
+    for p in SESSIONS], ids=lambda p: p.name.split(".")[0])
+def test_no_face_passes_through_another_and_the_volume_keeps(path):
+    """Beyond the paper, on every recorded session: no face passes through another and none
+    folds onto its neighbour unless the input had it (or the strokes ask for it); a bend
+    keeps the volume within 2 % plus its change of length (a target as long as the
+    reference: 2 %), a twist within 2 %."""
+    from sketchdeform.quality import quality
+    from sketchdeform.sketch import replay
+    s = read_session(path)
+    V, F = load_mesh(s.mesh_path())
+    U, FU = replay(V, F, s.operations)
+    q = quality(V, F, U, FU)
+    name = path.name.split(".")[0]
+    if name not in DRAWN_INTO_ITSELF:
+        assert (q.new_intersecting, q.new_folded) == (0, 0), q.to_dict()
+    ops = [o for o in s.operations if o.type != "view"]
+    if all(o.type == "bend" for o in ops):
+        stretch = sum(abs(_length(o.target) / _length(o.reference) - 1) for o in ops)
+        assert abs(q.volume_change) <= 0.02 + stretch, (q.to_dict(), stretch)
+    elif all(o.type == "twist" for o in ops):
+        assert abs(q.volume_change) <= 0.02, q.to_dict()

@@ -1,0 +1,141 @@
+"""Quality numbers of a deformed mesh beyond the paper: faces that pass through other faces,
+faces folded onto their neighbours, and the enclosed volume. Pure numpy/scipy (a kernel: the
+harness reports them per session, a test holds every recorded session to them).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .topology import edge_faces, face_normals, unique_edges
+
+#: Two faces sharing an edge count as folded onto each other when their normals turn by more
+#: than this (degrees): a crease sharper than 60 degrees of dihedral angle.
+FOLD_DEGREES = 120.0
+
+#: Faces tested against each other per chunk (memory stays a few hundred MB).
+PAIR_CHUNK = 200_000
+
+
+def volume(V, F) -> float:
+    """The signed volume a closed mesh encloses (divergence theorem; open meshes: the cone
+    from the origin)."""
+    V = np.asarray(V, dtype=np.float64)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def _candidate_pairs(V, F):
+    """Pairs of faces (i < j) whose bounding spheres overlap and that share no vertex."""
+    from scipy.spatial import cKDTree
+    T = V[F]
+    c = T.mean(axis=1)
+    r = np.linalg.norm(T - c[:, None, :], axis=2).max(axis=1)
+    tree = cKDTree(c)
+    pairs = tree.query_pairs(2.0 * float(r.max()) if len(r) else 0.0, output_type="ndarray")
+    if not len(pairs):
+        return pairs.reshape(0, 2)
+    i, j = pairs[:, 0], pairs[:, 1]
+    near = np.linalg.norm(c[i] - c[j], axis=1) <= r[i] + r[j]
+    i, j = i[near], j[near]
+    Fi, Fj = F[i], F[j]
+    share = (Fi[:, :, None] == Fj[:, None, :]).any(axis=(1, 2))
+    return np.column_stack([i[~share], j[~share]])
+
+
+def _edges_cross(P, Q, A, B, C, eps=1e-12):
+    """(k,) bool: the segments P->Q pass through the interiors of the triangles ABC (strictly:
+    touching and coplanar contact do not count)."""
+    D = Q - P
+    e1, e2 = B - A, C - A
+    h = np.cross(D, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(det) > eps * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) * \
+        np.linalg.norm(D, axis=1)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = P - A
+    u = inv * np.einsum("ij,ij->i", s, h)
+    q = np.cross(s, e1)
+    v = inv * np.einsum("ij,ij->i", D, q)
+    t = inv * np.einsum("ij,ij->i", e2, q)
+    return ok & (u > 0) & (v > 0) & (u + v < 1) & (t > 0) & (t < 1)
+
+
+def self_intersecting_faces(V, F) -> np.ndarray:
+    """(m,) bool: faces that pass through another face sharing no vertex with them (an edge of
+    one crosses the other's interior). Coplanar contact is not counted, so flat fans (a
+    cylinder's caps) do not show up after a rotation, as they do in MeshLab's test."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    hit = np.zeros(len(F), dtype=bool)
+    pairs = _candidate_pairs(V, F)
+    for k in range(0, len(pairs), PAIR_CHUNK):
+        i, j = pairs[k:k + PAIR_CHUNK, 0], pairs[k:k + PAIR_CHUNK, 1]
+        X = np.zeros(len(i), dtype=bool)
+        for a, b in ((i, j), (j, i)):
+            Ta, Tb = V[F[a]], V[F[b]]
+            for e in range(3):
+                X |= _edges_cross(Ta[:, e], Ta[:, (e + 1) % 3], Tb[:, 0], Tb[:, 1], Tb[:, 2])
+        hit[i[X]] = True
+        hit[j[X]] = True
+    return hit
+
+
+def folded_faces(V, F, degrees=None) -> np.ndarray:
+    """(m,) bool: faces whose normal turns by more than ``degrees`` (default
+    :data:`FOLD_DEGREES`, read at call time) against a neighbour across an edge."""
+    degrees = FOLD_DEGREES if degrees is None else degrees
+    F = np.asarray(F, dtype=np.int64)
+    N = face_normals(np.asarray(V, dtype=np.float64), F)
+    E = unique_edges(F)[0]
+    fa, fb = edge_faces(F, np.arange(len(F)), E, len(V))
+    m = (fa >= 0) & (fb >= 0)
+    bad = np.einsum("ij,ij->i", N[fa[m]], N[fb[m]]) < np.cos(np.radians(degrees))
+    out = np.zeros(len(F), dtype=bool)
+    out[fa[m][bad]] = True
+    out[fb[m][bad]] = True
+    return out
+
+
+@dataclass(frozen=True)
+class Quality:
+    """Quality of a deformation, input against result.
+
+    Attributes
+    ----------
+    intersecting_before, intersecting_after : int
+        Faces passing through other faces (:func:`self_intersecting_faces`).
+    folded_before, folded_after : int
+        Faces folded onto a neighbour (:func:`folded_faces`).
+    volume_change : float
+        Result's volume over the input's, minus 1 (0.02 is 2 % more).
+    """
+
+    intersecting_before: int
+    intersecting_after: int
+    folded_before: int
+    folded_after: int
+    volume_change: float
+
+    @property
+    def new_intersecting(self) -> int:
+        return max(0, self.intersecting_after - self.intersecting_before)
+
+    @property
+    def new_folded(self) -> int:
+        return max(0, self.folded_after - self.folded_before)
+
+    def to_dict(self) -> dict:
+        return {"intersecting faces": f"{self.intersecting_before} -> {self.intersecting_after}",
+                "folded faces": f"{self.folded_before} -> {self.folded_after}",
+                "volume": f"{100 * self.volume_change:+.2f} %"}
+
+
+def quality(V, F, U, FU) -> Quality:
+    """:class:`Quality` of the deformation of (V, F) into (U, FU)."""
+    v0 = volume(V, F)
+    return Quality(int(self_intersecting_faces(V, F).sum()),
+                   int(self_intersecting_faces(U, FU).sum()),
+                   int(folded_faces(V, F).sum()), int(folded_faces(U, FU).sum()),
+                   volume(U, FU) / v0 - 1.0 if v0 else float("nan"))
