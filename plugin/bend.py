@@ -120,6 +120,9 @@ class BendData(SkinnedRegion):
         In-plane components of v - R(s).
     a_ref : (r,) float array
         Blended reference direction at s.
+    joint : float
+        Length (in s) over which the rotation grows from 0 at the start cut to the bend's
+        (0: it starts at once, the paper's pivot); see :func:`joint_ramp`.
     """
 
     plane: SketchPlane
@@ -127,6 +130,7 @@ class BendData(SkinnedRegion):
     d1: np.ndarray
     d2: np.ndarray
     a_ref: np.ndarray
+    joint: float = 0.0
 
     @property
     def C2(self):
@@ -134,7 +138,7 @@ class BendData(SkinnedRegion):
 
 
 def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None,
-                        smooth=False) -> BendData:
+                        smooth=False, joint=0.0) -> BendData:
     """Per-stroke precomputation: skin the region to the reference curve (paper 4.3).
 
     Parameters
@@ -150,6 +154,8 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
         The mesh's (``topology.vertex_adjacency``); needed when ``smooth``.
     smooth : bool, optional
         Smooth s now and theta at every update (paper 5.4); default False.
+    joint : float, optional
+        ``BendData.joint``: the length in s of the joint at the start cut (default 0).
 
     Returns
     -------
@@ -161,7 +167,20 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
                               arc_length_parameters(plane.coords(skin.curve)))
     flat_idx = (skin.idx[:, None] * 3 + np.arange(3)).ravel()
     return BendData(**skin.shared(), plane=plane, flat_idx=flat_idx, d1=D @ plane.e1,
-                    d2=D @ plane.e2, a_ref=a_ref)
+                    d2=D @ plane.e2, a_ref=a_ref, joint=float(joint))
+
+
+def joint_ramp(s, joint: float):
+    """(n,) weights of the rotation near the start cut: 0 at s = 0 rising smoothly
+    (smoothstep) to 1 at s = ``joint``; all ones when ``joint`` is 0. A bend whose target
+    leaves the start in another direction than the reference turns the part there: over a
+    joint of a fixed length rather than at once along the cut, where the static side would
+    crease and fold."""
+    s = np.asarray(s, dtype=np.float64)
+    if not joint > 0:
+        return np.ones_like(s)
+    w = np.clip(s / joint, 0.0, 1.0)
+    return w * w * (3.0 - 2.0 * w)
 
 
 def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
@@ -275,11 +294,15 @@ def rotation_field(data: BendData, T):
     tr2, alpha_r = arc_length_parameters(C2), segment_directions(C2)
     alpha_t = alpha_t - 2 * np.pi * np.round((alpha_t[0] - alpha_r[0]) / (2 * np.pi))
 
+    joint = data.joint
+
     def theta(s, a_ref=None):
         if a_ref is None:
             a_ref = blended_direction(C2, s, tr2, alpha_r)
         th = blended_direction(T2, s, tt2, alpha_t)
         th -= a_ref
+        if joint > 0:
+            th *= joint_ramp(s, joint)
         return th
     return theta
 

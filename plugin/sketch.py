@@ -29,7 +29,7 @@ from .cuts import CutPlane
 from .errors import SketchDeformError, StrokeError
 from .operations import Bend, Operation, Scale, Twist, View
 from .parallel import pinned_blas
-from .polyline import arc_length_parameters, smoothed_curve
+from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
 from .refinement import refined_mesh
 from .region_of_interest import REGION, Region, region_of_interest
@@ -80,11 +80,16 @@ def lift_reference(V, F, camera: Camera, reference, name="reference"):
     return Q, reference_curve(Q, camera, hit), sketch_plane(camera, hit)
 
 
+def pixel_size(camera: Camera, point) -> float:
+    """The world length of one pixel of ``camera`` at the depth of ``point``."""
+    depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
+    return max(depth, 0.0) / float(camera.K[1, 1])
+
+
 def band_width(camera: Camera, point) -> float:
     """Half-width (world units) of a fuzzy cut's band: ``tolerances.CUT_BAND_PX`` pixels of
     ``camera`` at the depth of ``point``."""
-    depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
-    return tol.CUT_BAND_PX * max(depth, 0.0) / float(camera.K[1, 1])
+    return tol.CUT_BAND_PX * pixel_size(camera, point)
 
 
 def cut_planes(camera: Camera, lines, name="partition") -> list:
@@ -135,15 +140,17 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     region = region_of_interest(V, F, C, adjacency, band_width(camera, C[0]),
                                 cut_planes(camera, partition,
                                            name.replace("reference", "partition")))
+    joint = 0.0                  # the joint at the start cut, in s (a length in pixels)
+    if smooth and tol.JOINT_PX > 0:
+        joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
     return SketchBend(camera, Q, C, plane, region,
-                      bend_precomputation(V, C, plane, region, adjacency, smooth))
+                      bend_precomputation(V, C, plane, region, adjacency, smooth, joint))
 
 
 def curve_sigma(camera: Camera, point) -> float:
     """The curves' smoothing length (world units): ``tolerances.CURVE_SMOOTHING_PX`` pixels of
     ``camera`` at the depth of ``point``."""
-    depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
-    return tol.CURVE_SMOOTHING_PX * max(depth, 0.0) / float(camera.K[1, 1])
+    return tol.CURVE_SMOOTHING_PX * pixel_size(camera, point)
 
 
 def _raw_target(pre: SketchBend, target, name) -> np.ndarray:

@@ -45,6 +45,11 @@ SMOOTHING_RATIO = 10.0
 #: the edges). 0 gives the paper's smoothing alone.
 CURVE_SMOOTHING_PX = 6.0
 
+#: With smoothing on, a bend's rotation grows from 0 at the start cut to its value over this
+#: many pixels of the curve (a joint of a fixed length: the static side neither creases nor
+#: folds where the target leaves the start in another direction). 0: at once (the paper).
+JOINT_PX = 12.0
+
 #: Edges shorter than this (times the mesh diagonal) weigh as if they had this length.
 SMOOTHING_MIN_EDGE_RTOL = 1e-12
 

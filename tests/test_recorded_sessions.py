@@ -53,11 +53,6 @@ def test_bent_part_ends_where_the_target_ends(path):
 DRAWN_INTO_ITSELF = {
     "cylinder_tremor_raw": "smoothing is off: the raw 3 px tremor is what it shows (paper Fig. 9)",
 }
-#: Known defects, failing strictly until they are fixed.
-KNOWN = {
-    "bunny_ear": "the ear's base creases along the start cut, where the bend's global rotation "
-                 "theta(0) meets the static head (9 intersecting, 20 folded faces)",
-}
 
 
 def _length(P):
@@ -65,9 +60,7 @@ def _length(P):
     return float(np.linalg.norm(np.diff(filtered_stroke(P), axis=0), axis=1).sum())
 
 
-@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.xfail(
-    strict=True, reason=KNOWN[p.name.split(".")[0]])) if p.name.split(".")[0] in KNOWN else p
-    for p in SESSIONS], ids=lambda p: p.name.split(".")[0])
+@pytest.mark.parametrize("path", SESSIONS, ids=lambda p: p.name.split(".")[0])
 def test_no_face_passes_through_another_and_the_volume_keeps(path):
     """Beyond the paper, on every recorded session: no face passes through another and none
     folds onto its neighbour unless the input had it (or the strokes ask for it); a bend
@@ -88,3 +81,26 @@ def test_no_face_passes_through_another_and_the_volume_keeps(path):
         assert abs(q.volume_change) <= 0.02 + stretch, (q.to_dict(), stretch)
     elif all(o.type == "twist" for o in ops):
         assert abs(q.volume_change) <= 0.02, q.to_dict()
+
+
+def test_a_bend_turns_at_a_joint_not_along_the_cut(monkeypatch):
+    """The bunny's ear: its target leaves the start 25 degrees off the reference. Turning at
+    once along the start cut (the paper's pivot, JOINT_PX = 0) creases the head against the
+    ear (faces through faces, folds); over a 12 px joint nothing folds, and the static part
+    and the far end still move as before (static bitwise, the tip the same way)."""
+    from sketchdeform import tolerances
+    from sketchdeform.quality import quality
+    from sketchdeform.sketch import apply_operation
+    s = read_session(STROKES / "bunny_ear.strokes.json")
+    V, F = load_mesh(s.mesh_path())
+    op = s.operations[0]
+    U, _, pre = apply_operation(V, F, op)
+    monkeypatch.setattr(tolerances, "JOINT_PX", 0.0)
+    P, _, _ = apply_operation(V, F, op)
+    q, qp = quality(V, F, U, F), quality(V, F, P, F)
+    assert qp.new_intersecting + qp.new_folded > 10, qp.to_dict()
+    assert q.new_intersecting + q.new_folded == 0, q.to_dict()
+    st = pre.region.static
+    assert U[st].tobytes() == V[st].tobytes() == P[st].tobytes()
+    tip = pre.region.region[pre.s > 0.9]
+    assert np.abs(U[tip] - P[tip]).max() < 0.02 * np.ptp(V, axis=0).max()
