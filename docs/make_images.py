@@ -43,6 +43,17 @@ def operation_picture(name, out):
     return save_png(side_by_side(*parts), out)
 
 
+def session_picture(name, out):
+    """The input with every operation's strokes | the result of the whole session."""
+    from sketchdeform.views import draw_strokes
+    frames = _frames(name)
+    first, last = frames[0], frames[-1]
+    img = first[1][first[0].name]
+    for fr, _ in frames[1:]:
+        img = draw_strokes(img, fr.op)
+    return save_png(side_by_side(img, last[1][last[0].name]), out)
+
+
 def morph_pictures(name, strip_out, gif_out, steps=9, strip_steps=5, crop=None):
     """The morph of a session's bend (paper 6.1, Fig. 15): a strip of in-betweens and a GIF
     that goes there and back."""
@@ -127,6 +138,8 @@ def main(argv=None):
         operation_picture("cow_neck_twist", out / "twist_cow_neck.png"),
         operation_picture("cylinder_inflate", out / "scale_cylinder_inflate.png"),
         tremor_picture(out / "smooth_tremor.png"),
+        operation_picture("hand_wrist", out / "hand_wrist.png"),
+        session_picture("hand_fingers", out / "hand_fingers.png"),
         *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
                         crop=(150, 190, 470, 550)),
         *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",

@@ -85,6 +85,21 @@ def _union(*d):
     return out
 
 
+def _rounded_box(c, h, r):
+    """muparser distance to an axis-aligned box of centre c, half sizes h, rounded by r."""
+    parts = [f"max(abs({v}-({cv}))-{hv},0)^2" for v, cv, hv in zip("xyz", c, h, strict=True)]
+    return f"sqrt({'+'.join(parts)})-{r}"
+
+
+#: The hand: a forearm along x ending at the wrist (x = 0), a flat palm, four fingers along +x
+#: and a thumb along +y (paper Fig. 13; its forearm bent with the hand cut off rigid at the
+#: wrist). The capsules are axis-aligned (``_capsule``).
+_HAND = _union(_capsule((-0.9, 0, 0), (-0.05, 0, 0), 0.11),
+               _rounded_box((0.14, 0, 0), (0.12, 0.09, 0.015), 0.035),
+               *[_capsule((0.3, y, 0), (0.58 - 0.08 * abs(y) / 0.1, y, 0), 0.024)
+                 for y in (-0.1, -0.035, 0.035, 0.1)],
+               _capsule((0.06, 0.13, 0), (0.06, 0.27, 0), 0.03))
+
 #: ``builtin:NAME`` -> (implicit distance expression in x, y, z (muparser), box min, box max,
 #: voxel size): surfaces that ``meshio`` extracts with pymeshlab's marching cubes.
 #: quadruped: a capsule body along x with four legs, the near pair (z > 0) and the far pair
@@ -93,4 +108,5 @@ IMPLICIT = {"quadruped": (_union(_capsule((-0.8, 0, 0), (0.8, 0, 0), 0.25),
                                  *[_capsule((x, 0, z), (x, -0.9, z), 0.08)
                                    for x, z in ((-0.55, 0.15), (0.55, 0.15), (-0.3, -0.15),
                                                 (0.3, -0.15))]),
-                          (-1.2, -1.1, -0.4), (1.2, 0.4, 0.4), 0.025)}
+                          (-1.2, -1.1, -0.4), (1.2, 0.4, 0.4), 0.025),
+            "hand": (_HAND, (-1.05, -0.2, -0.16), (0.7, 0.36, 0.16), 0.011)}

@@ -139,3 +139,43 @@ cuts = [projected(quad_cam, [[x - 0.13, -0.42, z], [x + 0.13, -0.42, z]]) for x,
 write("quadruped_back", "builtin:quadruped", quad_cam, [
     {"type": "bend", "reference": ref_px, "target": np.round(bent).astype(int).tolist(),
      "partition": cuts}])
+
+
+# Paper Fig. 13 and issue 14's wrist: the generated hand (builtin:hand). A forearm bent up by 90
+# degrees with a cut line at the wrist (the hand rigid); and the two outer fingers curled
+# outwards in the view's plane, each its own bend (the other fingers stay where they are).
+hand_cam = {"width": 800, "height": 600, "eye": [-0.15, 0.05, 2.6], "target": [-0.15, 0.05, 0.0],
+            "up": [0.0, 1.0, 0.0], "fov_y": 40.0}
+fore = projected(hand_cam, np.column_stack([np.linspace(-0.75, -0.02, 60), np.zeros(60),
+                                            np.full(60, 0.12)]))
+A, B = np.array(fore[0], float), np.array(fore[-1], float)
+L = float(np.linalg.norm(B - A))
+r = 0.45 * L
+straight = [A + t * np.array([L - np.pi / 2 * r, 0.0]) for t in np.linspace(0, 1, 30)]
+c = straight[-1] + [0.0, -r]
+up = [c + r * np.array([np.cos(t), np.sin(t)]) for t in np.linspace(np.pi / 2, 0, 40)[1:]]
+wrist = projected(hand_cam, [[-0.03, 0.2, 0.12], [-0.03, -0.2, 0.12]])
+
+
+def curled(P, degrees):
+    """A finger stroke ``P`` curled by ``degrees`` along its length (positive: clockwise on
+    screen, downwards for a stroke drawn rightwards)."""
+    P = np.asarray(P, float)
+    d = np.diff(P, axis=0)
+    a = np.radians(np.linspace(0.0, degrees, len(P)))[1:]
+    ang = np.arctan2(d[:, 1], d[:, 0]) + a
+    seg = np.linalg.norm(d, axis=1)
+    return np.vstack([P[:1], P[0] + np.cumsum(np.column_stack([np.cos(ang), np.sin(ang)])
+                                              * seg[:, None], axis=0)])
+
+
+finger = {y: projected(hand_cam, np.column_stack([np.linspace(0.31, 0.56 - 0.08 * abs(y) / 0.1,
+                                                              30), np.full(30, y),
+                                                  np.full(30, 0.03)]))
+          for y in (-0.1, 0.1)}
+write("hand_wrist", "builtin:hand", hand_cam, [
+    {"type": "bend", "reference": fore, "target": np.round(straight + up).astype(int).tolist(),
+     "partition": [wrist]}])
+write("hand_fingers", "builtin:hand", hand_cam, [
+    {"type": "bend", "reference": finger[y], "target": np.round(curled(finger[y], a)).astype(
+        int).tolist()} for y, a in ((-0.1, 80), (0.1, -80))])

@@ -104,3 +104,18 @@ def test_a_bend_turns_at_a_joint_not_along_the_cut(monkeypatch):
     assert U[st].tobytes() == V[st].tobytes() == P[st].tobytes()
     tip = pre.region.region[pre.s > 0.9]
     assert np.abs(U[tip] - P[tip]).max() < 0.02 * np.ptp(V, axis=0).max()
+
+
+def test_each_finger_bend_moves_its_finger_and_nothing_else():
+    """Paper Fig. 13 on the generated hand: each bend moves only the finger it was drawn along
+    (the palm, the other fingers, the thumb and the arm stay bitwise)."""
+    from sketchdeform.sketch import apply_operation
+    s = read_session(STROKES / "hand_fingers.strokes.json")
+    V, F = load_mesh(s.mesh_path())
+    U = V
+    for op, y in zip(s.operations, (-0.1, 0.1), strict=True):
+        W, _, pre = apply_operation(U, F, op)
+        moved = np.flatnonzero((W != U).any(axis=1))
+        assert len(moved) > 100
+        assert np.all(np.abs(V[moved, 1] - y) < 0.05) and np.all(V[moved, 0] > 0.27)
+        U = W
