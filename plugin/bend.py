@@ -121,8 +121,13 @@ class BendData(SkinnedRegion):
     a_ref : (r,) float array
         Blended reference direction at s.
     joint : float
-        Length (in s) over which the rotation grows from 0 at the start cut to the bend's
-        (0: it starts at once, the paper's pivot); see :func:`joint_ramp`.
+        The least length (in s) over which the rotation grows from 0 at the start cut to the
+        bend's (0: it starts at once, the paper's pivot); see :func:`joint_ramp`.
+    start_radius : float
+        The part's radius at the start cut (median distance of the region's vertices with
+        s < 0.1 to their curve points), in s: a joint turning by theta(0) is made at least
+        ``JOINT_RADII * start_radius * |theta(0)|`` long, so that its inner side, bent no
+        tighter than the part is thick, does not fold.
     """
 
     plane: SketchPlane
@@ -131,6 +136,7 @@ class BendData(SkinnedRegion):
     d2: np.ndarray
     a_ref: np.ndarray
     joint: float = 0.0
+    start_radius: float = 0.0
 
     @property
     def C2(self):
@@ -166,8 +172,15 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     a_ref = blended_direction(plane.coords(skin.curve), skin.s,
                               arc_length_parameters(plane.coords(skin.curve)))
     flat_idx = (skin.idx[:, None] * 3 + np.arange(3)).ravel()
+    start_radius = 0.0
+    if joint > 0 and len(skin.s):
+        near = skin.s < 0.1
+        L = float(np.linalg.norm(np.diff(C, axis=0), axis=1).sum())
+        if near.any() and L > 0:
+            start_radius = float(np.median(np.linalg.norm(D[near], axis=1))) / L
     return BendData(**skin.shared(), plane=plane, flat_idx=flat_idx, d1=D @ plane.e1,
-                    d2=D @ plane.e2, a_ref=a_ref, joint=float(joint))
+                    d2=D @ plane.e2, a_ref=a_ref, joint=float(joint),
+                    start_radius=start_radius)
 
 
 def joint_ramp(s, joint: float):
@@ -295,6 +308,11 @@ def rotation_field(data: BendData, T):
     alpha_t = alpha_t - 2 * np.pi * np.round((alpha_t[0] - alpha_r[0]) / (2 * np.pi))
 
     joint = data.joint
+    if joint > 0:                     # no tighter than the part is thick (JOINT_RADII)
+        from . import tolerances as tol
+        th0 = float(blended_direction(T2, np.zeros(1), tt2, alpha_t)[0]
+                    - blended_direction(C2, np.zeros(1), tr2, alpha_r)[0])
+        joint = min(1.0, max(joint, tol.JOINT_RADII * data.start_radius * abs(th0)))
 
     def theta(s, a_ref=None):
         if a_ref is None:

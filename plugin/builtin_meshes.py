@@ -100,6 +100,25 @@ _HAND = _union(_capsule((-0.9, 0, 0), (-0.05, 0, 0), 0.11),
                  for y in (-0.1, -0.035, 0.035, 0.1)],
                _capsule((0.06, 0.13, 0), (0.06, 0.27, 0), 0.03))
 
+def _tube(a, b, r, step):
+    """A tube from a to b of radius r along any direction: spheres ``step`` apart (the
+    capsules above are axis-aligned)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)
+    return _union(*[_capsule(tuple(p), tuple(p), r) for p in np.linspace(a, b, n)])
+
+
+#: A standing figure with its arms held out sideways (paper Fig. 14's strokes beyond the edge
+#: of the surface): torso, head, legs; the left arm level, the right one raised 20 degrees, so
+#: a plane across the right forearm also meets the hip and the leg below.
+_FIGURE = _union(_capsule((0, -0.05, 0), (0, 0.45, 0), 0.17),
+                 _capsule((0, 0.68, 0), (0, 0.7, 0), 0.11),
+                 _capsule((-0.85, 0.38, 0), (0, 0.38, 0), 0.055),
+                 _tube((0.0, 0.38, 0), (0.85 * np.cos(np.radians(20)),
+                                        0.38 + 0.85 * np.sin(np.radians(20)), 0), 0.055, 0.012),
+                 _capsule((-0.09, -0.1, 0), (-0.09, -1.0, 0), 0.075),
+                 _capsule((0.09, -0.1, 0), (0.09, -1.0, 0), 0.075))
+
 #: ``builtin:NAME`` -> (implicit distance expression in x, y, z (muparser), box min, box max,
 #: voxel size): surfaces that ``meshio`` extracts with pymeshlab's marching cubes.
 #: quadruped: a capsule body along x with four legs, the near pair (z > 0) and the far pair
@@ -109,4 +128,5 @@ IMPLICIT = {"quadruped": (_union(_capsule((-0.8, 0, 0), (0.8, 0, 0), 0.25),
                                    for x, z in ((-0.55, 0.15), (0.55, 0.15), (-0.3, -0.15),
                                                 (0.3, -0.15))]),
                           (-1.2, -1.1, -0.4), (1.2, 0.4, 0.4), 0.025),
-            "hand": (_HAND, (-1.05, -0.2, -0.16), (0.7, 0.36, 0.16), 0.011)}
+            "hand": (_HAND, (-1.05, -0.2, -0.16), (0.7, 0.36, 0.16), 0.011),
+            "figure": (_FIGURE, (-0.98, -1.12, -0.22), (0.98, 0.86, 0.22), 0.015)}

@@ -50,6 +50,11 @@ CURVE_SMOOTHING_PX = 6.0
 #: folds where the target leaves the start in another direction). 0: at once (the paper).
 JOINT_PX = 12.0
 
+#: ... and over at least this many of the part's radii per radian the joint turns, so that
+#: its inner side bends no tighter than the part is thick (smoothstep's sharpest turn is 1.5
+#: times its mean).
+JOINT_RADII = 2.0
+
 #: Edges shorter than this (times the mesh diagonal) weigh as if they had this length.
 SMOOTHING_MIN_EDGE_RTOL = 1e-12
 

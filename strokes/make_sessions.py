@@ -179,3 +179,20 @@ write("hand_wrist", "builtin:hand", hand_cam, [
 write("hand_fingers", "builtin:hand", hand_cam, [
     {"type": "bend", "reference": finger[y], "target": np.round(curled(finger[y], a)).astype(
         int).tolist()} for y, a in ((-0.1, 80), (0.1, -80))])
+
+
+# Paper Fig. 14 on the generated figure (builtin:figure, the right arm raised 20 degrees): a
+# reference from near the elbow run past the hand into empty space, the forearm bent up by 60
+# degrees (the start plane also meets the hip and the leg below; only the forearm moves).
+fig_cam = {"width": 800, "height": 600, "eye": [0.0, 0.0, 3.6], "target": [0.0, -0.05, 0.0],
+           "up": [0.0, 1.0, 0.0], "fov_y": 40.0}
+c20, s20 = np.cos(np.radians(20)), np.sin(np.radians(20))
+t = np.linspace(0.5, 1.6, 40)
+beyond = np.array(projected(fig_cam, np.column_stack([t * c20, 0.38 + t * s20, np.full(40, 0.06)])),
+                  float)
+a60 = np.radians(-60)
+raised = beyond[0] + (beyond - beyond[0]) @ np.array([[np.cos(a60), np.sin(a60)],
+                                                      [-np.sin(a60), np.cos(a60)]])
+write("figure_arm_beyond", "builtin:figure", fig_cam, [
+    {"type": "bend", "reference": np.round(beyond).astype(int).tolist(),
+     "target": np.round(raised).astype(int).tolist()}])

@@ -4,6 +4,7 @@ import pytest
 
 from helpers import STROKES
 from sketchdeform.meshio import load_mesh
+from sketchdeform.polyline import point_at
 from sketchdeform.session import read_session
 from sketchdeform.sketch import (
     bend_target,
@@ -29,19 +30,19 @@ def test_bent_part_ends_where_the_target_ends(path):
         T = target_of(pre, op.target)
         end_px = op.camera.project(T[-1:])[0][0]
         assert np.allclose(end_px, op.target[-1], atol=1.0)
-        if op.turning_offset is not None:   # the offset curve ends elsewhere: that is the end
-            T = bend_target(pre, op.target, turning_offset=op.turning_offset)
-            end_px = op.camera.project(T[-1:])[0][0]
-        target_end = end_px
         idx, sv = pre.region.region, pre.s
         tip = idx[sv >= sv.max() - 0.02]
+        # Where the part ends on the curves: their ends, or short of them for a reference run
+        # past the surface (paper Fig. 14); the turning offsets' curve where there are some.
+        T = bend_target(pre, op.target, turning_offset=op.turning_offset)
+        target_end = op.camera.project(point_at(T, [sv.max()]))[0][0]
         tip_px = op.camera.project(U[tip].mean(axis=0)[None])[0][0]
         # Within the limb's own radius on screen of the stroke's end.
         radius_px = np.ptp(op.camera.project(V[tip])[0], axis=0).max()
         assert np.linalg.norm(tip_px - target_end) <= 0.75 * radius_px + 3.0
         # And before the bend the same vertices sat at the reference's end.
         tip0 = op.camera.project(V[tip].mean(axis=0)[None])[0][0]
-        Cend = op.camera.project(pre.C[-1:])[0][0]
+        Cend = op.camera.project(point_at(pre.C, [sv.max()]))[0][0]
         assert np.linalg.norm(tip0 - Cend) <= 0.75 * radius_px + 3.0
         # Static vertices never move.
         st = pre.region.static

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from sketchdeform.builtin_meshes import cylinder
 from sketchdeform.cuts import plane_loops
@@ -90,3 +91,34 @@ def test_input_not_modified(cyl):
     V0, F0 = V.copy(), F.copy()
     region_of_interest(V, F, np.array([[0.0, 0.3, 0.1], [0.0, 0.7, 0.1]]))
     assert np.array_equal(V, V0) and np.array_equal(F, F0)
+
+
+@pytest.mark.parametrize("offset,start,end", [(0.0, 0.45, 1.25), (0.04, 0.45, 1.25),
+                                              (0.0, 0.5, 1.6)],
+                         ids=["along the skeleton", "off to one side", "beyond the edge"])
+def test_fig14_references_on_a_raised_arm_move_the_forearm_only(offset, start, end):
+    """Paper Fig. 14 on a figure whose right arm is raised 20 degrees (builtin:figure): a
+    reference from near the elbow along the forearm, beside it, or run past the hand into
+    empty space; the start plane also meets the hip and the leg below. The forearm bends, the
+    static part is what lies behind the start cut, and nothing else moves."""
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.operations import Bend, parse_camera
+    from sketchdeform.sketch import apply_operation
+    V, F = load_mesh("builtin:figure")
+    cam = parse_camera({"width": 800, "height": 600, "eye": [0.0, 0.0, 3.6],
+                        "target": [0.0, -0.05, 0.0], "up": [0, 1, 0], "fov_y": 40})
+    c, s = np.cos(np.radians(20)), np.sin(np.radians(20))
+    t = np.linspace(start, end, 40)
+    X = np.column_stack([t * c - offset * s, 0.38 + t * s + offset * c, np.full(40, 0.06)])
+    ref = cam.project(X)[0]
+    a = np.radians(-60)
+    tgt = ref[0] + (ref - ref[0]) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
+    U, _, pre = apply_operation(V, F, Bend(cam, reference=ref, target=tgt))
+    along = V[:, 0] * c + (V[:, 1] - 0.38) * s            # distance along the raised arm
+    on_arm = (np.abs(-V[:, 0] * s + (V[:, 1] - 0.38) * c) < 0.07) & (V[:, 0] > 0.2)
+    moved = (U != V).any(axis=1)
+    assert moved.sum() > 300
+    assert np.all(on_arm[moved]) and np.all(along[moved] > start - 0.1)
+    behind = ~on_arm | (along < start - 0.1)
+    assert np.all(pre.region.labels[behind] == STATIC)
+    assert np.array_equal(U[behind], V[behind])
