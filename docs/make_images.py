@@ -54,6 +54,16 @@ def session_picture(name, out):
     return save_png(side_by_side(img, last[1][last[0].name]), out)
 
 
+def letters_picture(out, names=("j", "l", "u", "n"), crop=(120, 60, 480, 540)):
+    """Paper Fig. 11: letters from one cylinder (one bend each), side by side."""
+    x0, y0, x1, y1 = crop
+    imgs = []
+    for n in names:
+        fr, views = _frames(f"cylinder_letter_{n}")[1]
+        imgs.append(views[fr.name][y0:y1, x0:x1])
+    return save_png(side_by_side(*imgs), out)
+
+
 def morph_pictures(name, strip_out, gif_out, steps=9, strip_steps=5, crop=None):
     """The morph of a session's bend (paper 6.1, Fig. 15): a strip of in-betweens and a GIF
     that goes there and back."""
@@ -141,6 +151,7 @@ def main(argv=None):
         operation_picture("hand_wrist", out / "hand_wrist.png"),
         session_picture("hand_fingers", out / "hand_fingers.png"),
         operation_picture("figure_arm_beyond", out / "figure_arm_beyond.png"),
+        letters_picture(out / "letters.png"),
         *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
                         crop=(150, 190, 470, 550)),
         *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",

@@ -196,3 +196,18 @@ raised = beyond[0] + (beyond - beyond[0]) @ np.array([[np.cos(a60), np.sin(a60)]
 write("figure_arm_beyond", "builtin:figure", fig_cam, [
     {"type": "bend", "reference": np.round(beyond).astype(int).tolist(),
      "target": np.round(raised).astype(int).tolist()}])
+
+
+# Paper Fig. 11: letters from one cylinder, each one bend of the whole cylinder into a target
+# as long as the reference (342 px) that leaves in the reference's direction (the J is
+# cylinder_letter_j).
+down = path((300, 128), (300, 300), (300, 470))
+up = path((300, 470), (300, 300), (300, 128))
+letters = {   # bend radii above the cylinder's (37 px): a tighter one would pass through itself
+    "l": (down, path((300, 128), (300, 308), ("arc", 345, 308, 45, 180, 90), (436, 353))),
+    "u": (down, path((300, 128), (300, 213), ("arc", 355, 213, 55, 180, 0), (410, 128))),
+    "n": (up, path((300, 470), (300, 385), ("arc", 355, 385, 55, 180, 360), (410, 470))),
+}
+for name, (ref, target) in letters.items():
+    write(f"cylinder_letter_{name}", "builtin:cylinder", cyl_cam, [
+        {"type": "bend", "reference": ref, "target": target}])
