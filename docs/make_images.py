@@ -152,6 +152,7 @@ def main(argv=None):
         session_picture("hand_fingers", out / "hand_fingers.png"),
         operation_picture("figure_arm_beyond", out / "figure_arm_beyond.png"),
         letters_picture(out / "letters.png"),
+        session_picture("figure_repose", out / "figure_repose.png"),
         *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
                         crop=(150, 190, 470, 550)),
         *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",

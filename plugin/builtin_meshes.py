@@ -109,10 +109,12 @@ def _tube(a, b, r, step):
 
 
 #: A standing figure with its arms held out sideways (paper Fig. 14's strokes beyond the edge
-#: of the surface): torso, head, legs; the left arm level, the right one raised 20 degrees, so
-#: a plane across the right forearm also meets the hip and the leg below.
+#: of the surface; Fig. 1's reposing): torso, head with a nose (so that a turn of the head
+#: shows from the front), legs; the left arm level, the right one raised 20 degrees, so a plane
+#: across the right forearm also meets the hip and the leg below.
 _FIGURE = _union(_capsule((0, -0.05, 0), (0, 0.45, 0), 0.17),
                  _capsule((0, 0.68, 0), (0, 0.7, 0), 0.11),
+                 _capsule((0, 0.69, 0.08), (0, 0.69, 0.15), 0.025),          # a nose
                  _capsule((-0.85, 0.38, 0), (0, 0.38, 0), 0.055),
                  _tube((0.0, 0.38, 0), (0.85 * np.cos(np.radians(20)),
                                         0.38 + 0.85 * np.sin(np.radians(20)), 0), 0.055, 0.012),
