@@ -80,41 +80,51 @@ def test_open3d_cameras_round_trip_bitwise(tmp_path):
     assert np.array_equal(a, b)
 
 
-def _open3d_view_and_pinhole(tmp_path):
-    """A real Open3D Visualizer under Xvfb, its view moved by hand: the view JSON it copies
-    (``get_view_status``, what Ctrl+C puts on the clipboard) and its own pinhole camera."""
-    import os
+VIEW_SCRIPT = r"""
+import json, sys
+import numpy as np
+import open3d as o3d
+mesh = o3d.geometry.TriangleMesh.create_sphere(1.0)
+mesh.translate([0.3, 0.1, -0.2])
+mesh.scale(1.7, [0, 0, 0])
+vis = o3d.visualization.Visualizer()
+assert vis.create_window(width=640, height=480)
+vis.add_geometry(mesh)
+vc = vis.get_view_control()
+vc.rotate(120, -40)
+vc.scale(-3)
+vc.translate(20, 10)
+vc.change_field_of_view(step=-5)
+vis.poll_events()
+vis.update_renderer()
+p = vc.convert_to_pinhole_camera_parameters()
+json.dump({"view": vis.get_view_status(), "K": np.asarray(p.intrinsic.intrinsic_matrix).tolist(),
+           "E": np.asarray(p.extrinsic).tolist()}, open(sys.argv[1], "w"))
+vis.destroy_window()
+"""
 
-    import open3d as o3d
+
+def _open3d_view_and_pinhole(tmp_path):
+    """A real Open3D Visualizer under Xvfb (in a process of its own: a GL window), its view
+    moved by hand: the view JSON it copies (``get_view_status``, what Ctrl+C puts on the
+    clipboard) and its own pinhole camera."""
+    import json
+    import subprocess
+    import sys
 
     from sketchdeform.harness.xdrive import Display, missing_tools
     if missing_tools():
         pytest.skip(f"needs {', '.join(missing_tools())} (apt-get install xvfb xdotool)")
     d = Display()
-    old = {k: os.environ.get(k) for k in ("DISPLAY", "XDG_RUNTIME_DIR")}
-    os.environ.update(DISPLAY=d.name, XDG_RUNTIME_DIR=str(tmp_path))
     try:
-        mesh = o3d.geometry.TriangleMesh.create_sphere(1.0)
-        mesh.translate([0.3, 0.1, -0.2])
-        mesh.scale(1.7, [0, 0, 0])
-        vis = o3d.visualization.Visualizer()
-        assert vis.create_window(width=640, height=480)
-        vis.add_geometry(mesh)
-        vc = vis.get_view_control()
-        vc.rotate(120, -40)
-        vc.scale(-3)
-        vc.translate(20, 10)
-        vc.change_field_of_view(step=-5)
-        vis.poll_events()
-        vis.update_renderer()
-        view = vis.get_view_status()
-        p = vc.convert_to_pinhole_camera_parameters()
-        vis.destroy_window()
+        out = tmp_path / "view.json"
+        r = subprocess.run([sys.executable, "-c", VIEW_SCRIPT, str(out)], env=d.env(tmp_path),
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr[-2000:]
     finally:
-        for k, v in old.items():
-            os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)
         d.close()
-    return view, np.asarray(p.intrinsic.intrinsic_matrix), np.asarray(p.extrinsic)
+    got = json.loads(out.read_text())
+    return got["view"], np.array(got["K"]), np.array(got["E"])
 
 
 def test_open3d_view_json_is_the_camera_open3d_renders(tmp_path):
