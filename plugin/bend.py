@@ -128,6 +128,10 @@ class BendData(SkinnedRegion):
         s < 0.1 to their curve points), in s: a joint turning by theta(0) is made at least
         ``JOINT_RADII * start_radius * |theta(0)|`` long, so that its inner side, bent no
         tighter than the part is thick, does not fold.
+    radius : (k,) float array or None
+        With smoothing on, the part's radius (largest in-plane distance of its vertices to
+        their curve points) in ``RADIUS_BINS`` bins of s: the bend's curvature against the
+        reference's is held below it (:func:`curvature_limited`).
     """
 
     plane: SketchPlane
@@ -137,6 +141,7 @@ class BendData(SkinnedRegion):
     a_ref: np.ndarray
     joint: float = 0.0
     start_radius: float = 0.0
+    radius: np.ndarray | None = None
 
     @property
     def C2(self):
@@ -178,9 +183,99 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
         L = float(np.linalg.norm(np.diff(C, axis=0), axis=1).sum())
         if near.any() and L > 0:
             start_radius = float(np.median(np.linalg.norm(D[near], axis=1))) / L
+    radius = None
+    if joint > 0 and len(skin.s):
+        radius = _radius_profile(skin.s, np.hypot(D @ plane.e1, D @ plane.e2))
     return BendData(**skin.shared(), plane=plane, flat_idx=flat_idx, d1=D @ plane.e1,
                     d2=D @ plane.e2, a_ref=a_ref, joint=float(joint),
-                    start_radius=start_radius)
+                    start_radius=start_radius, radius=radius)
+
+
+#: Bins of s for the part's radius profile.
+RADIUS_BINS = 24
+
+
+def _radius_profile(s, r) -> np.ndarray:
+    """(RADIUS_BINS,) the largest ``r`` per bin of ``s``; empty bins take their neighbours'."""
+    b = np.minimum((np.asarray(s) * RADIUS_BINS).astype(np.int64), RADIUS_BINS - 1)
+    out = np.full(RADIUS_BINS, -1.0)
+    np.maximum.at(out, b, r)
+    have = out >= 0
+    if not have.all():
+        k = np.arange(RADIUS_BINS)
+        out = np.interp(k, k[have], out[have])
+    return out
+
+
+def _spread_excess(rel, cap) -> np.ndarray:
+    """``rel`` (n,) with every |rel_i| held to ``cap_i``: each node's excess goes to the nearest
+    nodes with room for it (alternately after and before, the nearest first), so the sum stays
+    and the turning moves as little as it can. A loop over the few nodes over their cap (a
+    stroke's nodes: hundreds), not over the mesh."""
+    new = [float(v) for v in rel]
+    cap = [float(c) for c in cap]
+    n = len(new)
+    for i in sorted(range(n), key=lambda j: -abs(new[j]) + cap[j]):
+        e = abs(new[i]) - cap[i]
+        if e <= 0:
+            continue
+        sgn = 1.0 if new[i] > 0 else -1.0
+        new[i] = sgn * cap[i]
+        for k in range(1, n):
+            for j in (i + k, i - k):
+                if 0 <= j < n and e > 0:
+                    room = cap[j] - sgn * new[j]
+                    if room > 0:
+                        take = min(room, e)
+                        new[j] += sgn * take
+                        e -= take
+            if e <= 0:
+                break
+        if e > 0:                                        # no room anywhere: keep it here
+            new[i] += sgn * e
+    return np.array(new)
+
+
+def curvature_limited(T, data: "BendData") -> np.ndarray:
+    """The target curve with its bending against the reference held to radii of at least
+    ``tolerances.BEND_RADII`` times the part's radius at each s: where the target turns
+    tighter than the part is thick (its inner side would pass through itself), the extra
+    turning spreads to the neighbouring nodes (the total turning stays, segment lengths too).
+    Returned unchanged (the same array) where nothing is too tight, so a target equal to the
+    reference changes nothing."""
+    from . import tolerances as tol
+    if data.radius is None or not tol.BEND_RADII > 0 or len(T) < 4:
+        return T
+    pl = data.plane
+    T2 = pl.coords(T)
+    seg = np.diff(T2, axis=0)
+    lseg = np.linalg.norm(seg, axis=1)
+    L = float(lseg.sum())
+    if not L > 0 or np.any(lseg <= 0):
+        return T
+    ang = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+    tau = np.diff(ang)                                   # turning at the interior nodes
+    t = np.concatenate([[0.0], np.cumsum(lseg)]) / L
+    si = t[1:-1]
+    C2 = pl.coords(data.curve)
+    cs = np.diff(C2, axis=0)
+    cl = np.linalg.norm(cs, axis=1)
+    tc = np.concatenate([[0.0], np.cumsum(cl)]) / max(float(cl.sum()), 1e-300)
+    cang = np.unwrap(np.arctan2(cs[:, 1], cs[:, 0]))
+    mids = 0.5 * (tc[1:] + tc[:-1])
+    half = 0.5 * (lseg[1:] + lseg[:-1]) / L
+    phi_c = lambda q: np.interp(q, mids, cang)           # noqa: E731
+    rel = tau - (phi_c(si + half / 2) - phi_c(si - half / 2))
+    r = np.interp(si, (np.arange(RADIUS_BINS) + 0.5) / RADIUS_BINS, data.radius)
+    cap = 0.5 * (lseg[1:] + lseg[:-1]) / np.maximum(tol.BEND_RADII * r, 1e-300)
+    if np.all(np.abs(rel) <= cap):
+        return T
+    new = _spread_excess(rel, cap)
+    tau_new = tau + (new - rel)
+    a = ang[0] + np.concatenate([[0.0], np.cumsum(tau_new)])
+    P2 = np.vstack([T2[:1], T2[0] + np.cumsum(np.column_stack([np.cos(a), np.sin(a)])
+                                              * lseg[:, None], axis=0)])
+    return pl.origin + P2[:, :1] * pl.e1 + P2[:, 1:] * pl.e2
 
 
 def joint_ramp(s, joint: float):

@@ -21,6 +21,7 @@ from .bend import (
     bend_points,
     bend_precomputation,
     bend_solve,
+    curvature_limited,
     segment_directions,
     turning_angles,
 )
@@ -162,7 +163,8 @@ def _smoothed_target(pre: SketchBend, T) -> np.ndarray:
     """With smoothing on, the target low-passed like the reference (``curve_sigma``)."""
     if pre.data.smoothing is None:
         return T
-    return smoothed_curve(T, curve_sigma(pre.camera, pre.plane.origin))
+    return curvature_limited(smoothed_curve(T, curve_sigma(pre.camera, pre.plane.origin)),
+                             pre.data)
 
 
 def target_of(pre: SketchBend, target, name="target") -> np.ndarray:

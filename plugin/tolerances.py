@@ -55,6 +55,11 @@ JOINT_PX = 12.0
 #: times its mean).
 JOINT_RADII = 2.0
 
+#: With smoothing on, a bend turns (against its reference) no tighter than this many times the
+#: part's radius at each s: a tighter stroke would pass the part's inner side through itself,
+#: so the extra turning spreads along the curve. 0: the target as drawn.
+BEND_RADII = 1.2
+
 #: Edges shorter than this (times the mesh diagonal) weigh as if they had this length.
 SMOOTHING_MIN_EDGE_RTOL = 1e-12
 

@@ -175,3 +175,49 @@ def test_smoothed_rotation_keeps_rigid_part_exact_and_blends_the_start(mesh, ang
     # the blend is smooth: it is largest next to the static part, where s is small
     s = pre.s
     assert dev[s < np.quantile(s, 0.2)].mean() > dev[s > np.quantile(s, 0.8)].mean()
+
+
+def _sampled(*parts, step=3.0):
+    """Screen points about ``step`` px apart along segments ("line", a, b) and arcs ("arc",
+    cx, cy, r, degrees from, degrees to), whole pixels, as a mouse gives them."""
+    out = []
+    for p in parts:
+        if p[0] == "line":
+            a, b = np.asarray(p[1], float), np.asarray(p[2], float)
+            n = max(2, int(np.linalg.norm(b - a) / step))
+            out.append(np.linspace(a, b, n))
+        else:
+            _, cx, cy, r, a0, a1 = p
+            a = np.radians(np.linspace(a0, a1, max(2, int(np.radians(abs(a1 - a0)) * r / step))))
+            out.append(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]))
+    return np.round(np.vstack(out))
+
+
+@pytest.mark.parametrize("letter", ["U", "L"])
+def test_a_bend_tighter_than_the_part_does_not_pass_through_itself(monkeypatch, letter):
+    """A cylinder (radius 37 px on screen) bent into a U of 30 px or an L with a 20 px corner:
+    drawn as is, the inner side passes through itself; with the bend held to 1.2 part radii
+    (tolerances.BEND_RADII) it does not, and the letter stays where it was drawn (its turn
+    only wider)."""
+    from sketchdeform import tolerances
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.operations import Bend, parse_camera
+    from sketchdeform.quality import quality
+    from sketchdeform.sketch import apply_operation
+    cam = parse_camera({"width": 600, "height": 600, "eye": [0, 0.5, 3], "target": [0, 0.5, 0],
+                        "up": [0, 1, 0], "fov_y": 30})
+    V, F = load_mesh("builtin:cylinder")
+    ref = _sampled(("line", (300, 128), (300, 470)))
+    if letter == "U":      # down 124, a half circle of 30 px, up 124: as long as the reference
+        tgt = _sampled(("line", (300, 128), (300, 252)), ("arc", 330, 252, 30, 180, 0),
+                       ("line", (360, 252), (360, 128)))
+    else:                  # down 200, a quarter circle of 20 px, right 111
+        tgt = _sampled(("line", (300, 128), (300, 328)), ("arc", 320, 328, 20, 180, 90),
+                       ("line", (320, 348), (431, 348)))
+    op = Bend(cam, reference=ref, target=tgt)
+    U = apply_operation(V, F, op)[0]
+    monkeypatch.setattr(tolerances, "BEND_RADII", 0.0)
+    raw = apply_operation(V, F, op)[0]
+    assert quality(V, F, raw, F).new_intersecting > 20
+    assert quality(V, F, U, F).new_intersecting == 0
+    assert np.abs(U.mean(axis=0) - raw.mean(axis=0)).max() < 0.06      # a wider turn, same place
