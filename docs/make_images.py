@@ -87,34 +87,20 @@ def live_gif(out):
     """Drive a live window (Xvfb, xdotool) through a bend and a handle drag; its screenshots
     become a GIF."""
     import tempfile
-    import time
 
     from PIL import Image
 
-    from sketchdeform.harness.xdrive import (
-        LEG_REFERENCE,
-        LEG_TARGET,
-        Display,
-        LiveProcess,
-        start_session,
-    )
+    from sketchdeform.harness.xdrive import Display, LiveProcess, start_session
     display = Display()
     try:
         with tempfile.TemporaryDirectory() as d:
             live = LiveProcess(display, d, start_session(d))
             try:
-                live.wait_for_shots(1)
-                live.key("b")
-                live.drag(LEG_REFERENCE, pause=0.05)
-                live.wait_for_shots(2)
-                live.drag(LEG_TARGET, pause=0.08)
-                t = time.time()
-                while len(list(live.shots.glob("*_mesh.png"))) < 2 and time.time() - t < 60:
-                    time.sleep(0.1)
+                live.draw_leg_bend(pause=0.08)
+                live.wait_for_mesh_shots(2)
                 live.drag([(400, 550), (400, 545), (400, 540), (400, 535), (400, 530)],
                           pause=0.1)
-                while len(list(live.shots.glob("*_mesh.png"))) < 3 and time.time() - t < 60:
-                    time.sleep(0.1)
+                live.wait_for_mesh_shots(3)
                 live.quit()
             finally:
                 live.kill()

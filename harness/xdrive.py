@@ -140,6 +140,29 @@ class LiveProcess:
             time.sleep(0.05)
         raise RuntimeError(f"waited for {text!r} in the log: {self.read_log()}")
 
+    def wait_for_mesh_shots(self, n, timeout=60.0):
+        """Wait until ``n`` screenshots of a changed mesh (not of a drag frame) are written."""
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            if len(list(self.shots.glob("*_mesh.png"))) >= n:
+                time.sleep(0.2)
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise RuntimeError(f"waited for {n} mesh screenshots: {self.read_log()}")
+
+    def draw_leg_bend(self, pause=0.02):
+        """The cow's leg bend drawn in the window: mode b, the reference stroke, then (once the
+        region shows) the target stroke (``pause`` seconds between mouse moves), until the
+        window says the bend is applied."""
+        self.wait_for_shots(1)
+        self.key("b")
+        self.drag(LEG_REFERENCE)
+        self.wait_for_shots(2)
+        self.drag(LEG_TARGET, pause=pause)
+        self.wait_for_log("bend applied")
+
     def quit(self, timeout=60.0) -> int:
         # the window may close between the key's press and release, which xdotool reports as
         # a failure: the exit status of the process is what counts

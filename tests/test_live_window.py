@@ -4,15 +4,12 @@ showed."""
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from sketchdeform.harness.xdrive import (
-    LEG_REFERENCE,
-    LEG_TARGET,
     Display,
     LiveProcess,
     missing_tools,
@@ -37,17 +34,9 @@ def display():
 def test_drawn_bend_replays_to_the_shown_vertices(display, tmp_path):
     live = LiveProcess(display, tmp_path, start_session(tmp_path))
     try:
-        live.wait_for_shots(1)                       # the first frame is up
-        live.key("b")
-        live.drag(LEG_REFERENCE)
-        live.wait_for_shots(2)                       # region coloured by s
-        live.drag(LEG_TARGET)
-        live.wait_for_log("bend applied")
+        live.draw_leg_bend()          # first frame, region coloured by s, the bent mesh
         shots = live.wait_for_shots(3)
-        for _ in range(600):                          # the bent mesh on screen
-            if len(list(live.shots.glob("*_mesh.png"))) >= 2:
-                break
-            time.sleep(0.1)
+        live.wait_for_mesh_shots(2)   # the bent mesh on screen
         rc = live.quit()
     finally:
         live.kill()
@@ -113,12 +102,7 @@ def test_sigterm_saves_the_session(display, tmp_path):
     import signal
     live = LiveProcess(display, tmp_path, start_session(tmp_path))
     try:
-        live.wait_for_shots(1)
-        live.key("b")
-        live.drag(LEG_REFERENCE)
-        live.wait_for_shots(2)
-        live.drag(LEG_TARGET)
-        live.wait_for_log("bend applied")
+        live.draw_leg_bend()
         live.proc.send_signal(signal.SIGTERM)
         assert live.proc.wait(60) == 0, live.read_log()
     finally:
@@ -162,18 +146,10 @@ def test_the_mesh_follows_the_drag_and_the_last_frame_is_the_replay(display, tmp
     spline handle dragged after the bend reshapes it, and the session records it."""
     live = LiveProcess(display, tmp_path, start_session(tmp_path))
     try:
-        live.wait_for_shots(1)
-        live.key("b")
-        live.drag(LEG_REFERENCE)
-        live.wait_for_shots(2)
-        live.drag(LEG_TARGET, pause=0.08)
-        t = time.time()
-        while len(list(live.shots.glob("*_mesh.png"))) < 2 and time.time() - t < 60:
-            time.sleep(0.1)
+        live.draw_leg_bend(pause=0.08)
+        live.wait_for_mesh_shots(2)
         live.drag([(400, 550), (400, 540), (400, 530), (400, 520)], pause=0.08)  # s = 0.5
-        t = time.time()
-        while len(list(live.shots.glob("*_mesh.png"))) < 3 and time.time() - t < 60:
-            time.sleep(0.1)
+        live.wait_for_mesh_shots(3)
         rc = live.quit()
     finally:
         live.kill()
