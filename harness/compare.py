@@ -219,12 +219,17 @@ def _thumb(img, width=320):
 
 _ORDER = {"fail": 0, "missing": 0, "warn": 1, "pass": 2}
 
+#: The file that marks a report folder as this harness's (a new run clears only such folders).
+REPORT_MARKER = ".sketchdeform-report"
+
 
 def record_case(out_dir, case, results, geometry=(), quality=None):
     """Write one case's part of the report: its images (full and thumbnails) under
     ``OUT/images/CASE/`` and ``OUT/cases/CASE.json``. Parallel workers each write their own
     cases; :func:`write_report` joins them."""
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / REPORT_MARKER).touch()
     p = out / "images" / case
     frames = []
     for r in sorted(results, key=lambda r: (_ORDER[r["status"]], -(r.get("fraction") or 0.0))):

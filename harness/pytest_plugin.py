@@ -68,8 +68,11 @@ def _is_worker(config) -> bool:
 
 
 def pytest_sessionstart(session):
-    if not _is_worker(session.config):              # one fresh report per run
-        d = report_dir(session.config)
+    """One fresh report per run: the last run's cases go, from a folder this plugin wrote
+    (it holds its marker file; any other folder of that name is left alone)."""
+    from .compare import REPORT_MARKER
+    d = report_dir(session.config)
+    if not _is_worker(session.config) and (d / REPORT_MARKER).is_file():
         for sub in ("cases", "images", "failures"):
             shutil.rmtree(d / sub, ignore_errors=True)
 

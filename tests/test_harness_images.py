@@ -186,3 +186,17 @@ def test_the_image_suite_in_parallel_gives_the_same_report(tmp_path):
     summary = json.loads((tmp_path / "report.json").read_text())
     assert set(summary["cases"]) == {p.name.split(".")[0] for p in SESSIONS}
     assert summary["counts"] == {"pass": len(SESSIONS), "warn": 0, "fail": 0}
+
+
+def test_a_run_clears_only_a_report_folder_of_its_own(tmp_path):
+    """The plugin is on in every project where sketchdeform is installed: a folder named like
+    its report that it did not write is left alone."""
+    theirs = tmp_path / "harness_out" / "images"
+    theirs.mkdir(parents=True)
+    (theirs / "keep.png").write_bytes(b"x")
+    (tmp_path / "test_nothing.py").write_text("def test_nothing():\n    pass\n")
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:dash", "-p",
+                        "no:cacheprovider"], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout
+    assert (theirs / "keep.png").is_file()
