@@ -151,11 +151,7 @@ def parse_camera(c, key="camera", size=None) -> Camera:
         c = {"width": size[0], "height": size[1], **c}
     if c.get("class_name") == "ViewTrajectory" or "front" in c or "lookat" in c:
         return _open3d_view(c, key)
-    for k in ("width", "height"):
-        v = c.get(k)
-        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
-            raise SessionError(f"{key}.{k}: required, a positive integer number of pixels "
-                               f"(at most {MAX_IMAGE_PX})")
+    _check_size(c, key)
     try:
         if "intrinsic" in c or "extrinsic" in c:
             K = _matrix(c.get("intrinsic"), (3, 3), f"{key}.intrinsic")
@@ -174,6 +170,19 @@ def parse_camera(c, key="camera", size=None) -> Camera:
                        f"up and fov_y (look-at form)")
 
 
+#: What a missing or bad width / height is ({k}: the key, {max}: MAX_IMAGE_PX).
+_SIZE = "required, a positive integer number of pixels (at most {max})"
+
+
+def _check_size(c, key, what=_SIZE):
+    """``c["width"]`` and ``c["height"]``: integers from 1 to MAX_IMAGE_PX, or one line naming
+    the key and saying ``what`` it must be."""
+    for k in ("width", "height"):
+        v = c.get(k)
+        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
+            raise SessionError(f"{key}.{k}: " + what.format(k=k, max=MAX_IMAGE_PX))
+
+
 def _open3d_camera(c, key) -> Camera:
     """The JSON ``open3d.io.write_pinhole_camera_parameters`` writes: ``intrinsic`` with
     ``width``, ``height`` and a column-major ``intrinsic_matrix`` (pixel-centre convention),
@@ -183,11 +192,7 @@ def _open3d_camera(c, key) -> Camera:
     if not isinstance(intr, dict):
         raise SessionError(f"{key}.intrinsic: an Open3D camera needs an intrinsic object with "
                            f"width, height and intrinsic_matrix")
-    for k in ("width", "height"):
-        v = intr.get(k)
-        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
-            raise SessionError(f"{key}.intrinsic.{k}: required, a positive integer number of "
-                               f"pixels (at most {MAX_IMAGE_PX})")
+    _check_size(intr, f"{key}.intrinsic")
     K = _matrix(intr.get("intrinsic_matrix"), (9,), f"{key}.intrinsic.intrinsic_matrix")
     E = _matrix(c.get("extrinsic"), (16,), f"{key}.extrinsic")
     try:
@@ -206,12 +211,8 @@ def _open3d_view(c, key) -> Camera:
     """The view JSON Open3D's legacy Visualizer copies (Ctrl+C): a ``ViewTrajectory`` with one
     view, or that view alone, plus the window's ``width`` and ``height`` (not in the file)."""
     from .camera import from_open3d_view
-    for k in ("width", "height"):
-        v = c.get(k)
-        if not isinstance(v, int) or isinstance(v, bool) or not 0 < v <= MAX_IMAGE_PX:
-            raise SessionError(f"{key}.{k}: an Open3D view does not record its window's size; "
-                               f"add {k} (the window's, a positive integer number of pixels, "
-                               f"at most {MAX_IMAGE_PX})")
+    _check_size(c, key, "an Open3D view does not record its window's size; add {k} (the "
+                        "window's, a positive integer number of pixels, at most {max})")
     view, where = c, key
     if c.get("class_name") == "ViewTrajectory":
         t = c.get("trajectory")
