@@ -20,7 +20,7 @@ import numpy as np
 
 from sketchdeform.frames import iter_frames
 from sketchdeform.meshio import load_session
-from sketchdeform.views import frame_views, save_png, side_by_side
+from sketchdeform.views import frame_views, save_gif, save_png, side_by_side
 
 ROOT = Path(__file__).resolve().parents[1]
 STROKES = ROOT / "strokes"
@@ -67,7 +67,6 @@ def letters_picture(out, names=("j", "l", "u", "n"), crop=(120, 60, 480, 540)):
 def morph_pictures(name, strip_out, gif_out, steps=9, strip_steps=5, crop=None):
     """The morph of a session's bend (paper 6.1, Fig. 15): a strip of in-betweens and a GIF
     that goes there and back."""
-    from PIL import Image
     a = np.linspace(0.0, 1.0, steps)
     frames = [views[fr.name] for fr, views in _frames(name, morph=a)
               if fr.name.startswith("morph")]
@@ -76,10 +75,7 @@ def morph_pictures(name, strip_out, gif_out, steps=9, strip_steps=5, crop=None):
         frames = [f[y0:y1, x0:x1] for f in frames]
     pick = np.linspace(0, steps - 1, strip_steps).round().astype(int)
     save_png(side_by_side(*[frames[i] for i in pick]), strip_out)
-    ims = [Image.fromarray(f).convert("RGB") for f in frames]
-    ims = ims + ims[-2:0:-1]
-    ims[0].save(gif_out, save_all=True, append_images=ims[1:], duration=90, loop=0,
-                optimize=True)
+    save_gif(frames, gif_out, duration=90)
     return strip_out, gif_out
 
 

@@ -52,7 +52,8 @@ def save_gif(frames, path, duration=120):
     Image = _pil("Image")
     ims = [Image.fromarray(np.asarray(m)).convert("RGB") for m in frames]
     ims = ims + ims[-2:0:-1]
-    ims[0].save(str(path), save_all=True, append_images=ims[1:], duration=duration, loop=0)
+    ims[0].save(str(path), save_all=True, append_images=ims[1:], duration=duration, loop=0,
+                optimize=True)
     return path
 
 
