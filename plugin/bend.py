@@ -313,24 +313,41 @@ def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
         Deformed positions; static rows are bitwise copies of ``data.V``.
     """
     T = np.asarray(T, dtype=np.float64)
-    pl = data.plane
-    tt = arc_length_parameters(T)
     if theta is None:
         theta = rotation_field(data, T)
-    U = data.V.copy()
-    flat = data.flat_idx.reshape(-1, 3)
-    th_rigid = _rigid_angles(data, theta)
     th_all = angles
     if th_all is None and data.smoothing is not None:
         th_all = bend_parameters(data, T, theta)
+    if th_all is None:
+        def angles_of(sl):
+            return np.array(theta(data.s[sl], data.a_ref[sl]), dtype=np.float64)
+    else:
+        def angles_of(sl):
+            return np.array(th_all[sl], dtype=np.float64)
+    return _positions(data, T, theta, angles_of)
+
+
+def _positions(data: BendData, T, theta, angles_of, trig=np.float64) -> np.ndarray:
+    """Eq. 6 over the region (rows split over the cores) and the rigid parts' transforms:
+    ``angles_of(sl)`` gives the region rows' angles, a new float64 array; ``trig`` is the
+    precision of their cosines and sines."""
+    pl = data.plane
+    tt = arc_length_parameters(T)
+    U = data.V.copy()
+    flat = data.flat_idx.reshape(-1, 3)
+    th_rigid = _rigid_angles(data, theta)
 
     def part(sl):                         # region rows sl, elementwise throughout
         s = data.s[sl]
-        th = np.array(theta(s, data.a_ref[sl]) if th_all is None else th_all[sl],
-                      dtype=np.float64)
-        cm1 = np.cos(th)
+        th = angles_of(sl)
+        if trig is np.float64:
+            cm1 = np.cos(th)
+            sn = np.sin(th, out=th)
+        else:
+            t32 = th.astype(trig)
+            cm1 = np.cos(t32).astype(np.float64)
+            sn = np.sin(t32, out=t32).astype(np.float64)
         cm1 -= 1.0
-        sn = np.sin(th, out=th)
         d1, d2 = data.d1[sl], data.d2[sl]
         r1 = cm1 * d1
         r1 -= sn * d2
@@ -354,6 +371,23 @@ def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
             U[idx] = Xg + rigid_displacement(Xg, vr_g[g], vt_g[g], th_rigid[g], pl)
     for_chunks(part, len(data.idx), also=[rigid_parts] if len(data.rigid) else [])
     return U
+
+
+def drag_solve(data: BendData, T) -> np.ndarray:
+    """:func:`bend_solve` for a live drag: with the region's ``smoothing.drag_basis`` built,
+    theta is smoothed through it (a matrix product instead of a solve) and its cosines and
+    sines taken in float32: within a fraction of a pixel of the exact bend. Without one,
+    exactly ``bend_solve(data, T)``."""
+    basis = data.basis
+    if basis is None or data.smoothing is None:
+        return bend_solve(data, T)
+    T = np.asarray(T, dtype=np.float64)
+    theta = rotation_field(data, T)
+    p = np.concatenate([theta(basis.nodes), _rigid_angles(data, theta)])
+
+    def angles_of(sl):
+        return basis.smoothed(theta(data.s[sl], data.a_ref[sl]), p, sl)
+    return _positions(data, T, theta, angles_of, trig=np.float32)
 
 
 def _rigid_angles(data: BendData, theta) -> np.ndarray:

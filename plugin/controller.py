@@ -16,8 +16,9 @@ and keep it in the session (m, paper 6.1), undo (u or z), redo (r or y), save (s
 stroke in progress (Esc), key map (h), quit (q).
 
 While a second stroke is drawn the mesh follows it (``preview``: the per-stroke
-precomputation's cheap update, at most once per frame); the release applies the operation
-through the replay's code path. After an operation its spline controls (paper 5.3: a bend's
+precomputation's cheap update, at most once per frame; with smoothing through a basis built
+in the background after the first stroke, ``smoothing.drag_basis``, within a fraction of a
+pixel of the exact result); the release applies the operation through the replay's code path. After an operation its spline controls (paper 5.3: a bend's
 turning offsets, a twist's speed, a scale's profile) show as a strip of handles at the bottom
 of the view (:class:`SplineEditor`); dragging one reshapes the last operation live, and the
 release records the control points in the session.
@@ -25,6 +26,7 @@ release records the control points in the session.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -201,6 +203,10 @@ class LiveController:
         self.playback: list = []         # morph frames still to show
         self.morph: tuple | None = None  # (operation index, fractions) kept in the session
         self.last_error = ""
+        #: How previews get the drag's smoothing basis: "background" (a thread after each
+        #: first stroke and applied operation; the preview solves exactly until it is
+        #: there), "now" (built before the stroke returns) or "off" (always solve).
+        self.drag_basis = "background"
 
     # -- camera -------------------------------------------------------------------------
     def _set_view_from(self, cam: Camera):
@@ -394,6 +400,28 @@ class LiveController:
         self.version += 1
         return True
 
+    def _start_drag_basis(self, pre):
+        """Build the smoothing basis a drag of ``pre`` (a bend's or a twist's per-stroke
+        state) previews through, as ``self.drag_basis`` says."""
+        data = getattr(pre, "data", pre)
+        if self.drag_basis == "off" or getattr(data, "smoothing", None) is None or \
+                getattr(data, "drag_basis_started", False):
+            return
+        data.drag_basis_started = True
+        from .parallel import blas_threads
+        from .smoothing import drag_basis
+
+        def build():
+            try:
+                with blas_threads():
+                    drag_basis(data, getattr(data, "joint", 0.0))
+            except Exception:            # noqa: BLE001 (the preview then solves exactly)
+                pass
+        if self.drag_basis == "now":
+            build()
+        else:
+            threading.Thread(target=build, name="sketchdeform-drag-basis", daemon=True).start()
+
     def _stroke_preview(self):
         p = self.pending
         if p is None or self.stroke is None or len(self.stroke) < 2:
@@ -401,14 +429,14 @@ class LiveController:
         P = np.asarray(self.stroke, dtype=np.float64)
         if np.linalg.norm(P[-1] - P[0]) < 2.0:
             return None
-        from .bend import bend_solve
+        from .bend import drag_solve
         from .sketch import bend_target, twist_angle
         from .twist import scale_solve, twist_solve
         if p.type == "bend":
-            return bend_solve(p.pre.data, bend_target(p.pre, P, "target"))
+            return drag_solve(p.pre.data, bend_target(p.pre, P, "target"))
         if p.type == "twist":
             return twist_solve(p.pre, twist_angle(Twist(p.camera, reference=p.reference,
-                                                        amount=P)))
+                                                        amount=P)), drag=True)
         from .spline import control_spline
         return scale_solve(p.pre, control_spline(_bulge_profile(P)))
 
@@ -416,16 +444,17 @@ class LiveController:
         st = self.steps[-1] if self.steps else None
         if st is None or st.pre is None:
             return None
-        from .bend import bend_solve
+        from .bend import drag_solve
         from .sketch import bend_target, twist_angle
         from .spline import control_spline
         from .twist import scale_solve, twist_solve
         op, pts = st.ops[-1], self.spline.points
+        self._start_drag_basis(st.pre)              # the first handle drag of this step
         if op.type == "bend":
-            return bend_solve(st.pre.data, bend_target(st.pre, op.target, "target", pts))
+            return drag_solve(st.pre.data, bend_target(st.pre, op.target, "target", pts))
         f = control_spline(pts, name=self.spline.field)
         if op.type == "twist":
-            return twist_solve(st.pre, twist_angle(op), f)
+            return twist_solve(st.pre, twist_angle(op), f, drag=True)
         return scale_solve(st.pre, f)
 
     def shown_positions(self) -> np.ndarray:
@@ -471,6 +500,7 @@ class LiveController:
         col[pre.region.labels == RIGID] = np.inf
         col[idx] = s
         self.pending = Pending(self.mode, P, cam, pre, col)
+        self._start_drag_basis(pre)
         self.last_error = ""
         self.version += 1
         n = int((pre.region.labels == REGION).sum())

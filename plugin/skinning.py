@@ -5,7 +5,7 @@ length is the vertex's parameter s in [0, 1].
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -16,7 +16,7 @@ from .polyline import arc_length_parameters, point_at
 
 if TYPE_CHECKING:
     from .region_of_interest import Region
-    from .smoothing import RingValues, SmoothingData
+    from .smoothing import RingValues, SmoothingBasis, SmoothingData
 
 
 def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
@@ -166,6 +166,9 @@ class SkinnedRegion:
         Values of its fixed ring.
     free : (r,) bool array or None
         Region rows in the system (the others, past the curve's far end, are held).
+    basis : smoothing.SmoothingBasis or None
+        The smoothing in closed form for a live drag, once built (``smoothing.drag_basis``;
+        not part of a replay).
     """
 
     V: np.ndarray
@@ -181,10 +184,11 @@ class SkinnedRegion:
     smoothing: SmoothingData | None
     ring: RingValues | None
     free: np.ndarray | None
+    basis: SmoothingBasis | None = field(default=None, init=False, repr=False, compare=False)
 
     def shared(self) -> dict:
         """The fields as keyword arguments (for the records that extend this one)."""
-        return {f.name: getattr(self, f.name) for f in fields(SkinnedRegion)}
+        return {f.name: getattr(self, f.name) for f in fields(SkinnedRegion) if f.init}
 
 
 def skin_region(V, C, region: Region, adjacency=None, smooth=False,

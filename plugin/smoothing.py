@@ -181,6 +181,100 @@ def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
 
 
 @dataclass
+class SmoothingBasis:
+    """The smoothing of a field u = f(s) over one stroke's region in closed form, for a live
+    drag (:func:`drag_basis`): f's values at ``nodes`` and at the rigid parts' parameters,
+    ``p`` (G + g,), give the smoothed field as ``f(s) + M @ p``.
+
+    The correction ``M`` is the smoothing's effect on the cubic spline through the nodes (one
+    solve per column, once per stroke), so the result is exact for such an f and for any other
+    f off only by what the smoothing would change in the spline's interpolation error (a few
+    hundredths of the interpolation error where f is smooth on the mesh's scale). A drag then
+    costs one small matrix product instead of a solve; the release solves exactly.
+
+    Attributes
+    ----------
+    nodes : (G,) float array
+        Increasing values of s in [0, 1], the first 0 and the last 1.
+    M : (r, G + g) float32 array
+        Correction per node value and per rigid part's value; zero rows for held vertices.
+    """
+
+    nodes: np.ndarray
+    M: np.ndarray
+
+    def smoothed(self, u, p, sl=slice(None)) -> np.ndarray:
+        """``u + M[sl] @ p``: the smoothed field on the rows ``sl`` from its unsmoothed values
+        ``u`` there and ``p`` (G + g,), the field at ``nodes`` then at the rigid parts."""
+        u = np.array(u, dtype=np.float64)
+        u += self.M[sl] @ np.asarray(p, dtype=np.float32)
+        return u
+
+
+def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int,
+                    nodes) -> SmoothingBasis:
+    """Build the :class:`SmoothingBasis` of a region's smoothing system.
+
+    Parameters
+    ----------
+    data : SmoothingData
+        The system of the region's rows ``free``.
+    ring : RingValues
+    s : (r,) float array
+        The region's parameters.
+    free : (r,) bool array
+    n_rigid : int
+        Rigid parts (g).
+    nodes : (G,) float array
+        Increasing, at least 4, spanning [0, 1].
+
+    Returns
+    -------
+    SmoothingBasis
+    """
+    from scipy.interpolate import make_interp_spline
+    nodes = np.asarray(nodes, dtype=np.float64)
+    G, g = len(nodes), int(n_rigid)
+    card = make_interp_spline(nodes, np.eye(G), k=3)        # cardinal cubic splines
+    free = np.asarray(free, dtype=bool)
+    Cs = card(np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)).astype(np.float32)
+    R = np.zeros((len(ring.pos), G + g))                   # ring values per basis column
+    rig = ring.part >= 0
+    R[np.flatnonzero(rig), G + ring.part[rig]] = 1.0
+    held = ring.pos >= 0
+    R[held, :G] = Cs[ring.pos[held]]
+    BR = data.B @ R if len(ring.pos) else np.zeros((len(data.free), G + g))
+    Cf = Cs[free]
+    M = np.zeros((len(free), G + g), dtype=np.float32)
+    rows = np.flatnonzero(free)
+    for k in range(G + g):                  # one solve per column, warm from the spline
+        x0 = Cf[:, k].astype(np.float64) if k < G else np.zeros(len(rows))
+        b = data.wc * x0 + BR[:, k]
+        if not b.any():
+            continue
+        x, _ = spla.cg(data.A, b, x0=x0, rtol=tol.SMOOTHING_CG_RTOL, atol=0.0,
+                       M=data.jacobi)
+        M[rows, k] = x - x0
+    return SmoothingBasis(nodes, M)
+
+
+def drag_basis(skin, joint: float = 0.0) -> SmoothingBasis | None:
+    """The :class:`SmoothingBasis` of a skinned region (``skinning.SkinnedRegion``) with a
+    smoothing system, built once and kept on it (``skin.basis``); None without smoothing.
+    ``joint`` (in s), when positive and below 1/8, puts ``DRAG_NODES`` nodes over [0, 4 joint],
+    where a bend's rotation ramps up, and as many over the rest. Safe to call from a background thread while the region is used."""
+    if skin.basis is not None or skin.smoothing is None:
+        return skin.basis
+    n = max(4, int(tol.DRAG_NODES))
+    a = 4.0 * joint
+    nodes = np.linspace(0.0, 1.0, n) if not 0 < a < 0.5 else \
+        np.concatenate([np.linspace(0.0, a, n), np.linspace(a, 1.0, n)[1:]])
+    skin.basis = smoothing_basis(skin.smoothing, skin.ring, skin.s, skin.free,
+                                 len(skin.s_rigid), nodes)
+    return skin.basis
+
+
+@dataclass
 class RingValues:
     """How the fixed ring of a region's smoothing system gets its values (once per stroke).
 

@@ -70,6 +70,12 @@ SMOOTHING_SOLVER = "cg"
 #: Relative residual at which the "cg" solver stops.
 SMOOTHING_CG_RTOL = 1e-6
 
+#: A live drag smooths through a basis built once per stroke (``smoothing.SmoothingBasis``):
+#: the field's values at this many evenly spaced s (a cubic spline through them), plus as many
+#: again over a bend's start joint, where the rotation ramps up. The release and every replay
+#: solve exactly; the preview is within a fraction of a pixel of them.
+DRAG_NODES = 24
+
 #: Adaptive refinement (paper 5.5): split an edge whose deformed length exceeds this many times
 #: its rest length (and the mesh's local edge length) ...
 REFINE_STRETCH = 1.5

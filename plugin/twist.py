@@ -106,9 +106,11 @@ def rotate_about(X, P, K, theta):
     return c1[:, None] * (D - K * kd[:, None]) + sn[:, None] * np.cross(K, D)
 
 
-def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
+def twist_solve(data: AxisData, theta_max: float, speed=None, drag=False) -> np.ndarray:
     """Positions (n, 3) after a twist by ``theta_max`` radians at s = 1; ``speed`` is F (a
-    callable), identity when None."""
+    callable), identity when None. With ``drag`` and the region's ``smoothing.drag_basis``
+    built, the angle is smoothed through the basis (a live drag's preview, within a fraction
+    of a pixel of the exact twist) instead of solved."""
     U = data.V.copy()
     F = speed if speed is not None else (lambda q: np.asarray(q, float))
     th_all = None
@@ -116,8 +118,14 @@ def twist_solve(data: AxisData, theta_max: float, speed=None) -> np.ndarray:
     if sm is not None:
         th_g = np.asarray(F(data.s_rigid), float).reshape(-1) * theta_max
         th_all = np.asarray(F(data.s), float) * theta_max
-        assert data.ring is not None                  # built with the smoothing system
-        th_all[data.free] = smoothing_solve(sm, th_all[data.free], data.ring(th_g, th_all))
+        basis = data.basis if drag else None
+        if basis is not None:
+            nodes = np.asarray(F(basis.nodes), float).reshape(-1) * theta_max
+            th_all = basis.smoothed(th_all, np.concatenate([nodes, th_g]))
+        else:
+            assert data.ring is not None              # built with the smoothing system
+            th_all[data.free] = smoothing_solve(sm, th_all[data.free],
+                                                data.ring(th_g, th_all))
 
     def part(sl):                             # region rows sl, elementwise
         th = (np.asarray(F(data.s[sl]), float) * theta_max if th_all is None

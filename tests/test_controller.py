@@ -176,13 +176,16 @@ def test_escape_cancels_and_help_prints_keys(ctl, leg):
     assert ctl.key("q") is False
 
 
-def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, cow, leg):
+@pytest.mark.parametrize("basis", ["off", "now"])
+def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, cow, leg, basis):
     """Each frame's preview is the bend into the stroke drawn so far (the per-stroke
-    precomputation's cheap update); the release applies the operation as a replay does."""
+    precomputation's cheap update: exactly, or through the drag's smoothing basis within
+    0.1 px); the release applies the operation as a replay does."""
     from sketchdeform.operations import Bend
     from sketchdeform.sketch import apply_operation
     V, F = cow
     op = leg.operations[0]
+    ctl.drag_basis = basis
     ctl.key("b")
     drag(ctl, op.reference)
     T = np.asarray(op.target)
@@ -194,8 +197,14 @@ def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, c
         shown.append(ctl.shown_positions().copy())
         part = Bend(op.camera, reference=op.reference, target=np.array(ctl.stroke))
         want = apply_operation(V, F, part)[0]
-        assert np.array_equal(shown[-1], want)
+        if basis == "off":
+            assert np.array_equal(shown[-1], want)
+        else:
+            px = np.linalg.norm(op.camera.project(shown[-1])[0] - op.camera.project(want)[0],
+                                axis=1)
+            assert px.max() < 0.1
     assert len(shown) >= 3 and not np.array_equal(shown[0], shown[-1])
+    assert (ctl.pending.pre.data.basis is None) == (basis == "off")
     assert np.array_equal(ctl.U, V)                       # nothing applied during the drag
     ctl.release(*T[-1])
     assert ctl.preview is None and np.array_equal(ctl.shown_positions(), ctl.U)

@@ -154,3 +154,59 @@ def test_the_papers_smoothing_alone_is_kept_as_an_option(monkeypatch):
     assert paper[1] > 2 * paper[0] and paper[1] > 0.3
     monkeypatch.undo()
     assert tremor_residual(*fine, op) < 0.5 * paper[1]
+
+
+def _pixels(camera, A, B):
+    """Largest on-screen distance (pixels) between the points A and B (n, 3)."""
+    return float(np.linalg.norm(camera.project(A)[0] - camera.project(B)[0], axis=1).max())
+
+
+def test_the_drag_basis_is_exact_for_a_spline_through_its_nodes(cow):
+    """The basis (``smoothing.drag_basis``) reproduces the exact smoothing of any field that
+    is the cubic spline through its nodes, with any values at the rigid parts."""
+    from scipy.interpolate import make_interp_spline
+
+    from sketchdeform.smoothing import drag_basis
+    V, F = cow
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    d = sketch_bend_precomputation(V, F, op.camera, op.reference).data
+    basis = drag_basis(d, d.joint)
+    assert basis is d.basis and drag_basis(d) is basis            # built once, kept
+    rng = np.random.default_rng(3)
+    vals, rig = rng.normal(size=len(basis.nodes)), rng.normal(size=len(d.s_rigid))
+    f = make_interp_spline(basis.nodes, vals, k=3)(d.s)
+    exact = f.copy()
+    exact[d.free] = smoothing_solve(d.smoothing, f[d.free], d.ring(rig, f))
+    got = basis.smoothed(f, np.concatenate([vals, rig]))
+    assert np.abs(got - exact).max() <= 1e-5 * np.abs(exact).max()
+    assert not np.allclose(exact, f)                         # the smoothing did something
+
+
+def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
+    """A live drag's bend and twist through the basis are within 0.1 px of the exact ones
+    (which the release applies); static vertices stay bitwise, an identity target changes
+    nothing, and without a basis the drag is the exact solve."""
+    from sketchdeform.bend import bend_solve, drag_solve
+    from sketchdeform.sketch import sketch_axis_precomputation, target_of
+    from sketchdeform.smoothing import drag_basis
+    from sketchdeform.twist import twist_solve
+    V, F = cow
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    T = target_of(pre, op.target)
+    assert np.array_equal(drag_solve(pre.data, T), bend_solve(pre.data, T))   # no basis yet
+    drag_basis(pre.data, pre.data.joint)
+    exact, fast = bend_solve(pre.data, T), drag_solve(pre.data, T)
+    static = pre.region.labels == 0
+    assert np.array_equal(fast[static], V[static])
+    assert 0 < _pixels(op.camera, exact, fast) < 0.1
+    assert _pixels(op.camera, exact, V) > 20                      # the leg did move
+    assert np.array_equal(drag_solve(pre.data, pre.C), V)         # the reference as target
+
+    tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0]
+    data = sketch_axis_precomputation(V, F, tw.camera, tw.reference, smooth=True)
+    drag_basis(data)
+    a = np.radians(tw.angle)
+    exact, fast = twist_solve(data, a), twist_solve(data, a, drag=True)
+    assert 0 < _pixels(tw.camera, exact, fast) < 0.1 and _pixels(tw.camera, exact, V) > 5
+    assert np.array_equal(twist_solve(data, 0.0, drag=True), V)
