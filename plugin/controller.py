@@ -18,11 +18,11 @@ stroke in progress (Esc), key map (h), quit (q).
 While a second stroke is drawn the mesh follows it (``preview``: the per-stroke
 precomputation's cheap update, at most once per frame; with smoothing through a basis built
 in the background after the first stroke, ``smoothing.drag_basis``, within a fraction of a
-pixel of the exact result); the release applies the operation through the replay's code path. After an operation its spline controls (paper 5.3: a bend's
-turning offsets, a twist's speed, a scale's profile) show as a strip of handles at the bottom
-of the view (:class:`SplineEditor`); dragging one reshapes the last operation live, and the
-release records the control points in the session.
-"""
+pixel of the exact result); the release applies the operation through the replay's code
+path. After an operation its spline controls (paper 5.3: a bend's turning offsets, a twist's
+speed, a scale's profile) show as a strip of handles at the bottom of the view
+(:class:`SplineEditor`); dragging one reshapes the last operation live, and the release
+records the control points in the session."""
 from __future__ import annotations
 
 import os

@@ -261,8 +261,9 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
 def drag_basis(skin, joint: float = 0.0) -> SmoothingBasis | None:
     """The :class:`SmoothingBasis` of a skinned region (``skinning.SkinnedRegion``) with a
     smoothing system, built once and kept on it (``skin.basis``); None without smoothing.
-    ``joint`` (in s), when positive and below 1/8, puts ``DRAG_NODES`` nodes over [0, 4 joint],
-    where a bend's rotation ramps up, and as many over the rest. Safe to call from a background thread while the region is used."""
+    ``joint`` (in s), when positive and below 1/8, puts ``DRAG_NODES`` nodes over
+    [0, 4 joint], where a bend's rotation ramps up, and as many over the rest. Safe to call
+    from a background thread while the region is used."""
     if skin.basis is not None or skin.smoothing is None:
         return skin.basis
     n = max(4, int(tol.DRAG_NODES))
