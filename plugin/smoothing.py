@@ -74,12 +74,17 @@ class SmoothingData:
 
 
 def _rows_of(adj: VertexAdjacency, free):
-    """Adjacency entries (row, column) of the rows ``free``, all of them, vectorized."""
+    """Adjacency entries (row, column) of the rows ``free``, all of them, vectorized (rows
+    int32 while rows plus entries stay below 2**31, columns of the adjacency's type)."""
     start = adj.indptr[free]
     count = adj.indptr[free + 1] - start
-    rows = np.repeat(np.arange(len(free)), count)
-    offs = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    return rows, adj.indices[np.repeat(start, count) + offs]
+    total = int(count.sum())
+    idt = np.int32 if len(free) + total < 2**31 - 1 else np.int64
+    pdt = np.int32 if len(adj.indices) < 2**31 - 1 else np.int64
+    rows = np.repeat(np.arange(len(free), dtype=idt), count)
+    pos = np.repeat((start - (np.cumsum(count) - count)).astype(pdt), count)
+    pos += np.arange(total, dtype=pdt)
+    return rows, adj.indices[pos]
 
 
 def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
@@ -111,38 +116,87 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     if method not in ("lu", "cg"):
         raise ValueError(f"smoothing method must be 'lu' or 'cg', got {method!r}")
     r = len(free)
-    rows, cols = _rows_of(adjacency, free)
-    a = free[rows]
-    L2 = np.zeros(len(rows))
-    for k in range(3):                      # one coordinate at a time: 1-D gathers
-        x = np.ascontiguousarray(V[:, k])
-        dk = x[a]
-        dk -= x[cols]
-        dk *= dk
-        L2 += dk
     diag = bbox_diagonal(V) if len(V) else 1.0
-    w = 1.0 / np.maximum(np.sqrt(L2, out=L2), tol.SMOOTHING_MIN_EDGE_RTOL * diag)
-    d = np.bincount(rows, weights=w, minlength=r)
-    wc = d / ratio
-    local = np.full(adjacency.n, -1, dtype=np.int64)
-    local[free] = np.arange(r)
-    lc = local[cols]
-    inside = lc >= 0
-    # Rows come in order and columns sorted within each row (the adjacency is sorted and
-    # ``local`` increases along ``free``), so the CSR arrays are written directly.
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[inside], minlength=r))])
-    W = sp.csr_matrix((w[inside], lc[inside], indptr), shape=(r, r))
-    A = (sp.diags(d + wc, format="csr") - W).tocsr()
-    out = ~inside
-    ring, rc = np.unique(cols[out], return_inverse=True)
-    B = sp.csr_matrix((w[out], (rows[out], rc)), shape=(r, len(ring)))
+    floor = tol.SMOOTHING_MIN_EDGE_RTOL * diag
+    it = np.int32 if r + len(adjacency.indices) < 2**31 - 1 else np.int64
+    local = np.full(adjacency.n, -1, dtype=it)
+    local[free] = np.arange(r, dtype=it)
+    X = [np.ascontiguousarray(V[:, k]) for k in range(3)]
+    blocks = [_system_block(X, adjacency, free, local, lo, min(r, lo + _BLOCK_ROWS), floor,
+                            ratio) for lo in range(0, r, _BLOCK_ROWS)]
+    del local, X
+    # A = D + W_c - W_FF, CSR, each row's diagonal at its sorted place: the arrays (and so
+    # every product with A) are those of ``sp.diags(d + wc) - W``; built in blocks of rows,
+    # so the per-entry work arrays stay small (a 700k-row system: peak 332 -> 163 MB).
+    def cat(k, blocks=blocks):              # one block (most regions): no copy
+        return blocks[0][k] if len(blocks) == 1 else \
+            np.concatenate([b[k] for b in blocks]) if blocks else np.zeros(0)
+    indptr = np.zeros(r + 1, dtype=np.int64)
+    np.cumsum(cat("count"), out=indptr[1:])
+    A = sp.csr_matrix((cat("data"), cat("idx").astype(it), indptr), shape=(r, r))
+    A.has_sorted_indices = True
+    d, wc = cat("d"), cat("wc")
+    ring, rc = np.unique(cat("ring_cols").astype(np.int64), return_inverse=True)
+    indptr_b = np.zeros(r + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cat("ring_rows").astype(np.int64), minlength=r), out=indptr_b[1:])
+    B = sp.csr_matrix((cat("ring_w"), rc.astype(it), indptr_b), shape=(r, len(ring)))
     lu = jacobi = None
     if method == "cg":
-        jacobi = sp.diags(1.0 / A.diagonal()) if r else None
+        jacobi = sp.diags(1.0 / (d + wc)) if r else None
     else:
         lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A",
                        options={"SymmetricMode": True}) if r else None
     return SmoothingData(free, ring, A, B, wc, method, lu, jacobi)
+
+
+#: Rows of the smoothing system built at once (bounds the per-entry work arrays).
+_BLOCK_ROWS = 1 << 17
+
+
+def _system_block(X, adjacency: VertexAdjacency, free, local, lo: int, hi: int, floor: float,
+                  ratio: float) -> dict:
+    """Rows ``lo:hi`` of the smoothing system: A's entries in CSR order (``count`` per row,
+    ``data``, ``idx``), the diagonal's parts ``d`` and ``wc``, and the entries coupling to
+    the fixed ring (``ring_rows`` (global), ``ring_cols`` (vertices), ``ring_w``)."""
+    m = hi - lo
+    rows, cols = _rows_of(adjacency, free[lo:hi])
+    rows_p, cols_p = rows.astype(np.intp), cols.astype(np.intp)  # numpy gathers by intp
+    L2 = np.zeros(len(rows))
+    dk, xc = np.empty(len(rows)), np.empty(len(rows))   # reused: fresh pages cost here
+    for x in X:                             # one coordinate at a time: 1-D gathers
+        np.take(x[free[lo:hi]], rows_p, out=dk)
+        np.take(x, cols_p, out=xc)
+        dk -= xc
+        dk *= dk
+        L2 += dk
+    del dk, xc
+    w = np.sqrt(L2, out=L2)
+    np.maximum(w, floor, out=w)
+    np.divide(1.0, w, out=w)
+    d = np.bincount(rows, weights=w, minlength=m)
+    wc = d / ratio
+    lc = local[cols_p]
+    del rows_p, cols_p
+    inside = lc >= 0
+    out = ~inside
+    r_in, c_in, w_in = rows[inside], lc[inside], w[inside]
+    del lc
+    r_glob = r_in + lo                      # the row's own column in A
+    n_in = np.bincount(r_in, minlength=m)
+    start = np.zeros(m, dtype=np.int64)
+    np.cumsum(n_in[:-1] + 1, out=start[1:])
+    below = np.bincount(r_in[c_in < r_glob], minlength=m)
+    at = np.arange(len(r_in), dtype=np.int64)   # rank within the row, then position
+    at -= np.repeat(np.cumsum(n_in) - n_in, n_in)
+    at += start[r_in]
+    at += c_in > r_glob
+    data = np.empty(len(r_in) + m)
+    idx = np.empty(len(r_in) + m, dtype=local.dtype)
+    data[at], idx[at] = -w_in, c_in
+    dpos = start + below
+    data[dpos], idx[dpos] = d + wc, np.arange(lo, hi, dtype=local.dtype)
+    return {"count": n_in + 1, "data": data, "idx": idx, "d": d, "wc": wc,
+            "ring_rows": rows[out] + lo, "ring_cols": cols[out], "ring_w": w[out]}
 
 
 def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:

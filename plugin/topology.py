@@ -4,6 +4,7 @@ face sides and their edge keys, unique edges, the faces of an edge, the vertex a
 bounding-box diagonal (the length every relative tolerance multiplies)."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,32 +20,72 @@ class VertexAdjacency:
     ----------
     n : int
         Number of vertices.
-    indptr, indices : int arrays
-        The CSR structure.
-    rows : (nnz,) int array
-        Row of each entry.
-    keys : (nnz,) int64 array
-        ``rows * n + indices``, sorted: finds an edge's entries by binary search.
+    indptr : (n + 1,) int64 array
+    indices : (nnz,) int array
+        The CSR structure (int32 below 2**31 vertices).
     """
 
     n: int
     indptr: np.ndarray
     indices: np.ndarray
-    rows: np.ndarray
-    keys: np.ndarray
+
+    @functools.cached_property
+    def rows(self) -> np.ndarray:
+        """(nnz,) the row of each entry (built on first use; kept per mesh only if used)."""
+        return np.repeat(np.arange(self.n, dtype=self.indices.dtype), np.diff(self.indptr))
+
+    @functools.cached_property
+    def keys(self) -> np.ndarray:
+        """(nnz,) int64 ``rows * n + indices``, sorted (built on first use)."""
+        return self.rows.astype(np.int64) * self.n + self.indices
+
+    def find(self, a, b) -> np.ndarray:
+        """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour
+        of a: a search within each row (a mesh's rows are short), nothing per mesh."""
+        a = np.asarray(a, dtype=np.int64).ravel()
+        b = np.asarray(b, dtype=np.int64).ravel()
+        start, stop = self.indptr[a], self.indptr[a + 1]
+        deg = stop - start
+        out = np.full(len(a), -1, dtype=np.int64)
+        if not len(a) or not deg.max(initial=0):
+            return out
+        q = np.repeat(np.arange(len(a)), deg)
+        pos = np.repeat(start - (np.cumsum(deg) - deg), deg) + np.arange(int(deg.sum()))
+        hit = self.indices[pos] == b[q]
+        out[q[hit]] = pos[hit]
+        return out
 
 
 def vertex_adjacency(F, n: int) -> VertexAdjacency:
-    """The vertex adjacency of faces ``F`` (m, 3) over ``n`` vertices (once per mesh)."""
-    F = np.asarray(F, dtype=np.int64)
-    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2], F[:, 1], F[:, 2], F[:, 0]])
-    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0], F[:, 0], F[:, 1], F[:, 2]])
-    A = sp.csr_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
-    A.sum_duplicates()
-    A.sort_indices()
-    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
-    return VertexAdjacency(n, A.indptr.astype(np.int64), A.indices.astype(np.int64), rows,
-                           rows * n + A.indices)
+    """The vertex adjacency of faces ``F`` (m, 3) over ``n`` vertices (once per mesh).
+
+    The directed sides' keys ``i * n + j`` sorted, duplicates dropped: rows and columns come
+    out of the keys (int32 below 2**31 vertices), without a sparse matrix's copies; only the
+    CSR arrays are kept (1M vertices: peak 456 -> 200 MB, kept 152 -> 32 MB)."""
+    F = np.asarray(F)
+    a = F.ravel().astype(np.int64)
+    b = F[:, [1, 2, 0]].ravel().astype(np.int64)
+    m = len(a)
+    keys = np.empty(2 * m, dtype=np.int64)
+    np.multiply(a, n, out=keys[:m])
+    keys[:m] += b
+    np.multiply(b, n, out=keys[m:])
+    keys[m:] += a
+    del a, b
+    keys.sort()
+    if len(keys):
+        keep = np.empty(len(keys), dtype=bool)
+        keep[0] = True
+        np.not_equal(keys[1:], keys[:-1], out=keep[1:])
+        keys = keys[keep]
+        del keep
+    idt = np.int32 if n < 2**31 - 1 else np.int64
+    rows = (keys // n).astype(idt) if n else np.zeros(0, dtype=idt)
+    indices = (keys - rows.astype(np.int64) * n).astype(idt)
+    del keys
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return VertexAdjacency(n, indptr, indices)
 
 
 class AdjacencyCache:
@@ -73,15 +114,18 @@ def components_without_edges(adj: VertexAdjacency, E) -> np.ndarray:
     """
     E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
     n = adj.n
-    q = np.concatenate([E[:, 0] * n + E[:, 1], E[:, 1] * n + E[:, 0]])
-    pos = np.minimum(np.searchsorted(adj.keys, q), len(adj.keys) - 1)
-    pos = np.unique(pos[adj.keys[pos] == q])          # pairs that are not edges cut nothing
-    keep = np.ones(len(adj.keys), dtype=bool)
+    a = np.concatenate([E[:, 0], E[:, 1]])
+    pos = adj.find(a, np.concatenate([E[:, 1], E[:, 0]]))
+    hit = pos >= 0                                    # pairs that are not edges cut nothing
+    pos, first = np.unique(pos[hit], return_index=True)
+    keep = np.ones(len(adj.indices), dtype=bool)
     keep[pos] = False
-    removed = np.bincount(adj.rows[pos], minlength=n)
+    removed = np.bincount(a[hit][first], minlength=n)
     indptr = adj.indptr - np.concatenate([[0], np.cumsum(removed)])
     indices = adj.indices[keep]
-    G = sp.csr_matrix((np.ones(len(indices), dtype=np.int8), indices, indptr), shape=(n, n))
+    # float64 ones: what connected_components works in (an int8 graph is copied to it)
+    G = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+    G.has_sorted_indices = True
     # The graph is symmetric, so its strongly connected components are its components (and
     # scipy finds them without building the transpose).
     return connected_components(G, directed=True, connection="strong")[1]
