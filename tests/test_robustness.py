@@ -85,6 +85,27 @@ def test_written_files_hold_only_positions_and_faces(tmp_path):
     assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]   # no temp left
 
 
+def test_ply_is_written_as_meshlab_writes_it(tmp_path):
+    """The PLY writer (numpy, no MeshSet copies) gives MeshLab's own bytes after the header,
+    and its positions read back bitwise."""
+    import pymeshlab
+    V, F = load_mesh("builtin:cow")
+    ours, theirs = tmp_path / "ours.ply", tmp_path / "theirs.ply"
+    save_mesh(ours, V, F)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=V, face_matrix=F.astype(np.int32)))
+    ms.save_current_mesh(str(theirs), save_vertex_color=False, save_vertex_quality=False,
+                         save_vertex_normal=False, save_vertex_radius=False,
+                         save_face_color=False, save_face_quality=False,
+                         save_wedge_color=False, save_wedge_texcoord=False,
+                         save_wedge_normal=False)
+    end = b"end_header\n"
+    a, b = ours.read_bytes(), theirs.read_bytes()
+    assert a[a.index(end):] == b[b.index(end):]
+    U, G = load_mesh(str(ours))
+    assert np.array_equal(U, V) and np.array_equal(G, F)
+
+
 # -- bad numbers -----------------------------------------------------------------------------
 
 def mutated(tmp_path, fn, text=None):

@@ -210,3 +210,35 @@ def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
     exact, fast = twist_solve(data, a), twist_solve(data, a, drag=True)
     assert 0 < _pixels(tw.camera, exact, fast) < 0.1 and _pixels(tw.camera, exact, V) > 5
     assert np.array_equal(twist_solve(data, 0.0, drag=True), V)
+
+
+def test_the_system_built_in_blocks_is_the_sparse_formula(cow, monkeypatch):
+    """A = D + W_c - W_FF and B = W_FB, written block by block in CSR, are bitwise the
+    arrays scipy's ``sp.diags(d + wc) - W`` gives, for any block size."""
+    import scipy.sparse as sp
+
+    import sketchdeform.smoothing as S
+    V, F = cow
+    adj = vertex_adjacency(F, len(V))
+    free = np.sort(np.random.default_rng(2).choice(len(V), len(V) // 2, replace=False))
+    one = S.smoothing_precomputation(V, adj, free)
+    monkeypatch.setattr(S, "_BLOCK_ROWS", 97)
+    got = S.smoothing_precomputation(V, adj, free)
+    # The formula, from the edge weights 1 / |v_i - v_j|.
+    rows = np.repeat(np.arange(len(free)), np.diff(adj.indptr)[free])
+    cols = np.concatenate([adj.indices[adj.indptr[i]:adj.indptr[i + 1]] for i in free])
+    w = 1.0 / np.linalg.norm(V[free[rows]] - V[cols], axis=1)
+    d = np.bincount(rows, weights=w, minlength=len(free))
+    local = np.full(len(V), -1)
+    local[free] = np.arange(len(free))
+    inside = local[cols] >= 0
+    W = sp.csr_matrix((w[inside], (rows[inside], local[cols[inside]])),
+                      shape=(len(free),) * 2)
+    A = (sp.diags(d + d / 10.0, format="csr") - W).tocsr()
+    for sm in (one, got):
+        assert np.array_equal(sm.A.indptr, A.indptr) and np.array_equal(sm.A.indices, A.indices)
+        assert np.allclose(sm.A.data, A.data, rtol=1e-15, atol=0)
+        assert np.array_equal(sm.ring, np.unique(cols[~inside]))
+    for k in ("indptr", "indices", "data"):
+        assert np.array_equal(getattr(one.A, k), getattr(got.A, k))
+        assert np.array_equal(getattr(one.B, k), getattr(got.B, k))

@@ -53,3 +53,19 @@ def test_edges_faces_boundary_normals_diagonal():
     assert (np.einsum("ij,ij->i", N, c - V.mean(axis=0)) > 0).all()   # outward
     assert np.array_equal(face_normals(V, np.array([[0, 0, 1]])), np.zeros((1, 3)))
     assert np.isclose(bbox_diagonal(V), np.sqrt(0.2 ** 2 * 2 + 1.0))
+
+
+def test_find_gives_each_pairs_entry_or_minus_one():
+    V, F = cylinder(0.1, 1.0, 8, 5)
+    adj = vertex_adjacency(F, len(V))
+    rng = np.random.default_rng(1)
+    a, b = rng.integers(0, len(V), 500), rng.integers(0, len(V), 500)
+    a[:100], b[:100] = adj.rows[:100], adj.indices[:100]          # some real edges
+    pos = adj.find(a, b)
+    edge = pos >= 0
+    assert edge[:100].all() and np.array_equal(pos[:100], np.arange(100))
+    assert np.array_equal(adj.rows[pos[edge]], a[edge])
+    assert np.array_equal(adj.indices[pos[edge]], b[edge])
+    keys = set(adj.keys.tolist())
+    assert all((int(x) * len(V) + int(y) in keys) == e for x, y, e in zip(a, b, edge, strict=True))
+    assert len(adj.find([], [])) == 0
