@@ -301,6 +301,13 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
     Cf = Cs[free]
     M = np.zeros((len(free), G + g), dtype=np.float32)
     rows = np.flatnonzero(free)
+    if 0 < len(rows) <= _BASIS_LU_ROWS:     # small: one factorization, all columns at once
+        X0 = np.zeros((len(rows), G + g))
+        X0[:, :G] = Cf
+        lu = data.lu if data.lu is not None else spla.splu(
+            data.A.tocsc(), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        M[rows] = lu.solve(data.wc[:, None] * X0 + BR) - X0
+        return SmoothingBasis(nodes, M)
     for k in range(G + g):                  # one solve per column, warm from the spline
         x0 = Cf[:, k].astype(np.float64) if k < G else np.zeros(len(rows))
         b = data.wc * x0 + BR[:, k]
@@ -310,6 +317,12 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
                        M=data.jacobi)
         M[rows, k] = x - x0
     return SmoothingBasis(nodes, M)
+
+
+#: Up to this many rows the basis factors the system once (SuperLU) for all its columns;
+#: above, a CG solve per column is cheaper (measured: 6k rows 230 -> 50 ms; 70k rows about
+#: equal, 0.8 s).
+_BASIS_LU_ROWS = 30000
 
 
 def drag_basis(skin, joint: float = 0.0) -> SmoothingBasis | None:
