@@ -223,11 +223,19 @@ def refined_bend(pre: SketchBend, F, T) -> tuple:
                            lambda X, Q: bend_points(data, T, X, Q[:, 0], Q[:, 1]))
 
 
-def lift_axis(V, F, camera: Camera, reference, name="reference") -> np.ndarray:
+def lift_axis(V, F, camera: Camera, reference, name="reference", smooth=False) -> np.ndarray:
     """The twist axis (paper 5.2): per filtered stroke node, the midpoint of the nearest
-    front-face hit and the back-face hit behind it. Returns (k, 3)."""
+    front-face hit and the back-face hit behind it; with ``smooth`` those depths low-passed
+    along the stroke (``tolerances.AXIS_DEPTH_SMOOTHING``), so that a bump on the front (a
+    nose on a head, a knuckle) does not kink the axis. Returns (k, 3)."""
     Q = filtered_stroke(reference, name=name)
     depth = axis_joints(raycast.all_hits(V, F, camera, Q), name)
+    if smooth and tol.AXIS_DEPTH_SMOOTHING > 0 and len(Q) > 2:
+        t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
+        sigma = tol.AXIS_DEPTH_SMOOTHING * t[-1]
+        if sigma > 0:
+            w = np.exp(-0.5 * ((t[:, None] - t[None, :]) / sigma) ** 2)
+            depth = (w @ depth) / w.sum(axis=1)
     O, D = camera.rays(Q)
     return O + D * depth[:, None]
 
@@ -237,7 +245,7 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
                                adjacency=None, smooth=False):
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
     and with ``smooth`` the smoothing system of the twist angle (paper 5.4)."""
-    A = lift_axis(V, F, camera, reference, name)
+    A = lift_axis(V, F, camera, reference, name, smooth)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]))

@@ -213,9 +213,10 @@ for name, (ref, target) in letters.items():
         {"type": "bend", "reference": ref, "target": target}])
 
 
-# Paper Fig. 1 on the generated figure: reposed in four steps, each drawn in the same view:
+# Paper Fig. 1 on the generated figure: reposed in five steps, each drawn in the same view:
 # the left arm swung down, the right forearm bent up, the right upper arm twisted by 90
-# degrees (the bent forearm turns towards the viewer), the right leg swung out.
+# degrees (the bent forearm turns towards the viewer), the head turned by 60 degrees (a twist
+# whose axis runs up the neck through the head: the nose turns aside), the right leg swung out.
 def rotated(P, degrees):
     """Screen points ``P`` rotated about their first point (positive: clockwise on screen)."""
     P = np.asarray(P, float)
@@ -231,10 +232,13 @@ t = np.linspace(0.5, 1.6, n)
 right_fore = projected(fig_cam, np.column_stack([t * c20, 0.38 + t * s20, np.full(n, 0.06)]))
 t = np.linspace(0.2, 0.46, n)
 right_upper = projected(fig_cam, np.column_stack([t * c20, 0.38 + t * s20, np.zeros(n)]))
+head = projected(fig_cam, np.column_stack([np.full(n, 0.003), np.linspace(0.57, 0.79, n),
+                                          np.zeros(n)]))
 right_leg = projected(fig_cam, np.column_stack([np.full(n, 0.09), np.linspace(-0.3, -1.15, n),
                                                 np.full(n, 0.08)]))
 write("figure_repose", "builtin:figure", fig_cam, [
     {"type": "bend", "reference": left_arm, "target": rotated(left_arm, -50)},
     {"type": "bend", "reference": right_fore, "target": rotated(right_fore, -60)},
     {"type": "twist", "reference": right_upper, "angle": 90.0},
+    {"type": "twist", "reference": head, "angle": 60.0},
     {"type": "bend", "reference": right_leg, "target": rotated(right_leg, -25)}])

@@ -97,3 +97,31 @@ def test_identity_turning_offset_changes_nothing(cow):
     plain = sketch_bend_solve(pre, op.target)
     ident = sketch_bend_solve(pre, op.target, turning_offset=[[0.0, 0.0], [1.0, 1.0]])
     assert np.abs(ident - plain).max() <= 1e-12 * diag(V)
+
+
+def test_a_head_turns_without_tearing_over_its_nose(monkeypatch):
+    """A twist whose axis runs up a neck through a head with a nose (paper Fig. 1): the nose
+    shifts the midpoints of the front and back hits forward, and a twist about that kinked
+    axis tore the head (68 faces through faces at 60 degrees). With smoothing on, the axis's
+    depths are low-passed along the stroke (``tolerances.AXIS_DEPTH_SMOOTHING``): nothing
+    passes through anything, the nose turns aside, and the distances to the axis stay."""
+    from sketchdeform import tolerances
+    from sketchdeform.camera import Camera
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.operations import Twist
+    from sketchdeform.quality import self_intersecting_faces
+    from sketchdeform.sketch import apply_operation
+    V, F = load_mesh("builtin:figure")
+    cam = Camera.look_at(800, 600, [0.0, 0.0, 3.6], [0.0, -0.05, 0.0], [0, 1, 0], 40.0)
+    axis = np.column_stack([np.full(30, 0.003), np.linspace(0.57, 0.79, 30), np.zeros(30)])
+    op = Twist(cam, reference=cam.project(axis)[0], angle=60.0)
+    U, _, data = apply_operation(V, F, op)
+    assert not np.any(self_intersecting_faces(U, F))
+    nose = np.flatnonzero((V[:, 2] > 0.13) & (np.abs(V[:, 1] - 0.69) < 0.02))
+    assert len(nose) and np.all(U[nose, 0] - V[nose, 0] > 0.05)          # turned aside
+    r0 = np.linalg.norm(V[data.idx] - data.anchors, axis=1)
+    r1 = np.linalg.norm(U[data.idx] - data.anchors, axis=1)
+    assert np.abs(r1 - r0).max() <= 1e-12
+    monkeypatch.setattr(tolerances, "AXIS_DEPTH_SMOOTHING", 0.0)          # the paper's axis
+    torn = apply_operation(V, F, op)[0]
+    assert np.sum(self_intersecting_faces(torn, F)) > 20
