@@ -54,6 +54,19 @@ def session_picture(name, out):
     return save_png(side_by_side(img, last[1][last[0].name]), out)
 
 
+def steps_picture(name, out, crop=None):
+    """One row per operation: its strokes over the mesh it was drawn on | its result (for a
+    session whose later strokes are drawn on the earlier results), at half size."""
+    rows = []
+    for fr, views in _frames(name)[1:]:
+        before, after = views[fr.name + "_strokes"], views[fr.name]
+        if crop is not None:
+            x0, y0, x1, y1 = crop
+            before, after = before[y0:y1, x0:x1], after[y0:y1, x0:x1]
+        rows.append(side_by_side(before, after)[::2, ::2])
+    return save_png(np.vstack(rows), out)
+
+
 def letters_picture(out, names=("j", "l", "u", "n"), crop=(120, 60, 480, 540)):
     """Paper Fig. 11: letters from one cylinder (one bend each), side by side."""
     x0, y0, x1, y1 = crop
@@ -135,6 +148,7 @@ def main(argv=None):
         operation_picture("figure_arm_beyond", out / "figure_arm_beyond.png"),
         letters_picture(out / "letters.png"),
         session_picture("figure_repose", out / "figure_repose.png"),
+        steps_picture("pony_fig12", out / "pony_fig12.png", crop=(60, 0, 740, 470)),
         *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
                         crop=(150, 190, 470, 550)),
         *morph_pictures("cylinder_letter_j", out / "morph_letter_j_strip.png",

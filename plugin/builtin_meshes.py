@@ -121,6 +121,17 @@ _FIGURE = _union(_capsule((0, -0.05, 0), (0, 0.45, 0), 0.17),
                  _capsule((-0.09, -0.1, 0), (-0.09, -1.0, 0), 0.075),
                  _capsule((0.09, -0.1, 0), (0.09, -1.0, 0), 0.075))
 
+#: A pony for paper Fig. 12 (legs cut off as rigid parts while the body bends, the neck
+#: twisted, the front legs bent): a body along x, a neck rising forwards into a long head (so
+#: that a turn of the neck shows from the side), a tail, and four legs, the near pair (z > 0)
+#: and the far pair (z < 0) at different x, so a side view shows every leg on its own.
+_PONY = _union(_capsule((-0.7, 0, 0), (0.7, 0, 0), 0.22),
+               _tube((0.6, 0.05, 0), (0.95, 0.5, 0), 0.1, 0.02),
+               _tube((0.95, 0.55, 0), (1.28, 0.38, 0), 0.085, 0.02),
+               _tube((-0.72, 0.05, 0), (-0.98, -0.35, 0), 0.04, 0.02),
+               *[_capsule((x, 0, z), (x, -0.9, z), 0.07)
+                 for x, z in ((-0.5, 0.12), (0.5, 0.12), (-0.28, -0.12), (0.28, -0.12))])
+
 #: ``builtin:NAME`` -> (implicit distance expression in x, y, z (muparser), box min, box max,
 #: voxel size): surfaces that ``meshio`` extracts with pymeshlab's marching cubes.
 #: quadruped: a capsule body along x with four legs, the near pair (z > 0) and the far pair
@@ -131,4 +142,5 @@ IMPLICIT = {"quadruped": (_union(_capsule((-0.8, 0, 0), (0.8, 0, 0), 0.25),
                                                 (0.3, -0.15))]),
                           (-1.2, -1.1, -0.4), (1.2, 0.4, 0.4), 0.025),
             "hand": (_HAND, (-1.05, -0.2, -0.16), (0.7, 0.36, 0.16), 0.011),
-            "figure": (_FIGURE, (-0.98, -1.12, -0.22), (0.98, 0.86, 0.22), 0.015)}
+            "figure": (_FIGURE, (-0.98, -1.12, -0.22), (0.98, 0.86, 0.22), 0.015),
+            "pony": (_PONY, (-1.1, -1.0, -0.3), (1.42, 0.7, 0.3), 0.02)}

@@ -63,8 +63,8 @@ BEND_RADII = 1.2
 #: With smoothing on, a twist axis's depths (the midpoints of each stroke node's front and
 #: back hits) are low-passed along the stroke by a Gaussian of this fraction of its length: a
 #: bump in front (a nose on a head) would otherwise kink the axis, and a twist about a kinked
-#: axis tears the part (a head turned by 60 degrees: 68 faces through faces, none with a quarter of the length).
-#: 0: the paper's midpoints as they are.
+#: axis tears the part (a head turned by 60 degrees: 68 faces through faces; none with a
+#: quarter of the length). 0: the paper's midpoints as they are.
 AXIS_DEPTH_SMOOTHING = 0.25
 
 #: Edges shorter than this (times the mesh diagonal) weigh as if they had this length.

@@ -242,3 +242,64 @@ write("figure_repose", "builtin:figure", fig_cam, [
     {"type": "twist", "reference": right_upper, "angle": 90.0},
     {"type": "twist", "reference": head, "angle": 60.0},
     {"type": "bend", "reference": right_leg, "target": rotated(right_leg, -25)}])
+
+
+# Paper Fig. 12 on the generated pony (builtin:pony), four deformations drawn in one side view,
+# each on the result of the one before: the body bent (its front raised 20 degrees) with the
+# four legs cut off as rigid parts, the neck twisted by 50 degrees (the head turns towards the
+# viewer), and the two front legs bent below the knee (the near one forwards, the far one
+# back).
+pony_cam = {"width": 800, "height": 600, "eye": [0.2, 0.5, 3.6], "target": [0.2, -0.2, 0.0],
+            "up": [0.0, 1.0, 0.0], "fov_y": 40.0}
+
+
+def pony_steps():
+    from sketchdeform.camera import Camera
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.session import session_from_dict
+    from sketchdeform.sketch import replay
+
+    def read_operations(ops):
+        return session_from_dict({"format": "sketchdeform-strokes", "version": 1,
+                                  "mesh": "builtin:pony", "camera": pony_cam,
+                                  "operations": ops}).operations
+
+    cam = Camera.look_at(pony_cam["width"], pony_cam["height"], pony_cam["eye"],
+                         pony_cam["target"], pony_cam["up"], pony_cam["fov_y"])
+    V, F = load_mesh("builtin:pony")
+    x, y, z = V.T
+
+    def moved(U, mask, X):
+        """Points ``X`` (k, 3) carried by the rigid motion that best takes the vertices
+        ``mask`` of the input to the mesh ``U`` (a part moved as a whole by earlier steps)."""
+        A, B = V[mask], U[mask]
+        ca, cb = A.mean(axis=0), B.mean(axis=0)
+        u, _, vt = np.linalg.svd((A - ca).T @ (B - cb))
+        R = (u @ np.diag([1, 1, np.sign(np.linalg.det(u @ vt))]) @ vt).T
+        return (np.asarray(X, float) - ca) @ R.T + cb
+
+    def stroke(X):
+        return np.round(cam.project(np.asarray(X, float))[0]).astype(int).tolist()
+
+    spine = projected(pony_cam, np.column_stack([np.linspace(-0.6, 0.55, 60), np.full(60, 0.05),
+                                                 np.zeros(60)]))
+    legs = [(-0.5, 0.12), (0.5, 0.12), (-0.28, -0.12), (0.28, -0.12)]
+    cuts = [projected(pony_cam, [[lx - 0.12, -0.3, lz], [lx + 0.12, -0.3, lz]])
+            for lx, lz in legs]
+    ops = [{"type": "bend", "reference": spine,
+            "target": curled(spine, -20).round().astype(int).tolist(), "partition": cuts}]
+    U, _ = replay(V, F, read_operations(ops))
+    neck = (x > 0.62) & (y > 0.1) & (x < 1.0) & (y < 0.55) & (y < 1.3 * (x - 0.6) + 0.2)
+    axis = np.linspace([0.64, 0.1, 0.0], [0.95, 0.52, 0.0], 40)
+    ops.append({"type": "twist", "reference": stroke(moved(U, neck, axis)), "angle": 50.0})
+    U, _ = replay(V, F, read_operations(ops))
+    for (lx, lz), turn in zip(legs[1::2], (-30, 30), strict=True):   # the two front legs
+        leg = (np.abs(x - lx) < 0.08) & (np.abs(z - lz) < 0.08) & (y < -0.3)
+        shin = np.linspace([lx, -0.42, lz], [lx, -1.05, lz], 40)
+        ref = stroke(moved(U, leg, shin))
+        ops.append({"type": "bend", "reference": ref, "target": rotated(ref, turn)})
+        U, _ = replay(V, F, read_operations(ops))
+    return ops
+
+
+write("pony_fig12", "builtin:pony", pony_cam, pony_steps())
