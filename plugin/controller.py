@@ -207,6 +207,7 @@ class LiveController:
         #: first stroke and applied operation; the preview solves exactly until it is
         #: there), "now" (built before the stroke returns) or "off" (always solve).
         self.drag_basis = "background"
+        self._basis_for: list = []       # the regions whose basis is built or building
 
     # -- camera -------------------------------------------------------------------------
     def _set_view_from(self, cam: Camera):
@@ -405,9 +406,9 @@ class LiveController:
         state) previews through, as ``self.drag_basis`` says."""
         data = getattr(pre, "data", pre)
         if self.drag_basis == "off" or getattr(data, "smoothing", None) is None or \
-                getattr(data, "drag_basis_started", False):
+                any(d is data for d in self._basis_for):
             return
-        data.drag_basis_started = True
+        self._basis_for = [*self._basis_for[-1:], data]   # the pending stroke's, the last step's
         from .parallel import blas_threads
         from .smoothing import drag_basis
 
