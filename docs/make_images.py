@@ -67,6 +67,20 @@ def steps_picture(name, out, crop=None):
     return save_png(np.vstack(rows), out)
 
 
+def grid_picture(name, out, crop, per_row=4):
+    """Each operation's strokes over the mesh it was drawn on, then the result, in a grid at
+    half size (for a session whose later strokes are drawn on the earlier results)."""
+    x0, y0, x1, y1 = crop
+    frames = _frames(name)
+    cells = [views[fr.name + "_strokes"] for fr, views in frames[1:]]
+    cells.append(frames[-1][1][frames[-1][0].name])
+    cells = [c[y0:y1, x0:x1][::2, ::2] for c in cells]
+    blank = np.full_like(cells[0], 255)
+    cells += [blank] * (-len(cells) % per_row)
+    rows = [np.hstack(cells[i:i + per_row]) for i in range(0, len(cells), per_row)]
+    return save_png(np.vstack(rows), out)
+
+
 def letters_picture(out, names=("j", "l", "u", "n"), crop=(120, 60, 480, 540)):
     """Paper Fig. 11: letters from one cylinder (one bend each), side by side."""
     x0, y0, x1, y1 = crop
@@ -147,7 +161,7 @@ def main(argv=None):
         session_picture("hand_fingers", out / "hand_fingers.png"),
         operation_picture("figure_arm_beyond", out / "figure_arm_beyond.png"),
         letters_picture(out / "letters.png"),
-        session_picture("figure_repose", out / "figure_repose.png"),
+        grid_picture("figure_repose", out / "figure_repose.png", crop=(120, 30, 660, 560)),
         steps_picture("pony_fig12", out / "pony_fig12.png", crop=(60, 0, 740, 470)),
         *morph_pictures("cow_leg", out / "morph_cow_leg_strip.png", out / "morph_cow_leg.gif",
                         crop=(150, 190, 470, 550)),

@@ -296,12 +296,20 @@ def end_cuts(V, F, C):
     A loop that is far larger than the limb's cross-section in the middle of the curve
     (``tol.LOOP_SIZE_RATIO``) slices the body rather than the limb (a stroke begun at the
     armpit); the cut then moves along the curve, in steps of ``tol.LOOP_SEARCH_STEP``, to
-    the first loop that fits the limb, and what lies before it stays on the end's side.
+    the first loop that fits the limb, and what lies before it stays on the end's side. A
+    plane whose loops all lie far from the curve (past the hand of a stroke run beyond it, the
+    plane across a leg far below) meets nothing of the limb: that end has no cut.
     """
     t = arc_length_parameters(C)
     pm, nm = curve_frame(C, 0.5, t)
     mid = plane_loops(V, F, pm, nm)
     size_mid = mid.loop_size(mid.nearest(pm))
+    # how far from the curve a loop may lie and still be the limb's: as far as the middle's
+    # (a stroke drawn beside the limb) twice over, plus LOOP_SIZE_RATIO of its size
+    reach = np.inf
+    if size_mid > 0:
+        reach = 2.0 * float(np.min(np.linalg.norm(mid.points - pm, axis=1))) + \
+            tol.LOOP_SIZE_RATIO * size_mid
     cuts = []
     for sign, s_end in ((1.0, 0.0), (-1.0, 1.0)):
         best = None
@@ -311,6 +319,8 @@ def end_cuts(V, F, C):
             p, n = curve_frame(C, s, t)
             loops = plane_loops(V, F, p, n)
             lab = loops.nearest(p)
+            if lab >= 0 and np.min(np.linalg.norm(loops.points - p, axis=1)) > reach:
+                lab = -1       # the plane meets only other parts, far off (past a fingertip)
             if k == 0:
                 best = (p, n, loops, lab)
             if lab < 0 or size_mid == 0.0:

@@ -213,16 +213,54 @@ for name, (ref, target) in letters.items():
         {"type": "bend", "reference": ref, "target": target}])
 
 
-# Paper Fig. 1 on the generated figure: reposed in five steps, each drawn in the same view:
+# Paper Fig. 1 on the generated figure: reposed in seven steps, each drawn in the same view:
 # the left arm swung down, the right forearm bent up, the right upper arm twisted by 90
 # degrees (the bent forearm turns towards the viewer), the head turned by 60 degrees (a twist
-# whose axis runs up the neck through the head: the nose turns aside), the right leg swung out.
+# whose axis runs up the neck through the head: the nose turns aside), the right leg swung
+# out, the left forearm bent up and the left upper arm twisted (both arms twisted, as in
+# the paper).
 def rotated(P, degrees):
     """Screen points ``P`` rotated about their first point (positive: clockwise on screen)."""
     P = np.asarray(P, float)
     a = np.radians(degrees)
     R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     return np.round(P[0] + (P - P[0]) @ R.T).astype(int).tolist()
+
+
+class Steps:
+    """A session built step by step, each stroke placed on the result of the steps before:
+    ``moved(mask, X)`` carries points ``X`` (k, 3) by the rigid motion that best takes the
+    input's vertices ``mask`` to where the steps so far put them (a part moved as a whole),
+    ``stroke(X)`` gives their whole-pixel screen points, ``add(op)`` appends an operation and
+    replays."""
+
+    def __init__(self, mesh, camera):
+        from sketchdeform.camera import Camera
+        from sketchdeform.meshio import load_mesh
+        self.mesh, self.camera, self.ops = mesh, camera, []
+        self.cam = Camera.look_at(camera["width"], camera["height"], camera["eye"],
+                                  camera["target"], camera["up"], camera["fov_y"])
+        self.V, self.F = load_mesh(mesh)
+        self.U = self.V
+
+    def add(self, op):
+        from sketchdeform.session import session_from_dict
+        from sketchdeform.sketch import replay
+        self.ops.append(op)
+        ops = session_from_dict({"format": "sketchdeform-strokes", "version": 1,
+                                 "mesh": self.mesh, "camera": self.camera,
+                                 "operations": self.ops}).operations
+        self.U, _ = replay(self.V, self.F, ops)
+
+    def moved(self, mask, X):
+        A, B = self.V[mask], self.U[mask]
+        ca, cb = A.mean(axis=0), B.mean(axis=0)
+        u, _, vt = np.linalg.svd((A - ca).T @ (B - cb))
+        R = (u @ np.diag([1, 1, np.sign(np.linalg.det(u @ vt))]) @ vt).T
+        return (np.asarray(X, float) - ca) @ R.T + cb
+
+    def stroke(self, X):
+        return np.round(self.cam.project(np.asarray(X, float))[0]).astype(int).tolist()
 
 
 n = 40
@@ -236,12 +274,22 @@ head = projected(fig_cam, np.column_stack([np.full(n, 0.003), np.linspace(0.57, 
                                           np.zeros(n)]))
 right_leg = projected(fig_cam, np.column_stack([np.full(n, 0.09), np.linspace(-0.3, -1.15, n),
                                                 np.full(n, 0.08)]))
-write("figure_repose", "builtin:figure", fig_cam, [
-    {"type": "bend", "reference": left_arm, "target": rotated(left_arm, -50)},
-    {"type": "bend", "reference": right_fore, "target": rotated(right_fore, -60)},
-    {"type": "twist", "reference": right_upper, "angle": 90.0},
-    {"type": "twist", "reference": head, "angle": 60.0},
-    {"type": "bend", "reference": right_leg, "target": rotated(right_leg, -25)}])
+fig = Steps("builtin:figure", fig_cam)
+for op in [{"type": "bend", "reference": left_arm, "target": rotated(left_arm, -50)},
+           {"type": "bend", "reference": right_fore, "target": rotated(right_fore, -60)},
+           {"type": "twist", "reference": right_upper, "angle": 90.0},
+           {"type": "twist", "reference": head, "angle": 60.0},
+           {"type": "bend", "reference": right_leg, "target": rotated(right_leg, -25)}]:
+    fig.add(op)
+# the left arm, swung down by the first step: its forearm bent up at the elbow, then its upper
+# arm twisted by 90 degrees (the bent forearm turns towards the viewer)
+arm = (fig.V[:, 0] < -0.35) & (np.abs(fig.V[:, 1] - 0.38) < 0.07)
+fore = fig.stroke(fig.moved(arm, np.linspace([-0.56, 0.38, 0.06], [-1.0, 0.38, 0.06], n)))
+fig.add({"type": "bend", "reference": fore, "target": rotated(fore, 60)})
+upper = (fig.V[:, 0] < -0.3) & (fig.V[:, 0] > -0.5) & (np.abs(fig.V[:, 1] - 0.38) < 0.07)
+fig.add({"type": "twist", "angle": 90.0, "reference": fig.stroke(
+    fig.moved(upper, np.linspace([-0.33, 0.38, 0.0], [-0.52, 0.38, 0.0], n)))})
+write("figure_repose", "builtin:figure", fig_cam, fig.ops)
 
 
 # Paper Fig. 12 on the generated pony (builtin:pony), four deformations drawn in one side view,
@@ -254,52 +302,25 @@ pony_cam = {"width": 800, "height": 600, "eye": [0.2, 0.5, 3.6], "target": [0.2,
 
 
 def pony_steps():
-    from sketchdeform.camera import Camera
-    from sketchdeform.meshio import load_mesh
-    from sketchdeform.session import session_from_dict
-    from sketchdeform.sketch import replay
-
-    def read_operations(ops):
-        return session_from_dict({"format": "sketchdeform-strokes", "version": 1,
-                                  "mesh": "builtin:pony", "camera": pony_cam,
-                                  "operations": ops}).operations
-
-    cam = Camera.look_at(pony_cam["width"], pony_cam["height"], pony_cam["eye"],
-                         pony_cam["target"], pony_cam["up"], pony_cam["fov_y"])
-    V, F = load_mesh("builtin:pony")
-    x, y, z = V.T
-
-    def moved(U, mask, X):
-        """Points ``X`` (k, 3) carried by the rigid motion that best takes the vertices
-        ``mask`` of the input to the mesh ``U`` (a part moved as a whole by earlier steps)."""
-        A, B = V[mask], U[mask]
-        ca, cb = A.mean(axis=0), B.mean(axis=0)
-        u, _, vt = np.linalg.svd((A - ca).T @ (B - cb))
-        R = (u @ np.diag([1, 1, np.sign(np.linalg.det(u @ vt))]) @ vt).T
-        return (np.asarray(X, float) - ca) @ R.T + cb
-
-    def stroke(X):
-        return np.round(cam.project(np.asarray(X, float))[0]).astype(int).tolist()
-
+    pony = Steps("builtin:pony", pony_cam)
+    x, y, z = pony.V.T
     spine = projected(pony_cam, np.column_stack([np.linspace(-0.6, 0.55, 60), np.full(60, 0.05),
                                                  np.zeros(60)]))
     legs = [(-0.5, 0.12), (0.5, 0.12), (-0.28, -0.12), (0.28, -0.12)]
     cuts = [projected(pony_cam, [[lx - 0.12, -0.3, lz], [lx + 0.12, -0.3, lz]])
             for lx, lz in legs]
-    ops = [{"type": "bend", "reference": spine,
-            "target": curled(spine, -20).round().astype(int).tolist(), "partition": cuts}]
-    U, _ = replay(V, F, read_operations(ops))
+    pony.add({"type": "bend", "reference": spine,
+              "target": curled(spine, -20).round().astype(int).tolist(), "partition": cuts})
     neck = (x > 0.62) & (y > 0.1) & (x < 1.0) & (y < 0.55) & (y < 1.3 * (x - 0.6) + 0.2)
     axis = np.linspace([0.64, 0.1, 0.0], [0.95, 0.52, 0.0], 40)
-    ops.append({"type": "twist", "reference": stroke(moved(U, neck, axis)), "angle": 50.0})
-    U, _ = replay(V, F, read_operations(ops))
+    pony.add({"type": "twist", "reference": pony.stroke(pony.moved(neck, axis)),
+              "angle": 50.0})
     for (lx, lz), turn in zip(legs[1::2], (-30, 30), strict=True):   # the two front legs
         leg = (np.abs(x - lx) < 0.08) & (np.abs(z - lz) < 0.08) & (y < -0.3)
         shin = np.linspace([lx, -0.42, lz], [lx, -1.05, lz], 40)
-        ref = stroke(moved(U, leg, shin))
-        ops.append({"type": "bend", "reference": ref, "target": rotated(ref, turn)})
-        U, _ = replay(V, F, read_operations(ops))
-    return ops
+        ref = pony.stroke(pony.moved(leg, shin))
+        pony.add({"type": "bend", "reference": ref, "target": rotated(ref, turn)})
+    return pony.ops
 
 
 write("pony_fig12", "builtin:pony", pony_cam, pony_steps())

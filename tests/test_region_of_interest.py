@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from helpers import STROKES
 from sketchdeform.builtin_meshes import cylinder
 from sketchdeform.cuts import plane_loops
 from sketchdeform.region_of_interest import REGION, RIGID, STATIC, region_of_interest
@@ -122,3 +123,22 @@ def test_fig14_references_on_a_raised_arm_move_the_forearm_only(offset, start, e
     behind = ~on_arm | (along < start - 0.1)
     assert np.all(pre.region.labels[behind] == STATIC)
     assert np.array_equal(U[behind], V[behind])
+
+
+def test_an_end_plane_that_meets_only_a_far_part_cuts_nothing():
+    """Paper Fig. 14, beyond the edge, on the reposed figure (strokes/figure_repose, step 6):
+    the left arm hangs down at 50 degrees and the forearm's reference runs past the hand, so
+    the plane at its end meets nothing of the arm but crosses the legs far below. That far
+    loop is no cut (it lies farther from the curve than the limb's loops do): the forearm
+    bends, and nothing but the left arm moves."""
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.session import read_session
+    from sketchdeform.sketch import apply_operation, run_operations
+    s = read_session(STROKES / "figure_repose.strokes.json")
+    V0, F = load_mesh(s.mesh)
+    V = run_operations(V0, F, s.operations[:5])[-1][0]
+    U, _, pre = apply_operation(V, F, s.operations[5])
+    moved = np.linalg.norm(U - V, axis=1) > 0
+    arm = (V0[:, 0] < -0.3) & (np.abs(V0[:, 1] - 0.38) < 0.07)
+    assert moved.sum() > 100 and np.all(arm[moved])
+    assert len(pre.region.end_faces) == 0 and len(pre.region.rigid) == 0
