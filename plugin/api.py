@@ -209,12 +209,23 @@ def bend_precomputation(V, F, camera, reference, *, partition=(), smooth=True):
                                       partition=parse_partition(list(partition), "partition"))
 
 
-def bend_update(pre, target, *, turning_offset=None) -> np.ndarray:
-    """The drag update of a bend: positions (n, 3) for ``target``."""
+def bend_update(pre, target, *, turning_offset=None, drag=False) -> np.ndarray:
+    """The drag update of a bend: positions (n, 3) for ``target``. With ``drag``, a preview
+    through the stroke's smoothing basis (``smoothing.drag_basis``, built on the first such
+    call: about 1 s at 100k vertices, once), within a fraction of a pixel of the exact update
+    and about 3x cheaper; without, exactly what a replay gives."""
+    from .bend import drag_solve
     from .operations import stroke_points
-    from .sketch import checked_result, sketch_bend_solve
+    from .parallel import blas_threads
+    from .sketch import bend_target, checked_result, sketch_bend_solve
+    from .smoothing import drag_basis
     T = stroke_points(np.asarray(target, float), "target")
-    return checked_result(sketch_bend_solve(pre, T, "target", turning_offset), "target")
+    if not drag:
+        return checked_result(sketch_bend_solve(pre, T, "target", turning_offset), "target")
+    with blas_threads():
+        drag_basis(pre.data, pre.data.joint)
+        U = drag_solve(pre.data, bend_target(pre, T, "target", turning_offset))
+    return checked_result(U, "target")
 
 
 def axis_precomputation(V, F, camera, reference, *, smooth=True):
@@ -229,13 +240,17 @@ def axis_precomputation(V, F, camera, reference, *, smooth=True):
 
 
 @pinned_blas
-def twist_update(pre, angle, *, speed=None) -> np.ndarray:
-    """Positions (n, 3) after a twist by ``angle`` degrees at s = 1."""
+def twist_update(pre, angle, *, speed=None, drag=False) -> np.ndarray:
+    """Positions (n, 3) after a twist by ``angle`` degrees at s = 1; ``drag`` as in
+    :func:`bend_update`."""
     from .sketch import checked_result
+    from .smoothing import drag_basis
     from .spline import control_spline
     from .twist import twist_solve
+    if drag:
+        drag_basis(pre)
     return checked_result(twist_solve(pre, float(np.radians(angle)),
-                                      control_spline(speed, name="speed")), "angle")
+                                      control_spline(speed, name="speed"), drag=drag), "angle")
 
 
 @pinned_blas

@@ -66,3 +66,27 @@ def test_mesh_objects_in_place_of_arrays():
     assert np.array_equal(api.bend(pm, None, op.camera, op.reference, op.target), U)
     with pytest.raises(SketchDeformError, match="give .V, F. arrays"):
         api.bend(object(), None, op.camera, op.reference, op.target)
+
+
+def test_drag_updates_preview_within_a_fraction_of_a_pixel():
+    """``drag=True`` previews through the stroke's smoothing basis: within 0.1 px of the exact
+    update (bend and twist), the basis built once; without smoothing it is the exact one."""
+    s, V, F = load_session(STROKES / "cow_leg.strokes.json")
+    op = s.operations[0]
+    cam = op.camera
+    pre = api.bend_precomputation(V, F, cam, op.reference)
+    exact = api.bend_update(pre, op.target)
+    fast = api.bend_update(pre, op.target, drag=True)
+    basis = pre.data.basis
+    assert basis is not None and api.bend_update(pre, op.target, drag=True) is not None
+    assert pre.data.basis is basis                                     # built once
+    px = np.linalg.norm(cam.project(exact)[0] - cam.project(fast)[0], axis=1)
+    assert 0 < px.max() < 0.1
+    raw = api.bend_precomputation(V, F, cam, op.reference, smooth=False)
+    assert np.array_equal(api.bend_update(raw, op.target, drag=True),
+                          api.bend_update(raw, op.target))
+    tw = load_session(STROKES / "cow_neck_twist.strokes.json")[0].operations[0]
+    ax = api.axis_precomputation(V, F, tw.camera, tw.reference)
+    a, b = api.twist_update(ax, tw.angle), api.twist_update(ax, tw.angle, drag=True)
+    px = np.linalg.norm(tw.camera.project(a)[0] - tw.camera.project(b)[0], axis=1)
+    assert 0 < px.max() < 0.1
