@@ -28,6 +28,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -207,7 +208,7 @@ class LiveController:
         #: first stroke and applied operation; the preview solves exactly until it is
         #: there), "now" (built before the stroke returns) or "off" (always solve).
         self.drag_basis = "background"
-        self._basis_for: list = []       # the regions whose basis is built or building
+        self._basis_for: list = []       # weak refs: regions whose basis is built or building
 
     # -- camera -------------------------------------------------------------------------
     def _set_view_from(self, cam: Camera):
@@ -406,9 +407,10 @@ class LiveController:
         state) previews through, as ``self.drag_basis`` says."""
         data = getattr(pre, "data", pre)
         if self.drag_basis == "off" or getattr(data, "smoothing", None) is None or \
-                any(d is data for d in self._basis_for):
+                any(ref() is data for ref in self._basis_for):
             return
-        self._basis_for = [*self._basis_for[-1:], data]   # the pending stroke's, the last step's
+        # weak: a region the session has dropped (and its basis) is not kept alive here
+        self._basis_for = [r for r in self._basis_for if r() is not None] + [weakref.ref(data)]
         from .parallel import blas_threads
         from .smoothing import drag_basis
 

@@ -75,15 +75,8 @@ class SmoothingData:
 
 def _rows_of(adj: VertexAdjacency, free):
     """Adjacency entries (row, column) of the rows ``free``, all of them, vectorized (rows
-    int32 while rows plus entries stay below 2**31, columns of the adjacency's type)."""
-    start = adj.indptr[free]
-    count = adj.indptr[free + 1] - start
-    total = int(count.sum())
-    idt = np.int32 if len(free) + total < 2**31 - 1 else np.int64
-    pdt = np.int32 if len(adj.indices) < 2**31 - 1 else np.int64
-    rows = np.repeat(np.arange(len(free), dtype=idt), count)
-    pos = np.repeat((start - (np.cumsum(count) - count)).astype(pdt), count)
-    pos += np.arange(total, dtype=pdt)
+    int32 while the positions fit, columns of the adjacency's type)."""
+    rows, pos = adj.entries(free)
     return rows, adj.indices[pos]
 
 

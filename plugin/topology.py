@@ -39,18 +39,26 @@ class VertexAdjacency:
         """(nnz,) int64 ``rows * n + indices``, sorted (built on first use)."""
         return self.rows.astype(np.int64) * self.n + self.indices
 
+    def entries(self, rows):
+        """(q, pos): for every entry of the adjacency's ``rows`` (k,), in order, the index
+        into ``rows`` it belongs to and its position in ``indices``; both int32 while the
+        positions fit, vectorized."""
+        rows = np.asarray(rows, dtype=np.int64).ravel()
+        start = self.indptr[rows]
+        count = self.indptr[rows + 1] - start
+        total = int(count.sum())
+        it = np.int32 if max(len(rows), len(self.indices)) + total < 2**31 - 1 else np.int64
+        q = np.repeat(np.arange(len(rows), dtype=it), count)
+        pos = np.repeat((start - (np.cumsum(count) - count)).astype(it), count)
+        pos += np.arange(total, dtype=it)
+        return q, pos
+
     def find(self, a, b) -> np.ndarray:
         """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour
         of a: a search within each row (a mesh's rows are short), nothing per mesh."""
-        a = np.asarray(a, dtype=np.int64).ravel()
         b = np.asarray(b, dtype=np.int64).ravel()
-        start, stop = self.indptr[a], self.indptr[a + 1]
-        deg = stop - start
-        out = np.full(len(a), -1, dtype=np.int64)
-        if not len(a) or not deg.max(initial=0):
-            return out
-        q = np.repeat(np.arange(len(a)), deg)
-        pos = np.repeat(start - (np.cumsum(deg) - deg), deg) + np.arange(int(deg.sum()))
+        q, pos = self.entries(a)
+        out = np.full(len(b), -1, dtype=np.int64)
         hit = self.indices[pos] == b[q]
         out[q[hit]] = pos[hit]
         return out

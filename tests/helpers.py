@@ -35,3 +35,9 @@ def rotation_about(axis, angle):
     axis = np.asarray(axis, float) / np.linalg.norm(axis)
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def screen_distance(camera, A, B) -> float:
+    """Largest on-screen distance (pixels) between corresponding points A and B (n, 3)."""
+    import numpy as np
+    return float(np.linalg.norm(camera.project(A)[0] - camera.project(B)[0], axis=1).max())

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sketchdeform
-from helpers import STROKES
+from helpers import STROKES, screen_distance
 from sketchdeform import api
 from sketchdeform.errors import SketchDeformError
 from sketchdeform.meshio import load_session
@@ -80,13 +80,11 @@ def test_drag_updates_preview_within_a_fraction_of_a_pixel():
     basis = pre.data.basis
     assert basis is not None and api.bend_update(pre, op.target, drag=True) is not None
     assert pre.data.basis is basis                                     # built once
-    px = np.linalg.norm(cam.project(exact)[0] - cam.project(fast)[0], axis=1)
-    assert 0 < px.max() < 0.1
+    assert 0 < screen_distance(cam, exact, fast) < 0.1
     raw = api.bend_precomputation(V, F, cam, op.reference, smooth=False)
     assert np.array_equal(api.bend_update(raw, op.target, drag=True),
                           api.bend_update(raw, op.target))
     tw = load_session(STROKES / "cow_neck_twist.strokes.json")[0].operations[0]
     ax = api.axis_precomputation(V, F, tw.camera, tw.reference)
     a, b = api.twist_update(ax, tw.angle), api.twist_update(ax, tw.angle, drag=True)
-    px = np.linalg.norm(tw.camera.project(a)[0] - tw.camera.project(b)[0], axis=1)
-    assert 0 < px.max() < 0.1
+    assert 0 < screen_distance(tw.camera, a, b) < 0.1

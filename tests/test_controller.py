@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from helpers import STROKES
+from helpers import STROKES, screen_distance
 from sketchdeform.controller import LiveController, controller_from_session
 from sketchdeform.session import read_session
 from sketchdeform.sketch import run_operations
@@ -200,9 +200,7 @@ def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, c
         if basis == "off":
             assert np.array_equal(shown[-1], want)
         else:
-            px = np.linalg.norm(op.camera.project(shown[-1])[0] - op.camera.project(want)[0],
-                                axis=1)
-            assert px.max() < 0.1
+            assert screen_distance(op.camera, shown[-1], want) < 0.1
     assert len(shown) >= 3 and not np.array_equal(shown[0], shown[-1])
     assert (ctl.pending.pre.data.basis is None) == (basis == "off")
     assert np.array_equal(ctl.U, V)                       # nothing applied during the drag

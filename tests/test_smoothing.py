@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from helpers import STROKES, diag
+from helpers import STROKES, diag, screen_distance
 from sketchdeform.meshio import load_mesh
 from sketchdeform.refinement import unique_edges
 from sketchdeform.render import face_normals
@@ -156,11 +156,6 @@ def test_the_papers_smoothing_alone_is_kept_as_an_option(monkeypatch):
     assert tremor_residual(*fine, op) < 0.5 * paper[1]
 
 
-def _pixels(camera, A, B):
-    """Largest on-screen distance (pixels) between the points A and B (n, 3)."""
-    return float(np.linalg.norm(camera.project(A)[0] - camera.project(B)[0], axis=1).max())
-
-
 def test_the_drag_basis_is_exact_for_a_spline_through_its_nodes(cow):
     """The basis (``smoothing.drag_basis``) reproduces the exact smoothing of any field that
     is the cubic spline through its nodes, with any values at the rigid parts."""
@@ -199,8 +194,8 @@ def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
     exact, fast = bend_solve(pre.data, T), drag_solve(pre.data, T)
     static = pre.region.labels == 0
     assert np.array_equal(fast[static], V[static])
-    assert 0 < _pixels(op.camera, exact, fast) < 0.1
-    assert _pixels(op.camera, exact, V) > 20                      # the leg did move
+    assert 0 < screen_distance(op.camera, exact, fast) < 0.1
+    assert screen_distance(op.camera, exact, V) > 20                      # the leg did move
     assert np.array_equal(drag_solve(pre.data, pre.C), V)         # the reference as target
 
     tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0]
@@ -208,7 +203,8 @@ def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
     drag_basis(data)
     a = np.radians(tw.angle)
     exact, fast = twist_solve(data, a), twist_solve(data, a, drag=True)
-    assert 0 < _pixels(tw.camera, exact, fast) < 0.1 and _pixels(tw.camera, exact, V) > 5
+    assert 0 < screen_distance(tw.camera, exact, fast) < 0.1
+    assert screen_distance(tw.camera, exact, V) > 5
     assert np.array_equal(twist_solve(data, 0.0, drag=True), V)
 
 
