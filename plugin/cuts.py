@@ -23,6 +23,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, maxi
 from scipy.spatial import cKDTree
 
 from . import tolerances as tol
+from .spatial import plane_distance
 from .topology import edge_faces, face_normals, face_sides
 
 
@@ -77,7 +78,7 @@ class PlaneLoops:
         return float(np.linalg.norm(X - X.mean(axis=0), axis=1).max())
 
 
-def plane_loops(V, F, p, n) -> PlaneLoops:
+def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
     """Loops of triangles where the plane through ``p`` with normal ``n`` meets the mesh.
 
     Parameters
@@ -87,27 +88,31 @@ def plane_loops(V, F, p, n) -> PlaneLoops:
     p : (3,) float array
         A point of the plane.
     n : (3,) float array
-        The plane's normal; vertices with (v - p) . n >= 0 are on its positive side.
+        The plane's normal; vertices with (v - p) . n >= 0 are on its positive side
+        (``spatial.plane_distance``).
+    boxes : spatial.MeshBoxes, optional
+        The mesh's chunk boxes at ``V``: only the faces near the plane are looked at (the
+        same loops, at the cost of the faces near it).
 
     Returns
     -------
     PlaneLoops
     """
-    sd = V @ n
-    sd -= float(np.dot(p, n))
-    side = sd >= 0.0
-    a0 = side[F[:, 0]]
-    crossing = (a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]])
-    cf = np.flatnonzero(crossing)
+    F = np.asarray(F)
+    cf, da = _crossing_faces(V, F, p, n, boxes)
     if len(cf) == 0:
         return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf, np.zeros((0, 2), np.int64))
-    Fc = F[cf]
-    a = Fc
-    b = Fc[:, [1, 2, 0]]
-    ec = side[a] != side[b]                       # the two crossing edges of each face
+    a = F[cf]
+    sa = da >= 0.0
+    nxt = [1, 2, 0]
+    b, sb, db = a[:, nxt], sa[:, nxt], da[:, nxt]
+    ec = sa != sb                                 # the two crossing edges of each face
     fi = np.broadcast_to(np.arange(len(cf))[:, None], a.shape)[ec]
-    lo = np.minimum(a, b)[ec].astype(np.int64)
-    hi = np.maximum(a, b)[ec].astype(np.int64)
+    swap = a > b
+    lo = np.where(swap, b, a)[ec].astype(np.int64)
+    hi = np.where(swap, a, b)[ec].astype(np.int64)
+    dlo = np.where(swap, db, da)[ec]
+    dhi = np.where(swap, da, db)[ec]
     key = lo * len(V) + hi
     order = np.argsort(key, kind="stable")
     ks = key[order]
@@ -119,9 +124,39 @@ def plane_loops(V, F, p, n) -> PlaneLoops:
     first = np.concatenate([[True], ~same])
     eo = order[first]
     ia, ib = lo[eo], hi[eo]
-    t = sd[ia] / (sd[ia] - sd[ib])
+    t = dlo[eo] / (dlo[eo] - dhi[eo])
     X = V[ia] + t[:, None] * (V[ib] - V[ia])
     return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
+
+
+def _crossing_faces(V, F, p, n, boxes=None):
+    """The faces (sorted) with corners on both sides of the plane, and the plane distances
+    of their corners (c, 3); with ``boxes`` only the faces near the plane are looked at."""
+    if boxes is None:
+        sd = plane_distance(V, p, n)
+        side = sd >= 0.0
+        a0 = side[F[:, 0]]
+        f = np.flatnonzero((a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]]))
+        return f, sd[F[f]]
+    cand = boxes.near_plane(p, n)
+    sdc = plane_distance(V[F[cand].ravel()], p, n).reshape(-1, 3)
+    sc = sdc >= 0.0
+    keep = (sc[:, 0] != sc[:, 1]) | (sc[:, 0] != sc[:, 2])
+    return cand[keep], sdc[keep]
+
+
+def _near_faces(V, F, p, n, reach, boxes=None):
+    """The faces (sorted) with a corner within ``reach`` of the plane, and the plane
+    distances of their corners (c, 3); with ``boxes`` only the faces near it are looked at."""
+    if boxes is None:
+        sd = plane_distance(V, p, n)
+        close = np.abs(sd) <= reach
+        f = np.flatnonzero(close[F[:, 0]] | close[F[:, 1]] | close[F[:, 2]])
+        return f, sd[F[f]]
+    cand = boxes.near_plane(p, n, reach)
+    sdc = plane_distance(V[F[cand].ravel()], p, n).reshape(-1, 3)
+    keep = (np.abs(sdc) <= reach).any(axis=1)
+    return cand[keep], sdc[keep]
 
 
 @dataclass
@@ -135,11 +170,11 @@ class CutPlane:
     choose: object
 
 
-def cut(V, F, loops, label, p, n, width) -> Cut:
+def cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     """The cut of loop ``label``: fuzzy (a band of half-width ``width``) when ``width`` > 0,
-    else the plain loop."""
+    else the plain loop (``boxes``: the mesh's ``spatial.MeshBoxes`` at ``V``, optional)."""
     if width > 0:
-        return fuzzy_cut(V, F, loops, label, p, n, width)
+        return fuzzy_cut(V, F, loops, label, p, n, width, boxes)
     return loop_cut(V, F, loops, label, p, n)
 
 
@@ -205,7 +240,7 @@ def _dual_arcs(F, faces, nv):
     return i, j, e, fi[~inner], np.column_stack([lo[~inner], hi[~inner]])
 
 
-def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
+def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     """The minimum cut through the band of width ``width`` around loop ``label``.
 
     Parameters
@@ -218,6 +253,8 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
         The plane (point, unit normal).
     width : float
         Band half-width, world units (a few pixels at the stroke's depth).
+    boxes : spatial.MeshBoxes, optional
+        The mesh's chunk boxes at ``V``: only the faces near the plane are looked at.
 
     Returns
     -------
@@ -227,28 +264,30 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     plain = loop_cut(V, F, loops, label, p, n)
     if width <= 0 or label < 0:
         return plain
-    sd = V @ n
-    sd -= float(p @ n)
+    F = np.asarray(F)
     nv = len(V)
     lf = loops.loop_faces(label)
     # vertices in the slab and in a tube around the chosen loop: the band nearest it, not all
     # of the plane's neighbourhood
     h = float(np.median(np.linalg.norm(V[F[lf, 0]] - V[F[lf, 1]], axis=1)))
-    # one pass over the faces: those with a vertex this close to the plane hold the band and
-    # every face around it
-    ad = np.abs(sd)
-    reach = max(width, float(ad[F[lf]].max()))
-    close = ad <= reach
-    local_f = np.flatnonzero(close[F[:, 0]] | close[F[:, 1]] | close[F[:, 2]])
+    # the faces with a vertex this close to the plane hold the band and every face around it
+    reach = max(width, float(np.abs(plane_distance(V[F[lf].ravel()], p, n)).max()))
+    local_f, sdl = _near_faces(V, F, p, n, reach, boxes)
     Fl = F[local_f]
-    vs = np.flatnonzero(ad <= width)
+    # the plane's distances of the vertices of those faces (the only ones read below)
+    sd = np.empty(nv)
+    sd[Fl.ravel()] = sdl.ravel()
+    mark = np.zeros(nv, dtype=bool)
+    mark[Fl[np.abs(sdl) <= width]] = True
+    vs = np.flatnonzero(mark)
     d, _ = cKDTree(loops.loop_points(label)).query(V[vs])
     vin = np.zeros(nv, dtype=bool)
     vin[vs[d <= width + h]] = True
+    # triangles inside slab and tube, and the loop's own; the other loops stay out
     near = np.zeros(len(F), dtype=bool)
-    near[local_f[vin[Fl].all(axis=1)]] = True               # triangles inside slab and tube
-    near[lf] = True                                         # and the loop's own
-    near[loops.faces[loops.loop != label]] = False          # other loops stay out
+    near[local_f[vin[Fl].all(axis=1)]] = True
+    near[lf] = True
+    near[loops.faces[loops.loop != label]] = False
     cand = np.flatnonzero(near)
     i, j, e, bf, be = _dual_arcs(F, cand, nv)
     # the band: the candidates connected to the chosen loop
@@ -303,16 +342,22 @@ def fuzzy_cut(V, F, loops, label, p, n, width) -> Cut:
     # vertex sides: + on + band faces only, - on - band faces only; the vertices the cut runs
     # through (on both) and all others by the plane, so the cut shifts by no more than the
     # plane's crossing edges do (a band one triangle wide gives back the plain loop)
-    sigma = sd >= 0.0
+    # (only the vertices of the faces around the band are read)
+    lo, hi = face_sides(F[ring])
+    mark = np.zeros(nv, dtype=bool)
+    mark[lo] = True
+    mark[hi] = True
+    U = np.flatnonzero(mark)
+    sigma = np.zeros(nv, dtype=bool)
+    sigma[U] = sd[U] >= 0.0
     vb = F[band]
-    on_p = np.zeros(len(V), dtype=bool)
-    on_n = np.zeros(len(V), dtype=bool)
+    on_p = np.zeros(nv, dtype=bool)
+    on_n = np.zeros(nv, dtype=bool)
     on_p[vb[plus].ravel()] = True
     on_n[vb[~plus].ravel()] = True
-    sigma[on_p & ~on_n] = True
-    sigma[on_n & ~on_p] = False
+    sigma[U[on_p[U] & ~on_n[U]]] = True
+    sigma[U[on_n[U] & ~on_p[U]]] = False
     # the cut: every edge of the triangles touching the band whose ends now disagree
-    lo, hi = face_sides(F[ring])
     diff = sigma[lo] != sigma[hi]
     key = np.sort(lo[diff] * nv + hi[diff])
     key = key[np.concatenate([[True], key[1:] != key[:-1]])] if len(key) else key

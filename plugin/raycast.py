@@ -19,7 +19,7 @@ from .topology import bbox_diagonal
 PAIRS_PER_BLOCK = 1 << 20
 
 
-def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
+def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0, boxes=None) -> np.ndarray:
     """Faces whose projected bounding box (padded by ``pad`` pixels) contains a point of ``P``.
 
     A face is out when all three of its vertices lie beyond the same side of the query
@@ -33,53 +33,69 @@ def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0) -> np.ndarray:
     camera : Camera
     P : (k, 2) float array
         Screen points.
+    pad : float, optional
+    boxes : spatial.MeshBoxes, optional
+        The mesh's chunk boxes at ``V``: only the faces of the chunks that may project into
+        the window are projected (the same faces, at the cost of those near the stroke).
 
     Returns
     -------
     f : (c,) int array
     """
-    X, z = camera.project(V)
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
-    f = _window_faces(X, z, F, P.min(axis=0) - pad, P.max(axis=0) + pad)
+    lo, hi = P.min(axis=0) - pad, P.max(axis=0) + pad
+    F = np.asarray(F)
+    if boxes is None:
+        X, z = camera.project(V)
+        code = _outcodes(X, z, lo, hi)
+        f = np.flatnonzero((code[F[:, 0]] & code[F[:, 1]] & code[F[:, 2]]) == 0)
+        Xf, zf = X[F[f]], z[F[f]]
+    else:
+        f = boxes.in_window(camera, lo, hi)
+        Xf, zf = camera.project(V[F[f].ravel()])
+        Xf, zf = Xf.reshape(-1, 3, 2), zf.reshape(-1, 3)
+        code = _outcodes(Xf.reshape(-1, 2), zf.ravel(), lo, hi).reshape(-1, 3)
+        keep = (code[:, 0] & code[:, 1] & code[:, 2]) == 0
+        f, Xf, zf = f[keep], Xf[keep], zf[keep]
     if len(P) > 1 and len(f):
         # A long stroke's window is large: keep the faces whose box holds some point. The
         # points are marked on a 1-pixel grid over their window; a summed-area table then
         # counts the marks inside each face's box in constant time (a superset at cell
         # granularity: the ray cast decides).
-        Ff = F[f]
-        front = (z[Ff] > 0).all(axis=1)
-        origin = P.min(axis=0) - pad
-        W, H = (np.floor(P.max(axis=0) + pad - origin).astype(int) + 1)
+        front = (zf > 0).all(axis=1)
+        origin = lo
+        W, H = (np.floor(hi - origin).astype(int) + 1)
         marks = np.zeros((H, W), dtype=np.int32)
         ij = np.floor(P - origin).astype(int)
         marks[ij[:, 1], ij[:, 0]] = 1
         S = np.zeros((H + 1, W + 1), dtype=np.int32)
         S[1:, 1:] = marks.cumsum(axis=0).cumsum(axis=1)     # S[y + 1, x + 1]: marks to (x, y)
-        Xf = X[Ff]
         with np.errstate(invalid="ignore"):
-            lo = np.floor(Xf.min(axis=1) - pad - origin)
-            hi = np.floor(Xf.max(axis=1) + pad - origin)
-        lo = np.nan_to_num(lo, nan=0.0, posinf=0.0, neginf=0.0)
-        hi = np.nan_to_num(hi, nan=-1.0, posinf=-1.0, neginf=-1.0)
-        x0 = np.clip(lo[:, 0], 0, W - 1).astype(int)
-        y0 = np.clip(lo[:, 1], 0, H - 1).astype(int)
-        x1 = np.clip(hi[:, 0], 0, W - 1).astype(int)
-        y1 = np.clip(hi[:, 1], 0, H - 1).astype(int)
-        inside = (hi[:, 0] >= 0) & (hi[:, 1] >= 0) & (lo[:, 0] <= W - 1) & (lo[:, 1] <= H - 1)
+            flo = np.floor(Xf.min(axis=1) - pad - origin)
+            fhi = np.floor(Xf.max(axis=1) + pad - origin)
+        flo = np.nan_to_num(flo, nan=0.0, posinf=0.0, neginf=0.0)
+        fhi = np.nan_to_num(fhi, nan=-1.0, posinf=-1.0, neginf=-1.0)
+        x0 = np.clip(flo[:, 0], 0, W - 1).astype(int)
+        y0 = np.clip(flo[:, 1], 0, H - 1).astype(int)
+        x1 = np.clip(fhi[:, 0], 0, W - 1).astype(int)
+        y1 = np.clip(fhi[:, 1], 0, H - 1).astype(int)
+        inside = (fhi[:, 0] >= 0) & (fhi[:, 1] >= 0) & (flo[:, 0] <= W - 1) & \
+            (flo[:, 1] <= H - 1)
         count = S[y1 + 1, x1 + 1] - S[y0, x1 + 1] - S[y1 + 1, x0] + S[y0, x0]
         count[~inside] = 0
         f = f[(count > 0) | ~front]
     return f
 
 
-def _window_faces(X, z, F, lo, hi, mask=False):
+def _outcodes(X, z, lo, hi) -> np.ndarray:
+    """(k,) uint8 Cohen-Sutherland outcodes of screen points ``X`` (k, 2) against the window
+    [``lo``, ``hi``]; 0 for points at or behind the camera plane (``z`` <= 0)."""
     with np.errstate(invalid="ignore"):
         code = ((X[:, 0] < lo[0]).astype(np.uint8) | ((X[:, 0] > hi[0]) << 1).astype(np.uint8)
                 | ((X[:, 1] < lo[1]) << 2).astype(np.uint8)
                 | ((X[:, 1] > hi[1]) << 3).astype(np.uint8))
     code[~(z > 0)] = 0
-    out = (code[F[:, 0]] & code[F[:, 1]] & code[F[:, 2]]) == 0
-    return out if mask else np.flatnonzero(out)
+    return code
 
 
 def intersections(V, F, faces, O, D):
@@ -131,7 +147,7 @@ def intersections(V, F, faces, O, D):
     return np.concatenate(rays), np.concatenate(hit_faces), np.concatenate(ts)
 
 
-def first_hits(V, F, camera: Camera, P) -> tuple[np.ndarray, np.ndarray]:
+def first_hits(V, F, camera: Camera, P, boxes=None) -> tuple[np.ndarray, np.ndarray]:
     """Nearest hit of the ray through each screen point.
 
     Returns
@@ -143,7 +159,7 @@ def first_hits(V, F, camera: Camera, P) -> tuple[np.ndarray, np.ndarray]:
     """
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
     t_out, face_out = np.full(len(P), np.inf), np.full(len(P), -1)
-    f = candidate_faces(V, F, camera, P)
+    f = candidate_faces(V, F, camera, P, boxes=boxes)
     if len(f) == 0:
         return t_out, face_out
     O, D = camera.rays(P)
@@ -157,7 +173,7 @@ def first_hits(V, F, camera: Camera, P) -> tuple[np.ndarray, np.ndarray]:
     return t_out, face_out
 
 
-def first_hit_point(V, F, camera: Camera, Q):
+def first_hit_point(V, F, camera: Camera, Q, boxes=None):
     """The first stroke point (in drawing order) whose ray hits the model, and where.
 
     Returns
@@ -169,7 +185,7 @@ def first_hit_point(V, F, camera: Camera, Q):
     """
     Q = np.asarray(Q, dtype=np.float64)
     for part in (slice(0, 1), slice(0, len(Q))):          # usually the first point hits
-        t, face = first_hits(V, F, camera, Q[part])
+        t, face = first_hits(V, F, camera, Q[part], boxes)
         hit = np.flatnonzero(face >= 0)
         if len(hit):
             i = int(hit[0])
@@ -179,7 +195,7 @@ def first_hit_point(V, F, camera: Camera, Q):
     return -1, None
 
 
-def all_hits(V, F, camera: Camera, P):
+def all_hits(V, F, camera: Camera, P, boxes=None):
     """Every hit of the ray through each screen point, sorted by distance, duplicates (a ray
     through a shared edge) merged.
 
@@ -190,7 +206,7 @@ def all_hits(V, F, camera: Camera, P):
         (faces oriented outwards).
     """
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
-    f = candidate_faces(V, F, camera, P)
+    f = candidate_faces(V, F, camera, P, boxes=boxes)
     out = []
     if len(f) == 0:
         return [(np.zeros(0), np.zeros(0, int), np.zeros(0, bool)) for _ in range(len(P))]

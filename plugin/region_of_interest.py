@@ -153,7 +153,7 @@ _CONFLICT = {
 
 
 def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=0.0,
-                       partitions=None) -> Region:
+                       partitions=None, boxes=None) -> Region:
     """Static, deformable and rigid parts for the reference curve ``C``.
 
     Parameters
@@ -171,6 +171,9 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     partitions : list of CutPlane, optional
         The user's cut lines: each piece of the region they cut off becomes a rigid part with
         its own virtual vertex, the centre of its cut (4.2.1, 4.3).
+    boxes : spatial.MeshBoxes, optional
+        The mesh's chunk boxes at ``V`` (``spatial.boxes_of``): the planes look at the faces
+        near them only (the same region; without it every plane walks the whole mesh).
 
     Returns
     -------
@@ -186,10 +189,10 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     C = np.asarray(C, dtype=np.float64)
-    ends = end_cuts(V, F, C)
+    ends = end_cuts(V, F, C, boxes)
     (p0, n0, loops0, l0), (p1, n1, loops1, l1) = ends
-    cut0 = cut(V, F, loops0, l0, p0, n0, width)
-    cut1 = cut(V, F, loops1, l1, p1, n1, width)
+    cut0 = cut(V, F, loops0, l0, p0, n0, width, boxes)
+    cut1 = cut(V, F, loops1, l1, p1, n1, width, boxes)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     pieces = _parts(adjacency, cut0, cut1, [], V, p0)
@@ -213,7 +216,7 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
             for other in range(loops.count):
                 if other != lab:
                     d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
-                    far.append((d, (k, cut(V, F, loops, other, p, n, width))))
+                    far.append((d, (k, cut(V, F, loops, other, p, n, width, boxes))))
         extra = [c for _, c in sorted(far, key=lambda dc: -dc[0])]
         res = _parts(adjacency, cut0, cut1, extra, V, p0)
         if res.conflict:
@@ -236,22 +239,23 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     cut_faces = np.zeros(0, dtype=np.int64)
     if partitions:
         labels, parts, vv, cut_faces = _partitioned(V, F, C, adjacency, labels, parts, vv,
-                                                    cut0, cut1, partitions, width)
+                                                    cut0, cut1, partitions, width, boxes)
     return Region(labels, cut0.faces, cut1.faces, cut1.centre if has_end else None, parts,
                   np.asarray(vv, dtype=np.float64).reshape(-1, 3), cut_faces)
 
 
-def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width):
+def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width,
+                 boxes=None):
     """Rigid parts cut off the region by the user's cut lines (paper 4.2.1). A piece between
     a cut line and the end cut joins the rigid part beyond the end cut (one transform, so the
     two do not come apart); every other piece gets its own virtual vertex."""
     has_end = len(vv) > 0
     pcuts = []
     for cp in partitions:
-        loops = plane_loops(V, F, cp.p, cp.n)
+        loops = plane_loops(V, F, cp.p, cp.n, boxes)
         lab = cp.choose(loops)
         if lab >= 0:
-            pcuts.append(cut(V, F, loops, lab, cp.p, cp.n, width))
+            pcuts.append(cut(V, F, loops, lab, cp.p, cp.n, width, boxes))
     if not pcuts:
         return labels, parts, vv, np.zeros(0, dtype=np.int64)
     E = np.vstack([cut0.edges, cut1.edges] + [c.edges for c in pcuts])
@@ -289,7 +293,7 @@ def curve_frame(C, s, t=None):
     return point_at(C, np.array([s]), t)[0], _unit(C[j + 1] - C[j])
 
 
-def end_cuts(V, F, C):
+def end_cuts(V, F, C, boxes=None):
     """The cuts at both ends of the curve: for each end, (point, normal, PlaneLoops, label).
 
     The normal points along the curve (into the region at the start, out of it at the end).
@@ -302,7 +306,7 @@ def end_cuts(V, F, C):
     """
     t = arc_length_parameters(C)
     pm, nm = curve_frame(C, 0.5, t)
-    mid = plane_loops(V, F, pm, nm)
+    mid = plane_loops(V, F, pm, nm, boxes)
     size_mid = mid.loop_size(mid.nearest(pm))
     # how far from the curve a loop may lie and still be the limb's: as far as the middle's
     # (a stroke drawn beside the limb) twice over, plus LOOP_SIZE_RATIO of its size
@@ -317,7 +321,7 @@ def end_cuts(V, F, C):
         for k, ds in enumerate(steps):
             s = s_end + sign * ds
             p, n = curve_frame(C, s, t)
-            loops = plane_loops(V, F, p, n)
+            loops = plane_loops(V, F, p, n, boxes)
             lab = loops.nearest(p)
             if lab >= 0 and np.min(np.linalg.norm(loops.points - p, axis=1)) > reach:
                 lab = -1       # the plane meets only other parts, far off (past a fingertip)

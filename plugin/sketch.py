@@ -34,6 +34,7 @@ from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
 from .refinement import refined_mesh
 from .region_of_interest import REGION, Region, region_of_interest
+from .spatial import boxes_of
 from .spline import control_spline
 from .stroke import filtered_stroke
 from .topology import AdjacencyCache, vertex_adjacency
@@ -62,7 +63,7 @@ def sketch_plane(camera: Camera, point) -> SketchPlane:
     return SketchPlane(np.asarray(point, float), camera.right, camera.down, camera.forward)
 
 
-def lift_reference(V, F, camera: Camera, reference, name="reference"):
+def lift_reference(V, F, camera: Camera, reference, name="reference", boxes=None):
     """Filter a reference stroke and lift it onto its sketch plane (paper 4.1).
 
     Returns
@@ -74,7 +75,7 @@ def lift_reference(V, F, camera: Camera, reference, name="reference"):
     plane : SketchPlane
     """
     Q = filtered_stroke(reference, name=name)
-    i, hit = raycast.first_hit_point(V, F, camera, Q)
+    i, hit = raycast.first_hit_point(V, F, camera, Q, boxes)
     if i < 0:
         raise StrokeError(f"{name}: no point of the stroke hits the model; draw the stroke "
                           f"over the mesh as the camera sees it")
@@ -132,15 +133,17 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region, with fuzzy cuts and the
     user's cut lines ``partition``, 4.2.1), 4.3 (skinning) and, when ``smooth`` (the default,
     as in sessions), the smoothing system of 5.4. ``adjacency``
-    (``topology.vertex_adjacency(F, len(V))``) may be kept per mesh."""
-    Q, C, plane = lift_reference(V, F, camera, reference, name)
-    if smooth:
-        C = smoothed_curve(C, curve_sigma(camera, plane.origin))
+    (``topology.vertex_adjacency(F, len(V))``) may be kept per mesh (and with it the
+    spatial grouping of the faces the ray cast and the planes use)."""
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
+    boxes = boxes_of(V, F, adjacency)
+    Q, C, plane = lift_reference(V, F, camera, reference, name, boxes)
+    if smooth:
+        C = smoothed_curve(C, curve_sigma(camera, plane.origin))
     region = region_of_interest(V, F, C, adjacency, band_width(camera, C[0]),
                                 cut_planes(camera, partition,
-                                           name.replace("reference", "partition")))
+                                           name.replace("reference", "partition")), boxes)
     joint = 0.0                  # the joint at the start cut, in s (a length in pixels)
     if smooth and tol.JOINT_PX > 0:
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
@@ -223,13 +226,14 @@ def refined_bend(pre: SketchBend, F, T) -> tuple:
                            lambda X, Q: bend_points(data, T, X, Q[:, 0], Q[:, 1]))
 
 
-def lift_axis(V, F, camera: Camera, reference, name="reference", smooth=False) -> np.ndarray:
+def lift_axis(V, F, camera: Camera, reference, name="reference", smooth=False,
+              boxes=None) -> np.ndarray:
     """The twist axis (paper 5.2): per filtered stroke node, the midpoint of the nearest
     front-face hit and the back-face hit behind it; with ``smooth`` those depths low-passed
     along the stroke (``tolerances.AXIS_DEPTH_SMOOTHING``), so that a bump on the front (a
     nose on a head, a knuckle) does not kink the axis. Returns (k, 3)."""
     Q = filtered_stroke(reference, name=name)
-    depth = axis_joints(raycast.all_hits(V, F, camera, Q), name)
+    depth = axis_joints(raycast.all_hits(V, F, camera, Q, boxes), name)
     if smooth and tol.AXIS_DEPTH_SMOOTHING > 0 and len(Q) > 2:
         t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
         sigma = tol.AXIS_DEPTH_SMOOTHING * t[-1]
@@ -245,10 +249,11 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
                                adjacency=None, smooth=False):
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
     and with ``smooth`` the smoothing system of the twist angle (paper 5.4)."""
-    A = lift_axis(V, F, camera, reference, name, smooth)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]))
+    boxes = boxes_of(V, F, adjacency)
+    A = lift_axis(V, F, camera, reference, name, smooth, boxes)
+    region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]), boxes=boxes)
     return axis_precomputation(V, A, region, adjacency, smooth)
 
 

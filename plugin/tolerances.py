@@ -18,6 +18,10 @@ DISTINCT_PX = 1e-9
 #: cores themselves; one BLAS thread keeps them steady under load (parallel.blas_threads).
 BLAS_THREADS = 1
 
+#: Vertices per chunk of the spatial index of a mesh's faces (``spatial.face_groups``): plane
+#: and screen-window queries look at the faces of the chunks whose boxes they meet.
+SPATIAL_CHUNK = 64
+
 #: Rows per chunk in the closest-point-on-polyline kernel (keeps the N x K work in cache).
 CLOSEST_POINT_CHUNK = 2048
 

@@ -53,6 +53,17 @@ class VertexAdjacency:
         pos += np.arange(total, dtype=it)
         return q, pos
 
+    def face_groups(self, V, F):
+        """The spatial grouping of the faces ``F`` (``spatial.FaceGroups``), built on first use
+        (its order from this pose ``V``) and kept with the adjacency while ``F`` is the same
+        array: per mesh, like the adjacency."""
+        from .spatial import face_groups
+        kept = self.__dict__.get("_face_groups")
+        if kept is None or kept[0] is not F:
+            kept = (F, face_groups(V, F))
+            self.__dict__["_face_groups"] = kept
+        return kept[1]
+
     def find(self, a, b) -> np.ndarray:
         """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour
         of a: a search within each row (a mesh's rows are short), nothing per mesh."""

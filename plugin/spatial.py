@@ -1,0 +1,223 @@
+"""Boxes over a mesh's faces, so that a plane or a screen window pays for the faces near it,
+not for the whole mesh (a finger's stroke on a million-vertex scan).
+
+Once per mesh (:class:`FaceGroups`) the vertices are cut into chunks of
+``tolerances.SPATIAL_CHUNK`` (in their own order where that is compact, else along a Morton
+curve of the first pose seen) and the faces are grouped by the chunks of their three
+vertices. Per pose (:func:`mesh_boxes`) each chunk gets the box of its vertices: a few
+reductions. A query classifies the chunks (wholly on one side of a plane, or of a screen
+window, or not) and keeps the face groups whose chunks are not all wholly on one side: a
+superset of the faces a whole-mesh pass would find, returned sorted, so the caller's exact
+test gives the same answer. The order only makes the boxes tight (a deformed pose keeps its
+chunks compact: deformations are continuous); it never changes a result.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances as tol
+from .topology import bounds
+
+
+def plane_distance(X, p, n) -> np.ndarray:
+    """(k,) signed distances (times |n|) of the points ``X`` (k, 3) to the plane through ``p``
+    with normal ``n``, written out per coordinate: each row's value does not depend on the
+    other rows (a matrix product's may), so a subset's distances are bitwise the whole
+    mesh's."""
+    X = np.asarray(X, dtype=np.float64).reshape(-1, 3)
+    n = np.asarray(n, dtype=np.float64)
+    d = X[:, 0] * n[0]
+    d += X[:, 1] * n[1]
+    d += X[:, 2] * n[2]
+    d -= float(np.dot(p, n))
+    return d
+
+
+def _spread(q) -> np.ndarray:
+    """Bits 0-9 of ``q`` (int64) spread to every third bit (the Morton interleave)."""
+    q = q & 0x3FF
+    q = (q | (q << 16)) & 0x030000FF
+    q = (q | (q << 8)) & 0x0300F00F
+    q = (q | (q << 4)) & 0x030C30C3
+    q = (q | (q << 2)) & 0x09249249
+    return q
+
+
+def morton_order(V) -> np.ndarray:
+    """(n,) the vertices ``V`` (n, 3) sorted along a Morton curve of cubic cells, 1024 along
+    the longest side of their bounding box (stable: ties keep their order)."""
+    V = np.asarray(V, dtype=np.float64)
+    if len(V) == 0:
+        return np.zeros(0, dtype=np.int64)
+    lo, hi = bounds(V)
+    ext = float((hi - lo).max())
+    scale = 1023.0 / ext if ext > 0 else 0.0
+    code = np.zeros(len(V), dtype=np.int64)
+    for k in range(3):
+        q = np.nan_to_num((V[:, k] - lo[k]) * scale, nan=0.0, posinf=1023.0, neginf=0.0)
+        code |= _spread(np.clip(q, 0, 1023).astype(np.int64)) << k
+    return np.argsort(code, kind="stable")
+
+
+@dataclass(frozen=True)
+class FaceGroups:
+    """A mesh's faces grouped by the vertex chunks they use (once per mesh; see the module).
+
+    Attributes
+    ----------
+    order : (n,) int array or None
+        The vertices in spatial order (None: as stored); chunk c is
+        ``order[c * chunk:(c + 1) * chunk]``.
+    chunk : int
+        Vertices per chunk.
+    chunks : (k, 3) int array
+        Per group, the chunks of its faces' vertices, sorted (a face within one chunk c:
+        (c, c, c)).
+    faces : (m,) int array
+        The faces, group by group (sorted within a group).
+    starts : (k + 1,) int array
+        Group j's faces are ``faces[starts[j]:starts[j + 1]]``.
+    """
+
+    order: np.ndarray | None
+    chunk: int
+    chunks: np.ndarray
+    faces: np.ndarray
+    starts: np.ndarray
+
+    @property
+    def count(self) -> int:
+        """Vertex chunks."""
+        n = len(self.order) if self.order is not None else self.n
+        return max(1, -(-n // self.chunk))
+
+    n: int = 0
+
+    def faces_where(self, keep) -> np.ndarray:
+        """The faces (sorted) of the groups ``keep`` (k,) bool."""
+        sel = np.flatnonzero(keep)
+        a, b = self.starts[sel], self.starts[sel + 1]
+        cnt = b - a
+        total = int(cnt.sum())
+        pos = np.repeat(a - (np.cumsum(cnt) - cnt), cnt) + np.arange(total)
+        return np.sort(self.faces[pos])
+
+
+def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
+    """Group the faces ``F`` (m, 3) of a mesh with vertices ``V`` (n, 3) (:class:`FaceGroups`;
+    ``chunk`` defaults to ``tolerances.SPATIAL_CHUNK``, read at call time). The vertices keep
+    their own order where its chunks are about as compact as a Morton order's (a scanner's or
+    a generator's rows: no gather per pose), else they are sorted along a Morton curve."""
+    chunk = max(1, int(tol.SPATIAL_CHUNK if chunk is None else chunk))
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    n = len(V)
+    order = morton_order(V)
+    if _spread_of(V, None, chunk) <= 1.5 * _spread_of(V, order, chunk):
+        order = None
+    if order is None:
+        ch = np.asarray(F, dtype=np.int64) // chunk
+    else:
+        rank = np.empty(n, dtype=np.int64)
+        rank[order] = np.arange(n)
+        ch = rank[F] // chunk
+    ch.sort(axis=1)
+    g = max(1, -(-n // chunk))
+    key = (ch[:, 0] * g + ch[:, 1]) * g + ch[:, 2]
+    faces = np.argsort(key, kind="stable")
+    ks = key[faces]
+    first = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]])) if len(ks) else \
+        np.zeros(0, dtype=np.int64)
+    starts = np.append(first, len(ks)).astype(np.int64)
+    return FaceGroups(order, chunk, ch[faces[first]], faces, starts, n)
+
+
+def _spread_of(V, order, chunk) -> float:
+    """Sum of the chunks' box diagonals for the vertex order ``order`` (None: as stored)."""
+    lo, hi = _chunk_boxes(V, order, chunk)
+    d = hi - lo
+    return float(np.sqrt((d * d).sum(axis=1)).sum())
+
+
+def _chunk_boxes(V, order, chunk):
+    """(lo, hi), each (g, 3): the boxes of the vertex chunks (one pass per coordinate)."""
+    n = len(V)
+    g = max(1, -(-n // chunk))
+    lo, hi = np.empty((g, 3)), np.empty((g, 3))
+    pad = g * chunk - n
+    for k in range(3):
+        x = V[:, k]
+        x = np.take(x, order) if order is not None else np.ascontiguousarray(x)
+        if pad:
+            x = np.concatenate([x, np.full(pad, x[-1] if n else 0.0)])
+        x = x.reshape(g, chunk)
+        lo[:, k] = x.min(axis=1)
+        hi[:, k] = x.max(axis=1)
+    return lo, hi
+
+
+@dataclass
+class MeshBoxes:
+    """The boxes of a mesh's vertex chunks at one pose (:func:`mesh_boxes`).
+
+    Attributes
+    ----------
+    groups : FaceGroups
+    lo, hi : (g, 3) float arrays
+        Per chunk, the box of its vertices.
+    """
+
+    groups: FaceGroups
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def _faces(self, out, on) -> np.ndarray:
+        """Faces of the groups not wholly on one side: ``out`` (g,) int per chunk, a side
+        code (0: none), and ``on`` (g,) bool, chunks always kept."""
+        ch = self.groups.chunks
+        a, b, c = out[ch[:, 0]], out[ch[:, 1]], out[ch[:, 2]]
+        keep = ((a & b & c) == 0) | on[ch[:, 0]] | on[ch[:, 1]] | on[ch[:, 2]]
+        return self.groups.faces_where(keep)
+
+    def near_plane(self, p, n, reach=0.0) -> np.ndarray:
+        """The faces (sorted) that may have a vertex within ``reach`` of the plane through
+        ``p`` with normal ``n`` (in ``plane_distance``'s units) or vertices on both of its
+        sides: every face a whole-mesh test would find is among them."""
+        n = np.asarray(n, dtype=np.float64)
+        c = 0.5 * (self.lo + self.hi)
+        h = 0.5 * (self.hi - self.lo)
+        d = plane_distance(c, p, n)
+        r = h @ np.abs(n)
+        slack = r + float(reach) + 1e-9 * (np.abs(d) + r + abs(float(np.dot(p, n))) + reach)
+        out = np.where(d > slack, 1, 0) | np.where(d < -slack, 2, 0)
+        return self._faces(out.astype(np.uint8), np.zeros(len(d), dtype=bool))
+
+    def in_window(self, camera, lo, hi) -> np.ndarray:
+        """The faces (sorted) that may project into the screen rectangle [``lo``, ``hi``] of
+        ``camera``: all but those whose vertices' chunks all lie beyond one side of it (a
+        chunk whose box reaches to or behind the camera plane lies beyond none)."""
+        L, H = self.lo, self.hi
+        C = np.stack([np.where(np.array([i >> 2 & 1, i >> 1 & 1, i & 1], bool), H, L)
+                      for i in range(8)], axis=1)                       # (g, 8, 3)
+        X, z = camera.project(C.reshape(-1, 3))
+        X, z = X.reshape(-1, 8, 2), z.reshape(-1, 8)
+        with np.errstate(invalid="ignore"):
+            code = ((X[..., 0] < lo[0]).astype(np.uint8) | ((X[..., 0] > hi[0]) << 1)
+                    | ((X[..., 1] < lo[1]) << 2) | ((X[..., 1] > hi[1]) << 3)).astype(np.uint8)
+        code = np.bitwise_and.reduce(code, axis=1)
+        behind = ~(z > 0).all(axis=1)
+        return self._faces(np.where(behind, 0, code).astype(np.uint8), behind)
+
+
+def mesh_boxes(V, groups: FaceGroups) -> MeshBoxes:
+    """The chunks' boxes at the pose ``V`` (n, 3)."""
+    lo, hi = _chunk_boxes(np.asarray(V, dtype=np.float64), groups.order, groups.chunk)
+    return MeshBoxes(groups, lo, hi)
+
+
+def boxes_of(V, F, adjacency) -> MeshBoxes:
+    """The chunk boxes of the mesh (``V``, ``F``) at this pose, its face groups kept with its
+    ``adjacency`` (``topology.VertexAdjacency``)."""
+    return mesh_boxes(V, adjacency.face_groups(V, F))
