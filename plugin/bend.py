@@ -374,15 +374,21 @@ def _positions(data: BendData, T, theta, angles_of, trig=np.float64) -> np.ndarr
 
 
 def drag_solve(data: BendData, T) -> np.ndarray:
-    """:func:`bend_solve` for a live drag: with the region's ``smoothing.drag_basis`` built,
-    theta is smoothed through it (a matrix product instead of a solve) and its cosines and
-    sines taken in float32: within a fraction of a pixel of the exact bend. Without one,
-    exactly ``bend_solve(data, T)``."""
+    """:func:`bend_solve` for a live drag, its cosines and sines taken in float32 (a few times
+    faster; within 1e-7 of the exact rotation, far below a pixel): without smoothing, the
+    exact angles; with it and the region's ``smoothing.drag_basis`` built, theta smoothed
+    through the basis (a matrix product instead of a solve), within a fraction of a pixel of
+    the exact bend. With smoothing and no basis yet, exactly ``bend_solve(data, T)``. A
+    release solves exactly."""
     basis = data.basis
-    if basis is None or data.smoothing is None:
+    if basis is None and data.smoothing is not None:
         return bend_solve(data, T)
     T = np.asarray(T, dtype=np.float64)
     theta = rotation_field(data, T)
+    if data.smoothing is None:
+        def angles_of(sl):
+            return np.array(theta(data.s[sl], data.a_ref[sl]), dtype=np.float64)
+        return _positions(data, T, theta, angles_of, trig=np.float32)
     p = np.concatenate([theta(basis.nodes), _rigid_angles(data, theta)])
 
     def angles_of(sl):
@@ -448,8 +454,11 @@ def rotation_field(data: BendData, T):
             a_ref = blended_direction(C2, s, tr2, alpha_r)
         th = blended_direction(T2, s, tt2, alpha_t)
         th -= a_ref
-        if joint > 0:
-            th *= joint_ramp(s, joint)
+        if joint > 0 and np.ndim(th):     # the ramp is exactly 1 from s = joint on
+            near = np.flatnonzero(np.asarray(s) < joint)
+            th[near] *= joint_ramp(np.asarray(s)[near], joint)
+        elif joint > 0:
+            th = th * joint_ramp(s, joint)
         return th
     return theta
 

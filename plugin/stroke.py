@@ -57,12 +57,7 @@ def filtered_stroke(P, merge_px: float | None = None, half_width: int | None = N
         A = P.copy()
     # Merge short segments: walk the stroke keeping a point once it is merge_px from the last
     # kept one. The walk is over stroke samples (hundreds), not over mesh vertices.
-    kept = [0]
-    last = A[0]
-    for j in range(1, len(A)):
-        if np.hypot(*(A[j] - last)) >= merge_px:
-            kept.append(j)
-            last = A[j]
+    kept = _merge_walk(A, merge_px)
     end = len(A) - 1
     if kept[-1] != end:
         if len(kept) > 1:
@@ -73,3 +68,41 @@ def filtered_stroke(P, merge_px: float | None = None, half_width: int | None = N
     if len(Q) < 2 or np.hypot(*(Q[-1] - Q[0])) <= tol.DISTINCT_PX:
         raise StrokeError(f"{name}: needs at least two distinct points; draw a longer stroke")
     return Q
+
+
+#: Samples ahead of each point whose distances the merge walk measures at once.
+_AHEAD = 32
+
+
+def _merge_walk(A, merge_px) -> list:
+    """Indices of the points of ``A`` (k, 2) kept by the merge walk: 0, then each point at
+    least ``merge_px`` from the one kept before it. The distances from every point to the
+    ``_AHEAD`` after it are measured in one vectorized pass (the same ``np.hypot`` of the
+    same differences as a point-by-point walk), so the walk itself only follows indices."""
+    k = len(A)
+    w = min(_AHEAD, k - 1)
+    if w <= 0:
+        return [0]
+    i = np.arange(k)[:, None]
+    j = np.minimum(i + 1 + np.arange(w)[None, :], k - 1)
+    far = np.hypot(A[j, 0] - A[i, 0], A[j, 1] - A[i, 1]) >= merge_px
+    far &= (i + 1 + np.arange(w)[None, :]) < k           # past the end: nothing
+    first = np.where(far.any(axis=1), far.argmax(axis=1), -1).tolist()
+    kept = [0]
+    at = 0
+    while True:
+        f = first[at]
+        if f >= 0:
+            at = at + 1 + f
+        else:                                            # none within _AHEAD: look further
+            last = A[at]
+            nxt = -1
+            for q in range(at + 1 + w, k):
+                if np.hypot(*(A[q] - last)) >= merge_px:
+                    nxt = q
+                    break
+            if nxt < 0:
+                break
+            at = nxt
+        kept.append(at)
+    return kept

@@ -70,7 +70,7 @@ def test_mesh_objects_in_place_of_arrays():
 
 def test_drag_updates_preview_within_a_fraction_of_a_pixel():
     """``drag=True`` previews through the stroke's smoothing basis: within 0.1 px of the exact
-    update (bend and twist), the basis built once; without smoothing it is the exact one."""
+    update (bend and twist), the basis built once; without smoothing within 0.001 px."""
     s, V, F = load_session(STROKES / "cow_leg.strokes.json")
     op = s.operations[0]
     cam = op.camera
@@ -81,9 +81,14 @@ def test_drag_updates_preview_within_a_fraction_of_a_pixel():
     assert basis is not None and api.bend_update(pre, op.target, drag=True) is not None
     assert pre.data.basis is basis                                     # built once
     assert 0 < screen_distance(cam, exact, fast) < 0.1
+    # without smoothing the preview has the exact angles, its cosines and sines in float32
     raw = api.bend_precomputation(V, F, cam, op.reference, smooth=False)
-    assert np.array_equal(api.bend_update(raw, op.target, drag=True),
-                          api.bend_update(raw, op.target))
+    exact_raw, fast_raw = api.bend_update(raw, op.target), api.bend_update(raw, op.target,
+                                                                            drag=True)
+    assert screen_distance(cam, exact_raw, fast_raw) < 1e-3
+    static = raw.region.static
+    assert np.array_equal(fast_raw[static], V[static])                  # static: bitwise
+    assert np.array_equal(api.bend_update(raw, op.reference, drag=True), V)   # identity
     tw = load_session(STROKES / "cow_neck_twist.strokes.json")[0].operations[0]
     ax = api.axis_precomputation(V, F, tw.camera, tw.reference)
     a, b = api.twist_update(ax, tw.angle), api.twist_update(ax, tw.angle, drag=True)

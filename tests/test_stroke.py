@@ -44,3 +44,23 @@ def test_input_not_modified():
     P0 = P.copy()
     filtered_stroke(P)
     assert np.array_equal(P, P0)
+
+
+def test_merge_walk_is_the_point_by_point_walk():
+    """The vectorized merge walk keeps exactly the points a walk sample by sample keeps
+    (dense and sparse strokes, runs longer than its look-ahead, merge_px 0)."""
+    from sketchdeform.stroke import _merge_walk
+
+    def walk(A, merge_px):
+        kept, last = [0], A[0]
+        for j in range(1, len(A)):
+            if np.hypot(*(A[j] - last)) >= merge_px:
+                kept.append(j)
+                last = A[j]
+        return kept
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        k = int(rng.integers(1, 200))
+        A = np.cumsum(rng.normal(size=(k, 2)) * rng.choice([0.02, 0.5, 2.0, 6.0]), axis=0)
+        m = float(rng.choice([0.0, 1.0, 5.0, 20.0]))
+        assert _merge_walk(A, m) == walk(A, m)
