@@ -13,6 +13,7 @@ import numpy as np
 from . import tolerances as tol
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
+from .topology import bounds
 
 if TYPE_CHECKING:
     from .region_of_interest import Region
@@ -22,10 +23,14 @@ if TYPE_CHECKING:
 def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     """Normalized arc length of the closest point of the polyline ``C`` to each point of ``X``.
 
-    Vectorized over chunks of points: the squared point-segment distances of a chunk come
-    from one matrix product (float32, cache-sized chunks); the winner and its two neighbour
-    segments are then measured again exactly in float64 and the closest of the three is kept,
-    so ties at nodes and float32 rounding cannot pick a farther point.
+    Vectorized over chunks of points. Per point, the nearest node comes from one float32
+    matrix product over the chunk's candidate nodes; the segments around it (``_WINDOW`` on
+    each side) are measured exactly in float64 and the closest kept. That is the closest of
+    all segments wherever every node beyond them is provably farther (a segment whose two
+    ends are at least d from a point comes no closer than sqrt(d^2 - |seg|^2 / 4); float32
+    rounding taken into account): nearly every point of a limb. The few others (a point
+    nearly as close to a far part of the curve) are measured against every candidate
+    segment, the winner and its neighbours again in float64, as before.
 
     Parameters
     ----------
@@ -63,14 +68,18 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     seg_lo = np.minimum(A, A + D)
     seg_hi = np.maximum(A, A + D)
     corner = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
+    Pn = C - origin                                                # nodes (K + 1, 3)
+    PP = np.einsum("ij,ij->i", Pn, Pn)
+    Bn = np.vstack([-2.0 * Pn.T, PP[None]]).astype(np.float32)     # (4, K + 1): |c|^2 - 2 y.c
+    cmax = float(np.sqrt(PP.max()))
+    L2 = float(DD.max())
+    w = _WINDOW
+    Ac = [np.ascontiguousarray(A[:, c]) for c in range(3)]
+    Dc = [np.ascontiguousarray(D[:, c]) for c in range(3)]
     s_out = np.empty(n)
 
-    def part(sl):                             # rows sl: independent of the other rows
-        Y = X[sl] - origin
+    def by_segments(Y, Y1):                   # every candidate segment (the general case)
         m = len(Y)
-        Y1 = np.empty((m, 4), dtype=np.float32)
-        Y1[:, :3] = Y
-        Y1[:, 3] = 1.0
         seg = np.empty(m, dtype=np.intp)
         for i0 in range(0, m, chunk):         # chunks of vertices, each a matrix product
             Yc = Y1[i0:i0 + chunk]
@@ -79,21 +88,21 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
             # a corner); a segment whose box is farther than UB from the chunk's box cannot
             # win.
             Y64 = Y[i0:i0 + chunk]
-            lo, hi = Y64.min(axis=0), Y64.max(axis=0)
+            lo, hi = bounds(Y64)
             ub = _point_segment_distance(np.where(corner, hi, lo), A, D, DDsafe).max(axis=0).min()
             gap = np.maximum(np.maximum(seg_lo - hi, lo - seg_hi), 0.0)
             cand = np.flatnonzero(np.einsum("ij,ij->i", gap, gap)
                                   <= ub * ub * (1 + 1e-9) + 1e-300)
             q = Yc @ B1[:, cand]
-            w = Yc @ B2[:, cand]
+            wq = Yc @ B2[:, cand]
             c = np.maximum(q, 0.0)
             np.minimum(c, DD32[cand], out=c)
             q *= -2.0
             q += c
             q *= c
             q *= iDD32[cand]
-            w += q
-            seg[i0:i0 + chunk] = cand[np.argmin(w, axis=1)]
+            wq += q
+            seg[i0:i0 + chunk] = cand[np.argmin(wq, axis=1)]
         # Exact float64 measure of the winner; where its closest point is a node (t clipped
         # to 0 or 1) the neighbour segment through that node may be closer by float32 rounding.
         so, d_out, t_out = _on_segment(Y, seg, A, D, DDsafe, tnode)
@@ -103,9 +112,87 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
                 s2, d2, _ = _on_segment(Y[i], seg[i] + off, A, D, DDsafe, tnode)
                 better = d2 < d_out[i]
                 so[i[better]] = s2[better]
+        return so
+
+    def by_nodes(Y, Yc):                      # one chunk: nearest node, bound beyond it
+        m = len(Y)
+        lo, hi = bounds(Y)
+        # every point of the box has a node within ubn (the distance to a node is convex);
+        # a node farther than ubn + 2 |seg| from the box is neither a point's nearest nor
+        # close enough to matter below, and the nearest of those bounds them all
+        Q = np.where(corner, hi, lo)                              # (8, 3)
+        ub2 = (Q * Q).sum(axis=1)[:, None] - 2.0 * (Q @ Pn.T) + PP[None]
+        ubn = float(np.sqrt(max(float(ub2.max(axis=0).min()), 0.0)))
+        g = np.maximum(np.maximum(lo - Pn, Pn - hi), 0.0)
+        gap = np.sqrt(np.einsum("ij,ij->i", g, g))
+        keep = gap <= ubn * (1 + 1e-9) + 2.0 * np.sqrt(L2) + 1e-12 * (cmax + 1.0)
+        cand = np.flatnonzero(keep)
+        far2 = float(gap[~keep].min()) ** 2 if not keep.all() else np.inf
+        Dn = Yc @ Bn[:, cand]                 # |c|^2 - 2 y.c, float32 (m, c)
+        j = cand[np.argmin(Dn, axis=1)]
+        # the nearest node beyond the window's segments (all but j-w+1 .. j+w-1)
+        where = np.full(K + 1, -1, dtype=np.intp)
+        where[cand] = np.arange(len(cand))
+        k = j[:, None] + np.arange(-w + 1, w)[None, :]
+        pos = where[np.clip(k, 0, K)]
+        hit = (k >= 0) & (k <= K) & (pos >= 0)
+        Dn[np.broadcast_to(np.arange(m)[:, None], k.shape)[hit], pos[hit]] = np.inf
+        return j, Dn.min(axis=1).astype(np.float64), far2
+
+    def part(sl):                             # rows sl: independent of the other rows
+        Y = X[sl] - origin
+        m = len(Y)
+        Y1 = np.empty((m, 4), dtype=np.float32)
+        Y1[:, :3] = Y
+        Y1[:, 3] = 1.0
+        y = [np.ascontiguousarray(Y[:, c]) for c in range(3)]
+        yy = y[0] * y[0]
+        yy += y[1] * y[1]
+        yy += y[2] * y[2]
+        j = np.empty(m, dtype=np.intp)
+        beyond = np.empty(m)                  # squared distance to the nearest node beyond
+        for i0 in range(0, m, chunk):
+            c = slice(i0, i0 + chunk)
+            j[c], dn, far2 = by_nodes(Y[c], Y1[c])
+            dn += yy[c]
+            beyond[c] = np.minimum(dn, far2)
+        # the segments around the nearest node, exactly (float64, a coordinate at a time)
+        best_d = np.full(m, np.inf)
+        best_k = np.zeros(m, dtype=np.intp)
+        best_t = np.zeros(m)
+        for off in range(-w, w):
+            kk = j + off
+            inside = (kk >= 0) & (kk < K)
+            np.clip(kk, 0, K - 1, out=kk)
+            dk = [Dc[c][kk] for c in range(3)]
+            r = [y[c] - Ac[c][kk] for c in range(3)]
+            t = r[0] * dk[0]
+            t += r[1] * dk[1]
+            t += r[2] * dk[2]
+            t /= DDsafe[kk]
+            np.clip(t, 0.0, 1.0, out=t)
+            d2 = np.zeros(m)
+            for c in range(3):
+                dk[c] *= t
+                r[c] -= dk[c]
+                r[c] *= r[c]
+                d2 += r[c]
+            better = inside & (d2 < best_d)
+            best_d[better], best_k[better], best_t[better] = d2[better], kk[better], t[better]
+        so = tnode[best_k] + best_t * (tnode[best_k + 1] - tnode[best_k])
+        # proven where every node beyond is farther than sqrt(best^2 + |seg|^2 / 4), with room
+        # for the float32 rounding of |y|^2 + (|c|^2 - 2 y.c)
+        slack = 1e-6 * (np.sqrt(yy) + cmax) ** 2
+        todo = np.flatnonzero(~(best_d <= beyond - 0.25 * L2 - slack))
+        if len(todo):
+            so[todo] = by_segments(Y[todo], Y1[todo])
         s_out[sl] = so
     for_chunks(part, n)
     return s_out
+
+
+#: Segments measured exactly on each side of a point's nearest node.
+_WINDOW = 2
 
 
 def _on_segment(Y, j, A, D, DDsafe, tnode):
