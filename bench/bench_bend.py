@@ -11,7 +11,8 @@ a generated capped cylinder (``builtin_meshes.cylinder_with``) seen from the fro
 
 each bent by a target curling 90 degrees, smoothing on (as sessions have it) and off. Rows:
 "per stroke" is what each new stroke pays in a replay or a live session (the mesh's vertex
-adjacency kept per mesh), "cold" one filter call (adjacency included), the phases of the
+adjacency and the spatial grouping of its faces kept per mesh; the faces' boxes, per pose,
+paid by every stroke), "cold" one filter call (both included), the phases of the
 stroke, "update" the exact drag update (target stroke to positions: what a release and a
 replay solve), "drag" the live window's update through the per-stroke smoothing basis
 (``smoothing.drag_basis``, built in the background after the first stroke; its build time is
@@ -88,6 +89,7 @@ def child_ours(n, stroke, smooth, repeat):
         target_of,
     )
     from sketchdeform.smoothing import drag_basis
+    from sketchdeform.spatial import face_groups, mesh_boxes
     from sketchdeform.topology import vertex_adjacency
     V, F, cam, ref, tgt = case(n, stroke)
     big = n >= 500_000
@@ -97,15 +99,19 @@ def child_ours(n, stroke, smooth, repeat):
         out["cold"], _ = times(lambda: sketch_bend_solve(
             sketch_bend_precomputation(V, F, cam, ref, smooth=smooth), tgt), rep)
         out["adjacency"], adj = times(lambda: vertex_adjacency(F, len(V)), rep)
+        out["face groups"], groups = times(lambda: face_groups(V, F), rep)
+        adj.face_groups(V, F)                                  # kept with it, per mesh
         out["stroke"], pre = times(lambda: sketch_bend_precomputation(
             V, F, cam, ref, adjacency=adj, smooth=smooth), rep)
         out["region"] = len(pre.region.region)
         # phases, as sketch_bend_precomputation runs them
-        out["lift"], (_, C, plane) = times(lambda: lift_reference(V, F, cam, ref), rep)
+        out["boxes"], boxes = times(lambda: mesh_boxes(V, groups), rep)
+        out["lift"], (_, C, plane) = times(lambda: lift_reference(V, F, cam, ref,
+                                                                  boxes=boxes), rep)
         if smooth:
             C = smoothed_curve(C, curve_sigma(cam, plane.origin))
         out["find region"], region = times(lambda: region_of_interest(
-            V, F, C, adj, band_width(cam, C[0])), rep)
+            V, F, C, adj, band_width(cam, C[0]), boxes=boxes), rep)
         joint = tol.JOINT_PX * pixel_size(cam, plane.origin) / length(C) if smooth else 0.0
         out["skin+smoothing"], _ = times(lambda: bend_precomputation(
             V, C, plane, region, adj, smooth, joint), rep)
@@ -288,12 +294,13 @@ def main():
               f"{ms(br[0]) + ' ms' if br else '-'} | {r.get('drag error px', 0):.3f} px | "
               f"{r['peak MB']:.0f} MB |")
     print("\n### phases of a stroke (min, smoothing on)\n")
-    print("| mesh | stroke | adjacency (per mesh) | curve + ray cast | region (fuzzy cuts) "
-          "| skinning + smoothing system |")
-    print("|---|---|---|---|---|---|")
+    print("| mesh | stroke | adjacency + face groups (per mesh) | face boxes (per pose) "
+          "| curve + ray cast | region (fuzzy cuts) | skinning + smoothing system |")
+    print("|---|---|---|---|---|---|---|")
     for (_n, stroke, sm), r in ours.items():
         if sm == "on" and r is not None:
-            print(f"| {r['vertices'] // 1000}k | {stroke} | {ms(r['adjacency'][0])} ms | "
+            print(f"| {r['vertices'] // 1000}k | {stroke} | {ms(r['adjacency'][0])} + "
+                  f"{ms(r['face groups'][0])} ms | {ms(r['boxes'][0])} ms | "
                   f"{ms(r['lift'][0])} ms | {ms(r['find region'][0])} ms | "
                   f"{ms(r['skin+smoothing'][0])} ms |")
     if peers:
