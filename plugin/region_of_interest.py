@@ -29,6 +29,7 @@ import numpy as np
 from . import tolerances as tol
 from .cuts import cut, loop_cut, plane_loops
 from .errors import RegionError
+from .parallel import run_all
 from .polyline import arc_length_parameters, point_at
 from .topology import VertexAdjacency, components_without_edges, vertex_adjacency
 
@@ -191,8 +192,8 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     C = np.asarray(C, dtype=np.float64)
     ends = end_cuts(V, F, C, boxes)
     (p0, n0, loops0, l0), (p1, n1, loops1, l1) = ends
-    cut0 = cut(V, F, loops0, l0, p0, n0, width, boxes)
-    cut1 = cut(V, F, loops1, l1, p1, n1, width, boxes)
+    cut0, cut1 = run_all(lambda: cut(V, F, loops0, l0, p0, n0, width, boxes),
+                         lambda: cut(V, F, loops1, l1, p1, n1, width, boxes))
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     pieces = _parts(adjacency, cut0, cut1, [], V, p0)

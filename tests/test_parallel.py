@@ -61,3 +61,26 @@ def test_blas_is_pinned_while_an_operation_runs(monkeypatch):
     monkeypatch.setattr(tol, "BLAS_THREADS", None)
     with parallel.blas_threads():
         assert blas_threads_now() == before
+
+
+def test_run_all_keeps_order_and_nests_without_waiting_on_itself(monkeypatch):
+    """Independent jobs come back in order; a job that splits its own work (for_chunks, or
+    run_all again) runs that in its own thread instead of waiting on the pool it holds a
+    worker of (two workers, four nested jobs: no deadlock)."""
+    import threading
+    monkeypatch.setattr(parallel, "WORKERS", 2)
+    monkeypatch.setattr(parallel, "_POOL", None)
+    monkeypatch.setattr(parallel, "MIN_ROWS", 4)
+    out = np.zeros((4, 64))
+
+    def nested(k):
+        def job():
+            parallel.for_chunks(lambda sl: out[k].__setitem__(sl, k), 64)
+            return parallel.run_all(lambda: k, lambda: threading.current_thread().name)
+        return job
+    res = parallel.run_all(*(nested(k) for k in range(4)))
+    assert [r[0] for r in res] == [0, 1, 2, 3]
+    assert any(r[1].startswith("sketchdeform") for r in res)   # some ran on the pool
+    assert np.array_equal(out, np.repeat(np.arange(4.0)[:, None], 64, axis=1))
+    monkeypatch.setattr(parallel, "WORKERS", 1)
+    assert parallel.run_all(lambda: 1, lambda: 2) == [1, 2]
