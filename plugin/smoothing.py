@@ -19,6 +19,7 @@ symmetric ordering) was measured against Jacobi-preconditioned conjugate gradien
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import parallel
 from . import tolerances as tol
 from .region_of_interest import RIGID
 from .topology import VertexAdjacency, bbox_diagonal
@@ -115,9 +117,17 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     local = np.full(adjacency.n, -1, dtype=it)
     local[free] = np.arange(r, dtype=it)
     X = [np.ascontiguousarray(V[:, k]) for k in range(3)]
-    blocks = [_system_block(X, adjacency, free, local, lo, min(r, lo + _BLOCK_ROWS), floor,
-                            ratio) for lo in range(0, r, _BLOCK_ROWS)]
-    del local, X
+    # blocks of at most _BLOCK_ROWS rows, as many as there are workers (two at a time)
+    nb = max(-(-r // _BLOCK_ROWS), min(parallel.WORKERS, r // parallel.MIN_ROWS), 1)
+    step = -(-r // nb) if r else 1
+    def block(lo, X=X, local=local):
+        return _system_block(X, adjacency, free, local, lo, min(r, lo + step), floor, ratio)
+    starts = list(range(0, r, step))
+    blocks = []
+    for k in range(0, len(starts), max(1, parallel.WORKERS)):
+        blocks += parallel.run_all(*(functools.partial(block, lo)
+                                     for lo in starts[k:k + max(1, parallel.WORKERS)]))
+    del local, X, block
     # A = D + W_c - W_FF, CSR, each row's diagonal at its sorted place: the arrays (and so
     # every product with A) are those of ``sp.diags(d + wc) - W``; built in blocks of rows,
     # so the per-entry work arrays stay small (a 700k-row system: peak 332 -> 163 MB).
