@@ -274,9 +274,6 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     reach = max(width, float(np.abs(plane_distance(V[F[lf].ravel()], p, n)).max()))
     local_f, sdl = _near_faces(V, F, p, n, reach, boxes)
     Fl = F[local_f]
-    # the plane's distances of the vertices of those faces (the only ones read below)
-    sd = np.empty(nv)
-    sd[Fl.ravel()] = sdl.ravel()
     mark = np.zeros(nv, dtype=bool)
     mark[Fl[np.abs(sdl) <= width]] = True
     vs = np.flatnonzero(mark)
@@ -311,7 +308,7 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     bandf = band[bf]
     other = np.where(fa == bandf, fb, fa)
     has = other >= 0
-    side = sd[F[other[has]]].mean(axis=1) >= 0.0
+    side = plane_distance(V[F[other[has]].ravel()], p, n).reshape(-1, 3).mean(axis=1) >= 0.0
     src = np.unique(bf[has][side])
     snk = np.unique(bf[has][~side])
     both = np.intersect1d(src, snk)                         # touching both sides: neither
@@ -349,7 +346,7 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     mark[hi] = True
     U = np.flatnonzero(mark)
     sigma = np.zeros(nv, dtype=bool)
-    sigma[U] = sd[U] >= 0.0
+    sigma[U] = plane_distance(V[U], p, n) >= 0.0
     vb = F[band]
     on_p = np.zeros(nv, dtype=bool)
     on_n = np.zeros(nv, dtype=bool)

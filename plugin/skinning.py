@@ -140,7 +140,11 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
         return j, Dn.min(axis=1).astype(np.float64), far2
 
     def part(sl):                             # rows sl: independent of the other rows
-        Y = X[sl] - origin
+        for a in range(sl.start, sl.stop, _ROWS):
+            b = min(sl.stop, a + _ROWS)
+            s_out[a:b] = block(X[a:b] - origin)
+
+    def block(Y):                             # a block of rows: their work arrays stay small
         m = len(Y)
         Y1 = np.empty((m, 4), dtype=np.float32)
         Y1[:, :3] = Y
@@ -186,13 +190,16 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
         todo = np.flatnonzero(~(best_d <= beyond - 0.25 * L2 - slack))
         if len(todo):
             so[todo] = by_segments(Y[todo], Y1[todo])
-        s_out[sl] = so
+        return so
     for_chunks(part, n)
     return s_out
 
 
 #: Segments measured exactly on each side of a point's nearest node.
 _WINDOW = 2
+
+#: Rows whose work arrays the kernel holds at once (per thread).
+_ROWS = 32768
 
 
 def _on_segment(Y, j, A, D, DDsafe, tnode):

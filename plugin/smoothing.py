@@ -117,16 +117,16 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     local = np.full(adjacency.n, -1, dtype=it)
     local[free] = np.arange(r, dtype=it)
     X = [np.ascontiguousarray(V[:, k]) for k in range(3)]
-    # blocks of at most _BLOCK_ROWS rows, as many as there are workers (two at a time)
-    nb = max(-(-r // _BLOCK_ROWS), min(parallel.WORKERS, r // parallel.MIN_ROWS), 1)
-    step = -(-r // nb) if r else 1
+    # as many blocks at a time as there are workers, together at most _BLOCK_ROWS rows (the
+    # work arrays' peak stays that of one such block)
+    wk = max(1, min(parallel.WORKERS, r // parallel.MIN_ROWS))
+    step = max(1, -(-r // max(wk, -(-r // (_BLOCK_ROWS // wk)))))
     def block(lo, X=X, local=local):
         return _system_block(X, adjacency, free, local, lo, min(r, lo + step), floor, ratio)
     starts = list(range(0, r, step))
     blocks = []
-    for k in range(0, len(starts), max(1, parallel.WORKERS)):
-        blocks += parallel.run_all(*(functools.partial(block, lo)
-                                     for lo in starts[k:k + max(1, parallel.WORKERS)]))
+    for k in range(0, len(starts), wk):
+        blocks += parallel.run_all(*(functools.partial(block, lo) for lo in starts[k:k + wk]))
     del local, X, block
     # A = D + W_c - W_FF, CSR, each row's diagonal at its sorted place: the arrays (and so
     # every product with A) are those of ``sp.diags(d + wc) - W``; built in blocks of rows,

@@ -117,21 +117,38 @@ def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
     order = morton_order(V)
     if _spread_of(V, None, chunk) <= 1.5 * _spread_of(V, order, chunk):
         order = None
-    if order is None:
-        ch = np.asarray(F, dtype=np.int64) // chunk
-    else:
-        rank = np.empty(n, dtype=np.int64)
-        rank[order] = np.arange(n)
-        ch = rank[F] // chunk
-    ch.sort(axis=1)
     g = max(1, -(-n // chunk))
-    key = (ch[:, 0] * g + ch[:, 1]) * g + ch[:, 2]
-    faces = np.argsort(key, kind="stable")
+    it = np.int32 if max(n, len(F)) < 2**31 - 1 else np.int64
+    if order is None:
+        a, b, c = (np.asarray(F[:, k], dtype=it) // chunk for k in range(3))
+    else:
+        order = order.astype(it)
+        rank = np.empty(n, dtype=it)
+        rank[order] = np.arange(n, dtype=it)
+        a, b, c = (rank[F[:, k]] // chunk for k in range(3))
+        del rank
+    lo = np.minimum(np.minimum(a, b), c)               # each face's chunks, sorted
+    hi = np.maximum(np.maximum(a, b), c)
+    a += b
+    a += c
+    a -= lo
+    a -= hi                                            # the middle one
+    mid = a
+    del b, c
+    key = lo.astype(np.int64) * g
+    key += mid
+    key *= g
+    key += hi
+    faces = np.argsort(key, kind="stable").astype(it)
     ks = key[faces]
+    del key
     first = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]])) if len(ks) else \
         np.zeros(0, dtype=np.int64)
-    starts = np.append(first, len(ks)).astype(np.int64)
-    return FaceGroups(order, chunk, ch[faces[first]], faces, starts, n)
+    del ks
+    starts = np.append(first, len(faces)).astype(np.int64)
+    f0 = faces[first]
+    return FaceGroups(order, chunk, np.column_stack([lo[f0], mid[f0], hi[f0]]), faces, starts,
+                      n)
 
 
 def _spread_of(V, order, chunk) -> float:
