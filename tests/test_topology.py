@@ -69,3 +69,15 @@ def test_find_gives_each_pairs_entry_or_minus_one():
     keys = set(adj.keys.tolist())
     assert all((int(x) * len(V) + int(y) in keys) == e for x, y, e in zip(a, b, edge, strict=True))
     assert len(adj.find([], [])) == 0
+
+
+def test_bounds_are_the_per_coordinate_extremes():
+    """Blocked (long arrays, with a tail) or per column (short, strided): the same values."""
+    from sketchdeform.topology import bounds
+    rng = np.random.default_rng(3)
+    for n in (1, 7, 4095, 4096, 5000, 100003):
+        for V in (rng.normal(size=(n, 3)), rng.normal(size=(n, 2)),
+                  rng.normal(size=(n, 4))[:, 1:]):
+            lo, hi = bounds(V)
+            assert np.array_equal(lo, [V[:, k].min() for k in range(V.shape[1])])
+            assert np.array_equal(hi, [V[:, k].max() for k in range(V.shape[1])])
