@@ -133,11 +133,13 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region, with fuzzy cuts and the
     user's cut lines ``partition``, 4.2.1), 4.3 (skinning) and, when ``smooth`` (the default,
     as in sessions), the smoothing system of 5.4. ``adjacency``
-    (``topology.vertex_adjacency(F, len(V))``) may be kept per mesh (and with it the
-    spatial grouping of the faces the ray cast and the planes use)."""
+    (``topology.vertex_adjacency(F, len(V))``) may be kept per mesh, and with it the
+    spatial grouping of the faces that the ray cast and the planes then use (a call that
+    builds the adjacency itself walks the whole mesh instead: the grouping pays off from the
+    second stroke on a mesh)."""
+    boxes = _boxes(V, F, adjacency)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    boxes = boxes_of(V, F, adjacency)
     Q, C, plane = lift_reference(V, F, camera, reference, name, boxes)
     if smooth:
         C = smoothed_curve(C, curve_sigma(camera, plane.origin))
@@ -149,6 +151,12 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
     return SketchBend(camera, Q, C, plane, region,
                       bend_precomputation(V, C, plane, region, adjacency, smooth, joint))
+
+
+def _boxes(V, F, adjacency):
+    """The faces' boxes at this pose where the caller keeps the mesh's adjacency (the
+    grouping is kept with it), else None."""
+    return boxes_of(V, F, adjacency) if adjacency is not None else None
 
 
 def curve_sigma(camera: Camera, point) -> float:
@@ -249,9 +257,9 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
                                adjacency=None, smooth=False):
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
     and with ``smooth`` the smoothing system of the twist angle (paper 5.4)."""
+    boxes = _boxes(V, F, adjacency)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    boxes = boxes_of(V, F, adjacency)
     A = lift_axis(V, F, camera, reference, name, smooth, boxes)
     region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]), boxes=boxes)
     return axis_precomputation(V, A, region, adjacency, smooth)
