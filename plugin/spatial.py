@@ -79,6 +79,8 @@ class FaceGroups:
         The faces, group by group (sorted within a group).
     starts : (k + 1,) int array
         Group j's faces are ``faces[starts[j]:starts[j + 1]]``.
+    n : int
+        Vertices.
     """
 
     order: np.ndarray | None
@@ -86,14 +88,12 @@ class FaceGroups:
     chunks: np.ndarray
     faces: np.ndarray
     starts: np.ndarray
+    n: int
 
     @property
     def count(self) -> int:
         """Vertex chunks."""
-        n = len(self.order) if self.order is not None else self.n
-        return max(1, -(-n // self.chunk))
-
-    n: int = 0
+        return max(1, -(-self.n // self.chunk))
 
     def faces_where(self, keep) -> np.ndarray:
         """The faces (sorted) of the groups ``keep`` (k,) bool."""
