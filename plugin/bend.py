@@ -319,12 +319,18 @@ def bend_solve(data: BendData, T, theta=None, angles=None) -> np.ndarray:
     if th_all is None and data.smoothing is not None:
         th_all = bend_parameters(data, T, theta)
     if th_all is None:
-        def angles_of(sl):
-            return np.array(theta(data.s[sl], data.a_ref[sl]), dtype=np.float64)
-    else:
-        def angles_of(sl):
-            return np.array(th_all[sl], dtype=np.float64)
+        return _positions(data, T, theta, _field_angles(data, theta))
+
+    def angles_of(sl):
+        return np.array(th_all[sl], dtype=np.float64)
     return _positions(data, T, theta, angles_of)
+
+
+def _field_angles(data: BendData, theta):
+    """``angles_of`` for :func:`_positions`: the rotation field at the rows' s, unsmoothed."""
+    def angles_of(sl):
+        return np.array(theta(data.s[sl], data.a_ref[sl]), dtype=np.float64)
+    return angles_of
 
 
 def _positions(data: BendData, T, theta, angles_of, trig=np.float64) -> np.ndarray:
@@ -386,9 +392,7 @@ def drag_solve(data: BendData, T) -> np.ndarray:
     T = np.asarray(T, dtype=np.float64)
     theta = rotation_field(data, T)
     if data.smoothing is None:
-        def angles_of(sl):
-            return np.array(theta(data.s[sl], data.a_ref[sl]), dtype=np.float64)
-        return _positions(data, T, theta, angles_of, trig=np.float32)
+        return _positions(data, T, theta, _field_angles(data, theta), trig=np.float32)
     p = np.concatenate([theta(basis.nodes), _rigid_angles(data, theta)])
 
     def angles_of(sl):

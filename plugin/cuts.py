@@ -99,7 +99,7 @@ def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
     PlaneLoops
     """
     F = np.asarray(F)
-    cf, da = _crossing_faces(V, F, p, n, boxes)
+    cf, da = _plane_faces(V, F, p, n, boxes)
     if len(cf) == 0:
         return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf, np.zeros((0, 2), np.int64))
     a = F[cf]
@@ -129,33 +129,24 @@ def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
     return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
 
 
-def _crossing_faces(V, F, p, n, boxes=None):
-    """The faces (sorted) with corners on both sides of the plane, and the plane distances
-    of their corners (c, 3); with ``boxes`` only the faces near the plane are looked at."""
+def _plane_faces(V, F, p, n, boxes=None, reach=None):
+    """The faces (sorted) with corners on both sides of the plane (``reach`` None) or with a
+    corner within ``reach`` of it, and the plane distances of their corners (c, 3); with
+    ``boxes`` only the faces near the plane are looked at (the same faces)."""
     if boxes is None:
         sd = plane_distance(V, p, n)
-        side = sd >= 0.0
-        a0 = side[F[:, 0]]
-        f = np.flatnonzero((a0 != side[F[:, 1]]) | (a0 != side[F[:, 2]]))
+        s = sd >= 0.0 if reach is None else np.abs(sd) <= reach
+        c = [s[F[:, k]] for k in range(3)]
+        keep = (c[0] != c[1]) | (c[0] != c[2]) if reach is None else c[0] | c[1] | c[2]
+        f = np.flatnonzero(keep)
         return f, sd[F[f]]
-    cand = boxes.near_plane(p, n)
+    cand = boxes.near_plane(p, n, 0.0 if reach is None else reach)
     sdc = plane_distance(V[F[cand].ravel()], p, n).reshape(-1, 3)
-    sc = sdc >= 0.0
-    keep = (sc[:, 0] != sc[:, 1]) | (sc[:, 0] != sc[:, 2])
-    return cand[keep], sdc[keep]
-
-
-def _near_faces(V, F, p, n, reach, boxes=None):
-    """The faces (sorted) with a corner within ``reach`` of the plane, and the plane
-    distances of their corners (c, 3); with ``boxes`` only the faces near it are looked at."""
-    if boxes is None:
-        sd = plane_distance(V, p, n)
-        close = np.abs(sd) <= reach
-        f = np.flatnonzero(close[F[:, 0]] | close[F[:, 1]] | close[F[:, 2]])
-        return f, sd[F[f]]
-    cand = boxes.near_plane(p, n, reach)
-    sdc = plane_distance(V[F[cand].ravel()], p, n).reshape(-1, 3)
-    keep = (np.abs(sdc) <= reach).any(axis=1)
+    if reach is None:
+        sc = sdc >= 0.0
+        keep = (sc[:, 0] != sc[:, 1]) | (sc[:, 0] != sc[:, 2])
+    else:
+        keep = (np.abs(sdc) <= reach).any(axis=1)
     return cand[keep], sdc[keep]
 
 
@@ -272,7 +263,7 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     h = float(np.median(np.linalg.norm(V[F[lf, 0]] - V[F[lf, 1]], axis=1)))
     # the faces with a vertex this close to the plane hold the band and every face around it
     reach = max(width, float(np.abs(plane_distance(V[F[lf].ravel()], p, n)).max()))
-    local_f, sdl = _near_faces(V, F, p, n, reach, boxes)
+    local_f, sdl = _plane_faces(V, F, p, n, boxes, reach)
     Fl = F[local_f]
     mark = np.zeros(nv, dtype=bool)
     mark[Fl[np.abs(sdl) <= width]] = True
