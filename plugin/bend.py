@@ -393,6 +393,7 @@ def drag_solve(data: BendData, T) -> np.ndarray:
     theta = rotation_field(data, T)
     if data.smoothing is None:
         return _positions(data, T, theta, _field_angles(data, theta), trig=np.float32)
+    assert basis is not None                  # smoothing with no basis solved exactly above
     p = np.concatenate([theta(basis.nodes), _rigid_angles(data, theta)])
 
     def angles_of(sl):

@@ -114,7 +114,7 @@ def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     n = len(V)
-    order = morton_order(V)
+    order: np.ndarray | None = morton_order(V)
     if _spread_of(V, None, chunk) <= 1.5 * _spread_of(V, order, chunk):
         order = None
     g = max(1, -(-n // chunk))
@@ -129,12 +129,8 @@ def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
         del rank
     lo = np.minimum(np.minimum(a, b), c)               # each face's chunks, sorted
     hi = np.maximum(np.maximum(a, b), c)
-    a += b
-    a += c
-    a -= lo
-    a -= hi                                            # the middle one
-    mid = a
-    del b, c
+    mid = a + b + c - lo - hi                          # the middle one
+    del a, b, c
     key = lo.astype(np.int64) * g
     key += mid
     key *= g
