@@ -14,6 +14,7 @@ chunks compact: deformations are continuous); it never changes a result.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -118,7 +119,7 @@ def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
     if _spread_of(V, None, chunk) <= 1.5 * _spread_of(V, order, chunk):
         order = None
     g = max(1, -(-n // chunk))
-    it = np.int32 if max(n, len(F)) < 2**31 - 1 else np.int64
+    it: Any = np.int32 if max(n, len(F)) < 2**31 - 1 else np.int64
     if order is None:
         a, b, c = (np.asarray(F[:, k], dtype=it) // chunk for k in range(3))
     else:
