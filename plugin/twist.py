@@ -110,7 +110,8 @@ def twist_solve(data: AxisData, theta_max: float, speed=None, drag=False) -> np.
     """Positions (n, 3) after a twist by ``theta_max`` radians at s = 1; ``speed`` is F (a
     callable), identity when None. With ``drag`` and the region's ``smoothing.drag_basis``
     built, the angle is smoothed through the basis (a live drag's preview, within a fraction
-    of a pixel of the exact twist) instead of solved."""
+    of a pixel of the exact twist) instead of solved; a drag's cosines and sines are float32
+    then, and without smoothing (within 1e-7 of the exact rotation)."""
     U = data.V.copy()
     F = speed if speed is not None else (lambda q: np.asarray(q, float))
     th_all = None
@@ -127,12 +128,19 @@ def twist_solve(data: AxisData, theta_max: float, speed=None, drag=False) -> np.
             th_all[data.free] = smoothing_solve(sm, th_all[data.free],
                                                 data.ring(th_g, th_all))
 
+    trig32 = drag and (sm is None or data.basis is not None)   # a preview, as a bend's
+
     def part(sl):                             # region rows sl, elementwise
         th = (np.asarray(F(data.s[sl]), float) * theta_max if th_all is None
               else th_all[sl].copy())
-        c1 = np.cos(th)
+        if trig32:
+            t32 = th.astype(np.float32)
+            c1 = np.cos(t32).astype(np.float64)
+            sn = np.sin(t32, out=t32).astype(np.float64)
+        else:
+            c1 = np.cos(th)
+            sn = np.sin(th, out=th)
         c1 -= 1.0
-        sn = np.sin(th, out=th)
         X = data.radial[sl] * c1[:, None]
         X += data.normal[sl] * sn[:, None]
         X += data.rest[sl]

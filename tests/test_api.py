@@ -93,3 +93,7 @@ def test_drag_updates_preview_within_a_fraction_of_a_pixel():
     ax = api.axis_precomputation(V, F, tw.camera, tw.reference)
     a, b = api.twist_update(ax, tw.angle), api.twist_update(ax, tw.angle, drag=True)
     assert 0 < screen_distance(tw.camera, a, b) < 0.1
+    ax0 = api.axis_precomputation(V, F, tw.camera, tw.reference, smooth=False)
+    a, b = api.twist_update(ax0, tw.angle), api.twist_update(ax0, tw.angle, drag=True)
+    assert 0 < screen_distance(tw.camera, a, b) < 1e-3                # float32 cosines only
+    assert np.array_equal(api.twist_update(ax0, 0.0, drag=True), V)    # identity: bitwise
