@@ -47,6 +47,20 @@ class Display:
             self.proc.kill()
             raise RuntimeError("Xvfb did not start")
         self.name = f":{line}"
+        self.wait_until_it_answers()
+
+    def wait_until_it_answers(self, timeout=10.0):
+        """Wait until an X client can connect (xdotool asks for the screen's size)."""
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            r = subprocess.run(["xdotool", "getdisplaygeometry"], capture_output=True,
+                               env=dict(os.environ, DISPLAY=self.name))
+            if r.returncode == 0:
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise RuntimeError(f"Xvfb on {self.name} does not answer")
 
     def env(self, tmp) -> dict:
         e = dict(os.environ, DISPLAY=self.name, XDG_RUNTIME_DIR=str(tmp))
@@ -58,6 +72,10 @@ class Display:
             self.proc.wait(5)
         except subprocess.TimeoutExpired:
             self.proc.kill()
+
+
+class _NoDisplay(RuntimeError):
+    """The live window fell back to an offscreen context: it found no X display."""
 
 
 class LiveProcess:
@@ -72,14 +90,28 @@ class LiveProcess:
         self.shots = self.folder / "shots"
         self.shown = self.folder / "shown.npy"
         self.stats = self.folder / "stats.json"
+        self.args = [sys.executable, "-m", "sketchdeform.cli", "live", str(session), "-o",
+                     str(self.out), *(["--screenshots", str(self.shots)] if screenshots else []),
+                     "--dump-vertices", str(self.shown), "--stats", str(self.stats),
+                     "--max-seconds", str(max_seconds)]
+        self._start()
+        try:
+            self.window = self._find_window()
+        except _NoDisplay:
+            # the window found no X display although Xvfb answered (seen once in CI, under
+            # load): once more, on the same display, after it answers again
+            self.proc.kill()
+            self.proc.wait()
+            display.wait_until_it_answers()
+            self._start()
+            self.window = self._find_window()
+
+    def _start(self):
+        if getattr(self, "log", None) is not None and not self.log.closed:
+            self.log.close()
         self.log = open(self.folder / "live.log", "w")
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "sketchdeform.cli", "live", str(session), "-o", str(self.out),
-             *(["--screenshots", str(self.shots)] if screenshots else []),
-             "--dump-vertices", str(self.shown), "--stats", str(self.stats),
-             "--max-seconds", str(max_seconds)],
-            env=self.env, stdout=self.log, stderr=subprocess.STDOUT, cwd=self.folder)
-        self.window = self._find_window()
+        self.proc = subprocess.Popen(self.args, env=self.env, stdout=self.log,
+                                     stderr=subprocess.STDOUT, cwd=self.folder)
 
     def _xdo(self, *args):
         return subprocess.run(["xdotool", *map(str, args)], env=self.env, check=True,
@@ -94,6 +126,8 @@ class LiveProcess:
                                capture_output=True, text=True)
             if r.stdout.strip():
                 return r.stdout.split()[0]
+            if "No display detected" in self.read_log():
+                raise _NoDisplay(self.read_log())
             time.sleep(0.1)
         raise RuntimeError(f"no live window after {timeout} s: {self.read_log()}")
 
