@@ -80,8 +80,6 @@ class FaceGroups:
         The faces, group by group (sorted within a group).
     starts : (k + 1,) int array
         Group j's faces are ``faces[starts[j]:starts[j + 1]]``.
-    n : int
-        Vertices.
     """
 
     order: np.ndarray | None
@@ -89,12 +87,6 @@ class FaceGroups:
     chunks: np.ndarray
     faces: np.ndarray
     starts: np.ndarray
-    n: int
-
-    @property
-    def count(self) -> int:
-        """Vertex chunks."""
-        return max(1, -(-self.n // self.chunk))
 
     def faces_where(self, keep) -> np.ndarray:
         """The faces (sorted) of the groups ``keep`` (k,) bool."""
@@ -144,8 +136,7 @@ def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
     del ks
     starts = np.append(first, len(faces)).astype(np.int64)
     f0 = faces[first]
-    return FaceGroups(order, chunk, np.column_stack([lo[f0], mid[f0], hi[f0]]), faces, starts,
-                      n)
+    return FaceGroups(order, chunk, np.column_stack([lo[f0], mid[f0], hi[f0]]), faces, starts)
 
 
 def _spread_of(V, order, chunk) -> float:
