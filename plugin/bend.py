@@ -21,7 +21,7 @@ cheap drag update (target -> positions).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -142,10 +142,62 @@ class BendData(SkinnedRegion):
     joint: float = 0.0
     start_radius: float = 0.0
     radius: np.ndarray | None = None
+    layout: DragLayout | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def C2(self):
         return self.plane.coords(self.curve)
+
+    def drag_layout(self) -> DragLayout:
+        """The rows laid out for :func:`drag_solve`, built on the first drag (kept)."""
+        if self.layout is None:
+            self.layout = DragLayout.of(self)
+        return self.layout
+
+
+@dataclass
+class DragLayout:
+    """A bend's rows laid out for a live drag (:func:`drag_solve`), built once per stroke on
+    its first drag: what eq. 6 reads per row, in the order it reads it.
+
+    In plane coordinates the region row's displacement is (T2(s) - R2(s)) plus the rotated
+    offset, both in the plane, so a drag interpolates the target once (its two plane
+    coordinates as one complex value) instead of once per coordinate.
+
+    Attributes
+    ----------
+    anchor2 : (r,) complex array
+        The region rows' curve points R(s) in plane coordinates (x + iy), interpolated as a
+        drag interpolates its target (so the reference as target moves nothing, bitwise).
+    rest : (3, r) float array
+        Their rest positions, a coordinate per row.
+    flat : (3, r) int array
+        Where those go in the positions' flat array.
+    rigid_rest : (q, 3) float array
+        The rigid parts' rest rows, part after part.
+    rigid_flat : (3 q,) int array
+        Where they go in the positions' flat array.
+    rigid_starts : (g + 1,) int array
+        Where each part's rows start in ``rigid_rest``.
+    """
+
+    anchor2: np.ndarray
+    rest: np.ndarray
+    flat: np.ndarray
+    rigid_rest: np.ndarray
+    rigid_flat: np.ndarray
+    rigid_starts: np.ndarray
+
+    @classmethod
+    def of(cls, data: BendData) -> DragLayout:
+        C2 = data.C2
+        anchor2 = np.interp(data.s, arc_length_parameters(data.curve),
+                            C2[:, 0] + 1j * C2[:, 1])
+        flat = data.idx[None, :] * 3 + np.arange(3)[:, None]
+        rows = np.concatenate(data.parts) if data.parts else np.zeros(0, dtype=np.int64)
+        starts = np.concatenate([[0], np.cumsum([len(p) for p in data.parts])]).astype(np.int64)
+        return cls(anchor2, np.ascontiguousarray(data.rest.T), flat, data.V[rows],
+                   (rows[:, None] * 3 + np.arange(3)).ravel(), starts)
 
 
 def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None,
@@ -333,10 +385,9 @@ def _field_angles(data: BendData, theta):
     return angles_of
 
 
-def _positions(data: BendData, T, theta, angles_of, trig=np.float64) -> np.ndarray:
+def _positions(data: BendData, T, theta, angles_of) -> np.ndarray:
     """Eq. 6 over the region (rows split over the cores) and the rigid parts' transforms:
-    ``angles_of(sl)`` gives the region rows' angles, a new float64 array; ``trig`` is the
-    precision of their cosines and sines."""
+    ``angles_of(sl)`` gives the region rows' angles, a new float64 array."""
     pl = data.plane
     tt = arc_length_parameters(T)
     U = data.V.copy()
@@ -346,13 +397,8 @@ def _positions(data: BendData, T, theta, angles_of, trig=np.float64) -> np.ndarr
     def part(sl):                         # region rows sl, elementwise throughout
         s = data.s[sl]
         th = angles_of(sl)
-        if trig is np.float64:
-            cm1 = np.cos(th)
-            sn = np.sin(th, out=th)
-        else:
-            t32 = th.astype(trig)
-            cm1 = np.cos(t32).astype(np.float64)
-            sn = np.sin(t32, out=t32).astype(np.float64)
+        cm1 = np.cos(th)
+        sn = np.sin(th, out=th)
         cm1 -= 1.0
         d1, d2 = data.d1[sl], data.d2[sl]
         r1 = cm1 * d1
@@ -392,13 +438,71 @@ def drag_solve(data: BendData, T) -> np.ndarray:
     T = np.asarray(T, dtype=np.float64)
     theta = rotation_field(data, T)
     if data.smoothing is None:
-        return _positions(data, T, theta, _field_angles(data, theta), trig=np.float32)
+        return _drag_positions(data, T, theta, _field_angles(data, theta))
     assert basis is not None                  # smoothing with no basis solved exactly above
     p = np.concatenate([theta(basis.nodes), _rigid_angles(data, theta)])
 
     def angles_of(sl):
         return basis.smoothed(theta(data.s[sl], data.a_ref[sl]), p, sl)
-    return _positions(data, T, theta, angles_of, trig=np.float32)
+    return _drag_positions(data, T, theta, angles_of)
+
+
+def _drag_positions(data: BendData, T, theta, angles_of) -> np.ndarray:
+    """:func:`_positions` for a live drag, through the stroke's :class:`DragLayout`: the
+    cosines and sines in float32, the target interpolated once in plane coordinates, and each
+    worker given its share of the region rows and of the rigid rows alike. The reference as
+    target gives ``data.V`` bitwise; otherwise within rounding of the exact update."""
+    lay = data.drag_layout()
+    pl = data.plane
+    T2 = pl.coords(T)
+    zT = T2[:, 0] + 1j * T2[:, 1]
+    tt = arc_length_parameters(T)
+    U = data.V.copy()
+    Uf = U.reshape(-1)
+    r, q = len(data.idx), len(lay.rigid_rest)
+    n = r + q
+    th_rigid = _rigid_angles(data, theta)
+    vr_g = point_at(data.curve, data.s_rigid)
+    vt_g = point_at(T, data.s_rigid, tt)
+
+    def region_rows(sl):
+        th = angles_of(sl).astype(np.float32)
+        cm1 = np.cos(th)
+        sn = np.sin(th, out=th)
+        cm1 -= 1.0
+        d1, d2 = data.d1[sl], data.d2[sl]
+        w = np.interp(data.s[sl], tt, zT)
+        w -= lay.anchor2[sl]
+        a = cm1 * d1
+        a -= sn * d2
+        a += w.real
+        b = sn * d1
+        b += cm1 * d2
+        b += w.imag
+        for k in range(3):
+            col = a * pl.e1[k]
+            col += b * pl.e2[k]
+            col += lay.rest[k, sl]
+            Uf[lay.flat[k, sl]] = col
+
+    def rigid_rows(lo, hi):
+        st = lay.rigid_starts
+        for g in range(len(st) - 1):
+            a, b = max(lo, int(st[g])), min(hi, int(st[g + 1]))
+            if a < b:
+                X = lay.rigid_rest[a:b]
+                Uf[lay.rigid_flat[3 * a:3 * b]] = (
+                    X + rigid_displacement(X, vr_g[g], vt_g[g], th_rigid[g], pl)).ravel()
+
+    def part(sl):                             # its share of both kinds of rows
+        lo, hi = sl.start * r // n, sl.stop * r // n
+        if lo < hi:
+            region_rows(slice(lo, hi))
+        lo, hi = sl.start * q // n, sl.stop * q // n
+        if lo < hi:
+            rigid_rows(lo, hi)
+    for_chunks(part, n)
+    return U
 
 
 def _rigid_angles(data: BendData, theta) -> np.ndarray:

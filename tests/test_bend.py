@@ -221,3 +221,44 @@ def test_a_bend_tighter_than_the_part_does_not_pass_through_itself(monkeypatch, 
     assert quality(V, F, raw, F).new_intersecting > 20
     assert quality(V, F, U, F).new_intersecting == 0
     assert np.abs(U.mean(axis=0) - raw.mean(axis=0)).max() < 0.06      # a wider turn, same place
+
+
+@pytest.mark.parametrize("smooth", [False, True])
+def test_a_drag_is_the_same_however_its_rows_are_split(smooth, monkeypatch):
+    """A live drag (``drag_solve``) splits the region's rows and the rigid parts' rows over
+    the workers, in shares that straddle the parts; the result does not depend on the split
+    (bitwise), the five rigid parts of the quadruped's back bend each keep all distances,
+    static rows stay bitwise, and it is within 0.001 px of the exact update with its angles
+    (its cosines and sines are float32; with smoothing, theta comes through the basis)."""
+    from helpers import screen_distance
+    from sketchdeform import parallel
+    from sketchdeform.bend import drag_solve
+    from sketchdeform.meshio import load_session
+    from sketchdeform.smoothing import drag_basis
+    s, V, F = load_session(STROKES / "quadruped_back.strokes.json")
+    op = s.operations[0]
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference, partition=op.partition,
+                                     smooth=smooth)
+    if smooth:
+        drag_basis(pre.data, pre.data.joint)
+    T = target_of(pre, op.target)
+    r = pre.region
+    assert len(r.rigid_parts) == 5
+    monkeypatch.setattr(parallel, "WORKERS", 1)
+    one = drag_solve(pre.data, T)
+    monkeypatch.setattr(parallel, "WORKERS", 3)
+    monkeypatch.setattr(parallel, "MIN_ROWS", 1)
+    split = drag_solve(pre.data, T)
+    assert np.array_equal(one, split)
+    for idx in r.rigid_parts:
+        assert np.abs(pdist(split[idx]) - pdist(V[idx])).max() <= 1e-9 * diag(V)
+    st = r.labels == 0
+    assert st.any() and np.array_equal(split[st], V[st])
+    angles = None                       # the angles it has, in float64 (its basis's, smoothed)
+    if smooth:
+        from sketchdeform.bend import _rigid_angles, rotation_field
+        theta, b = rotation_field(pre.data, T), pre.data.basis
+        p = np.concatenate([theta(b.nodes), _rigid_angles(pre.data, theta)])
+        angles = b.smoothed(theta(pre.data.s, pre.data.a_ref), p)
+    assert 0 < screen_distance(op.camera, bend_solve(pre.data, T, angles=angles), split) < 1e-3
+    assert np.array_equal(drag_solve(pre.data, pre.C), V)          # the reference as target
