@@ -24,13 +24,16 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     """Normalized arc length of the closest point of the polyline ``C`` to each point of ``X``.
 
     Vectorized over chunks of points. Per point, the nearest node comes from one float32
-    matrix product over the chunk's candidate nodes; the segments around it (``_WINDOW`` on
-    each side) are measured exactly in float64 and the closest kept. That is the closest of
-    all segments wherever every node beyond them is provably farther (a segment whose two
-    ends are at least d from a point comes no closer than sqrt(d^2 - |seg|^2 / 4); float32
-    rounding taken into account): nearly every point of a limb. The few others (a point
-    nearly as close to a far part of the curve) are measured against every candidate
-    segment, the winner and its neighbours again in float64, as before.
+    matrix product over the chunk's candidate nodes: the nodes of those groups of ``_GROUP``
+    consecutive nodes that come near some point of the chunk (a group's centre node and
+    radius bound its nodes' distances, and the farther groups enter through that bound only).
+    The segments around the nearest node (``_WINDOW`` on each side) are measured exactly in
+    float64 and the closest kept. That is the closest of all segments wherever every node
+    beyond them is provably farther (a segment whose two ends are at least d from a point
+    comes no closer than sqrt(d^2 - |seg|^2 / 4); float32 rounding taken into account):
+    nearly every point of a limb. The few others (a point nearly as close to a far part of
+    the curve) are measured against every candidate segment, the winner and its neighbours
+    again in float64, as before.
 
     Parameters
     ----------
@@ -114,30 +117,61 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
                 so[i[better]] = s2[better]
         return so
 
-    def by_nodes(Y, Yc):                      # one chunk: nearest node, bound beyond it
-        m = len(Y)
-        lo, hi = bounds(Y)
-        # every point of the box has a node within ubn (the distance to a node is convex);
-        # a node farther than ubn + 2 |seg| from the box is neither a point's nearest nor
-        # close enough to matter below, and the nearest of those bounds them all
-        Q = np.where(corner, hi, lo)                              # (8, 3)
-        ub2 = (Q * Q).sum(axis=1)[:, None] - 2.0 * (Q @ Pn.T) + PP[None]
-        ubn = float(np.sqrt(max(float(ub2.max(axis=0).min()), 0.0)))
-        g = np.maximum(np.maximum(lo - Pn, Pn - hi), 0.0)
-        gap = np.sqrt(np.einsum("ij,ij->i", g, g))
-        keep = gap <= ubn * (1 + 1e-9) + 2.0 * np.sqrt(L2) + 1e-12 * (cmax + 1.0)
-        cand = np.flatnonzero(keep)
-        far2 = float(gap[~keep].min()) ** 2 if not keep.all() else np.inf
-        Dn = Yc @ Bn[:, cand]                 # |c|^2 - 2 y.c, float32 (m, c)
-        j = cand[np.argmin(Dn, axis=1)]
-        # the nearest node beyond the window's segments (all but j-w+1 .. j+w-1)
-        where = np.full(K + 1, -1, dtype=np.intp)
-        where[cand] = np.arange(len(cand))
-        k = j[:, None] + np.arange(-w + 1, w)[None, :]
-        pos = where[np.clip(k, 0, K)]
-        hit = (k >= 0) & (k <= K) & (pos >= 0)
-        Dn[np.broadcast_to(np.arange(m)[:, None], k.shape)[hit], pos[hit]] = np.inf
-        return j, Dn.min(axis=1).astype(np.float64), far2
+    # the nodes in groups of _GROUP, each with a centre node, all within rad_max of it: a
+    # point's distance to a centre less rad_max bounds its distance to the group's nodes
+    ng = -(-(K + 1) // _GROUP)
+    first = np.arange(ng) * _GROUP
+    mid = np.minimum(first + _GROUP // 2, K)
+    grp = np.arange(K + 1) // _GROUP
+    rad_max = np.float32(float(np.linalg.norm(Pn - Pn[mid[grp]], axis=1).max()) * (1 + 1e-6)
+                         + 1e-12 * (cmax + 1.0))
+    BgT = np.ascontiguousarray(Bn[:, mid].T)                       # (ng, 4)
+    reach = np.float32(2.0 * np.sqrt(L2))
+
+    def by_nodes(Yc, YcT, yyc):               # one chunk: nearest node, bound beyond it
+        m = len(Yc)
+        sl32 = (1e-6 * (np.sqrt(yyc) + cmax) ** 2).astype(np.float32)
+        # squared distances to the groups' centres, a group per row (reductions over the
+        # groups then run along whole rows). The nearest centre bounds each point's nearest
+        # node from above (u); a group whose centre is farther than u + rad from every point
+        # has its nodes farther than u (a point's nearest) plus two segments: neither a
+        # point's nearest nor close enough to matter below, only its bound enters.
+        dc = BgT @ YcT                                         # (ng, m)
+        dc += yyc.astype(np.float32)
+        u = dc.min(axis=0)
+        u += sl32
+        u = np.sqrt(u, out=u)
+        u += reach + rad_max
+        u *= u
+        u += sl32
+        skip = (dc > u).all(axis=1)
+        if skip.any():                    # nodes of skipped groups: at least far from y
+            far = dc[skip].min(axis=0)
+            far -= sl32
+            np.maximum(far, 0.0, out=far)
+            far = np.sqrt(far, out=far)
+            far -= rad_max
+            np.maximum(far, 0.0, out=far)
+            far *= far
+        else:
+            far = np.full(m, np.inf, np.float32)
+        cand = np.flatnonzero(~skip[grp])
+        Dn = Yc @ Bn[:, cand]                                  # |c|^2 - 2 y.c, float32 (m, c)
+        at = np.argmin(Dn, axis=1)
+        j = cand[at]
+        # the nearest node beyond the window's segments (all but j-w+1 .. j+w-1): each of
+        # those that is a candidate masked in its column (one that is not: j's again)
+        where = np.full(K + 2 * w, -1, dtype=np.intp)
+        where[cand + w] = np.arange(len(cand))
+        rows = np.arange(m) * len(cand)
+        flat = Dn.reshape(-1)
+        for off in range(-w + 1, w):
+            col = where[j + (off + w)]
+            col = np.where(col >= 0, col, at)
+            col += rows
+            flat[col] = np.inf
+        rows += np.argmin(Dn, axis=1)                        # argmin: faster than min here
+        return j, flat[rows].astype(np.float64), far.astype(np.float64)
 
     def part(sl):                             # rows sl: independent of the other rows
         for a in range(sl.start, sl.stop, _ROWS):
@@ -149,6 +183,7 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
         Y1 = np.empty((m, 4), dtype=np.float32)
         Y1[:, :3] = Y
         Y1[:, 3] = 1.0
+        Y1T = np.ascontiguousarray(Y1.T)
         y = [np.ascontiguousarray(Y[:, c]) for c in range(3)]
         yy = y[0] * y[0]
         yy += y[1] * y[1]
@@ -157,7 +192,7 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
         beyond = np.empty(m)                  # squared distance to the nearest node beyond
         for i0 in range(0, m, chunk):
             c = slice(i0, i0 + chunk)
-            j[c], dn, far2 = by_nodes(Y[c], Y1[c])
+            j[c], dn, far2 = by_nodes(Y1[c], Y1T[:, c], yy[c])
             dn += yy[c]
             beyond[c] = np.minimum(dn, far2)
         # the segments around the nearest node, exactly (float64, a coordinate at a time)
@@ -197,6 +232,9 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
 
 #: Segments measured exactly on each side of a point's nearest node.
 _WINDOW = 2
+
+#: Nodes per group: a chunk measures the nodes of the groups near its points only.
+_GROUP = 8
 
 #: Rows whose work arrays the kernel holds at once (per thread).
 _ROWS = 32768
