@@ -226,6 +226,7 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
     """
     skin = skin_region(V, C, region, adjacency, smooth, smooth_s=True)
     D = skin.rest - skin.anchors
+    d1, d2 = D @ plane.e1, D @ plane.e2
     a_ref = blended_direction(plane.coords(skin.curve), skin.s,
                               arc_length_parameters(plane.coords(skin.curve)))
     flat_idx = (skin.idx[:, None] * 3 + np.arange(3)).ravel()
@@ -237,10 +238,9 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
             start_radius = float(np.median(np.linalg.norm(D[near], axis=1))) / L
     radius = None
     if joint > 0 and len(skin.s):
-        radius = _radius_profile(skin.s, np.hypot(D @ plane.e1, D @ plane.e2))
-    return BendData(**skin.shared(), plane=plane, flat_idx=flat_idx, d1=D @ plane.e1,
-                    d2=D @ plane.e2, a_ref=a_ref, joint=float(joint),
-                    start_radius=start_radius, radius=radius)
+        radius = _radius_profile(skin.s, np.hypot(d1, d2))
+    return BendData(**skin.shared(), plane=plane, flat_idx=flat_idx, d1=d1, d2=d2, a_ref=a_ref,
+                    joint=float(joint), start_radius=start_radius, radius=radius)
 
 
 #: Bins of s for the part's radius profile.

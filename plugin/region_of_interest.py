@@ -307,7 +307,10 @@ def end_cuts(V, F, C, boxes=None):
     """
     t = arc_length_parameters(C)
     pm, nm = curve_frame(C, 0.5, t)
-    mid = plane_loops(V, F, pm, nm, boxes)
+    frames = [curve_frame(C, s, t) for s in (0.0, 1.0)]
+    # the middle's plane and both end planes at once (what the search starts from)
+    mid, *first = run_all(*(lambda p=p, n=n: plane_loops(V, F, p, n, boxes)
+                            for p, n in [(pm, nm)] + frames))
     size_mid = mid.loop_size(mid.nearest(pm))
     # how far from the curve a loop may lie and still be the limb's: as far as the middle's
     # (a stroke drawn beside the limb) twice over, plus LOOP_SIZE_RATIO of its size
@@ -316,13 +319,16 @@ def end_cuts(V, F, C, boxes=None):
         reach = 2.0 * float(np.min(np.linalg.norm(mid.points - pm, axis=1))) + \
             tol.LOOP_SIZE_RATIO * size_mid
     cuts = []
-    for sign, s_end in ((1.0, 0.0), (-1.0, 1.0)):
+    for e, (sign, s_end) in enumerate(((1.0, 0.0), (-1.0, 1.0))):
         best = None
         steps = np.arange(0.0, tol.LOOP_SEARCH_MAX + 1e-12, tol.LOOP_SEARCH_STEP)
         for k, ds in enumerate(steps):
             s = s_end + sign * ds
-            p, n = curve_frame(C, s, t)
-            loops = plane_loops(V, F, p, n, boxes)
+            if k == 0:
+                (p, n), loops = frames[e], first[e]
+            else:
+                p, n = curve_frame(C, s, t)
+                loops = plane_loops(V, F, p, n, boxes)
             lab = loops.nearest(p)
             if lab >= 0 and np.min(np.linalg.norm(loops.points - p, axis=1)) > reach:
                 lab = -1       # the plane meets only other parts, far off (past a fingertip)
