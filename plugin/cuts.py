@@ -295,9 +295,10 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     inband = np.zeros(nv, dtype=bool)
     inband[F[band].ravel()] = True
     ring = local_f[inband[Fl].any(axis=1)]
-    fa, fb = edge_faces(F, ring, be, nv)
-    bandf = band[bf]
-    other = np.where(fa == bandf, fb, fa)
+    # a border edge's other face is the first face of the ring beside it outside the band
+    isband = np.zeros(len(F), dtype=bool)
+    isband[band] = True
+    other, _ = edge_faces(F, ring[~isband[ring]], be, nv)
     has = other >= 0
     side = plane_distance(V[F[other[has]].ravel()], p, n).reshape(-1, 3).mean(axis=1) >= 0.0
     src = np.unique(bf[has][side])
