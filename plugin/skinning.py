@@ -42,7 +42,8 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     C : (k, 3) float array
         Polyline nodes, k >= 2.
     chunk : int, optional
-        Rows per chunk (default ``tolerances.CLOSEST_POINT_CHUNK``, read at call time).
+        Rows per chunk at most (default ``tolerances.CLOSEST_POINT_CHUNK``, read at call
+        time, as ``tolerances.CLOSEST_POINT_CELLS`` is).
 
     Returns
     -------
@@ -56,6 +57,10 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     A = C[:-1] - origin                       # segment starts (K, 3)
     D = np.diff(C, axis=0)                    # segment vectors (K, 3)
     K = len(D)
+    # rows per chunk: a chunk's float32 work arrays hold at most CLOSEST_POINT_CELLS values
+    cells = int(tol.CLOSEST_POINT_CELLS)
+    node_rows = max(1, min(chunk, max(64, cells // (K + 1))))
+    seg_rows = max(1, min(chunk, max(64, cells // (3 * K))))
     DD = np.einsum("ij,ij->i", D, D)
     DDsafe = np.where(DD > 0, DD, 1.0)
     AD = np.einsum("ij,ij->i", A, D)
@@ -84,13 +89,13 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
     def by_segments(Y, Y1):                   # every candidate segment (the general case)
         m = len(Y)
         seg = np.empty(m, dtype=np.intp)
-        for i0 in range(0, m, chunk):         # chunks of vertices, each a matrix product
-            Yc = Y1[i0:i0 + chunk]
+        for i0 in range(0, m, seg_rows):      # chunks of vertices, each a matrix product
+            Yc = Y1[i0:i0 + seg_rows]
             # Exact pruning: no point of the chunk's box is farther from its closest segment
             # than UB (the distance to a segment is convex, so its maximum over the box is at
             # a corner); a segment whose box is farther than UB from the chunk's box cannot
             # win.
-            Y64 = Y[i0:i0 + chunk]
+            Y64 = Y[i0:i0 + seg_rows]
             lo, hi = bounds(Y64)
             ub = _point_segment_distance(np.where(corner, hi, lo), A, D, DDsafe).max(axis=0).min()
             gap = np.maximum(np.maximum(seg_lo - hi, lo - seg_hi), 0.0)
@@ -105,7 +110,7 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
             q *= c
             q *= iDD32[cand]
             wq += q
-            seg[i0:i0 + chunk] = cand[np.argmin(wq, axis=1)]
+            seg[i0:i0 + seg_rows] = cand[np.argmin(wq, axis=1)]
         # Exact float64 measure of the winner; where its closest point is a node (t clipped
         # to 0 or 1) the neighbour segment through that node may be closer by float32 rounding.
         so, d_out, t_out = _on_segment(Y, seg, A, D, DDsafe, tnode)
@@ -190,8 +195,8 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
         yy += y[2] * y[2]
         j = np.empty(m, dtype=np.intp)
         beyond = np.empty(m)                  # squared distance to the nearest node beyond
-        for i0 in range(0, m, chunk):
-            c = slice(i0, i0 + chunk)
+        for i0 in range(0, m, node_rows):
+            c = slice(i0, i0 + node_rows)
             j[c], dn, far2 = by_nodes(Y1[c], Y1T[:, c], yy[c])
             dn += yy[c]
             beyond[c] = np.minimum(dn, far2)

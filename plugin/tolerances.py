@@ -22,8 +22,14 @@ BLAS_THREADS = 1
 #: and screen-window queries look at the faces of the chunks whose boxes they meet.
 SPATIAL_CHUNK = 64
 
-#: Rows per chunk in the closest-point-on-polyline kernel (keeps the N x K work in cache).
-CLOSEST_POINT_CHUNK = 2048
+#: Rows per chunk in the closest-point-on-polyline kernel: each chunk is a few dozen numpy
+#: calls, so long chunks keep the interpreter's share (and two threads' contention for it)
+#: small (measured on the 1M long stroke, two threads: 2048 rows 139 ms, 16384 rows 76 ms).
+CLOSEST_POINT_CHUNK = 16384
+
+#: Values a chunk's float32 work arrays may hold (chunks get fewer rows where the curve has
+#: many nodes): 4M values, 16 MB.
+CLOSEST_POINT_CELLS = 1 << 22
 
 #: Two hits of one ray closer than this (times the mesh diagonal) with the same facing are one
 #: hit seen twice (a ray through a shared edge or vertex).
