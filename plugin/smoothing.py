@@ -63,7 +63,7 @@ class SmoothingData:
     wc: np.ndarray
     method: str
     lu: Any = None                  # scipy SuperLU
-    jacobi: object = None
+    jacobi: Any = None               # scipy dia_matrix
 
     def rhs(self, u, u_ring) -> np.ndarray:
         """W_c u + W_FB u_ring, (r,) or (r, c)."""
@@ -231,9 +231,118 @@ def smoothing_solve(data: SmoothingData, u, u_ring) -> np.ndarray:
         if not cols[:, k].any():
             out[:, k] = 0.0
             continue
-        out[:, k], _ = spla.cg(data.A, cols[:, k], x0=x0[:, k], rtol=tol.SMOOTHING_CG_RTOL,
-                               atol=0.0, M=data.jacobi)
+        out[:, k] = conjugate_gradient(data, cols[:, k], x0[:, k], tol.SMOOTHING_CG_RTOL)
     return out.reshape(b.shape)
+
+
+try:                                    # the kernel scipy's own CSR matrix-vector product calls
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:                     # pragma: no cover - scipy moved it: its public product
+    _csr_matvec = None
+
+#: Elements per block of a long system's conjugate gradient steps (measured, 700k rows, the
+#: whole solve: 126 ms as scipy's cg, 114 with the product split, 79 in blocks as well).
+_CG_BLOCK = 16384
+
+#: Systems with at least this many rows split their matrix products over the workers
+#: (measured: 700k rows 4.2 -> 2.8 ms per product; 70k rows: threads cost more than they save).
+_PARALLEL_ROWS = 1 << 17
+
+
+def _product_into(A, parts, v, out) -> None:
+    """``out[:] = A @ v``, bitwise scipy's product (each row summed in order from 0), its rows
+    in ``parts`` (slices) over the workers."""
+    if _csr_matvec is None:
+        out[:] = A @ v
+        return
+
+    def rows(sl):
+        o = out[sl]
+        o[:] = 0.0
+        _csr_matvec(sl.stop - sl.start, A.shape[1], A.indptr[sl.start:sl.stop + 1], A.indices,
+                    A.data, v, o)
+    parallel.run_all(*(functools.partial(rows, sl) for sl in parts))
+
+
+def conjugate_gradient(data: SmoothingData, b, x0, rtol) -> np.ndarray:
+    """The solution of ``data.A x = b`` by Jacobi-preconditioned conjugate gradients: scipy's
+    ``scipy.sparse.linalg.cg(A, b, x0=x0, rtol=rtol, atol=0, M=data.jacobi)`` step for step,
+    so the same x bitwise (tested), with its work arrays made once instead of per iteration
+    and, on large systems, its matrix products split by rows over the workers.
+
+    Parameters
+    ----------
+    data : SmoothingData
+        With ``method`` "cg" (its ``jacobi`` preconditioner).
+    b, x0 : (r,) float arrays
+    rtol : float
+        Stop once the residual's norm is below ``rtol * |b|``.
+
+    Returns
+    -------
+    x : (r,) float array
+        A new array (``b`` itself where ``b`` is zero, as scipy returns it).
+    """
+    A = data.A
+    b = np.asarray(b, dtype=np.float64)
+    bnrm2 = np.linalg.norm(b)
+    atol = max(0.0, float(rtol) * float(bnrm2))
+    if bnrm2 == 0:
+        return b
+    n = len(b)
+    k = parallel.WORKERS if n >= _PARALLEL_ROWS else 1
+    cut = np.searchsorted(A.indptr, np.linspace(0, A.indptr[-1], k + 1)[1:-1])
+    edges = np.concatenate([[0], np.clip(cut, 0, n), [n]]).astype(int)
+    parts = [slice(a, z) for a, z in zip(edges[:-1], edges[1:], strict=True) if z > a]
+    jd = data.jacobi.diagonal()                 # M's diagonal: psolve(r) is 0 + jd * r
+    x = np.array(x0, dtype=np.float64)
+    q, z, p, tmp = (np.empty(n) for _ in range(4))
+    if x.any():
+        _product_into(A, parts, x, q)
+        r = b - q
+    else:
+        r = b.copy()
+    # a long system's elementwise steps in blocks a worker's cache holds (its vectors do not
+    # fit, and the product in between evicts them), each part's blocks in its worker
+    blk = _CG_BLOCK if n >= _PARALLEL_ROWS else n
+
+    def each_block(step):
+        def job(sl):
+            for lo in range(sl.start, sl.stop, blk):
+                step(slice(lo, min(sl.stop, lo + blk)))
+        parallel.run_all(*(functools.partial(job, sl) for sl in parts))
+
+    def precondition(b_):                       # z = M r, as a product summed from 0
+        np.multiply(jd[b_], r[b_], out=z[b_])
+        z[b_] += 0.0                            # (-0 comes out as +0)
+
+    def step(b_):                               # x += alpha p, r -= alpha q, then z = M r
+        t = tmp[b_]
+        np.multiply(p[b_], alpha, out=t)
+        x[b_] += t
+        np.multiply(q[b_], alpha, out=t)
+        r[b_] -= t
+        precondition(b_)
+
+    def direction(b_):                          # p = beta p + z
+        p[b_] *= beta
+        p[b_] += z[b_]
+    each_block(precondition)
+    rho_prev = beta = alpha = 1.0
+    for it in range(10 * n):
+        if np.linalg.norm(r) < atol:
+            break
+        rho = np.dot(r, z)
+        if it > 0:
+            beta = rho / rho_prev
+            each_block(direction)
+        else:
+            p[:] = z
+        _product_into(A, parts, p, q)
+        alpha = rho / np.dot(p, q)
+        each_block(step)
+        rho_prev = rho
+    return x
 
 
 
@@ -316,9 +425,7 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
         b = data.wc * x0 + BR[:, k]
         if not b.any():
             continue
-        x, _ = spla.cg(data.A, b, x0=x0, rtol=tol.SMOOTHING_CG_RTOL, atol=0.0,
-                       M=data.jacobi)
-        M[rows, k] = x - x0
+        M[rows, k] = conjugate_gradient(data, b, x0, tol.SMOOTHING_CG_RTOL) - x0
     return SmoothingBasis(nodes, M)
 
 

@@ -238,3 +238,33 @@ def test_the_system_built_in_blocks_is_the_sparse_formula(cow, monkeypatch):
     for k in ("indptr", "indices", "data"):
         assert np.array_equal(getattr(one.A, k), getattr(got.A, k))
         assert np.array_equal(getattr(one.B, k), getattr(got.B, k))
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_the_conjugate_gradient_is_scipys_bitwise(cow, monkeypatch, split):
+    """``conjugate_gradient`` (work arrays made once; a large system's products and steps
+    split by rows over the workers, its steps in blocks) takes scipy's ``cg`` steps exactly:
+    the same x bitwise, for a warm and a zero start, a zero right-hand side, however the rows
+    are split, and under the stroke's tolerance as under a tight one (many iterations)."""
+    import scipy.sparse.linalg as spla
+
+    import sketchdeform.parallel as P
+    import sketchdeform.smoothing as S
+    V, F = cow
+    adj = vertex_adjacency(F, len(V))
+    free = np.sort(np.random.default_rng(3).choice(len(V), 2 * len(V) // 3, replace=False))
+    sm = smoothing_precomputation(V, adj, free, method="cg")
+    if split:
+        monkeypatch.setattr(S, "_PARALLEL_ROWS", 1)
+        monkeypatch.setattr(S, "_CG_BLOCK", 97)
+        monkeypatch.setattr(P, "WORKERS", 3)
+    rng = np.random.default_rng(4)
+    b = rng.normal(size=len(free))
+    for x0 in (rng.normal(size=len(free)), np.zeros(len(free))):
+        for rtol in (1e-6, 1e-13):
+            want, info = spla.cg(sm.A, b, x0=x0.copy(), rtol=rtol, atol=0.0, M=sm.jacobi)
+            got = S.conjugate_gradient(sm, b, x0, rtol)
+            assert info == 0 and np.array_equal(got, want)
+            assert not np.array_equal(got, x0)
+    zero = np.zeros(len(free))
+    assert np.array_equal(S.conjugate_gradient(sm, zero, b, 1e-6), zero)
