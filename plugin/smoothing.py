@@ -117,10 +117,10 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     local = np.full(adjacency.n, -1, dtype=it)
     local[free] = np.arange(r, dtype=it)
     X = [np.ascontiguousarray(V[:, k]) for k in range(3)]
-    # as many blocks at a time as there are workers, together at most _BLOCK_ROWS rows (the
-    # work arrays' peak stays that of one such block)
+    # as many blocks at a time as there are workers: a block each up to _BLOCK_ROWS rows in
+    # all, else blocks of _LONG_BLOCK rows (their work arrays stay in cache)
     wk = max(1, min(parallel.WORKERS, r // parallel.MIN_ROWS))
-    step = max(1, -(-r // max(wk, -(-r // (_BLOCK_ROWS // wk)))))
+    step = max(1, -(-r // wk)) if r <= _BLOCK_ROWS else _LONG_BLOCK
     def block(lo, X=X, local=local):
         return _system_block(X, adjacency, free, local, lo, min(r, lo + step), floor, ratio)
     starts = list(range(0, r, step))
@@ -152,8 +152,12 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     return SmoothingData(free, ring, A, B, wc, method, lu, jacobi)
 
 
-#: Rows of the smoothing system built at once (bounds the per-entry work arrays).
+#: Rows of the smoothing system built in one block per worker, at most.
 _BLOCK_ROWS = 1 << 17
+
+#: Rows per block of a longer system (measured, 700k rows on two workers: blocks of 65536
+#: rows 218-236 ms, of 16384 rows 180-192 ms).
+_LONG_BLOCK = 1 << 14
 
 
 def _system_block(X, adjacency: VertexAdjacency, free, local, lo: int, hi: int, floor: float,

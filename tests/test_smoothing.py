@@ -219,6 +219,7 @@ def test_the_system_built_in_blocks_is_the_sparse_formula(cow, monkeypatch):
     free = np.sort(np.random.default_rng(2).choice(len(V), len(V) // 2, replace=False))
     one = S.smoothing_precomputation(V, adj, free)
     monkeypatch.setattr(S, "_BLOCK_ROWS", 97)
+    monkeypatch.setattr(S, "_LONG_BLOCK", 89)
     got = S.smoothing_precomputation(V, adj, free)
     # The formula, from the edge weights 1 / |v_i - v_j|.
     rows = np.repeat(np.arange(len(free)), np.diff(adj.indptr)[free])
