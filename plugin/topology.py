@@ -198,7 +198,7 @@ def edge_faces(F, faces, E, nv: int):
     -------
     fa, fb : (e,) int arrays
     """
-    lo, hi = face_sides(np.asarray(F, dtype=np.int64)[faces])
+    lo, hi = face_sides(np.asarray(F)[faces])             # the faces only, then int64
     key = lo * nv + hi
     order = np.argsort(key, kind="stable")
     ks = key[order]
