@@ -11,9 +11,46 @@ from .errors import MeshError
 
 
 def sample_mesh_dir() -> Path:
-    """``pymeshlab/tests/sample_meshes`` of the installed wheel."""
-    import pymeshlab
-    return Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes"
+    """``pymeshlab/tests/sample_meshes`` of the installed wheel (found without importing its
+    binding, which costs 0.2 s)."""
+    # sys.path's own finder: the import hooks (the filters' binding) stay for the import
+    from importlib.machinery import PathFinder
+    spec = PathFinder.find_spec("pymeshlab")
+    if spec is None or not spec.submodule_search_locations:
+        # not installed (or not a package): the import says so as it always did
+        import pymeshlab
+        return Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes"
+    return Path(list(spec.submodule_search_locations)[0]) / "tests" / "sample_meshes"
+
+
+def plain_obj(path):
+    """(V, F) of an OBJ file that holds nothing but comments, ``v x y z`` and ``f a b c``
+    lines (triangles, 1-based positive indices), else None: what pymeshlab reads from such a
+    file (bitwise, tested on the samples), without importing pymeshlab. The builtin samples
+    use it; other files go through pymeshlab, which reads every OBJ dialect."""
+    try:
+        text = Path(path).read_text(encoding="ascii")
+    except (OSError, UnicodeDecodeError):
+        return None
+    vs, fs = [], []
+    for line in text.splitlines():
+        parts = line.split()
+        if not parts or parts[0].startswith("#"):
+            continue
+        if parts[0] == "v" and len(parts) == 4:
+            vs.append(parts[1:])
+        elif parts[0] == "f" and len(parts) == 4 and all(q.isdigit() for q in parts[1:]):
+            fs.append(parts[1:])
+        else:
+            return None
+    try:
+        V = np.array(vs, dtype=np.float64).reshape(-1, 3)
+    except ValueError:
+        return None
+    F = np.array(fs, dtype=np.int64).reshape(-1, 3) - 1
+    if not len(F) or F.min() < 0 or F.max() >= len(V):
+        return None
+    return V, F
 
 
 def implicit_mesh(expr, lo, hi, voxel):
@@ -65,6 +102,9 @@ def _load(spec: str):
             return implicit_mesh(*IMPLICIT[name])
         if name in SAMPLES:
             spec = str(sample_mesh_dir() / SAMPLES[name])
+            plain = plain_obj(spec) if spec.endswith(".obj") else None
+            if plain is not None:                     # what pymeshlab reads, without it
+                return check_mesh(plain[0], plain[1], spec)
         else:
             raise MeshError(f"mesh: unknown builtin {name!r}; use one of "
                             f"{', '.join('builtin:' + n for n in builtin_names())}")

@@ -106,6 +106,43 @@ def test_ply_is_written_as_meshlab_writes_it(tmp_path):
     assert np.array_equal(U, V) and np.array_equal(G, F)
 
 
+
+@pytest.mark.parametrize("name", ["cow", "bunny", "airplane"])
+def test_the_plain_obj_reader_reads_what_pymeshlab_reads(name, tmp_path):
+    """The builtin samples whose OBJ holds only ``v`` and triangle ``f`` lines are read
+    without importing pymeshlab (0.2 s of a command), bitwise what pymeshlab reads; a file
+    with anything else (normals, polygons, texture indices, a bad number) is left to it."""
+    import pymeshlab
+
+    from sketchdeform.builtin_meshes import SAMPLES
+    from sketchdeform.meshio import plain_obj, sample_mesh_dir
+    path = sample_mesh_dir() / SAMPLES[name]
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(path))
+    m = ms.current_mesh()
+    got = plain_obj(path)
+    if name == "bunny":                                  # normals: pymeshlab reads it
+        assert got is None
+        return
+    assert got is not None
+    assert np.array_equal(got[0], m.vertex_matrix()) and np.array_equal(got[1], m.face_matrix())
+    V, F = load_mesh(f"builtin:{name}")
+    assert len(V) and np.isfinite(V).all()
+    # in a fresh process: pymeshlab not imported by it, and its later import binds the filters
+    code = (f"import sys, sketchdeform; from sketchdeform.meshio import load_mesh; "
+            f"load_mesh('builtin:{name}'); assert 'pymeshlab' not in sys.modules; "
+            f"import pymeshlab; assert hasattr(pymeshlab.MeshSet, 'apply_sketch_session')")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    for bad in ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4\n",
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/2 3/3\n",
+                "v 0 0 x\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -3\n"):
+        (tmp_path / "t.obj").write_text(bad)
+        assert plain_obj(tmp_path / "t.obj") is None
+
+
 # -- bad numbers -----------------------------------------------------------------------------
 
 def mutated(tmp_path, fn, text=None):
