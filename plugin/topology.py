@@ -78,32 +78,23 @@ class VertexAdjacency:
 def vertex_adjacency(F, n: int) -> VertexAdjacency:
     """The vertex adjacency of faces ``F`` (m, 3) over ``n`` vertices (once per mesh).
 
-    The directed sides' keys ``i * n + j`` sorted, duplicates dropped: rows and columns come
-    out of the keys (int32 below 2**31 vertices), without a sparse matrix's copies; only the
-    CSR arrays are kept (1M vertices: peak 456 -> 200 MB, kept 152 -> 32 MB)."""
+    The directed sides, both ways, as int8 ones in a sparse matrix that scipy turns into CSR
+    by a counting sort over the rows (each row's few entries then sorted, duplicates summed):
+    no sort of the whole key array. Rows and columns are int32 below 2**31 vertices; only the
+    CSR arrays are kept (1M vertices: 394 -> 150 ms, peak 161 -> 150 MB above the mesh, kept
+    32 MB; the same arrays as the sorted keys gave)."""
     F = np.asarray(F)
-    a = F.ravel().astype(np.int64)
-    b = F[:, [1, 2, 0]].ravel().astype(np.int64)
-    m = len(a)
-    keys = np.empty(2 * m, dtype=np.int64)
-    np.multiply(a, n, out=keys[:m])
-    keys[:m] += b
-    np.multiply(b, n, out=keys[m:])
-    keys[m:] += a
-    del a, b
-    keys.sort()
-    if len(keys):
-        keep = np.empty(len(keys), dtype=bool)
-        keep[0] = True
-        np.not_equal(keys[1:], keys[:-1], out=keep[1:])
-        keys = keys[keep]
-        del keep
     idt = np.int32 if n < 2**31 - 1 else np.int64
-    rows = (keys // n).astype(idt) if n else np.zeros(0, dtype=idt)
-    indices = (keys - rows.astype(np.int64) * n).astype(idt)
-    del keys
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    a = F.ravel().astype(idt)
+    b = F[:, [1, 2, 0]].ravel().astype(idt)
+    G = sp.coo_matrix((np.ones(2 * len(a), dtype=np.int8),
+                       (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
+    del a, b
+    G = G.tocsr()                                   # duplicates summed, rows sorted
+    if not G.has_canonical_format:                  # (scipy gives it so; never rely on it)
+        G.sum_duplicates()
+    indices = np.array(G.indices, dtype=idt)       # a copy: no view of a longer buffer
+    indptr = G.indptr.astype(np.int64)
     return VertexAdjacency(n, indptr, indices)
 
 

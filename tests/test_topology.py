@@ -13,6 +13,21 @@ def test_adjacency_is_the_edge_set():
     assert np.all(np.diff(adj.keys) > 0)
 
 
+def test_adjacency_of_dirty_faces_is_the_edge_set():
+    """Repeated and flipped faces, an edge with three faces, an unused vertex, int64 or int32
+    faces, no faces: each row holds its neighbours once, sorted."""
+    F = np.array([[0, 1, 2], [0, 1, 2], [0, 2, 1], [1, 2, 3], [1, 2, 4], [4, 5, 1]])
+    for faces in (F, F.astype(np.int32)):
+        adj = vertex_adjacency(faces, 7)
+        E = {(int(a), int(b)) for f in F for a in f for b in f if a != b}
+        got = {(int(r), int(c)) for r, c in zip(adj.rows, adj.indices, strict=True)}
+        assert got == E and np.all(np.diff(adj.keys) > 0)
+        assert adj.indptr.dtype == np.int64 and adj.indptr[-1] == len(adj.indices)
+        assert adj.indptr[6] == adj.indptr[7]                      # vertex 6: no neighbours
+    empty = vertex_adjacency(np.zeros((0, 3), dtype=np.int32), 3)
+    assert np.array_equal(empty.indptr, [0, 0, 0, 0]) and len(empty.indices) == 0
+
+
 def test_cutting_a_ring_of_edges_splits_the_cylinder():
     V, F = cylinder(0.1, 1.0, 8, 5, caps=False)
     adj = vertex_adjacency(F, len(V))
