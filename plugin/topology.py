@@ -81,8 +81,8 @@ def vertex_adjacency(F, n: int) -> VertexAdjacency:
     The directed sides, both ways, as int8 ones in a sparse matrix that scipy turns into CSR
     by a counting sort over the rows (each row's few entries then sorted, duplicates summed):
     no sort of the whole key array. Rows and columns are int32 below 2**31 vertices; only the
-    CSR arrays are kept (1M vertices: 394 -> 150 ms, peak 161 -> 150 MB above the mesh, kept
-    32 MB; the same arrays as the sorted keys gave)."""
+    CSR arrays are kept (1M vertices: 394-429 -> 150-172 ms, peak 161 -> 108 MB above the
+    mesh, kept 32 MB; the same arrays as the sorted keys gave)."""
     F = np.asarray(F)
     idt = np.int32 if n < 2**31 - 1 else np.int64
     a = F.ravel().astype(idt)
