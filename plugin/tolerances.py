@@ -22,6 +22,12 @@ BLAS_THREADS = 1
 #: and screen-window queries look at the faces of the chunks whose boxes they meet.
 SPATIAL_CHUNK = 64
 
+#: Vertices per run of the patches a big mesh's cut pieces are found on
+#: (``topology.VertexPatches``), and the meshes that get them (built on a mesh's second
+#: stroke): below this many vertices the whole mesh's graph is as fast.
+PATCH_VERTICES = 256
+PATCH_MIN_VERTICES = 200_000
+
 #: Rows per chunk in the closest-point-on-polyline kernel: each chunk is a few dozen numpy
 #: calls, so long chunks keep the interpreter's share (and two threads' contention for it)
 #: small (measured on the 1M long stroke, two threads: 2048 rows 139 ms, 16384 rows 76 ms).

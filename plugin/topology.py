@@ -11,6 +11,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import tolerances as tol
+
 
 @dataclass
 class VertexAdjacency:
@@ -64,6 +66,23 @@ class VertexAdjacency:
             self.__dict__["_face_groups"] = kept
         return kept[1]
 
+    def patches_for_cuts(self) -> VertexPatches | None:
+        """The mesh's :class:`VertexPatches`, kept with the adjacency: None on the first call
+        and on meshes below ``tolerances.PATCH_MIN_VERTICES`` vertices (read at call time),
+        built on the second (a one-stroke filter call never pays for them; a session, a
+        replay or a live window does once). Their order is the kept face groups' (a spatial
+        order), else the vertices' own."""
+        kept = self.__dict__.get("_patches")
+        if kept is not None or self.n < max(1, tol.PATCH_MIN_VERTICES):
+            return kept
+        if not self.__dict__.get("_cut_once"):
+            self.__dict__["_cut_once"] = True
+            return None
+        groups = self.__dict__.get("_face_groups")
+        kept = vertex_patches(self, None if groups is None else groups[1].order)
+        self.__dict__["_patches"] = kept
+        return kept
+
     def find(self, a, b) -> np.ndarray:
         """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour
         of a: a search within each row (a mesh's rows are short), nothing per mesh."""
@@ -115,14 +134,121 @@ class AdjacencyCache:
         return self._adjacency
 
 
+@dataclass(frozen=True)
+class VertexPatches:
+    """A mesh's vertices in connected patches of about ``tolerances.PATCH_VERTICES`` each,
+    built once per mesh (topology only: every pose of the mesh shares them). The pieces a
+    stroke's cuts leave are then found on a small graph: a node per patch that no cut edge
+    touches, a node per vertex of those some cut edge does (``components_without_edges``), so
+    a finger's stroke on a million-vertex scan pays for the patches its cuts cross, not for
+    the whole mesh.
+
+    Attributes
+    ----------
+    of : (n,) int array
+        Patch of each vertex.
+    members : (n,) int array
+        The vertices patch by patch, each patch's in increasing order.
+    position : (n,) int array
+        Where each vertex is in ``members``.
+    start : (p + 1,) int64 array
+        Patch k's vertices are ``members[start[k]:start[k + 1]]``.
+    edges : (e, 2) int array
+        The pairs of patches that a mesh edge joins, each once, the smaller first.
+    """
+
+    of: np.ndarray
+    members: np.ndarray
+    position: np.ndarray
+    start: np.ndarray
+    edges: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.start) - 1
+
+
+def vertex_patches(adj: VertexAdjacency, order=None, size: int | None = None) -> VertexPatches:
+    """Cut the vertices into runs of ``size`` (default ``tolerances.PATCH_VERTICES``, read at
+    call time) along ``order`` (n,) (a spatial order, so the runs are compact; None: as
+    stored), and each run into its connected pieces: the patches (:class:`VertexPatches`).
+    The order only makes the patches few and their borders short; it never changes a result
+    that uses them."""
+    size = max(1, int(tol.PATCH_VERTICES if size is None else size))
+    n = adj.n
+    it = adj.indices.dtype
+    if order is None:
+        cell = np.arange(n, dtype=it) // size
+    else:
+        cell = np.empty(n, dtype=it)
+        cell[np.asarray(order)] = np.arange(n, dtype=it) // size
+    rows = np.repeat(np.arange(n, dtype=it), np.diff(adj.indptr))
+    out = np.repeat(cell, np.diff(adj.indptr)) != cell[adj.indices]
+    del cell
+    # the runs' own edges, the others turned into loops (which join nothing): the same rows
+    ind = adj.indices.copy()
+    ind[out] = rows[out]
+    of = _components(adj.indptr, ind, n).astype(it)
+    del ind
+    count = int(of.max()) + 1 if n else 0
+    pa, pb = of[rows[out]], of[adj.indices[out]]
+    del rows, out
+    low = pa < pb
+    indptr, ind = _pair_graph(pa[low], pb[low], count)
+    edges = np.column_stack([np.repeat(np.arange(count, dtype=it), np.diff(indptr)), ind])
+    del pa, pb, low
+    # the members by a counting sort over the patches (scipy's COO to CSR), in vertex order
+    M = sp.coo_matrix((np.ones(n, dtype=np.int8), (of, np.arange(n, dtype=it))),
+                      shape=(count, n)).tocsr()
+    members = np.array(M.indices, dtype=it)
+    start = M.indptr.astype(np.int64)
+    del M
+    position = np.empty(n, dtype=it)
+    position[members] = np.arange(n, dtype=it)
+    return VertexPatches(of, members, position, start, edges)
+
+
+def _pair_graph(a, b, count: int):
+    """(indptr, indices): the distinct pairs (a, b) over ``count`` nodes as CSR rows, each
+    row's sorted (a counting sort: scipy's COO to CSR, the repeats summed)."""
+    it = np.int32 if count < 2**31 - 1 else np.int64
+    G = sp.coo_matrix((np.ones(len(a), dtype=np.int8), (a.astype(it), b.astype(it))),
+                      shape=(count, count)).tocsr()
+    G.sum_duplicates()
+    return G.indptr.astype(np.int64), np.array(G.indices, dtype=it)
+
+
+def _components(indptr, indices, n: int, sorted_rows: bool = False) -> np.ndarray:
+    """Components of the symmetric graph (``indptr``, ``indices``) over ``n`` nodes
+    (``sorted_rows``: each row's indices are sorted): scipy's labels, numbered in the order of
+    each component's smallest node."""
+    # float64 ones, what connected_components works in (an int8 graph is copied to it), as
+    # one value broadcast: the graph's structure is all it reads (1M vertices: 48 MB and
+    # 25 ms less)
+    G = sp.csr_matrix((np.broadcast_to(np.float64(1.0), indices.shape), indices, indptr),
+                      shape=(n, n))
+    G.has_sorted_indices = sorted_rows
+    # The graph is symmetric, so its strongly connected components are its components (and
+    # scipy finds them without building the transpose).
+    return connected_components(G, directed=True, connection="strong")[1]
+
+
 def components_without_edges(adj: VertexAdjacency, E) -> np.ndarray:
     """Connected component of each vertex once the undirected edges ``E`` (e, 2) are cut.
+
+    The components are numbered in the order of their smallest vertex (scipy's order). On a
+    mesh of ``tolerances.PATCH_MIN_VERTICES`` or more, the second call on an adjacency
+    builds its :class:`VertexPatches` (kept with it) and from then on works on the patches
+    the cuts leave whole and the vertices of the others (the same labels).
 
     Returns
     -------
     labels : (n,) int array
     """
     E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+    patches = adj.patches_for_cuts()
+    if patches is not None:
+        return _components_of_patches(adj, patches, E)
     n = adj.n
     a = np.concatenate([E[:, 0], E[:, 1]])
     pos = adj.find(a, np.concatenate([E[:, 1], E[:, 0]]))
@@ -132,16 +258,54 @@ def components_without_edges(adj: VertexAdjacency, E) -> np.ndarray:
     keep[pos] = False
     removed = np.bincount(a[hit][first], minlength=n)
     indptr = adj.indptr - np.concatenate([[0], np.cumsum(removed)])
-    indices = adj.indices[keep]
-    # float64 ones, what connected_components works in (an int8 graph is copied to it), as
-    # one value broadcast: the graph's structure is all it reads (1M vertices: 48 MB and
-    # 25 ms less)
-    G = sp.csr_matrix((np.broadcast_to(np.float64(1.0), indices.shape), indices, indptr),
-                      shape=(n, n))
-    G.has_sorted_indices = True
-    # The graph is symmetric, so its strongly connected components are its components (and
-    # scipy finds them without building the transpose).
-    return connected_components(G, directed=True, connection="strong")[1]
+    return _components(indptr, adj.indices[keep], n, sorted_rows=True)
+
+
+def _components_of_patches(adj: VertexAdjacency, pt: VertexPatches, E) -> np.ndarray:
+    """``components_without_edges`` through the patches: nodes 0 .. p-1 are the patches (those
+    a cut edge touches stand alone, their vertices being nodes p .. p+d-1), arcs the patch
+    pairs between whole patches and every uncut adjacency entry of the touched ones."""
+    P, of = pt.count, pt.of
+    touched = np.zeros(P, dtype=bool)
+    touched[of[E.ravel()]] = True
+    D = np.flatnonzero(touched)
+    a, cnt = pt.start[D], pt.start[D + 1] - pt.start[D]
+    at = np.zeros(P, dtype=np.int64)                  # where each touched patch's vertices go
+    at[D] = np.cumsum(cnt) - cnt
+    dv = pt.members[np.repeat(a - at[D], cnt) + np.arange(int(cnt.sum()))]
+    # the touched vertices' adjacency entries, less the cut ones
+    cut = adj.find(np.concatenate([E[:, 0], E[:, 1]]), np.concatenate([E[:, 1], E[:, 0]]))
+    q, pos = adj.entries(dv)
+    keep = ~np.isin(pos, cut[cut >= 0])
+    q, w = q[keep], adj.indices[pos[keep]]
+    pw = of[w]
+    inner = touched[pw]                               # to another touched patch's vertex
+    node = pw.astype(np.int64)
+    node[inner] = P + pt.position[w[inner]] - pt.start[pw[inner]] + at[pw[inner]]
+    own = P + q.astype(np.int64)
+    whole = ~(touched[pt.edges[:, 0]] | touched[pt.edges[:, 1]])
+    e0, e1 = pt.edges[whole, 0], pt.edges[whole, 1]
+    # symmetric: whole pairs both ways, touched-to-whole entries both ways, touched-to-
+    # touched entries as they are (each is there from both ends)
+    N = P + len(dv)
+    indptr, ind = _pair_graph(np.concatenate([e0, e1, own, node[~inner]]),
+                              np.concatenate([e1, e0, node, own[~inner]]), N)
+    L = _components(indptr, ind, N, sorted_rows=True)
+    # scipy numbers components by their smallest node; number them by their smallest vertex
+    # (what the whole mesh's graph gives): a whole patch's is its first member, a touched
+    # patch's node has none
+    big = np.iinfo(np.int64).max
+    least = np.concatenate([np.where(touched, big, pt.members[pt.start[:-1]].astype(np.int64)),
+                            dv.astype(np.int64)])
+    nc = int(L.max()) + 1
+    low = np.full(nc, big, dtype=np.int64)
+    np.minimum.at(low, L, least)
+    rank = np.empty(nc, dtype=np.int64)
+    rank[np.argsort(low, kind="stable")] = np.arange(nc)
+    label = rank[L].astype(np.int32 if nc < 2**31 - 1 else np.int64)
+    comp = label[of]
+    comp[dv] = label[P:]
+    return comp
 
 
 def face_sides(F):

@@ -1,7 +1,9 @@
 import numpy as np
 
+from sketchdeform import tolerances as tol
 from sketchdeform.builtin_meshes import cylinder
-from sketchdeform.topology import components_without_edges, vertex_adjacency
+from sketchdeform.spatial import morton_order
+from sketchdeform.topology import components_without_edges, vertex_adjacency, vertex_patches
 
 
 def test_adjacency_is_the_edge_set():
@@ -40,6 +42,88 @@ def test_cutting_a_ring_of_edges_splits_the_cylinder():
     assert len(np.unique(lab)) == 2
     assert len(np.unique(lab[ring <= 1])) == 1 and len(np.unique(lab[ring >= 2])) == 1
     assert lab[0] != lab[-1]
+
+
+def _whole_graph_components(F, n, E):
+    """The components of the whole mesh's graph (the patches never asked for)."""
+    return components_without_edges(vertex_adjacency(F, n), E)
+
+
+def test_patches_are_connected_runs_of_the_order():
+    V, F = cylinder(0.1, 1.0, 16, 20)
+    adj = vertex_adjacency(F, len(V))
+    for order in (None, morton_order(V), np.random.default_rng(0).permutation(len(V))):
+        pt = vertex_patches(adj, order, size=13)
+        cell = np.empty(len(V), dtype=np.int64)
+        cell[np.arange(len(V)) if order is None else order] = np.arange(len(V)) // 13
+        assert np.all(np.bincount(pt.of) > 0) and len(pt.start) == pt.count + 1
+        assert np.array_equal(pt.members[pt.position], np.arange(len(V)))
+        for k in range(pt.count):
+            m = pt.members[pt.start[k]:pt.start[k + 1]]
+            assert np.all(np.diff(m) > 0) and np.all(pt.of[m] == k)
+            assert len(np.unique(cell[m])) == 1               # within one run of the order
+            # connected through its own edges
+            sub = {int(v) for v in m}
+            seen, todo = {int(m[0])}, [int(m[0])]
+            while todo:
+                v = todo.pop()
+                for w in adj.indices[adj.indptr[v]:adj.indptr[v + 1]]:
+                    if int(w) in sub and int(w) not in seen:
+                        seen.add(int(w))
+                        todo.append(int(w))
+            assert seen == sub
+        rows = np.repeat(np.arange(len(V)), np.diff(adj.indptr))
+        a, b = pt.of[rows], pt.of[adj.indices]
+        want = np.unique(np.column_stack([a, b])[a < b], axis=0)
+        assert np.array_equal(pt.edges, want)
+
+
+def test_pieces_through_patches_are_the_whole_graphs(monkeypatch):
+    """The same labels, bitwise, as the whole mesh's graph: random cuts (pairs that are no
+    edges, repeats, both directions, vertices cut off alone), on a mesh of two pieces with
+    an unused vertex, patches in the stored, a spatial and a random order, small and large."""
+    V1, F1 = cylinder(0.1, 1.0, 12, 30)
+    V2, F2 = cylinder(0.1, 1.0, 7, 9)
+    n1 = len(V1)
+    F = np.vstack([F1, F2 + n1 + 1])                  # vertex n1 is in no face
+    n = n1 + 1 + len(V2)
+    V = np.vstack([V1, [[5.0, 5.0, 5.0]], V2 + 1.0])
+    adj0 = vertex_adjacency(F, n)
+    rows = np.repeat(np.arange(n), np.diff(adj0.indptr))
+    rng = np.random.default_rng(3)
+    monkeypatch.setattr(tol, "PATCH_MIN_VERTICES", 0)
+    for order in (None, morton_order(V), rng.permutation(n)):
+        for size in (1, 5, 64, 10 ** 6):
+            adj = vertex_adjacency(F, n)
+            adj.__dict__["_patches"] = vertex_patches(adj, order, size)
+            for _ in range(6):
+                pick = rng.random(len(rows)) < rng.choice([0.02, 0.2, 0.6])
+                E = np.column_stack([rows[pick], adj0.indices[pick]])
+                E = np.vstack([E, E[::-1, ::-1], rng.integers(0, n, (5, 2)), [[n1, n1]]])
+                v = rng.integers(0, n)                      # a vertex cut off alone
+                ring = adj0.indices[adj0.indptr[v]:adj0.indptr[v + 1]]
+                E = np.vstack([E, np.column_stack([np.full(len(ring), v), ring])])
+                got = components_without_edges(adj, E)
+                want = _whole_graph_components(F, n, E)
+                assert got.dtype == want.dtype and np.array_equal(got, want)
+            assert np.array_equal(components_without_edges(adj, np.zeros((0, 2))),
+                                  _whole_graph_components(F, n, np.zeros((0, 2))))
+
+
+def test_patches_come_with_a_big_meshs_second_cut(monkeypatch):
+    V, F = cylinder(0.1, 1.0, 12, 30)
+    adj = vertex_adjacency(F, len(V))
+    monkeypatch.setattr(tol, "PATCH_MIN_VERTICES", len(V) + 1)     # read at call time
+    for _ in range(3):
+        components_without_edges(adj, np.zeros((0, 2)))
+        assert adj.patches_for_cuts() is None
+    monkeypatch.setattr(tol, "PATCH_MIN_VERTICES", len(V))
+    adj = vertex_adjacency(F, len(V))
+    adj.face_groups(V, F)
+    assert adj.patches_for_cuts() is None                          # the first stroke: none
+    kept = adj.patches_for_cuts()                                  # the second builds them
+    assert kept is not None and adj.patches_for_cuts() is kept
+    assert np.array_equal(kept.of, vertex_patches(adj, adj.face_groups(V, F).order).of)
 
 
 def test_edges_faces_boundary_normals_diagonal():
