@@ -102,7 +102,7 @@ def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
     cf, da = _plane_faces(V, F, p, n, boxes)
     if len(cf) == 0:
         return PlaneLoops(cf, cf, 0, np.zeros((0, 3)), cf, np.zeros((0, 2), np.int64))
-    a = F[cf]
+    a = np.take(F, cf, axis=0)
     sa = da >= 0.0
     nxt = [1, 2, 0]
     b, sb, db = a[:, nxt], sa[:, nxt], da[:, nxt]
@@ -125,7 +125,8 @@ def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
     eo = order[first]
     ia, ib = lo[eo], hi[eo]
     t = dlo[eo] / (dlo[eo] - dhi[eo])
-    X = V[ia] + t[:, None] * (V[ib] - V[ia])
+    Va = np.take(V, ia, axis=0)
+    X = Va + t[:, None] * (np.take(V, ib, axis=0) - Va)
     return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
 
 
@@ -139,15 +140,15 @@ def _plane_faces(V, F, p, n, boxes=None, reach=None):
         c = [s[F[:, k]] for k in range(3)]
         keep = (c[0] != c[1]) | (c[0] != c[2]) if reach is None else c[0] | c[1] | c[2]
         f = np.flatnonzero(keep)
-        return f, sd[F[f]]
+        return f, sd[np.take(F, f, axis=0)]
     cand = boxes.near_plane(p, n, 0.0 if reach is None else reach)
-    sdc = plane_distance(V[F[cand].ravel()], p, n).reshape(-1, 3)
+    sdc = plane_distance(np.take(V, np.take(F, cand, axis=0).ravel(), axis=0), p, n).reshape(-1, 3)
     if reach is None:
         sc = sdc >= 0.0
         keep = (sc[:, 0] != sc[:, 1]) | (sc[:, 0] != sc[:, 2])
     else:
         keep = (np.abs(sdc) <= reach).any(axis=1)
-    return cand[keep], sdc[keep]
+    return cand[keep], np.compress(keep, sdc, axis=0)
 
 
 @dataclass
@@ -209,7 +210,7 @@ def loop_cut(V, F, loops, label, p, n) -> Cut:
     crossing edges, sides by the plane through ``p`` with normal ``n``."""
     E = np.asarray(loops.loop_edges(label), dtype=np.int64).reshape(-1, 2)
     v = np.unique(E)
-    up = (V[v] - p) @ n >= 0.0
+    up = (np.take(V, v, axis=0) - p) @ n >= 0.0
     return Cut(E, v[up], v[~up], np.asarray(loops.loop_faces(label), np.int64),
                loops.loop_points(label))
 
@@ -217,7 +218,7 @@ def loop_cut(V, F, loops, label, p, n) -> Cut:
 def _dual_arcs(F, faces, nv):
     """Arcs between faces of ``faces`` that share an edge: (i, j) local indices and the
     shared edge's two vertices, plus the faces' edges seen from outside the set."""
-    lo, hi = face_sides(F[faces])
+    lo, hi = face_sides(np.take(F, faces, axis=0))
     key = lo * nv + hi
     fi = np.repeat(np.arange(len(faces)), 3)
     order = np.argsort(key, kind="stable")
@@ -260,15 +261,17 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     lf = loops.loop_faces(label)
     # vertices in the slab and in a tube around the chosen loop: the band nearest it, not all
     # of the plane's neighbourhood
-    h = float(np.median(np.linalg.norm(V[F[lf, 0]] - V[F[lf, 1]], axis=1)))
+    Flf = np.take(F, lf, axis=0)
+    side = np.take(V, Flf[:, 0], axis=0) - np.take(V, Flf[:, 1], axis=0)
+    h = float(np.median(np.linalg.norm(side, axis=1)))
     # the faces with a vertex this close to the plane hold the band and every face around it
-    reach = max(width, float(np.abs(plane_distance(V[F[lf].ravel()], p, n)).max()))
+    reach = max(width, float(np.abs(plane_distance(np.take(V, Flf.ravel(), axis=0), p, n)).max()))
     local_f, sdl = _plane_faces(V, F, p, n, boxes, reach)
-    Fl = F[local_f]
+    Fl = np.take(F, local_f, axis=0)
     mark = np.zeros(nv, dtype=bool)
     mark[Fl[np.abs(sdl) <= width]] = True
     vs = np.flatnonzero(mark)
-    d, _ = cKDTree(loops.loop_points(label)).query(V[vs])
+    d, _ = cKDTree(loops.loop_points(label)).query(np.take(V, vs, axis=0))
     vin = np.zeros(nv, dtype=bool)
     vin[vs[d <= width + h]] = True
     # triangles inside slab and tube, and the loop's own; the other loops stay out
@@ -293,14 +296,16 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     # the faces around the band (sharing a vertex with it): the band's border edges' other
     # faces are among them, and so are all edges the cut can remove
     inband = np.zeros(nv, dtype=bool)
-    inband[F[band].ravel()] = True
+    vb = np.take(F, band, axis=0)
+    inband[vb.ravel()] = True
     ring = local_f[inband[Fl].any(axis=1)]
     # a border edge's other face is the first face of the ring beside it outside the band
     isband = np.zeros(len(F), dtype=bool)
     isband[band] = True
     other, _ = edge_faces(F, ring[~isband[ring]], be, nv)
     has = other >= 0
-    side = plane_distance(V[F[other[has]].ravel()], p, n).reshape(-1, 3).mean(axis=1) >= 0.0
+    side = plane_distance(np.take(V, np.take(F, other[has], axis=0).ravel(), axis=0), p, n)
+    side = side.reshape(-1, 3).mean(axis=1) >= 0.0
     src = np.unique(bf[has][side])
     snk = np.unique(bf[has][~side])
     both = np.intersect1d(src, snk)                         # touching both sides: neither
@@ -308,9 +313,10 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     if len(src) == 0 or len(snk) == 0 or len(i) == 0:
         return plain
     # capacities: length x (dihedral angle + floor)
-    N = face_normals(V, F[band])
-    ang = np.arccos(np.clip((N[i] * N[j]).sum(axis=1), -1.0, 1.0))
-    w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1) * (ang + tol.CUT_ANGLE_FLOOR)
+    N = face_normals(V, vb)
+    ang = np.arccos(np.clip((np.take(N, i, axis=0) * np.take(N, j, axis=0)).sum(axis=1), -1.0, 1.0))
+    w = np.linalg.norm(np.take(V, e[:, 0], axis=0) - np.take(V, e[:, 1], axis=0), axis=1) * \
+        (ang + tol.CUT_ANGLE_FLOOR)
     cap = np.maximum(1, np.round(w / max(w.max(), 1e-300) * tol.CUT_FLOW_SCALE)).astype(np.int64)
     big = np.iinfo(np.int32).max                           # source and sink arcs
     nb = len(band)
@@ -332,18 +338,17 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     # through (on both) and all others by the plane, so the cut shifts by no more than the
     # plane's crossing edges do (a band one triangle wide gives back the plain loop)
     # (only the vertices of the faces around the band are read)
-    lo, hi = face_sides(F[ring])
+    lo, hi = face_sides(np.take(F, ring, axis=0))
     mark = np.zeros(nv, dtype=bool)
     mark[lo] = True
     mark[hi] = True
     U = np.flatnonzero(mark)
     sigma = np.zeros(nv, dtype=bool)
-    sigma[U] = plane_distance(V[U], p, n) >= 0.0
-    vb = F[band]
+    sigma[U] = plane_distance(np.take(V, U, axis=0), p, n) >= 0.0
     on_p = np.zeros(nv, dtype=bool)
     on_n = np.zeros(nv, dtype=bool)
-    on_p[vb[plus].ravel()] = True
-    on_n[vb[~plus].ravel()] = True
+    on_p[np.compress(plus, vb, axis=0).ravel()] = True
+    on_n[np.compress(~plus, vb, axis=0).ravel()] = True
     sigma[U[on_p[U] & ~on_n[U]]] = True
     sigma[U[on_n[U] & ~on_p[U]]] = False
     # the cut: every edge of the triangles touching the band whose ends now disagree

@@ -49,14 +49,15 @@ def candidate_faces(V, F, camera: Camera, P, pad: float = 1.0, boxes=None) -> np
         X, z = camera.project(V)
         code = _outcodes(X, z, lo, hi)
         f = np.flatnonzero((code[F[:, 0]] & code[F[:, 1]] & code[F[:, 2]]) == 0)
-        Xf, zf = X[F[f]], z[F[f]]
+        Ff = np.take(F, f, axis=0)
+        Xf, zf = np.take(X, Ff, axis=0), z[Ff]
     else:
         f = boxes.in_window(camera, lo, hi)
-        Xf, zf = camera.project(V[F[f].ravel()])
+        Xf, zf = camera.project(np.take(V, np.take(F, f, axis=0).ravel(), axis=0))
         Xf, zf = Xf.reshape(-1, 3, 2), zf.reshape(-1, 3)
         code = _outcodes(Xf.reshape(-1, 2), zf.ravel(), lo, hi).reshape(-1, 3)
         keep = (code[:, 0] & code[:, 1] & code[:, 2]) == 0
-        f, Xf, zf = f[keep], Xf[keep], zf[keep]
+        f, Xf, zf = f[keep], np.compress(keep, Xf, axis=0), np.compress(keep, zf, axis=0)
     if len(P) > 1 and len(f):
         # A long stroke's window is large: keep the faces whose box holds some point. The
         # points are marked on a 1-pixel grid over their window; a summed-area table then
@@ -121,9 +122,10 @@ def intersections(V, F, faces, O, D):
         Distance along the ray.
     """
     faces = np.asarray(faces, dtype=np.int64)
-    A = V[F[faces, 0]]
-    E1 = V[F[faces, 1]] - A
-    E2 = V[F[faces, 2]] - A
+    Fc = np.take(F, faces, axis=0)
+    A = np.take(V, Fc[:, 0], axis=0)
+    E1 = np.take(V, Fc[:, 1], axis=0) - A
+    E2 = np.take(V, Fc[:, 2], axis=0) - A
     step = max(1, PAIRS_PER_BLOCK // max(len(faces), 1))
     rays, hit_faces, ts = [], [], []
     for r0 in range(0, len(O), step):
@@ -232,8 +234,9 @@ def _plane_hits(V, F, faces, O, D, t32):
     ray-triangle test's, is kept where a ray runs parallel to its face), and the dot products
     of the face normals with the ray directions (negative: the ray enters through a front
     face)."""
-    a = V[F[faces, 0]]
-    Fn = np.cross(V[F[faces, 1]] - a, V[F[faces, 2]] - a)
+    Fc = np.take(F, faces, axis=0)
+    a = np.take(V, Fc[:, 0], axis=0)
+    Fn = np.cross(np.take(V, Fc[:, 1], axis=0) - a, np.take(V, Fc[:, 2], axis=0) - a)
     den = np.einsum("ij,ij->i", Fn, D)
     num = np.einsum("ij,ij->i", Fn, a - O)
     ok = den != 0

@@ -339,7 +339,7 @@ def skin_region(V, C, region: Region, adjacency=None, smooth=False,
     V = np.asarray(V, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
     idx = region.region
-    rest = V[idx]
+    rest = np.take(V, idx, axis=0)
     s = closest_point_parameters(rest, C)
     s_rigid = virtual_vertex_parameters(region, C)
     smoothing = ring = free = None

@@ -169,14 +169,12 @@ def _system_block(X, adjacency: VertexAdjacency, free, local, lo: int, hi: int, 
     rows, cols = _rows_of(adjacency, free[lo:hi])
     rows_p, cols_p = rows.astype(np.intp), cols.astype(np.intp)  # numpy gathers by intp
     L2 = np.zeros(len(rows))
-    dk, xc = np.empty(len(rows)), np.empty(len(rows))   # two work arrays for the 3 coordinates
-    for x in X:                             # one coordinate at a time: 1-D gathers
-        np.take(x[free[lo:hi]], rows_p, out=dk)
-        np.take(x, cols_p, out=xc)
-        dk -= xc
+    for x in X:                             # one coordinate at a time: 1-D gathers (take
+        dk = np.take(x[free[lo:hi]], rows_p)  # without out=, which numpy buffers)
+        dk -= np.take(x, cols_p)
         dk *= dk
         L2 += dk
-    del dk, xc
+    del dk
     w = np.sqrt(L2, out=L2)
     np.maximum(w, floor, out=w)
     np.divide(1.0, w, out=w)

@@ -152,6 +152,8 @@ def _chunk_boxes(V, order, chunk):
     g = max(1, -(-n // chunk))
     lo, hi = np.empty((g, 3)), np.empty((g, 3))
     pad = g * chunk - n
+    if order is not None:
+        order = np.asarray(order, dtype=np.intp)    # numpy's 1-D take is slow on int32
     for k in range(3):
         x = V[:, k]
         x = np.take(x, order) if order is not None else np.ascontiguousarray(x)

@@ -105,7 +105,7 @@ def vertex_adjacency(F, n: int) -> VertexAdjacency:
     F = np.asarray(F)
     idt = np.int32 if n < 2**31 - 1 else np.int64
     a = F.ravel().astype(idt)
-    b = F[:, [1, 2, 0]].ravel().astype(idt)
+    b = np.take(F, [1, 2, 0], axis=1).ravel().astype(idt)
     G = sp.coo_matrix((np.ones(2 * len(a), dtype=np.int8),
                        (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
     del a, b
@@ -319,7 +319,7 @@ def face_sides(F):
     """
     F = np.asarray(F, dtype=np.int64)
     a = F.ravel()
-    b = F[:, [1, 2, 0]].ravel()
+    b = np.take(F, [1, 2, 0], axis=1).ravel()
     return np.minimum(a, b), np.maximum(a, b)
 
 
@@ -376,7 +376,7 @@ def has_boundary(F) -> bool:
 def face_normals(V, F, corners=None) -> np.ndarray:
     """(m, 3) unit face normals in float64 (zero for degenerate faces); ``corners`` is
     (V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]) when the caller has them."""
-    a, b, c = corners if corners is not None else (V[F[:, k]] for k in range(3))
+    a, b, c = corners if corners is not None else (np.take(V, F[:, k], axis=0) for k in range(3))
     u, v = b - a, c - a
     N = np.empty_like(u)                  # the cross product, written out (np.cross is slow)
     N[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
