@@ -1,8 +1,10 @@
 """Split vectorized work over the machine's cores (numpy releases the GIL in its loops)."""
 from __future__ import annotations
 
+import ctypes
 import functools
 import os
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -67,6 +69,44 @@ def for_chunks(fn, n: int, min_rows: int | None = None, also=()):
 
 
 _CONTROLLER = None
+_MALLOC_STATE: str | None = None       # None: not yet decided; "set" or "off"
+
+#: glibc's mallopt parameters, and the largest mmap threshold it takes (64-bit).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_MAX = 32 << 20
+_MALLOC_ENV = ("MALLOC_TRIM_THRESHOLD_", "MALLOC_MMAP_THRESHOLD_", "MALLOC_TOP_PAD_",
+               "MALLOC_MMAP_MAX_", "GLIBC_TUNABLES")
+
+
+def keep_freed_memory() -> bool:
+    """Have glibc keep up to ``tolerances.KEEP_FREED_MB`` of freed memory in the process
+    (once per process; True where it was set now or before). Blocks up to 32 MB come from
+    the heap, not from fresh mappings, and the heap is trimmed only past that size: the
+    arrays a stroke makes and drops reuse the same pages (measured, the 100k long stroke:
+    5500-7800 page faults and 26-42 ms of system time per stroke -> about 50 and 5-10 ms;
+    per stroke 121-155 -> 104-124 ms on this 2-core VM). Both thresholds are set together:
+    either alone turns off glibc's adaptive threshold and faults more than before."""
+    global _MALLOC_STATE
+    from . import tolerances as tol
+    if _MALLOC_STATE is not None:
+        return _MALLOC_STATE == "set"
+    keep = tol.KEEP_FREED_MB                                  # read at call time
+    _MALLOC_STATE = "off"
+    if not keep or not sys.platform.startswith("linux") or \
+            any(k in os.environ for k in _MALLOC_ENV):
+        return False
+    try:
+        libc = ctypes.CDLL(None)
+        if not hasattr(libc, "gnu_get_libc_version"):         # not glibc (musl)
+            return False
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):                          # pragma: no cover
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    trim = int(min(max(float(keep), 32.0), 2047.0) * (1 << 20))
+    if mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX) and mallopt(_M_TRIM_THRESHOLD, trim):
+        _MALLOC_STATE = "set"
+    return _MALLOC_STATE == "set"
 
 
 @contextmanager
@@ -75,9 +115,12 @@ def blas_threads():
     kernels split their own work over the cores (``for_chunks``), and BLAS threads on top of
     that thrash when other processes load the machine (measured: a 100k bend's drag update,
     median under two busy processes, 555 ms with two OpenBLAS threads, 40 ms with one).
-    threadpoolctl, when installed; a cached controller costs microseconds per use."""
+    threadpoolctl, when installed; a cached controller costs microseconds per use. The first
+    operation also sets :func:`keep_freed_memory`."""
     global _CONTROLLER
     from . import tolerances as tol
+    if _MALLOC_STATE is None:
+        keep_freed_memory()
     n = tol.BLAS_THREADS
     if n is None:
         yield

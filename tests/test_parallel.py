@@ -84,3 +84,63 @@ def test_run_all_keeps_order_and_nests_without_waiting_on_itself(monkeypatch):
     assert np.array_equal(out, np.repeat(np.arange(4.0)[:, None], 64, axis=1))
     monkeypatch.setattr(parallel, "WORKERS", 1)
     assert parallel.run_all(lambda: 1, lambda: 2) == [1, 2]
+
+
+_FAULTS = r"""
+import resource, sys
+import numpy as np
+from sketchdeform import parallel
+from sketchdeform import tolerances as tol
+tol.KEEP_FREED_MB = float(sys.argv[1])
+with parallel.blas_threads():          # the first operation sets the allocator's policy
+    set_now = parallel.keep_freed_memory()
+def round_():                          # a stroke's pattern: many blocks made, then dropped
+    a = [np.ones(1 << 20) for _ in range(12)]   # 12 blocks of 8 MB
+    del a
+faults = []
+for _ in range(4):
+    f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    round_()
+    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+print(set_now, min(faults[1:]))
+"""
+
+
+def _glibc():
+    import ctypes
+    import sys
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        return hasattr(ctypes.CDLL(None), "gnu_get_libc_version")
+    except OSError:
+        return False
+
+
+def test_freed_memory_is_kept_for_the_next_arrays(tmp_path):
+    """The first operation has glibc keep freed blocks, so the arrays a stroke makes and
+    drops reuse the same pages: with it, the blocks of a repeated round come from pages
+    already there; without it (0, or a process that tunes malloc itself) every round maps
+    fresh ones (glibc's adaptive threshold keeps some: 6000 of 24k pages here)."""
+    import os
+    import subprocess
+    import sys
+    if not _glibc():
+        import pytest
+        pytest.skip("glibc's allocator only")
+    script = tmp_path / "faults.py"
+    script.write_text(_FAULTS)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
+    env.pop("GLIBC_TUNABLES", None)
+
+    def run(keep, **extra):
+        out = subprocess.run([sys.executable, str(script), str(keep)], capture_output=True,
+                             text=True, env={**env, **extra}, check=True).stdout.split()
+        return out[0] == "True", int(out[1])
+
+    kept, faults = run(256)
+    assert kept and faults < 1000                       # a block is 2048 pages
+    off, faults_off = run(0)
+    assert not off and faults_off >= 2048
+    tuned, faults_tuned = run(256, MALLOC_TOP_PAD_="0")   # the environment's own choice
+    assert not tuned and faults_tuned >= 2048
