@@ -78,7 +78,8 @@ class Region:
         """Vertex indices of each rigid part, in part order."""
         parts = np.asarray(self.parts)                 # both set by __post_init__
         g_count = len(np.asarray(self.virtual_vertices).reshape(-1, 3))
-        order = np.argsort(parts, kind="stable")
+        rig = np.flatnonzero(parts >= 0)                # sort the rigid vertices only
+        order = rig[np.argsort(parts[rig], kind="stable")]
         ps = parts[order]
         cuts = np.searchsorted(ps, np.arange(g_count + 1))
         return [order[cuts[g]:cuts[g + 1]] for g in range(g_count)]

@@ -13,6 +13,7 @@ chunks compact: deformations are continuous); it never changes a result.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -87,6 +88,12 @@ class FaceGroups:
     chunks: np.ndarray
     faces: np.ndarray
     starts: np.ndarray
+
+    @functools.cached_property
+    def chunk_columns(self) -> tuple:
+        """``chunks``' three columns, each contiguous and intp (what a gather by them costs
+        least with): built on first use, kept."""
+        return tuple(np.ascontiguousarray(self.chunks[:, k], dtype=np.intp) for k in range(3))
 
     def faces_where(self, keep) -> np.ndarray:
         """The faces (sorted) of the groups ``keep`` (k,) bool."""
@@ -183,9 +190,15 @@ class MeshBoxes:
     def _faces(self, out, on) -> np.ndarray:
         """Faces of the groups not wholly on one side: ``out`` (g,) int per chunk, a side
         code (0: none), and ``on`` (g,) bool, chunks always kept."""
-        ch = self.groups.chunks
-        a, b, c = out[ch[:, 0]], out[ch[:, 1]], out[ch[:, 2]]
-        keep = ((a & b & c) == 0) | on[ch[:, 0]] | on[ch[:, 1]] | on[ch[:, 2]]
+        c0, c1, c2 = self.groups.chunk_columns
+        keep = out[c0]
+        keep &= out[c1]
+        keep &= out[c2]
+        keep = keep == 0
+        if on.any():
+            keep |= on[c0]
+            keep |= on[c1]
+            keep |= on[c2]
         return self.groups.faces_where(keep)
 
     def near_plane(self, p, n, reach=0.0) -> np.ndarray:
