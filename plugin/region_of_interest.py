@@ -229,9 +229,10 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
             if not r.conflict:
                 extra, res = trial, r
         pieces = res
-    labels = np.full(len(V), STATIC, dtype=np.int8)
-    labels[pieces.region[pieces.comp]] = REGION
-    labels[pieces.rigid[pieces.comp]] = RIGID
+    per_piece = np.full(len(pieces.region), STATIC, dtype=np.int8)   # one gather per vertex
+    per_piece[pieces.region] = REGION
+    per_piece[pieces.rigid] = RIGID
+    labels = per_piece[pieces.comp]
     if not np.any(labels == REGION):
         raise RegionError("no part of the mesh lies between the two ends of the reference "
                           "stroke; draw the stroke along the part to deform")

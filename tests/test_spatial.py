@@ -83,6 +83,34 @@ def test_plane_and_window_queries_hold_every_face_the_whole_mesh_finds(order):
             assert np.isin(need, boxes.in_window(cam, lo, hi)).all()
 
 
+def test_window_queries_hold_every_face_for_cameras_anywhere():
+    """Cameras all around, close up and inside the mesh's box (chunks behind and across the
+    camera plane), and windows of every size: the faces a whole-mesh outcode test keeps are
+    among the query's, and the stroke's candidate faces are the same with and without it."""
+    V0, U, F, _ = bent_cylinder()
+    boxes = spatial.mesh_boxes(U, spatial.face_groups(V0, F))
+    rng = np.random.default_rng(11)
+    centre = U.mean(axis=0)
+    for k in range(24):
+        eye = centre + rng.normal(size=3) * (0.05 if k % 4 == 0 else 1.5)
+        cam = Camera.look_at(640, 480, eye, centre + rng.normal(size=3) * 0.1,
+                             [0, 1, 0], rng.uniform(20, 90))
+        X, z = cam.project(U)
+        for _ in range(4):
+            lo = rng.uniform(-50, 600, 2)
+            hi = lo + rng.uniform(0.5, 400, 2)
+            with np.errstate(invalid="ignore"):
+                code = ((X[:, 0] < lo[0]).astype(np.uint8) | ((X[:, 0] > hi[0]) << 1)
+                        | ((X[:, 1] < lo[1]) << 2) | ((X[:, 1] > hi[1]) << 3)).astype(np.uint8)
+            code[~(z > 0)] = 0
+            need = np.flatnonzero((code[F[:, 0]] & code[F[:, 1]] & code[F[:, 2]]) == 0)
+            got = boxes.in_window(cam, lo, hi)
+            assert np.all(np.diff(got) > 0) and np.isin(need, got).all()
+            P = rng.uniform(lo, hi, size=(5, 2))
+            assert np.array_equal(candidate_faces(U, F, cam, P),
+                                  candidate_faces(U, F, cam, P, boxes=boxes))
+
+
 def test_plane_distance_of_a_subset_is_bitwise_the_whole_meshs():
     V, _ = cylinder_with(5000)
     idx = np.random.default_rng(2).choice(len(V), 777, replace=False)
