@@ -32,8 +32,11 @@ SPATIAL_CHUNK = 64
 
 #: Vertices per run of the patches a big mesh's cut pieces are found on
 #: (``topology.VertexPatches``), and the meshes that get them (built on a mesh's second
-#: stroke): below this many vertices the whole mesh's graph is as fast.
-PATCH_VERTICES = 256
+#: stroke). Measured per stroke (whole graph against runs of 32 / 64 / 128 / 256): 1M short
+#: 45.7 against 18.5 / 13.9 / 13.1 / 13.6 ms, 300k long 18.8 against 12.0 / 8.6 / 9.2 /
+#: 11.6 ms; the patches cost 62 ms once at 300k, 170 ms at 1M. At 100k they save about a
+#: millisecond a stroke for 25 ms once, so smaller meshes keep the whole graph.
+PATCH_VERTICES = 64
 PATCH_MIN_VERTICES = 200_000
 
 #: Rows per chunk in the closest-point-on-polyline kernel: each chunk is a few dozen numpy
