@@ -11,12 +11,14 @@ a generated capped cylinder (``builtin_meshes.cylinder_with``) seen from the fro
 
 each bent by a target curling 90 degrees, smoothing on (as sessions have it) and off. Rows:
 "per stroke" is what each new stroke pays in a replay or a live session (the mesh's vertex
-adjacency and the spatial grouping of its faces kept per mesh; the faces' boxes, per pose,
-paid by every stroke), "cold" one filter call (both included), the phases of the
-stroke, "update" the exact drag update (target stroke to positions: what a release and a
-replay solve), "drag" the live window's update through the per-stroke smoothing basis
-(``smoothing.drag_basis``, built in the background after the first stroke; its build time is
-given too). Min and median of ``--repeat`` runs (at least 20 for the updates).
+adjacency, the spatial grouping of its faces and, from 200k vertices, the patches its cut
+pieces are found on kept per mesh; the faces' boxes, per pose, paid by every stroke),
+"cold" one filter call (the adjacency and face groups included; it finds the pieces on
+the whole mesh's graph, as a first stroke does), the phases of the stroke, "update" the
+exact drag update (target stroke to positions: what a release and a replay solve), "drag"
+the live window's update through the per-stroke smoothing basis (``smoothing.drag_basis``,
+built in the background after the first stroke; its build time is given too). Min and
+median of ``--repeat`` runs (at least 20 for the updates).
 
 Peers get the same problem (the long stroke's static vertices fixed, its rigid part moved to
 where our bend put it): Open3D ``deform_as_rigid_as_possible`` with 10 iterations (it factors
@@ -90,7 +92,7 @@ def child_ours(n, stroke, smooth, repeat):
     )
     from sketchdeform.smoothing import drag_basis
     from sketchdeform.spatial import face_groups, mesh_boxes
-    from sketchdeform.topology import vertex_adjacency
+    from sketchdeform.topology import vertex_adjacency, vertex_patches
     V, F, cam, ref, tgt = case(n, stroke)
     big = n >= 500_000
     rep = max(2, repeat // 2) if big else repeat
@@ -101,6 +103,10 @@ def child_ours(n, stroke, smooth, repeat):
         out["adjacency"], adj = times(lambda: vertex_adjacency(F, len(V)), rep)
         out["face groups"], groups = times(lambda: face_groups(V, F), rep)
         adj.face_groups(V, F)                                  # kept with it, per mesh
+        if len(V) >= tol.PATCH_MIN_VERTICES:     # a big mesh's cut patches: per mesh too
+            out["patches"], _ = times(           # (built at its second stroke)
+                lambda: vertex_patches(adj, groups.order), rep)
+            adj.patches()
         out["stroke"], pre = times(lambda: sketch_bend_precomputation(
             V, F, cam, ref, adjacency=adj, smooth=smooth), rep)
         out["region"] = len(pre.region.region)
@@ -294,13 +300,15 @@ def main():
               f"{ms(br[0]) + ' ms' if br else '-'} | {r.get('drag error px', 0):.3f} px | "
               f"{r['peak MB']:.0f} MB |")
     print("\n### phases of a stroke (min, smoothing on)\n")
-    print("| mesh | stroke | adjacency + face groups (per mesh) | face boxes (per pose) "
+    print("| mesh | stroke | adjacency + face groups (+ cut patches) (per mesh) "
+          "| face boxes (per pose) "
           "| curve + ray cast | region (fuzzy cuts) | skinning + smoothing system |")
     print("|---|---|---|---|---|---|---|")
     for (_n, stroke, sm), r in ours.items():
         if sm == "on" and r is not None:
+            patches = f" + {ms(r['patches'][0])}" if "patches" in r else ""
             print(f"| {r['vertices'] // 1000}k | {stroke} | {ms(r['adjacency'][0])} + "
-                  f"{ms(r['face groups'][0])} ms | {ms(r['boxes'][0])} ms | "
+                  f"{ms(r['face groups'][0])}{patches} ms | {ms(r['boxes'][0])} ms | "
                   f"{ms(r['lift'][0])} ms | {ms(r['find region'][0])} ms | "
                   f"{ms(r['skin+smoothing'][0])} ms |")
     if peers:

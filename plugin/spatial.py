@@ -222,7 +222,8 @@ class MeshBoxes:
         A box's points project into the hull of its 8 projected corners (where all 8 lie in
         front), and the projection is affine up to the divide: each corner's homogeneous
         screen point is the centre's plus or minus the three half-extents' images, so the
-        corners cost a few broadcast adds, not a projection each (1M vertices: 7 -> 2 ms)."""
+        corners cost a few broadcast adds, not a projection each (the query on the 1M
+        cylinder: 9.9 -> 5.5 ms)."""
         c = 0.5 * (self.lo + self.hi)
         h = 0.5 * (self.hi - self.lo)
         R, t = camera.R, camera.E[:3, 3]

@@ -66,22 +66,29 @@ class VertexAdjacency:
             self.__dict__["_face_groups"] = kept
         return kept[1]
 
+    def patches(self) -> VertexPatches:
+        """The mesh's :class:`VertexPatches`, built on first use and kept with the adjacency
+        (topology only: every pose shares them). Their order is the kept face groups' (a
+        spatial order), else the vertices' own."""
+        kept = self.__dict__.get("_patches")
+        if kept is None:
+            groups = self.__dict__.get("_face_groups")
+            kept = vertex_patches(self, None if groups is None else groups[1].order)
+            self.__dict__["_patches"] = kept
+        return kept
+
     def patches_for_cuts(self) -> VertexPatches | None:
-        """The mesh's :class:`VertexPatches`, kept with the adjacency: None on the first call
-        and on meshes below ``tolerances.PATCH_MIN_VERTICES`` vertices (read at call time),
-        built on the second (a one-stroke filter call never pays for them; a session, a
-        replay or a live window does once). Their order is the kept face groups' (a spatial
-        order), else the vertices' own."""
+        """What ``components_without_edges`` works on: the kept :meth:`patches`, else None on
+        the first call and on meshes below ``tolerances.PATCH_MIN_VERTICES`` vertices (read at
+        call time), and on the second call they are built (a one-stroke filter call never
+        pays for them; a session, a replay or a live window does once)."""
         kept = self.__dict__.get("_patches")
         if kept is not None or self.n < max(1, tol.PATCH_MIN_VERTICES):
             return kept
         if not self.__dict__.get("_cut_once"):
             self.__dict__["_cut_once"] = True
             return None
-        groups = self.__dict__.get("_face_groups")
-        kept = vertex_patches(self, None if groups is None else groups[1].order)
-        self.__dict__["_patches"] = kept
-        return kept
+        return self.patches()
 
     def find(self, a, b) -> np.ndarray:
         """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour

@@ -122,8 +122,11 @@ def test_patches_come_with_a_big_meshs_second_cut(monkeypatch):
     adj.face_groups(V, F)
     assert adj.patches_for_cuts() is None                          # the first stroke: none
     kept = adj.patches_for_cuts()                                  # the second builds them
-    assert kept is not None and adj.patches_for_cuts() is kept
+    assert kept is not None and adj.patches_for_cuts() is kept and adj.patches() is kept
     assert np.array_equal(kept.of, vertex_patches(adj, adj.face_groups(V, F).order).of)
+    small = vertex_adjacency(F, len(V))                  # asked for: built whatever the size
+    monkeypatch.setattr(tol, "PATCH_MIN_VERTICES", len(V) + 1)
+    assert small.patches() is small.patches() and small.patches_for_cuts() is small.patches()
 
 
 def test_edges_faces_boundary_normals_diagonal():
