@@ -38,12 +38,12 @@ def plane_distance(X, p, n) -> np.ndarray:
 
 
 def _spread(q) -> np.ndarray:
-    """Bits 0-9 of ``q`` (int64) spread to every third bit (the Morton interleave)."""
-    q = q & 0x3FF
-    q = (q | (q << 16)) & 0x030000FF
-    q = (q | (q << 8)) & 0x0300F00F
-    q = (q | (q << 4)) & 0x030C30C3
-    q = (q | (q << 2)) & 0x09249249
+    """Bits 0-9 of ``q`` (an int array, 32 bits or more) spread to every third bit (the
+    Morton interleave), in place where ``q`` is writable."""
+    q &= 0x3FF
+    for shift, mask in ((16, 0x030000FF), (8, 0x0300F00F), (4, 0x030C30C3), (2, 0x09249249)):
+        q |= q << shift
+        q &= mask
     return q
 
 
@@ -56,10 +56,15 @@ def morton_order(V) -> np.ndarray:
     lo, hi = bounds(V)
     ext = float((hi - lo).max())
     scale = 1023.0 / ext if ext > 0 else 0.0
-    code = np.zeros(len(V), dtype=np.int64)
+    code = np.zeros(len(V), dtype=np.int32)           # 30 bits
     for k in range(3):
-        q = np.nan_to_num((V[:, k] - lo[k]) * scale, nan=0.0, posinf=1023.0, neginf=0.0)
-        code |= _spread(np.clip(q, 0, 1023).astype(np.int64)) << k
+        q = V[:, k] - lo[k]
+        q *= scale
+        np.clip(q, 0, 1023, out=q)                       # infinities to the ends,
+        q[np.isnan(q)] = 0.0                             # NaN to 0
+        c = _spread(q.astype(np.int32))
+        c <<= k
+        code |= c
     return np.argsort(code, kind="stable")
 
 
