@@ -21,8 +21,8 @@ BLAS_THREADS = 1
 #: Freed memory (MB) that glibc's allocator keeps in the process rather than handing back to
 #: the system, set once by the first operation (``parallel.keep_freed_memory``): a stroke's
 #: work arrays are fresh pages otherwise, and a fresh page costs microseconds (a 100k
-#: stroke: 6000 page faults, 25-35 ms of system time). 0 or None: leave the allocator as it
-#: is. Not set where the process's environment tunes malloc itself (``MALLOC_*_``,
+#: long stroke here: 5500-7800 page faults, 26-42 ms of system time). 0 or None: leave the
+#: allocator as it is. Not set where the process's environment tunes malloc itself (``MALLOC_*_``,
 #: ``GLIBC_TUNABLES``) or where the C library is not glibc.
 KEEP_FREED_MB = 256
 
