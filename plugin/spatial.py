@@ -95,6 +95,17 @@ class FaceGroups:
     starts: np.ndarray
 
     @functools.cached_property
+    def rank(self) -> np.ndarray | None:
+        """(n,) where each vertex is in ``order`` (None: as stored): its chunk is rank //
+        chunk. Built on first use, kept."""
+        if self.order is None:
+            return None
+        order = np.asarray(self.order)
+        rank = np.empty(len(order), dtype=order.dtype)
+        rank[order] = np.arange(len(order), dtype=order.dtype)
+        return rank
+
+    @functools.cached_property
     def chunk_columns(self) -> tuple:
         """``chunks``' three columns, each contiguous and intp (what a gather by them costs
         least with): built on first use, kept."""
@@ -266,5 +277,50 @@ def mesh_boxes(V, groups: FaceGroups) -> MeshBoxes:
 
 def boxes_of(V, F, adjacency) -> MeshBoxes:
     """The chunk boxes of the mesh (``V``, ``F``) at this pose, its face groups kept with its
-    ``adjacency`` (``topology.VertexAdjacency``)."""
-    return mesh_boxes(V, adjacency.face_groups(V, F))
+    ``adjacency`` (``topology.VertexAdjacency``), and so are a copy of the last pose and its
+    boxes: a pose that differs from it in some vertices (a bend moves its region and rigid
+    parts; the rest stays bitwise) has the boxes of those vertices' chunks made again, the
+    others kept (the same boxes: a box is a min and a max, exact whichever rows are read)."""
+    groups = adjacency.face_groups(V, F)
+    V = np.asarray(V, dtype=np.float64)
+    kept = adjacency.__dict__.get("_pose_boxes")
+    if kept is None or kept[0] is not groups or kept[1].shape != V.shape:
+        boxes = mesh_boxes(V, groups)
+        adjacency.__dict__["_pose_boxes"] = (groups, V.copy(), boxes)
+        return boxes
+    last, boxes = kept[1], kept[2]
+    # a sample of rows first: where much of the mesh moved, every box again, uncompared
+    sample = (V[::61] != last[::61]).any(axis=1)                # NaN counts as moved
+    rows = None
+    if len(sample) == 0 or sample.mean() <= 1 / 8:
+        ne = (V.reshape(-1) != last.reshape(-1)).reshape(-1, 3)
+        rows = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
+        if len(rows) == 0:
+            return boxes
+    if rows is None or len(rows) > len(V) // 8:
+        boxes = mesh_boxes(V, groups)
+        np.copyto(last, V)
+    else:
+        boxes = _boxes_moved(V, groups, boxes, rows)
+        flat = (rows[:, None] * 3 + np.arange(3)).ravel()
+        last.reshape(-1)[flat] = V.reshape(-1)[flat]
+    adjacency.__dict__["_pose_boxes"] = (groups, last, boxes)
+    return boxes
+
+
+def _boxes_moved(V, groups: FaceGroups, boxes: MeshBoxes, rows) -> MeshBoxes:
+    """``boxes`` with the chunks of the vertices ``rows`` made again at the pose ``V``."""
+    n, chunk = len(V), groups.chunk
+    rank = groups.rank
+    cs = np.unique((rows if rank is None else rank[rows]) // chunk)
+    # the chunks' positions in the order; the last chunk's past the end read its last vertex
+    # (as _chunk_boxes pads it)
+    pos = np.minimum((cs[:, None] * chunk + np.arange(chunk)).ravel(), n - 1)
+    at = pos if groups.order is None else np.asarray(groups.order)[pos]
+    P = np.take(V, at, axis=0)
+    lo, hi = boxes.lo.copy(), boxes.hi.copy()
+    for k in range(3):
+        x = P[:, k].reshape(len(cs), chunk)
+        lo[cs, k] = x.min(axis=1)
+        hi[cs, k] = x.max(axis=1)
+    return MeshBoxes(groups, lo, hi)

@@ -111,6 +111,48 @@ def test_window_queries_hold_every_face_for_cameras_anywhere():
                                   candidate_faces(U, F, cam, P, boxes=boxes))
 
 
+@pytest.mark.parametrize("order", ["compact", "shuffled"])
+def test_boxes_kept_from_the_last_pose_are_the_poses_own(order):
+    """A pose that moves some vertices (a region, one vertex, the last chunk's, none, all,
+    a NaN) gets the boxes a whole-mesh pass gives, bitwise, and the caller's array changed in
+    place afterwards is seen as a new pose (the kept copy is the adjacency's own)."""
+    V0, U, F, _ = bent_cylinder()
+    if order == "shuffled":
+        V0, F = shuffled(V0, F, 5)
+        U = V0 + 0.01
+    adj = vertex_adjacency(F, len(V0))
+    rng = np.random.default_rng(4)
+    V = V0.copy()
+    poses = []
+    for k in range(12):
+        V = V.copy()
+        if k == 1:
+            pass                                                  # the same pose again
+        elif k == 2:                                              # the last chunk's last
+            order = adj.face_groups(V, F).order
+            V[len(V) - 1 if order is None else order[-1]] += 0.5
+        elif k == 3:
+            V[:] = U                                              # every vertex
+        elif k == 4:
+            V[7, 1] = np.nan
+        elif k == 5:
+            V[7, 1] = 0.0
+        else:
+            rows = rng.choice(len(V), rng.integers(1, len(V) // 3), replace=False)
+            V[rows] += rng.normal(scale=0.05, size=(len(rows), 3))
+        poses.append(V)
+    for V in poses:
+        got = spatial.boxes_of(V, F, adj)
+        want = spatial.mesh_boxes(V, adj.face_groups(V, F))
+        assert np.array_equal(got.lo, want.lo, equal_nan=True)
+        assert np.array_equal(got.hi, want.hi, equal_nan=True)
+    V = poses[-1]
+    V[:50] -= 1.0                                                 # changed in place
+    got = spatial.boxes_of(V, F, adj)
+    want = spatial.mesh_boxes(V, adj.face_groups(V, F))
+    assert np.array_equal(got.lo, want.lo) and np.array_equal(got.hi, want.hi)
+
+
 def test_plane_distance_of_a_subset_is_bitwise_the_whole_meshs():
     V, _ = cylinder_with(5000)
     idx = np.random.default_rng(2).choice(len(V), 777, replace=False)
