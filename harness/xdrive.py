@@ -33,12 +33,15 @@ def start_session(folder, mesh="builtin:cow", camera=None) -> Path:
 
 
 class Display:
-    """A private Xvfb server (its own display number, found by -displayfd)."""
+    """A private Xvfb server (its own display number, found by -displayfd). It never resets:
+    by default Xvfb resets when its last client leaves, and a client that connects during the
+    reset is refused (``xdotool`` asking whether it answers is such a last client; the live
+    window starting right after it was refused once in CI, under load)."""
 
     def __init__(self, size="1280x1024x24"):
         r, w = os.pipe()
         self.proc = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", size,
-                                      "-nolisten", "tcp"], pass_fds=(w,),
+                                      "-nolisten", "tcp", "-noreset"], pass_fds=(w,),
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         os.close(w)
         with os.fdopen(r) as f:
@@ -98,8 +101,9 @@ class LiveProcess:
         try:
             self.window = self._find_window()
         except _NoDisplay:
-            # the window found no X display although Xvfb answered (seen once in CI, under
-            # load): once more, on the same display, after it answers again
+            # the window found no X display although Xvfb answered (seen in CI under load,
+            # before the display ran with -noreset): once more, on the same display, after it
+            # answers again
             self.proc.kill()
             self.proc.wait()
             display.wait_until_it_answers()
@@ -121,6 +125,8 @@ class LiveProcess:
         t_end = time.time() + timeout
         while time.time() < t_end:
             if self.proc.poll() is not None:
+                if "does not answer" in self.read_log():       # refused by the display
+                    raise _NoDisplay(self.read_log())
                 raise RuntimeError(f"the live process ended early: {self.read_log()}")
             r = subprocess.run(["xdotool", "search", "--name", self.TITLE], env=self.env,
                                capture_output=True, text=True)
