@@ -262,8 +262,8 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     # vertices in the slab and in a tube around the chosen loop: the band nearest it, not all
     # of the plane's neighbourhood
     Flf = np.take(F, lf, axis=0)
-    side = np.take(V, Flf[:, 0], axis=0) - np.take(V, Flf[:, 1], axis=0)
-    h = float(np.median(np.linalg.norm(side, axis=1)))
+    edge = np.take(V, Flf[:, 0], axis=0) - np.take(V, Flf[:, 1], axis=0)
+    h = float(np.median(np.linalg.norm(edge, axis=1)))
     # the faces with a vertex this close to the plane hold the band and every face around it
     reach = max(width, float(np.abs(plane_distance(np.take(V, Flf.ravel(), axis=0), p, n)).max()))
     local_f, sdl = _plane_faces(V, F, p, n, boxes, reach)

@@ -18,6 +18,10 @@ from . import tolerances as tol
 class VertexAdjacency:
     """Symmetric vertex adjacency (CSR, sorted, no duplicates) of a mesh.
 
+    It is also where a replay or a live session keeps its per-mesh work, each built on first
+    use: the faces' spatial groups (:meth:`face_groups`), the cut patches (:meth:`patches`)
+    and the last pose's face boxes (``spatial.boxes_of``).
+
     Attributes
     ----------
     n : int

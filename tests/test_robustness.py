@@ -106,7 +106,6 @@ def test_ply_is_written_as_meshlab_writes_it(tmp_path):
     assert np.array_equal(U, V) and np.array_equal(G, F)
 
 
-
 @pytest.mark.parametrize("name", ["cow", "bunny", "airplane"])
 def test_the_plain_obj_reader_reads_what_pymeshlab_reads(name, tmp_path):
     """The builtin samples whose OBJ holds only ``v`` and triangle ``f`` lines are read
