@@ -210,6 +210,32 @@ def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, c
     assert np.array_equal(U, ctl.U)
 
 
+def test_the_preview_runs_as_an_operation_with_blas_pinned(ctl, leg, monkeypatch):
+    """A frame's preview is an operation (``parallel.blas_threads``): the drag's products run
+    on one BLAS thread, as a stroke's do, and the caller's BLAS threads come back after."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import sketchdeform.bend as bend
+    seen = []
+    real = bend.drag_solve
+
+    def observed(*a, **k):
+        seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+        return real(*a, **k)
+    monkeypatch.setattr(bend, "drag_solve", observed)
+    op = leg.operations[0]
+    ctl.drag_basis = "now"          # (a background build pins BLAS for the process meanwhile)
+    ctl.key("b")
+    drag(ctl, op.reference)
+    T = np.asarray(op.target)
+    with threadpool_limits(limits=2, user_api="blas"):
+        ctl.press(*T[0])
+        ctl.move(*T[len(T) // 2])
+        assert ctl.update_preview()
+        assert {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"} == {2}
+    assert seen == [{1}]
+
+
 def test_spline_handles_reshape_the_last_operation_and_replay(ctl, cow, leg):
     """After a bend its turning-offset strip shows; dragging a handle previews, the release
     redoes the bend with the control points, which the session records; undo goes back."""
