@@ -3,8 +3,8 @@
     python bench/bench_load.py [--size 100000] [--strokes 30] [--drags 60] [--runs 3]
                                [--busy N] [--workers 1 2]
 
-The issue's case: the long stroke on the generated 100k cylinder (``bench_bend.case``), smoothing
-on, the mesh's adjacency kept as a session keeps it. Each run is a child process of its own
+The case: the long stroke on the generated 100k cylinder (``bench_bend.case``), smoothing on,
+the mesh's adjacency kept as a session keeps it. Each run is a child process of its own
 that times ``--strokes`` strokes (``sketch_bend_precomputation``) and ``--drags`` basis drags
 (``bend.drag_solve`` after ``smoothing.drag_basis``), first on an idle machine and then with
 ``--busy`` processes (default: one per core) spinning beside it; min, median and median / min
@@ -27,7 +27,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 
-SPIN = "import time\nwhile True:\n    sum(range(10000))\n"
+SPIN = "while True:\n    sum(range(10000))\n"           # a busy process: one core
 
 
 def child(n, strokes, drags, workers):

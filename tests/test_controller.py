@@ -216,11 +216,14 @@ def test_the_preview_runs_as_an_operation_with_blas_pinned(ctl, leg, monkeypatch
     from threadpoolctl import threadpool_info, threadpool_limits
 
     import sketchdeform.bend as bend
+
+    def blas_now():
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
     seen = []
     real = bend.drag_solve
 
     def observed(*a, **k):
-        seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+        seen.append(blas_now())
         return real(*a, **k)
     monkeypatch.setattr(bend, "drag_solve", observed)
     op = leg.operations[0]
@@ -229,10 +232,13 @@ def test_the_preview_runs_as_an_operation_with_blas_pinned(ctl, leg, monkeypatch
     drag(ctl, op.reference)
     T = np.asarray(op.target)
     with threadpool_limits(limits=2, user_api="blas"):
+        outer = blas_now()
+        if outer == {1}:
+            pytest.skip("BLAS runs on one thread here: nothing to pin")
         ctl.press(*T[0])
         ctl.move(*T[len(T) // 2])
         assert ctl.update_preview()
-        assert {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"} == {2}
+        assert blas_now() == outer
     assert seen == [{1}]
 
 
