@@ -38,6 +38,7 @@ from .camera import Camera, framing_camera
 from .errors import SketchDeformError
 from .keys import KEY_BINDINGS, KEY_MAP, key_map  # noqa: F401 (re-exported)
 from .operations import Bend, Scale, Twist, View
+from .parallel import blas_threads
 from .region_of_interest import REGION, RIGID
 from .session import Session, write_session
 from .sketch import apply_operation, sketch_axis_precomputation, sketch_bend_precomputation
@@ -392,7 +393,6 @@ class LiveController:
         if not self._preview_asked:
             return False
         self._preview_asked = False
-        from .parallel import blas_threads
         try:
             with blas_threads():        # as an operation: BLAS pinned
                 U = self._spline_preview() if self.spline is not None and \
@@ -415,7 +415,6 @@ class LiveController:
             return
         # weak: a region the session has dropped (and its basis) is not kept alive here
         self._basis_for = [r for r in self._basis_for if r() is not None] + [weakref.ref(data)]
-        from .parallel import blas_threads
         from .smoothing import drag_basis
 
         def build():

@@ -129,8 +129,8 @@ def test_boxes_kept_from_the_last_pose_are_the_poses_own(order):
         if k == 1:
             pass                                                  # the same pose again
         elif k == 2:                                              # the last chunk's last
-            order = adj.face_groups(V, F).order
-            V[len(V) - 1 if order is None else order[-1]] += 0.5
+            chunk_order = adj.face_groups(V, F).order
+            V[len(V) - 1 if chunk_order is None else chunk_order[-1]] += 0.5
         elif k == 3:
             V[:] = U                                              # every vertex
         elif k == 4:
