@@ -536,11 +536,15 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 	if (m.fn == 0)
 		throw MLException("sketchdeform: the current mesh has no faces; a point cloud cannot be deformed by sketching");
 
+	/* Only the filter's own parameters travel: the GUI's MainWindow::executeFilter joins
+	 * MeshLab's global parameters (MeshLab::Appearance::..., the decorators') into ``par``. */
 	QJsonObject params;
-	for (unsigned int i = 0; i < par.size(); ++i) {
-		const RichParameter& rp = par.at(i);
-		if (rp.name() == "executable")
+	const RichParameterList own = parametersOf(ID(action));
+	for (unsigned int i = 0; i < own.size(); ++i) {
+		const QString key = own.at(i).name();
+		if (key == "executable")
 			continue;
+		const RichParameter& rp = par.hasParameter(key) ? par.getParameterByName(key) : own.at(i);
 		const Value& v = rp.value();
 		if (v.isBool())
 			params[rp.name()] = v.getBool();

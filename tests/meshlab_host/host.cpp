@@ -3,7 +3,8 @@
  *   sketchdeform_meshlab_host list                       prints "python_name<TAB>filter name"
  *   sketchdeform_meshlab_host apply NAME IN OUT [k=v...]  applies filter NAME (python name)
  * to the mesh IN (.sdmesh) and writes the current mesh to OUT (.sdmesh). Exit 2 and the
- * filter's message on stderr when the filter fails.
+ * filter's message on stderr when the filter fails. Like MeshLab's MainWindow, it joins the
+ * global parameters into the filter's list before applyFilter.
  * SPDX-License-Identifier: GPL-3.0-or-later */
 #include <cstdint>
 #include <cstring>
@@ -17,6 +18,7 @@
 #include <common/mlexception.h>
 #include <common/plugins/plugin_manager.h>
 #include <common/parameters/rich_parameter_list.h>
+#include <common/parameters/rich_parameters.h>
 #include <vcg/complex/allocate.h>
 
 static bool readMesh(const QString& path, CMeshO& m)
@@ -111,6 +113,17 @@ int main(int argc, char* argv[])
 				else
 					par.setValue(k, StringValue(v));
 			}
+			/* as MainWindow::executeFilter does: the filter's list joined with MeshLab's
+			 * global parameters (the plugins' and the window's own) */
+			RichParameterList globals(meshlab::defaultGlobalParameterList());
+			globals.addParam(RichColor("MeshLab::Appearance::backgroundBotColor",
+			                           QColor(128, 128, 255), "", ""));
+			globals.addParam(RichColor("MeshLab::Appearance::backgroundTopColor",
+			                           QColor(0, 0, 0), "", ""));
+			globals.addParam(RichInt("MeshLab::System::maxGPUMemDedicatedToGeometry", 350, "", ""));
+			globals.addParam(RichBool("MeshLab::System::highPrecisionRendering", false, "", ""));
+			globals.addParam(RichString("MeshLab::MeshSetName", "ms", "", ""));
+			par.join(globals);
 			unsigned int mask = 0;
 			try {
 				fp->applyFilter(a, par, md, mask, [](const int, const char*) { return true; });
