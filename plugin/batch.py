@@ -119,11 +119,11 @@ def render_task(item: BatchItem) -> BatchResult:
 
 
 def _apply(item: BatchItem) -> dict:
-    from .meshio import load_session, save_mesh
+    from .meshio import read_session_mesh, save_result
     from .sketch import replay
-    session, V, F = load_session(item.session, item.mesh)
-    U, F = replay(V, F, session.operations)
-    save_mesh(item.output, U, F)
+    session, mesh = read_session_mesh(item.session, item.mesh)
+    U, F = replay(mesh.V, mesh.F, session.operations)
+    save_result(item.output, mesh, U, F)
     return {"vertices": len(U), "faces": len(F)}
 
 

@@ -262,7 +262,7 @@ def _run_batch(args, paths):
 
 
 def _apply(args):
-    from .meshio import check_output_path, load_session, save_mesh
+    from .meshio import check_output_path, read_session_mesh, save_result
     from .sketch import replay
     one = _batch_or_one(args)
     if one is None:
@@ -274,17 +274,18 @@ def _apply(args):
     path = _session_arg(args.session)
     _not_an_input(out, path, args.mesh)             # before any work
     check_output_path(out)
-    session, V, F = load_session(path, args.mesh, _say)
+    _output_folder(out)
+    session, mesh = read_session_mesh(path, args.mesh)
     if not args.mesh:
         _not_an_input(out, session.mesh_path())
     n = len(session.operations)
+    V = mesh.V
 
     def progress(i, op):                            # long work says where it is
         if n > 1 or len(V) > 200_000:
             _log(f"  [{i + 1}/{n}] {op.type} ({len(V)} vertices)")
-    U, F = replay(V, F, session.operations, progress)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    save_mesh(out, U, F)
+    U, F = replay(V, mesh.F, session.operations, progress, _say)
+    save_result(out, mesh, U, F)                    # the input's vertices and attributes
     _log(f"wrote {getattr(args, 'shown_as', out)} ({len(U)} vertices, {len(F)} faces, "
          f"{len(session.operations)} operation(s))")
 
@@ -309,6 +310,14 @@ def _apply_to_stdout(args):
         data = Path(args.output).read_bytes()
     sys.stdout.buffer.write(data)
     sys.stdout.buffer.flush()
+
+
+def _output_folder(out: Path):
+    """Refuse an output whose folder does not exist (a typo is not a folder to create)."""
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise SketchDeformError(f"-o {out}: the folder {str(folder)!r} does not exist; create "
+                                f"it first or write somewhere else")
 
 
 def _not_an_input(out: Path, *inputs):
@@ -410,15 +419,16 @@ def _meshlab_filter(args):
 
 
 def _demo(args):
-    from .meshio import load_session, save_mesh
+    from .meshio import read_session_mesh, save_result
     from .sketch import replay
     path = session_file(DEMO_SESSION)
-    session, V, F = load_session(path)
-    U, F = replay(V, F, session.operations)                 # the demo's bend does not refine
+    session, mesh = read_session_mesh(path)
+    V = mesh.V
+    U, F = replay(V, mesh.F, session.operations)            # the demo's bend does not refine
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    save_mesh(out / "cow_input.ply", V, F)
-    save_mesh(out / "cow_bent.ply", U, F)
+    save_result(out / "cow_input.ply", mesh, V, F)
+    save_result(out / "cow_bent.ply", mesh, U, F)
     written = ["cow_input.ply", "cow_bent.ply"]
     from .views import before_after_png
     before_after_png(V, U, F, session.operations[0], out / "cow_before_after.png")

@@ -70,17 +70,45 @@ def builtin_names():
     return sorted(set(SAMPLES) | set(GENERATED) | set(IMPLICIT))
 
 
+class MeshFile:
+    """A mesh as it was read: the input's vertices and faces (count and order as in the file,
+    nothing welded), and what pymeshlab read beside them (colours, texture coordinates,
+    quality, polygons), so that a result can be written like its input
+    (:func:`save_result`).
+
+    Attributes
+    ----------
+    V : (n, 3) float64 array
+    F : (m, 3) int32 array
+    path : Path or None
+        The file (None for a generated ``builtin:`` mesh).
+    meshset : pymeshlab.MeshSet or None
+        The MeshSet it was read into, where pymeshlab read it.
+    """
+
+    def __init__(self, V, F, path=None, meshset=None):
+        self.V, self.F, self.path, self.meshset = V, F, path, meshset
+
+
+def read_mesh(spec: str) -> MeshFile:
+    """The mesh ``builtin:NAME`` or a mesh file pymeshlab loads, as it is in the file."""
+    V, F, ms, path = _load(spec)
+    return MeshFile(V, F, path, ms)
+
+
 def load_mesh(spec: str, weld: bool = True, log=None):
     """Vertices and faces of ``builtin:NAME`` or of a mesh file pymeshlab loads, coincident
     vertices welded (``weld``; a triangle soup from a scanner or an exporter then bends like
-    the surface it shows; ``log(message)``, when given, hears how many).
+    the surface it shows; ``log(message)``, when given, hears how many). What is shown or
+    sketched on works on this; what is written keeps the file's vertices (:func:`read_mesh`,
+    ``sketch.replay``).
 
     Returns
     -------
     V : (n, 3) float64 array
     F : (m, 3) int32 array
     """
-    V, F = _load(spec)
+    V, F, _, _ = _load(spec)
     if not weld:
         return V, F
     from .topology import weld as weld_mesh
@@ -94,17 +122,18 @@ def load_mesh(spec: str, weld: bool = True, log=None):
 
 
 def _load(spec: str):
+    """(V, F, MeshSet or None, path or None) of a mesh spec."""
     if spec.startswith("builtin:"):
         name = spec[len("builtin:"):]
         if name in GENERATED:
-            return GENERATED[name]()
+            return (*GENERATED[name](), None, None)
         if name in IMPLICIT:
-            return implicit_mesh(*IMPLICIT[name])
+            return (*implicit_mesh(*IMPLICIT[name]), None, None)
         if name in SAMPLES:
             spec = str(sample_mesh_dir() / SAMPLES[name])
             plain = plain_obj(spec) if spec.endswith(".obj") else None
             if plain is not None:                     # what pymeshlab reads, without it
-                return check_mesh(plain[0], plain[1], spec)
+                return (*check_mesh(plain[0], plain[1], spec), None, Path(spec))
         else:
             raise MeshError(f"mesh: unknown builtin {name!r}; use one of "
                             f"{', '.join('builtin:' + n for n in builtin_names())}")
@@ -113,7 +142,7 @@ def _load(spec: str):
                         f"or a builtin:NAME")
     if spec.endswith(".sdmesh"):                      # the MeshLab plugin's exact hand-off
         from .filters import read_sdmesh
-        return check_mesh(*read_sdmesh(spec), spec)
+        return (*check_mesh(*read_sdmesh(spec), spec), None, Path(spec))
     declared = check_mesh_file(spec)                  # before pymeshlab's importers see it
     import pymeshlab
     ms = pymeshlab.MeshSet()
@@ -126,7 +155,7 @@ def _load(spec: str):
     if declared is not None and m.vertex_number() != declared:
         raise MeshError(f"mesh: {spec} declares {declared} vertices but {m.vertex_number()} "
                         f"could be read (some are not numbers); fix the file")
-    return check_mesh(m.vertex_matrix(), m.face_matrix(), spec)
+    return (*check_mesh(m.vertex_matrix(), m.face_matrix(), spec), ms, Path(spec))
 
 
 def check_mesh_file(path) -> int | None:
@@ -267,6 +296,14 @@ def load_session(path, mesh=None, log=None):
     return session, V, F
 
 
+def read_session_mesh(path, mesh=None):
+    """A stroke session and its mesh as the file has it (:func:`read_mesh`): what the command
+    line replays and writes back like the input."""
+    from .session import read_session
+    session = read_session(path)
+    return session, read_mesh(str(mesh) if mesh else str(session.mesh_path()))
+
+
 def check_mesh(V, F, name="mesh"):
     """Checked float64 vertices and int32 faces."""
     V = np.ascontiguousarray(V, dtype=np.float64)
@@ -310,22 +347,183 @@ def check_output_path(path) -> Path:
 
 def save_mesh(path, V, F):
     """Write a mesh (format by the extension, one of :data:`MESH_FORMATS`), positions and faces
-    only, atomically: into a uniquely named temporary file in the same folder, renamed over
-    ``path`` only once complete, so whatever was at ``path`` survives every failure (a full
-    disk, an unwritable folder, the process killed)."""
-    import os
-    import tempfile
+    only, atomically (:func:`atomic_write`)."""
     path = check_output_path(path)
+    return atomic_write(path, lambda tmp: _write(tmp, path.suffix.lower(), V, F))
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path, write) -> Path:
+    """Write ``path`` through ``write(tmp)`` into a uniquely named temporary file in the same
+    folder, renamed over ``path`` only once complete and flushed to disk, so whatever was at
+    ``path`` survives every failure (a full disk, an unwritable folder, the process killed).
+    The new file gets the permissions an ordinary ``open()`` gives (0666 less the umask), not
+    the temporary file's 0600. The folder must exist."""
+    import tempfile
+    path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise MeshError(f"{path}: the folder {str(folder)!r} does not exist; create it first "
+                        f"or write somewhere else")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
     os.close(fd)
     try:
-        _write(tmp, path.suffix.lower(), V, F)
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        Path(tmp + ".mtl").unlink(missing_ok=True)     # pymeshlab's OBJ writes one beside
         raise
     return path
+
+
+def save_result(path, source: MeshFile, U, F) -> Path:
+    """Write the result (``U``, ``F``) of an operation on ``source`` like ``source``: the
+    input's vertices (count and order), faces (polygons too) and attributes (vertex colours,
+    texture coordinates per vertex and per wedge, quality, face colours), with positions
+    moved and normals recomputed. An OBJ from an OBJ is the input file with its ``v`` (and
+    ``vn``) lines rewritten, every other line as it was (groups, materials, UVs, polygons);
+    other formats are written by pymeshlab from the MeshSet the input was read into. A
+    refined result (new faces), or one of a generated mesh, is written like
+    :func:`save_mesh`."""
+    path = check_output_path(path)
+    ext = path.suffix.lower()
+    same = F is source.F or (F.shape == source.F.shape and np.array_equal(F, source.F))
+    if not same or len(U) != len(source.V) or ext == ".sdmesh":
+        return save_mesh(path, U, F)
+    if ext == ".obj" and source.path is not None and source.path.suffix.lower() == ".obj":
+        lines = _obj_like(source.path, source.V, U, F)
+        if lines is not None:
+            return atomic_write(path, lambda tmp: _write_lines(tmp, lines))
+    if source.meshset is None:
+        return save_mesh(path, U, F)
+    return atomic_write(path, lambda tmp: _write_meshset(tmp, ext, source, U))
+
+
+def _write_lines(tmp, lines):
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.writelines(lines)
+    except OSError as e:
+        raise MeshError(f"{tmp}: cannot write the mesh ({e.strerror or e}); check the folder "
+                        f"and free space") from None
+
+
+def _obj_like(src: Path, V, U, F):
+    """The lines of the OBJ ``src`` with the positions ``U`` (its ``v`` lines, in order; a
+    vertex that did not move keeps its line as it was) and, where it has ``vn`` lines, the
+    normals of the moved mesh (area-weighted, per vertex, each ``vn`` taking the normal of the
+    vertex its face corners give it). None where the file's ``v`` lines are not ``V`` (then
+    pymeshlab's writer is used)."""
+    try:
+        text = src.read_text(encoding="utf-8", errors="surrogateescape")
+    except OSError:
+        return None
+    lines = text.splitlines(keepends=True)
+    vrows = [i for i, line in enumerate(lines) if line.startswith("v ") or line.startswith("v\t")]
+    if len(vrows) != len(V):
+        return None
+    try:
+        P = np.array([lines[i].split()[1:4] for i in vrows], dtype=np.float64)
+    except ValueError:
+        return None
+    if P.shape != V.shape or not np.array_equal(P, V):
+        return None
+    moved = np.flatnonzero(np.any(U != V, axis=1))
+    for i, (x, y, z) in zip(moved.tolist(), U[moved].tolist(), strict=True):
+        tail = lines[vrows[i]].split()[4:]          # shortest round-trip text of each double
+        lines[vrows[i]] = " ".join(["v", repr(x), repr(y), repr(z), *tail]) + "\n"
+    nrows = [i for i, line in enumerate(lines) if line.startswith("vn ")]
+    if nrows and len(moved):
+        from .topology import vertex_normals
+        N = vertex_normals(U, F)
+        owner = np.full(len(nrows), -1, dtype=np.int64)
+        nv = 0
+        nn = 0
+        for line in lines:
+            if line.startswith("v "):
+                nv += 1
+            elif line.startswith("vn "):
+                nn += 1
+            elif line.startswith("f "):
+                for corner in line.split()[1:]:
+                    ids = corner.split("/")
+                    if len(ids) == 3 and ids[2]:
+                        v, n = int(ids[0]), int(ids[2])
+                        v = v - 1 if v > 0 else nv + v
+                        n = n - 1 if n > 0 else nn + n
+                        if 0 <= n < len(owner) and 0 <= v < len(N):
+                            owner[n] = v
+        for k in np.flatnonzero(owner >= 0).tolist():
+            x, y, z = N[owner[k]].tolist()
+            lines[nrows[k]] = f"vn {x!r} {y!r} {z!r}\n"
+    return lines
+
+
+def _declares_normals(path) -> bool:
+    """Whether the mesh file itself holds vertex normals (PLY nx, OFF's NOFF, OBJ vn)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return False
+    ext = Path(path).suffix.lower()
+    if ext == ".ply":
+        return b"property float nx" in head or b"property double nx" in head
+    if ext == ".off":
+        return head.lstrip()[:4].upper().startswith(b"N") or head.lstrip()[:5].upper() == b"CNOFF"
+    if ext == ".obj":
+        return b"\nvn " in head
+    return False
+
+
+def _write_meshset(tmp, ext, source: MeshFile, U):
+    """pymeshlab writes the input's MeshSet with the positions ``U`` (set exactly through
+    custom attributes: the filter copies doubles) and its normals recomputed, saving what the
+    input had and nothing it did not."""
+    ms = source.meshset
+    m = ms.current_mesh()
+    for k, c in enumerate("xyz"):
+        m.add_vertex_custom_scalar_attribute(np.ascontiguousarray(U[:, k], dtype=np.float64),
+                                             f"sketchdeform_{c}")
+    ms.compute_coord_by_function(x="sketchdeform_x", y="sketchdeform_y", z="sketchdeform_z")
+    ms.compute_normal_per_face()
+    ms.compute_normal_per_vertex()
+    m = ms.current_mesh()
+    flags = {
+        "save_vertex_color": m.has_vertex_color(), "save_vertex_quality": m.has_vertex_scalar(),
+        "save_vertex_normal": source.path is not None and _declares_normals(source.path),
+        "save_vertex_radius": False, "save_face_color": m.has_face_color(),
+        "save_face_quality": m.has_face_scalar(), "save_wedge_color": False,
+        "save_wedge_texcoord": m.has_wedge_tex_coord(), "save_wedge_normal": False,
+        "save_vertex_texcoord": m.has_vertex_tex_coord(), "save_polygonal": True,
+        "save_textures": False}
+    _save_current(ms, tmp, flags)
+
+
+def _save_current(ms, tmp, flags: dict):
+    """pymeshlab's save of the current mesh with the ``flags`` its format takes (each format
+    takes its own subset: the others are dropped, as pymeshlab names them)."""
+    import pymeshlab
+    while True:
+        try:
+            ms.save_current_mesh(str(tmp), **flags)
+            return
+        except pymeshlab.PyMeshLabException as e:
+            bad = [name for name in flags if f"Parameter {name} not found" in str(e)]
+            if not bad:
+                raise MeshError(f"{tmp}: pymeshlab cannot save this ({e}); check the folder "
+                                f"and free space") from None
+            for name in bad:
+                del flags[name]
 
 
 #: Faces per write of a binary PLY (bounds the copy the file is written from).
@@ -369,15 +567,4 @@ def _write(tmp, ext, V, F):
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),
                                face_matrix=np.asarray(F, np.int32)))
-    flags = _FLAGS.setdefault(ext, {k: False for k in _NO_EXTRAS})
-    while True:                         # each format takes its own subset of the flags
-        try:
-            ms.save_current_mesh(str(tmp), **flags)
-            return
-        except pymeshlab.PyMeshLabException as e:
-            bad = [k for k in flags if f"Parameter {k} not found" in str(e)]
-            if not bad:
-                raise MeshError(f"{tmp}: pymeshlab cannot save this ({e}); check the folder "
-                                f"and free space") from None
-            for k in bad:
-                del flags[k]
+    _save_current(ms, tmp, _FLAGS.setdefault(ext, {k: False for k in _NO_EXTRAS}))

@@ -37,7 +37,7 @@ from .region_of_interest import REGION, Region, region_of_interest
 from .spatial import boxes_of
 from .spline import control_spline
 from .stroke import filtered_stroke
-from .topology import AdjacencyCache, vertex_adjacency
+from .topology import AdjacencyCache, vertex_adjacency, weld
 from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
 
 
@@ -338,18 +338,26 @@ def run_operation(V, F, op, key="operation"):
     return U, F2
 
 
-def replay(V, F, operations, progress=None) -> tuple:
+def replay(V, F, operations, progress=None, log=None) -> tuple:
     """(U, F) after every operation, each on the result of the one before, keeping only the
     current mesh (memory stays flat in the number of operations); ``progress(i, op)``, when
-    given, is called before each."""
-    U = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F)
+    given, is called before each.
+
+    The operations run on the mesh with its coincident vertices welded (a seam or a soup then
+    bends like the surface it shows); the result is on the input's vertices again, their
+    count and order kept (``topology.Weld.unwelded``; a refined result stays welded);
+    ``log(message)``, when given, hears how many were welded."""
+    w = weld(np.asarray(V, dtype=np.float64), np.asarray(F))
+    if w.merged and log is not None:
+        log(f"welded {w.merged} coincident vertices for the computation ({len(V)} -> "
+            f"{len(w.V)}); the result keeps all {len(V)}")
+    U, F2 = w.V, w.F
     cache = AdjacencyCache()
     for i, op in enumerate(operations):
         if progress is not None:
             progress(i, op)
-        U, F, _ = apply_operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
-    return U, F
+        U, F2, _ = apply_operation(U, F2, op, f"operations[{i}]", cache.of(F2, len(U)))
+    return w.unwelded(U, F2, np.asarray(F))
 
 
 def run_operations(V, F, operations, stop=None) -> list:

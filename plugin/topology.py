@@ -398,6 +398,20 @@ def face_normals(V, F, corners=None) -> np.ndarray:
     return np.divide(N, L, out=np.zeros_like(N), where=L > 0)
 
 
+def vertex_normals(V, F) -> np.ndarray:
+    """(n, 3) unit vertex normals: the area-weighted sum of the faces' normals round each
+    vertex (zero where a vertex has no face of any area)."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    a, b, c = (np.take(V, F[:, k], axis=0) for k in range(3))
+    A = np.cross(b - a, c - a)                  # twice the area times the unit normal
+    idx = F.ravel()
+    N = np.column_stack([np.bincount(idx, weights=np.repeat(A[:, j], 3), minlength=len(V))
+                         for j in range(3)])
+    L = np.linalg.norm(N, axis=1)[:, None]
+    return np.divide(N, L, out=np.zeros_like(N), where=L > 0)
+
+
 def bounds(V) -> tuple:
     """(lo, hi), each (d,): the per-coordinate least and greatest of the points ``V`` (n, d),
     n >= 1. An axis-0 reduction of a narrow array is slow on numpy 2.4 (3.3 ms for 100k x 3):
@@ -450,6 +464,17 @@ class Weld:
     F: np.ndarray
     inverse: np.ndarray
     merged: int
+
+    def unwelded(self, U, F_out, F_in):
+        """A result (``U``, ``F_out``) computed on the welded mesh, on the input's vertices
+        again: every copy of a position moves alike, the input's faces ``F_in`` stay. A
+        refined result (``F_out`` not the welded faces) stays welded: its new vertices belong
+        to no input vertex."""
+        if self.merged == 0:
+            return U, (F_in if F_out is self.F else F_out)
+        if F_out is not self.F:
+            return U, F_out
+        return np.take(U, self.inverse, axis=0), F_in
 
 
 def weld(V, F) -> Weld:

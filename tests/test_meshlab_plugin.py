@@ -76,12 +76,14 @@ def test_apply_filter_method_and_command_line_agree_bitwise(tmp_path):
     assert "welded 1 coincident vertices" in r.stdout       # the cow has one pinched seam
     c = cow_set()
     w = weld(c.current_mesh().vertex_matrix(), c.current_mesh().face_matrix())
-    for ms in (a, b):       # the filter keeps MeshLab's vertices: every copy moves alike
+    assert w.merged == 1
+    for ms in (a, b):       # every face keeps MeshLab's vertices: every copy moves alike
         m = ms.current_mesh()
-        assert np.array_equal(m.vertex_matrix(), U[w.inverse])
-        assert np.array_equal(w.F, F) and len(m.face_matrix()) == len(F)
+        assert np.array_equal(m.vertex_matrix(), U)
+        assert np.array_equal(m.face_matrix(), F)
         assert ms.current_mesh_id() == 0 and ms.mesh_number() == 1
-    assert np.any(U[w.inverse] != c.current_mesh().vertex_matrix())
+    assert len(U) == c.current_mesh().vertex_number()
+    assert np.any(U != c.current_mesh().vertex_matrix())
 
 
 def test_mlx_script_replays_the_pipeline_bitwise(tmp_path):

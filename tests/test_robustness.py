@@ -349,7 +349,7 @@ def test_concurrent_session_writers_never_show_a_partial_file(tmp_path):
 def test_a_triangle_soup_bends_like_the_welded_mesh(tmp_path):
     """Each face its own three vertices (an exporter's soup): welded before deforming, so the
     bend is the clean mesh's bend, coincident copies stay together; the filter keeps the
-    caller's vertices (every copy moves alike)."""
+    caller's vertices (every copy moves alike), and so does the command line."""
     import pymeshlab
 
     import sketchdeform  # noqa: F401  (the filters)
@@ -369,12 +369,13 @@ def test_a_triangle_soup_bends_like_the_welded_mesh(tmp_path):
     U, G = read_sdmesh(out)
     from sketchdeform.topology import bbox_diagonal, weld
     w = weld(soup_V, soup_F)
-    assert len(U) == len(V) and len(G) == len(F)                 # welded back to the surface
+    assert np.array_equal(G, soup_F) and len(U) == len(soup_V)   # the soup's own vertices
+    assert w.merged == len(soup_V) - len(V)
     tol = 1e-9 * bbox_diagonal(V)                                # same mesh, numbered anew
-    assert np.abs(U[w.inverse] - clean[F].reshape(-1, 3)).max() < tol
+    assert np.abs(U - clean[F].reshape(-1, 3)).max() < tol
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(soup_V, soup_F))
     ms.apply_sketch_session(session=STROKES / "cylinder_s_curve.strokes.json")
     Us = ms.current_mesh().vertex_matrix()
     assert len(Us) == len(soup_V)
-    assert np.array_equal(Us, U[w.inverse])                      # the CLI's, copies alike
+    assert np.array_equal(Us, U)                                 # the CLI's, bitwise

@@ -1,0 +1,197 @@
+"""What the command line writes keeps what the input had: its vertices (count and order, a
+seam's copies too), its faces (polygons too) and its attributes (colours, texture
+coordinates, quality); new files get the umask's permissions; a missing folder is an error."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pymeshlab
+import pytest
+
+from helpers import SHARED, STROKES
+from sketchdeform.meshio import read_mesh
+from sketchdeform.session import read_session
+from sketchdeform.sketch import replay
+
+SESSION = STROKES / "cow_leg.strokes.json"
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "sketchdeform", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def cow():
+    """The cow as its file has it (one pinched seam: two vertices at one position) and its
+    bend by the cow_leg session, computed in this process."""
+    m = read_mesh("builtin:cow")
+    U, F = replay(m.V, m.F, read_session(SESSION).operations)
+    assert F is m.F and len(U) == len(m.V)
+    return m.V, m.F, U
+
+
+def coloured_ply(path, V, F):
+    rgba = np.column_stack([(V - V.min(0)) / np.ptp(V, axis=0), np.ones(len(V))])
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=V, face_matrix=F.astype(np.int32),
+                               v_color_matrix=rgba, v_scalar_array=V[:, 0].copy()))
+    ms.save_current_mesh(str(path), save_vertex_color=True, save_vertex_quality=True)
+    m = pymeshlab.MeshSet()
+    m.load_new_mesh(str(path))
+    return m.current_mesh().vertex_color_matrix(), m.current_mesh().vertex_scalar_array()
+
+
+def test_apply_keeps_the_seam_copies_and_the_vertex_order(tmp_path, cow):
+    V, F, U = cow
+    out = tmp_path / "bent.ply"
+    r = run("apply", SESSION, "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "welded 1 coincident vertices for the computation" in r.stdout
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(out))
+    m = ms.current_mesh()
+    assert m.vertex_number() == len(V) == 2904 and np.array_equal(m.face_matrix(), F)
+    assert np.array_equal(m.vertex_matrix(), U)
+
+
+@pytest.mark.parametrize("ext", [".ply", ".off", ".obj"])
+def test_apply_keeps_vertex_colours_and_quality(tmp_path, cow, ext):
+    V, F, U = cow
+    mesh = tmp_path / "cow.ply"
+    colours, quality = coloured_ply(mesh, V, F)
+    out = tmp_path / f"bent{ext}"
+    r = run("apply", SESSION, "--mesh", mesh, "-o", out)
+    assert r.returncode == 0, r.stderr
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(out))
+    m = ms.current_mesh()
+    assert np.array_equal(m.face_matrix(), F)
+    assert np.abs(m.vertex_matrix() - U).max() < (1e-6 if ext != ".ply" else 1e-300)
+    assert m.has_vertex_color()
+    assert np.abs(m.vertex_color_matrix() - colours).max() < 1 / 255 + 1e-9
+    if ext == ".ply":
+        assert np.array_equal(m.vertex_scalar_array(), quality)
+
+
+def textured_obj(path, V, F, quads=True):
+    """An OBJ with groups, a material line, texture coordinates per wedge and quads (pairs of
+    the cow's triangles written as one polygon where they share an edge the right way)."""
+    lines = ["# a textured test mesh", "mtllib none.mtl", "g cow", "usemtl skin"]
+    lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in V.tolist()]
+    uv = (V[:, :2] - V[:, :2].min(0)) / np.ptp(V[:, :2], axis=0)
+    lines += [f"vt {u!r} {v!r}" for u, v in uv.tolist()]
+    k = 0
+    while k < len(F):
+        a = F[k] + 1
+        if quads and k + 1 < len(F) and a[0] == F[k + 1][0] + 1 and a[2] == F[k + 1][1] + 1:
+            d = F[k + 1][2] + 1
+            lines.append(f"f {a[0]}/{a[0]} {a[1]}/{a[1]} {a[2]}/{a[2]} {d}/{d}")
+            k += 2
+        else:
+            lines.append(f"f {a[0]}/{a[0]} {a[1]}/{a[1]} {a[2]}/{a[2]}")
+            k += 1
+    path.write_text("\n".join(lines) + "\n")
+    return lines
+
+
+def test_obj_in_obj_out_keeps_every_line_but_the_positions(tmp_path, cow):
+    V, F, U = cow
+    mesh = tmp_path / "cow.obj"
+    before = textured_obj(mesh, V, F)
+    out = tmp_path / "bent.obj"
+    r = run("apply", SESSION, "--mesh", mesh, "-o", out)
+    assert r.returncode == 0, r.stderr
+    after = out.read_text().splitlines()
+    assert len(after) == len(before)
+    other = [i for i, line in enumerate(before) if not line.startswith("v ")]
+    assert [after[i] for i in other] == [before[i] for i in other]      # UVs, faces, groups
+    P = np.array([line.split()[1:4] for line in after if line.startswith("v ")], float)
+    assert np.array_equal(P, U)                                          # exact round trip
+
+
+def test_obj_normals_are_recomputed(tmp_path, cow):
+    V, F, U = cow
+    mesh = tmp_path / "cow.obj"
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in V.tolist()]
+    lines += ["vn 0 0 1"] * len(V)
+    lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in (F + 1).tolist()]
+    mesh.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "bent.obj"
+    assert run("apply", SESSION, "--mesh", mesh, "-o", out).returncode == 0
+    N = np.array([ln.split()[1:] for ln in out.read_text().splitlines()
+                  if ln.startswith("vn ")], float)
+    from sketchdeform.topology import vertex_normals
+    assert np.abs(N - vertex_normals(U, F)).max() < 1e-12
+
+
+def test_obj_to_ply_keeps_wedge_texture_coordinates(tmp_path, cow):
+    V, F, U = cow
+    mesh = tmp_path / "cow.obj"
+    textured_obj(mesh, V, F, quads=False)
+    a = pymeshlab.MeshSet()
+    a.load_new_mesh(str(mesh))
+    out = tmp_path / "bent.ply"
+    assert run("apply", SESSION, "--mesh", mesh, "-o", out).returncode == 0
+    b = pymeshlab.MeshSet()
+    b.load_new_mesh(str(out))
+    assert b.current_mesh().has_wedge_tex_coord()
+    assert np.array_equal(b.current_mesh().wedge_tex_coord_matrix(),
+                          a.current_mesh().wedge_tex_coord_matrix())
+    assert np.array_equal(b.current_mesh().vertex_matrix(), U)
+
+
+def test_beast_keeps_its_quads_and_uvs(tmp_path):
+    """../shared/meshes/beast.obj (quads, texture coordinates): an arm bent keeps every
+    polygon and UV, as OBJ and as PLY."""
+    src = SHARED / "meshes" / "beast.obj"
+    if not src.is_file():
+        pytest.skip(f"{src} not present (../shared is only beside a developer's checkout)")
+    session = tmp_path / "beast_arm.strokes.json"
+    cam = {"width": 800, "height": 600, "eye": [0, 125, 684], "target": [0, 125, 0],
+           "up": [0, 1, 0], "fov_y": 40}
+    t = np.linspace(0, 1, 20)[:, None]
+    ref = (1 - t) * np.array([325, 222]) + t * np.array([250, 248])
+    tgt = (1 - t) * np.array([325, 222]) + t * np.array([305, 300])
+    session.write_text(json.dumps({"format": "sketchdeform-strokes", "version": 1,
+                                   "mesh": str(src), "camera": cam, "operations": [
+                                       {"type": "bend", "reference": ref.tolist(),
+                                        "target": tgt.tolist()}]}))
+    a = pymeshlab.MeshSet()
+    a.load_new_mesh(str(src))
+    A = a.current_mesh()
+    for ext in (".obj", ".ply"):
+        out = tmp_path / f"beast{ext}"
+        r = run("apply", session, "-o", out)
+        assert r.returncode == 0, r.stderr
+        b = pymeshlab.MeshSet()
+        b.load_new_mesh(str(out))
+        B = b.current_mesh()
+        assert B.vertex_number() == A.vertex_number() == 32311
+        assert np.array_equal(B.face_matrix(), A.face_matrix())
+        assert np.array_equal(B.wedge_tex_coord_matrix(), A.wedge_tex_coord_matrix())
+        moved = np.any(B.vertex_matrix() != A.vertex_matrix(), axis=1).sum()
+        assert 1000 < moved < 10000
+        if ext == ".obj":
+            assert len(B.polygonal_face_list()) == len(A.polygonal_face_list()) == 32362
+
+
+def test_new_files_get_the_umask_permissions(tmp_path):
+    out = tmp_path / "bent.ply"
+    old = os.umask(0o027)
+    try:
+        r = run("apply", SESSION, "-o", out)
+    finally:
+        os.umask(old)
+    assert r.returncode == 0, r.stderr
+    assert (out.stat().st_mode & 0o777) == 0o640
+
+
+def test_an_output_folder_that_does_not_exist_is_an_error(tmp_path):
+    out = tmp_path / "no" / "such" / "bent.ply"
+    r = run("apply", SESSION, "-o", out)
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "does not exist" in r.stderr
+    assert not (tmp_path / "no").exists()
