@@ -243,6 +243,9 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     if partitions:
         labels, parts, vv, cut_faces = _partitioned(V, F, C, adjacency, labels, parts, vv,
                                                     cut0, cut1, partitions, width, boxes)
+    free = ~(pieces.region | pieces.static | pieces.rigid)     # pieces no cut touched
+    if tol.ATTACH_REACH > 0 and free.any():
+        labels, parts, vv = _attached(V, pieces.comp, free, labels, parts, vv)
     return Region(labels, cut0.faces, cut1.faces, cut1.centre if has_end else None, parts,
                   np.asarray(vv, dtype=np.float64).reshape(-1, 3), cut_faces)
 
@@ -285,6 +288,54 @@ def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, 
         parts[idx] = len(vv)
         vv.append(touching[0].centre)
     return labels, parts, vv, np.concatenate([c.faces for c in pcuts])
+
+
+def _attached(V, comp, free, labels, parts, vv):
+    """Components that sit on the moving part move with it (``tolerances.ATTACH_REACH``):
+    each free piece (one that no cut touched: an eye, a tooth, a nail, a garment) whose centre
+    lies in the moving part's box, and most of whose vertices have a moving vertex of the cut
+    pieces as their nearest, joins the rigid part it sits on (the most of its nearest moving
+    vertices' part), or becomes a rigid part of its own whose virtual vertex is its centre
+    (on the region: it turns with the curve there, paper 4.3). Other pieces stay static,
+    bitwise."""
+    moving = labels != STATIC
+    cut_pieces = ~free[comp]
+    lo, hi = V[moving].min(axis=0), V[moving].max(axis=0)
+    reach = tol.ATTACH_REACH * float(np.linalg.norm(hi - lo))
+    lo, hi = lo - reach, hi + reach
+    candidates = [p for p in np.flatnonzero(free)]
+    order = np.argsort(comp, kind="stable")
+    bounds = np.searchsorted(comp[order], np.arange(len(free) + 1))
+    chosen = []
+    for p in candidates:
+        idx = order[bounds[p]:bounds[p + 1]]
+        centre = V[idx].mean(axis=0)
+        if np.all(centre >= lo) and np.all(centre <= hi):
+            chosen.append((p, idx, centre))
+    if not chosen:
+        return labels, parts, vv
+    from scipy.spatial import cKDTree
+    body = np.flatnonzero(cut_pieces)
+    tree = cKDTree(V[body])
+    labels, parts, vv = labels.copy(), parts.copy(), list(vv)
+    for _, idx, centre in chosen:
+        d, j = tree.query(V[idx], distance_upper_bound=reach)
+        near = np.isfinite(d)
+        if not near.any():
+            continue
+        nearest = body[j[near]]
+        on = moving[nearest]
+        if 2 * int(on.sum()) <= len(idx):
+            continue                            # it sits on the static part: it stays
+        held = parts[nearest[on]]
+        held = held[held >= 0]
+        labels[idx] = RIGID
+        if 2 * len(held) > int(on.sum()):       # on a rigid part: one body with it
+            parts[idx] = int(np.bincount(held).argmax())
+        else:
+            parts[idx] = len(vv)
+            vv.append(centre)
+    return labels, parts, vv
 
 
 def curve_frame(C, s, t=None):

@@ -138,3 +138,11 @@ CUT_ANGLE_FLOOR = 0.1
 
 #: The largest arc capacity once the weights are scaled to integers for the flow.
 CUT_FLOW_SCALE = 100000
+
+#: Separate components that sit on the moving part (eyes, teeth, nails, clothes: parts of an
+#: artist's model that no cut touches) move with it, rigidly: a component whose centre lies
+#: within the moving part's bounding box grown by this fraction of its diagonal, and most of
+#: whose vertices are nearer to moving vertices than to static ones (each within this fraction
+#: of the diagonal of its nearest vertex), joins the rigid part it sits on, or moves rigidly
+#: with the curve point nearest its centre. 0 leaves every other component static.
+ATTACH_REACH = 0.1

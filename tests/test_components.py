@@ -1,0 +1,153 @@
+"""Separate components of an artist's model (eyes, teeth, nails, clothes) move with the part
+they sit on, rigidly; components elsewhere stay bitwise (issue: real characters)."""
+import numpy as np
+import pytest
+
+from helpers import SHARED, diag
+from sketchdeform import api
+from sketchdeform.builtin_meshes import cylinder
+from sketchdeform.camera import Camera
+from sketchdeform.region_of_interest import RIGID, STATIC, region_of_interest
+
+
+def sphere(centre, r, n=12):
+    """A closed UV sphere (its own component)."""
+    th = np.linspace(0, np.pi, n + 1)[1:-1]
+    ph = np.linspace(0, 2 * np.pi, 2 * n, endpoint=False)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    ring = np.column_stack([np.sin(T).ravel() * np.cos(P).ravel(), np.cos(T).ravel(),
+                            np.sin(T).ravel() * np.sin(P).ravel()])
+    V = np.vstack([[0, 1, 0], ring, [0, -1, 0]]) * r + centre
+    m, k = len(th), 2 * n
+    F = [[0, 1 + (j + 1) % k, 1 + j] for j in range(k)]
+    for i in range(m - 1):
+        for j in range(k):
+            a, b = 1 + i * k + j, 1 + i * k + (j + 1) % k
+            F += [[a, b, b + k], [a, b + k, a + k]]
+    last = len(V) - 1
+    F += [[last, 1 + (m - 1) * k + j, 1 + (m - 1) * k + (j + 1) % k] for j in range(k)]
+    return V, np.asarray(F)
+
+
+def join(*meshes):
+    Vs, Fs, off = [], [], 0
+    for V, F in meshes:
+        Vs.append(V)
+        Fs.append(F + off)
+        off += len(V)
+    return np.vstack(Vs), np.vstack(Fs).astype(np.int32)
+
+
+@pytest.fixture(scope="module")
+def head():
+    """A neck and head (a capped cylinder), two eyes sunk into its front near the top, a tooth
+    inside, and a ball that lies beside the body far below (not on the head)."""
+    body = cylinder(0.1, 1.0, 32, 65)
+    eyes = [sphere([x, 0.85, 0.085], 0.025) for x in (-0.04, 0.04)]
+    tooth = sphere([0.0, 0.75, 0.05], 0.015)
+    ball = sphere([0.2, 0.15, 0.0], 0.05)
+    V, F = join(body, *eyes, tooth, ball)
+    n0 = len(body[0])
+    sizes = [len(m[0]) for m in (*eyes, tooth, ball)]
+    cuts = np.cumsum([n0] + sizes)
+    parts = {"eye0": np.arange(cuts[0], cuts[1]), "eye1": np.arange(cuts[1], cuts[2]),
+             "tooth": np.arange(cuts[2], cuts[3]), "ball": np.arange(cuts[3], cuts[4])}
+    return V, F, parts
+
+
+CAM = Camera.look_at(600, 600, [0, 0.5, 3], [0, 0.5, 0], [0, 1, 0], 30)
+
+
+def strokes(top_x):
+    ref = CAM.project(np.array([[0, 0.45, 0.1], [0, 0.7, 0.1], [0, 1.05, 0.1]]))[0]
+    x0, y0 = ref[0]
+    tgt = np.array([[x0, y0], [x0 + 0.3 * top_x, y0 - 60], [x0 + top_x, ref[-1][1] + 40]])
+    return ref, tgt
+
+
+def pairwise(X):
+    return np.linalg.norm(X[:, None] - X[None], axis=2)
+
+
+def test_components_on_the_moving_part_move_rigidly_and_the_others_stay(head):
+    V, F, parts = head
+    ref, tgt = strokes(120)
+    U = api.bend(V, F, CAM, ref, tgt)
+    d = diag(V)
+    for name in ("eye0", "eye1", "tooth"):
+        idx = parts[name]
+        assert np.abs(U[idx] - V[idx]).max() > 0.02 * d, name         # it moved
+        err = np.abs(pairwise(U[idx]) - pairwise(V[idx])).max()
+        assert err < 1e-9 * d, (name, err)                            # rigidly
+    ball = parts["ball"]
+    assert np.array_equal(U[ball], V[ball])                           # bitwise still
+
+
+def test_an_eye_stays_in_its_socket(head):
+    """The eye's centre keeps its distance to the head's surface: it turns with the head."""
+    V, F, parts = head
+    ref, tgt = strokes(120)
+    U = api.bend(V, F, CAM, ref, tgt)
+    body = np.arange(parts["eye0"][0])
+    for name in ("eye0", "eye1"):
+        idx = parts[name]
+        c0, c1 = V[idx].mean(axis=0), U[idx].mean(axis=0)
+        near = body[np.argsort(np.linalg.norm(V[body] - c0, axis=1))[:20]]
+        before = np.linalg.norm(V[near] - c0, axis=1)
+        after = np.linalg.norm(U[near] - c1, axis=1)
+        assert np.abs(after - before).max() < 0.15 * 0.1, name        # within 15 % of r
+
+
+def test_a_component_on_the_rigid_part_joins_it(head):
+    """With the stroke ending below the eyes, the head beyond the end cut is rigid, and the
+    eyes are one body with it."""
+    V, F, parts = head
+    C = np.array([[0, 0.3, 0.1], [0, 0.5, 0.1], [0, 0.7, 0.1]])
+    r = region_of_interest(V, F, C)
+    top = np.flatnonzero((V[:, 1] > 0.78) & (np.arange(len(V)) < parts["eye0"][0]))
+    assert np.all(r.labels[top] == RIGID)
+    for name in ("eye0", "eye1"):
+        assert np.all(r.labels[parts[name]] == RIGID)
+        assert np.all(r.parts[parts[name]] == r.parts[top[0]])
+    assert np.all(r.labels[parts["ball"]] == STATIC)
+
+
+def test_without_reach_components_stay(head, monkeypatch):
+    from sketchdeform import tolerances
+    V, F, parts = head
+    monkeypatch.setattr(tolerances, "ATTACH_REACH", 0.0)
+    ref, tgt = strokes(120)
+    U = api.bend(V, F, CAM, ref, tgt)
+    for name in ("eye0", "eye1", "tooth", "ball"):
+        assert np.array_equal(U[parts[name]], V[parts[name]])
+
+
+def test_ogre_head_tilt_takes_the_eyes_and_teeth():
+    """../shared/meshes/ogre.obj: the eyes, teeth and gums are components of their own; a head
+    tilt turns them with the head, the loincloth and the nails stay bitwise."""
+    p = SHARED / "meshes" / "ogre.obj"
+    if not p.is_file():
+        pytest.skip(f"{p} not present (../shared is only beside a developer's checkout)")
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from sketchdeform.meshio import load_mesh
+    V, F = load_mesh(str(p))
+    n = len(V)
+    A = coo_matrix((np.ones(F.size), (F.ravel(), F[:, [1, 2, 0]].ravel())), shape=(n, n))
+    _, comp = connected_components(A, directed=False)
+    cam = Camera.look_at(800, 600, [0, 25, 40], [0, 25, 0], [0, 1, 0], 30)
+    ref = np.array([[400, 310], [400, 200], [400, 110]], float)
+    tgt = np.array([[400, 310], [430, 210], [490, 140]], float)
+    U = api.bend(V, F, cam, ref, tgt)
+    moved = np.any(U != V, axis=1)
+    head_parts = [c for c in np.unique(comp) if V[comp == c, 1].min() > 25]  # eyes, teeth
+    assert len(head_parts) >= 20
+    for c in head_parts:
+        idx = np.flatnonzero(comp == c)
+        assert moved[idx].all(), c
+        err = np.abs(pairwise(U[idx[::7]]) - pairwise(V[idx[::7]])).max()
+        assert err < 1e-9 * diag(V), (c, err)
+    low = [c for c in np.unique(comp) if V[comp == c, 1].max() < 20]          # cloth, nails
+    for c in low:
+        assert not moved[comp == c].any(), c
