@@ -50,10 +50,10 @@ def _mesh(V, F=None):
         m = V
         if hasattr(m, "vertex_matrix") and hasattr(m, "face_matrix"):
             V, F = m.vertex_matrix(), m.face_matrix()
+        elif hasattr(m, "vertices") and hasattr(m, "faces"):     # trimesh (before its
+            V, F = np.asarray(m.vertices), np.asarray(m.faces)   # .triangles, (m, 3, 3))
         elif hasattr(m, "vertices") and hasattr(m, "triangles"):
             V, F = np.asarray(m.vertices), np.asarray(m.triangles)
-        elif hasattr(m, "vertices") and hasattr(m, "faces"):
-            V, F = np.asarray(m.vertices), np.asarray(m.faces)
         else:
             raise MeshError("mesh: give (V, F) arrays, an open3d TriangleMesh, a "
                             "trimesh.Trimesh or a pymeshlab.Mesh")

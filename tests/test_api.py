@@ -54,7 +54,8 @@ def test_the_docstring_example_runs():
 
 
 def test_mesh_objects_in_place_of_arrays():
-    """An Open3D TriangleMesh or a pymeshlab.Mesh (F=None) gives the arrays' result."""
+    """An Open3D TriangleMesh, a pymeshlab.Mesh or a trimesh.Trimesh (F=None) gives the
+    arrays' result."""
     import open3d as o3d
     import pymeshlab
     s, V, F = load_session(STROKES / "cow_leg.strokes.json")
@@ -64,6 +65,9 @@ def test_mesh_objects_in_place_of_arrays():
     assert np.array_equal(api.bend(m, None, op.camera, op.reference, op.target), U)
     pm = pymeshlab.Mesh(V, F)
     assert np.array_equal(api.bend(pm, None, op.camera, op.reference, op.target), U)
+    import trimesh              # its .triangles is (m, 3, 3): .faces is read first
+    tm = trimesh.Trimesh(V, F, process=False)
+    assert np.array_equal(api.bend(tm, None, op.camera, op.reference, op.target), U)
     with pytest.raises(SketchDeformError, match="give .V, F. arrays"):
         api.bend(object(), None, op.camera, op.reference, op.target)
 
