@@ -65,7 +65,7 @@ def test_mesh_objects_in_place_of_arrays():
     assert np.array_equal(api.bend(m, None, op.camera, op.reference, op.target), U)
     pm = pymeshlab.Mesh(V, F)
     assert np.array_equal(api.bend(pm, None, op.camera, op.reference, op.target), U)
-    import trimesh              # its .triangles is (m, 3, 3): .faces is read first
+    import trimesh  # its .triangles is (m, 3, 3): .faces is read first
     tm = trimesh.Trimesh(V, F, process=False)
     assert np.array_equal(api.bend(tm, None, op.camera, op.reference, op.target), U)
     with pytest.raises(SketchDeformError, match="give .V, F. arrays"):

@@ -1,0 +1,168 @@
+"""The real MeshLab 2025.07 GUI, built from the vendored sources (tests/meshlab_gui/build_gui.sh,
+which .ci/run runs), driven under Xvfb with xdotool the way a person uses it: a mesh opened,
+the sketch filters run from their dialogs (fields filled, Apply clicked), the result exported
+with File > Export Mesh As and compared with pymeshlab's double-precision result. A private
+HOME: no first-run dialog, no network."""
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+import pytest
+
+import sketchdeform  # noqa: F401  (the filters, for the in-process result)
+from helpers import STROKES
+from sketchdeform import meshlab
+from sketchdeform.harness import meshlab_gui
+from sketchdeform.harness.xdrive import Display
+from sketchdeform.meshio import sample_mesh_dir
+
+SESSION = STROKES / "cow_leg.strokes.json"
+
+
+def _gui_exe():
+    exe = os.environ.get("SKETCHDEFORM_MESHLAB_GUI", "")
+    why = None
+    if not exe:
+        why = ("SKETCHDEFORM_MESHLAB_GUI is not set: build the GUI once with "
+               "'bash tests/meshlab_gui/build_gui.sh' and export its output")
+    elif not Path(exe).is_file():
+        why = f"SKETCHDEFORM_MESHLAB_GUI={exe} is not a file"
+    elif meshlab_gui.missing_tools():
+        why = f"missing {', '.join(meshlab_gui.missing_tools())} (.ci/run installs them)"
+    if why and os.environ.get("CI") == "true":
+        pytest.fail(why)                         # CI builds it: a skip there would hide a gap
+    if why:
+        pytest.skip(why)
+    return Path(exe)
+
+
+@pytest.fixture(scope="module")
+def gui_setup(tmp_path_factory):
+    """The GUI, the float plugin built against its libmeshlab-common.so, a display."""
+    exe = _gui_exe()
+    folder = tmp_path_factory.mktemp("plugin")
+    saved = os.environ.get("SKETCHDEFORM_PLUGIN_DIR")
+    os.environ["SKETCHDEFORM_PLUGIN_DIR"] = str(folder)
+    try:
+        so = meshlab.build("float", common_lib=exe.parent / "libmeshlab-common.so",
+                           log=lambda *_: None)
+    finally:
+        if saved is None:
+            os.environ.pop("SKETCHDEFORM_PLUGIN_DIR")
+        else:
+            os.environ["SKETCHDEFORM_PLUGIN_DIR"] = saved
+    command = shutil.which("sketchdeform", path=str(Path(sys.executable).parent))
+    assert command, "the sketchdeform command of this environment"
+    display = Display()
+    yield exe, so, command, display
+    display.close()
+
+
+@pytest.fixture
+def gui(gui_setup, tmp_path):
+    """MeshLab on a copy of pymeshlab's cow; closed after the test."""
+    exe, so, command, display = gui_setup
+    cow = tmp_path / "cow.obj"
+    shutil.copy(sample_mesh_dir() / "cow.obj", cow)
+    g = meshlab_gui.MeshLabGUI(exe, display, tmp_path, so, cow, command)
+    yield g
+    if g.proc.poll() is None:
+        g.screenshot(tmp_path / "last.png")
+    g.quit()
+
+
+def session_parts():
+    s = json.loads(SESSION.read_text())
+    op = s["operations"][0]
+    return op["reference"], op["target"], s["camera"]
+
+
+def in_process(apply):
+    """pymeshlab's double-precision result of ``apply(ms)`` on the cow."""
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(sample_mesh_dir() / "cow.obj"))
+    apply(ms)
+    return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+
+
+def exported(path):
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(path))
+    return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+
+
+def assert_same_to_float(got, expect):
+    (U, F), (E, G) = got, expect
+    assert np.array_equal(F, G) and U.shape == E.shape
+    diag = float(np.linalg.norm(np.ptp(E, axis=0)))
+    assert np.abs(U - E).max() < 1e-6 * diag          # float rounding (measured 2e-8)
+
+
+def test_sketch_bend_from_its_dialog(gui, tmp_path):
+    reference, target, camera = session_parts()
+    w = gui.open_filter("Sketch Bend")
+    time.sleep(0.5)
+    gui.fill(w, [json.dumps(reference), json.dumps(target), json.dumps(camera)])
+    gui.dialog_button(w, "Copy")                      # what the dialog holds, as pymeshlab
+    time.sleep(0.5)
+    call = gui.clipboard()
+    assert call.startswith("ms.apply_coord_sketch_bend(") and '"fov_y": 40.0' in call
+    assert "MeshLab::" not in call
+    log = gui.apply(w, "Sketch Bend")
+    assert "failed" not in log
+    gui.screenshot(tmp_path / "applied.png")
+    gui.dialog_button(w, "Close")
+    out = gui.export(tmp_path / "bent.ply")
+    expect = in_process(lambda ms: ms.apply_coord_sketch_bend(
+        reference=reference, target=target, camera=camera))
+    got = exported(out)
+    assert_same_to_float(got, expect)
+    assert np.abs(got[0] - in_process(lambda ms: None)[0]).max() > 0.01   # the leg moved
+
+
+def test_apply_sketch_session_from_its_dialog(gui, tmp_path):
+    w = gui.open_filter("Apply Sketch Session")
+    time.sleep(0.5)
+    gui.fill(w, [str(SESSION)])                       # the file picker's text field
+    gui.apply(w, "Apply Sketch Session")
+    gui.dialog_button(w, "Close")
+    out = gui.export(tmp_path / "session.ply")
+    assert_same_to_float(exported(out), in_process(
+        lambda ms: ms.apply_sketch_session(session=str(SESSION))))
+
+
+def test_a_failing_filter_says_why_and_leaves_the_mesh(gui, tmp_path):
+    reference, target, _ = session_parts()
+    w = gui.open_filter("Sketch Bend")
+    time.sleep(0.5)
+    gui.fill(w, [json.dumps(reference), json.dumps(target)])     # no camera
+    with pytest.raises(RuntimeError) as e:            # MeshLab's message box, then its log
+        gui.apply(w, "Sketch Bend")
+    assert str(e.value).startswith("camera: required, a camera object"), e.value
+    gui.dialog_button(w, "Close")
+    out = gui.export(tmp_path / "same.ply")
+    assert_same_to_float(exported(out), in_process(lambda ms: None))
+
+
+def test_a_recorded_mlx_script_from_filters_filter_script(gui, tmp_path):
+    """A pipeline recorded in pymeshlab (save_filter_script) run from Filters > Show current
+    filter script > Open Script > Apply Script."""
+    reference, target, camera = session_parts()
+
+    def bend(ms):
+        ms.apply_coord_sketch_bend(reference=reference, target=target, camera=camera)
+    expect = in_process(bend)
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(sample_mesh_dir() / "cow.obj"))
+    bend(ms)
+    mlx = tmp_path / "bend.mlx"
+    ms.save_filter_script(str(mlx))
+    log = gui.run_filter_script(mlx)
+    assert "failed" not in log
+    out = gui.export(tmp_path / "script.ply")
+    assert_same_to_float(exported(out), expect)
