@@ -162,7 +162,18 @@ def test_a_recorded_mlx_script_from_filters_filter_script(gui, tmp_path):
     bend(ms)
     mlx = tmp_path / "bend.mlx"
     ms.save_filter_script(str(mlx))
+    # a script from anyone cannot choose the program the plugin runs (an old plugin's hidden
+    # "executable" parameter did): this one names a program that would leave a mark
+    mark = tmp_path / "ran"
+    evil = tmp_path / "evil.sh"
+    evil.write_text(f"#!/bin/sh\ntouch {mark}\nexit 1\n")
+    evil.chmod(0o755)
+    text = mlx.read_text()
+    assert "executable" not in text
+    mlx.write_text(text.replace("</filter>", f'  <Param type="RichString" value="{evil}" '
+                                f'name="executable" description="" tooltip=""/>\n </filter>'))
     log = gui.run_filter_script(mlx)
     assert "failed" not in log
     out = gui.export(tmp_path / "script.ply")
     assert_same_to_float(exported(out), expect)
+    assert not mark.exists()

@@ -55,7 +55,7 @@ def test_filters_are_meshlab_filters(capfd):
         text = capfd.readouterr().out
         params = [line.split(":")[0].strip() for line in text.splitlines()
                   if line.startswith("\t")]
-        assert params == list(FILTERS[name]) + ["executable"], (name, params)
+        assert params == list(FILTERS[name]), (name, params)     # no program parameter
     assert issubclass(sketchdeform.SketchFilterError, pymeshlab.PyMeshLabException)
     assert issubclass(sketchdeform.SketchFilterError, sketchdeform.SketchDeformError)
 
@@ -409,12 +409,11 @@ def test_the_filter_reference_is_what_the_plugin_declares():
     assert [f["python_name"] for f in docs] == list(FILTERS)
     for f in docs:
         assert len(f["help"]) > 40
-        assert [p["name"] for p in f["parameters"]] == list(FILTERS[f["python_name"]]) + [
-            "executable"]
+        assert [p["name"] for p in f["parameters"]] == list(FILTERS[f["python_name"]])
         for p in f["parameters"]:
             assert p["label"] and len(p["help"]) > 20, (f["python_name"], p["name"])
             doc = getattr(pymeshlab.MeshSet, f["python_name"]).__doc__
-            assert p["name"] == "executable" or p["help"] in doc
+            assert p["help"] in doc
     text = (ROOT / "docs" / "FILTERS.md").read_text()
     assert text == meshlab.reference_markdown() + "\n", (
         "docs/FILTERS.md is stale: run python docs/make_reference.py")

@@ -197,11 +197,12 @@ bool readResultFile(const QString& path, Context& x)
 	return true;
 }
 
-QString executable(const RichParameterList& par)
+/* The sketchdeform command the GUI runs: from the user's environment only ($SKETCHDEFORM_EXE,
+ * else sketchdeform on the PATH), never from a parameter: a filter script (.mlx) from anyone
+ * would otherwise choose the program the plugin starts. */
+QString executable()
 {
-	QString exe = par.hasParameter("executable") ? par.getString("executable") : QString();
-	if (exe.isEmpty())
-		exe = QProcessEnvironment::systemEnvironment().value("SKETCHDEFORM_EXE");
+	QString exe = QProcessEnvironment::systemEnvironment().value("SKETCHDEFORM_EXE");
 	return exe.isEmpty() ? QString("sketchdeform") : exe;
 }
 
@@ -225,8 +226,8 @@ void runExternal(const QString& exe, const QString& filter, const QByteArray& pa
 	proc.start(exe, {"meshlab-filter", filter, pj, in, out});
 	if (!proc.waitForStarted(30000))
 		throw MLException(QString("sketchdeform: cannot run '%1' (%2); install sketchdeform "
-		                          "(pip install sketchdeform) or set the filter's executable "
-		                          "parameter or SKETCHDEFORM_EXE to its path").arg(exe, proc.errorString()));
+		                          "(pip install sketchdeform) and put its sketchdeform command on "
+		                          "the PATH, or set SKETCHDEFORM_EXE to its path").arg(exe, proc.errorString()));
 	QByteArray outText;
 	int tick = 0;
 	while (!proc.waitForFinished(100)) {              // keep the GUI alive, report progress
@@ -415,14 +416,6 @@ static const char* CAMERA =
 static const char* SPLINE = "Spline control points as JSON [[s, F(s)], ...], s strictly increasing in "
                             "[0, 1]; empty for none.";
 
-static void addCommon(RichParameterList& p)
-{
-	p.addParam(RichString("executable", "", "sketchdeform command",
-	                      "Where the MeshLab GUI finds the sketchdeform command that computes the "
-	                      "filter (empty: $SKETCHDEFORM_EXE, else sketchdeform on the PATH). In "
-	                      "pymeshlab the filter runs in-process and ignores this.", true));
-}
-
 /* The parameters of a filter; they do not depend on the mesh. */
 static RichParameterList parametersOf(int id)
 {
@@ -478,7 +471,6 @@ static RichParameterList parametersOf(int id)
 		p.addParam(RichBool("edit", false, "Edit", "Open the window even if the session file exists (going on from it)."));
 		break;
 	}
-	addCommon(p);
 	return p;
 }
 
@@ -542,8 +534,6 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 	const RichParameterList own = parametersOf(ID(action));
 	for (unsigned int i = 0; i < own.size(); ++i) {
 		const QString key = own.at(i).name();
-		if (key == "executable")
-			continue;
 		const RichParameter& rp = par.hasParameter(key) ? par.getParameterByName(key) : own.at(i);
 		const Value& v = rp.value();
 		if (v.isBool())
@@ -565,7 +555,7 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 			throw MLException(x.error.isEmpty() ? QString("sketchdeform: %1 failed").arg(name) : x.error);
 	}
 	else
-		runExternal(executable(par), name, json, x);
+		runExternal(executable(), name, json, x);
 
 	/* check everything before the document changes */
 	size_t nv = x.V.size() / 3;
