@@ -53,7 +53,8 @@ def main():
             "reference=sys.argv[3], target=sys.argv[4], camera=sys.argv[5]); "
             "print(time.perf_counter() - t)")
     env = dict(os.environ, SKETCHDEFORM_EXE=str(Path(sys.executable).with_name("sketchdeform")))
-    ext = [float(subprocess.run([sys.executable, "-c", code, str(meshlab.plugin_path()), COW,
+    so = str(meshlab.loaded_plugin() or meshlab.plugin_path())
+    ext = [float(subprocess.run([sys.executable, "-c", code, so, COW,
                                  ref, tgt, cam], capture_output=True, text=True, env=env,
                                 check=True).stdout) for _ in range(3)]
     rows.append(("external run (MeshLab GUI path)", (min(ext), float(np.median(ext)))))

@@ -89,6 +89,11 @@ def __getattr__(name):
     raise AttributeError(f"module 'sketchdeform' has no attribute {name!r}")
 
 
+def __dir__():
+    """The module's names with the lazily loaded ones (the numpy API, the session reader)."""
+    return sorted(set(globals()) | set(__all__))
+
+
 __all__ = ["Camera", "Session", "read_session", "write_session", "SketchDeformError",
            "SketchFilterError", "StrokeError", "CameraError", "SessionError", "SplineError",
            "RegionError", "MeshError", *_API]

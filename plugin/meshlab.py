@@ -31,7 +31,11 @@ from .filters import FILTERS, run_filter
 
 PLUGIN_NAME = "libfilter_sketchdeform.so"
 SOURCE_DIR = Path(__file__).resolve().parent / "meshlab_cpp"
+#: The vendored MeshLab headers: a checkout's (or an unpacked sdist's), else the copy a wheel
+#: holds (``sketchdeform/_plugin/meshlab-2025.07``).
 VENDORED = Path(__file__).resolve().parent.parent / "third_party" / "meshlab-2025.07"
+if not VENDORED.is_dir():
+    VENDORED = Path(__file__).resolve().parent / "_plugin" / "meshlab-2025.07"
 #: The pymeshlab the plugin is built against (the host checks MeshLab's version).
 PYMESHLAB_VERSION = "2025.7.post1"
 
@@ -48,11 +52,54 @@ def build_dir(precision: str = "double") -> Path:
     """Where ``build-plugin`` puts the plugin of ``precision`` ("double" or "float"):
     ``$SKETCHDEFORM_PLUGIN_DIR/<precision>`` or ``plugin/meshlab_cpp/build-<precision>``."""
     root = os.environ.get("SKETCHDEFORM_PLUGIN_DIR")
-    return Path(root) / precision if root else SOURCE_DIR / f"build-{precision}"
+    if root:
+        return Path(root) / precision
+    if _in_checkout():
+        return SOURCE_DIR / f"build-{precision}"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "sketchdeform" / f"build-{precision}"      # not inside site-packages
+
+
+def _in_checkout() -> bool:
+    """Whether this is a checkout (or an unpacked sdist), not an installed wheel."""
+    return (Path(__file__).resolve().parent.parent / "third_party").is_dir()
 
 
 def plugin_path(precision: str = "double") -> Path:
+    """Where ``build-plugin`` puts the plugin of ``precision`` (see :func:`build_dir`)."""
     return build_dir(precision) / PLUGIN_NAME
+
+
+def packaged_plugin() -> Path | None:
+    """The double plugin that building the wheel compiled into the package
+    (``sketchdeform/_plugin``; ``plugin/_plugin`` in a checkout, where an editable install
+    builds it), or None."""
+    p = Path(__file__).resolve().parent / "_plugin" / PLUGIN_NAME
+    return p if p.is_file() else None
+
+
+def loaded_plugin() -> Path | None:
+    """The double plugin :func:`load` loaded into this process (None before it did)."""
+    return _state["path"]
+
+
+def _double_plugin() -> tuple[Path, str | None]:
+    """The double plugin to load, and why it cannot be (None when it can): the one
+    ``build-plugin`` made (``$SKETCHDEFORM_PLUGIN_DIR``, or the checkout's, while it is not
+    older than its sources), else the one the wheel installed."""
+    built = plugin_path("double")
+    if built.is_file() and not _stale(built):
+        return built, None
+    packaged = packaged_plugin()
+    # in a checkout (an editable install) the sources may have changed since it was built;
+    # in an installed wheel its files' times say nothing
+    if (packaged is not None and not os.environ.get("SKETCHDEFORM_PLUGIN_DIR")
+            and not (_in_checkout() and _stale(packaged))):
+        return packaged, None
+    if built.is_file():
+        return built, f"the MeshLab plugin {built} is older than its sources"
+    return built, (f"the sketchdeform MeshLab plugin is not built ({built} is missing, and "
+                   f"this installation has none)")
 
 
 def pymeshlab_lib_dir() -> Path:
@@ -83,15 +130,20 @@ def build(precision: str = "double", common_lib=None, qt_lib_dir=None, log=print
                               f"libqt5opengl5-dev libeigen3-dev libglew-dev)")
     if not (VENDORED / "common").is_dir():
         raise PluginError(f"build-plugin: the vendored MeshLab headers are not at {VENDORED}; "
-                          f"build from a checkout of sketchdeform (pip install -e .)")
+                          f"reinstall sketchdeform (pip install --force-reinstall sketchdeform)")
     if precision == "double" and common_lib is None:
         lib = pymeshlab_lib_dir()
         common_lib, qt_lib_dir = lib / "libmeshlab-common.so", lib
     if common_lib is None:
         raise PluginError("build-plugin: a float build needs --common-lib, a float "
                           "libmeshlab-common.so (MeshLab2025.07's, or tests/meshlab_host's)")
+    if not Path(common_lib).is_file():           # before any compiling
+        raise PluginError(f"build-plugin: --common-lib {common_lib}: no such file; give the "
+                          f"libmeshlab-common.so of your MeshLab (an extracted AppImage keeps "
+                          f"it in usr/lib/, a build from source in src/distrib/)")
     out = build_dir(precision)
     out.mkdir(parents=True, exist_ok=True)
+    _forget_other_source(out)
     cfg = ["cmake", "-S", str(SOURCE_DIR), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release",
            f"-DMESHLAB_SCALAR={precision}", f"-DMESHLAB_SOURCES={VENDORED}",
            f"-DMESHLAB_COMMON_LIB={common_lib}"]
@@ -110,6 +162,20 @@ def build(precision: str = "double", common_lib=None, qt_lib_dir=None, log=print
     return so
 
 
+def _forget_other_source(out: Path):
+    """A build folder configured from another copy of the sources (a checkout's, then an
+    installed package's, or the other way round) is configured afresh: CMake refuses it."""
+    cache = out / "CMakeCache.txt"
+    if not cache.is_file():
+        return
+    for line in cache.read_text(errors="replace").splitlines():
+        if line.startswith("CMAKE_HOME_DIRECTORY:INTERNAL="):
+            if Path(line.split("=", 1)[1]).resolve() != SOURCE_DIR:
+                cache.unlink()
+                shutil.rmtree(out / "CMakeFiles", ignore_errors=True)
+            return
+
+
 def _stale(path: Path) -> bool:
     built = path.stat().st_mtime
     return any(p.stat().st_mtime > built for p in SOURCE_DIR.iterdir()
@@ -123,10 +189,8 @@ def load(required: bool = False) -> bool:
     import pymeshlab
     if _state["lib"] is not None:
         return True
-    path = plugin_path("double")
-    if not path.is_file() or _stale(path):
-        why = (f"the sketchdeform MeshLab plugin is not built ({path} is missing)"
-               if not path.is_file() else f"the MeshLab plugin {path} is older than its sources")
+    path, why = _double_plugin()
+    if why is not None:
         if required:
             raise PluginError(f"{why}; run: sketchdeform build-plugin")
         _bind_missing(pymeshlab, f"{why}; run: sketchdeform build-plugin")
@@ -282,7 +346,20 @@ def _method(name, error_type):
             raise error_type(_details(str(e))) from None
     method.__name__ = method.__qualname__ = name
     method.__doc__ = _doc(name)
+    method.__signature__ = _signature(name)          # type: ignore[attr-defined]
     return method
+
+
+def _signature(name):
+    """``(self, reference='', target='', ...)``: the filter's parameters with the plugin's
+    defaults, what ``help()`` and editors show instead of ``(*args, **kwargs)``."""
+    import inspect
+    doc = next(f for f in filter_docs() if f["python_name"] == name)
+    defaults = {p["name"]: p.get("default", inspect.Parameter.empty) for p in doc["parameters"]}
+    kind = inspect.Parameter.POSITIONAL_OR_KEYWORD
+    return inspect.Signature([inspect.Parameter("self", kind)] + [
+        inspect.Parameter(k, kind, default=defaults.get(k, inspect.Parameter.empty))
+        for k in FILTERS[name]])
 
 
 def _details(message: str) -> str:

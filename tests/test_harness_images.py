@@ -15,8 +15,8 @@ import pytest
 from helpers import ROOT, STROKES
 from sketchdeform.harness.cases import check_case, moved_vertices
 from sketchdeform.harness.compare import (
-    REPO_REFERENCES,
     UPDATE_COMMAND,
+    References,
     Tolerance,
     failing_pixels,
     record_case,
@@ -24,6 +24,10 @@ from sketchdeform.harness.compare import (
 )
 from sketchdeform.harness.pytest_plugin import updating
 from sketchdeform.topology import bbox_diagonal
+
+#: This repository's references (the harness's own default is its checkout's folder, which an
+#: installed package does not have).
+REPO_REFERENCES = References(ROOT / "reference_images")
 
 SESSIONS = sorted(STROKES.glob("*.strokes.json"))
 
@@ -49,7 +53,7 @@ def test_the_harness_catches_a_small_real_bug(request, tmp_path):
             diag = bbox_diagonal(U)
             U[idx] += 0.01 * diag * fr.camera.right
         return U
-    c = check_case(path, perturb, artifacts=tmp_path)
+    c = check_case(path, perturb, artifacts=tmp_path, refs=REPO_REFERENCES)
     geo = [p for p in c.problems if "geometry changed" in p]
     assert geo and any("pixels differ" in p for p in c.problems)
     assert any(" vertices moved, by up to " in p and "1 % of the diagonal" in p for p in geo), geo

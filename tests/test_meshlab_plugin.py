@@ -32,7 +32,7 @@ def plugin():
     if not meshlab.load():
         meshlab.build("double", log=lambda *_: None)
         meshlab.load(required=True)
-    return meshlab.plugin_path("double")
+    return meshlab.loaded_plugin()
 
 
 def cow_set():
