@@ -168,12 +168,13 @@ def _session_arg(value: str):
 _TEMPORARY: list = []
 
 
-#: Where messages go: standard output, or standard error when the mesh goes there (-o -).
+#: Where messages go (progress, what was written, warnings): standard error, always, so that
+#: standard output holds only data (a mesh with -o -, a batch's table, the session list).
 _LOG = None
 
 
 def _log(message: str):
-    print(message, file=_LOG or sys.stdout, flush=True)
+    print(message, file=_LOG or sys.stderr, flush=True)
 
 
 def _say(message: str):
@@ -253,7 +254,7 @@ def _run_batch(args, paths):
     t = time.perf_counter()
     results = run_batch(task, items, jobs, args.dask, progress)
     seconds = time.perf_counter() - t
-    _log(table(results, seconds, how))
+    print(table(results, seconds, how), flush=True)       # the batch's result: data
     write_summary(out / "batch.json", results, seconds, how)
     failed = [r for r in results if r.status != "ok"]
     if failed:
@@ -284,10 +285,14 @@ def _apply(args):
     def progress(i, op):                            # long work says where it is
         if n > 1 or len(V) > 200_000:
             _log(f"  [{i + 1}/{n}] {op.type} ({len(V)} vertices)")
-    U, F = replay(V, mesh.F, session.operations, progress, _say)
+    notes: list = []                                # said once it worked: a failure is
+    U, F = replay(V, mesh.F, session.operations, progress, notes.append)   # one line
     save_result(out, mesh, U, F)                    # the input's vertices and attributes
-    _log(f"wrote {getattr(args, 'shown_as', out)} ({len(U)} vertices, {len(F)} faces, "
-         f"{len(session.operations)} operation(s))")
+    args.wrote = "\n".join([f"sketchdeform: {n}" for n in notes] + [
+        f"wrote {getattr(args, 'shown_as', out)} ({len(U)} vertices, {len(F)} faces, "
+        f"{len(session.operations)} operation(s))"])
+    if not hasattr(args, "shown_as"):               # -o -: said once the data is out
+        _log(args.wrote)
 
 
 def _apply_to_stdout(args):
@@ -310,6 +315,7 @@ def _apply_to_stdout(args):
         data = Path(args.output).read_bytes()
     sys.stdout.buffer.write(data)
     sys.stdout.buffer.flush()
+    _log(args.wrote)
 
 
 def _output_folder(out: Path):
@@ -348,7 +354,7 @@ def _render(args):
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     n = frame_count(session)
-    print(f"rendering {n} frame(s) with {renderer_name()}")
+    _log(f"rendering {n} frame(s) with {renderer_name()}")
     morph, cache = [], {}
     for k, fr in enumerate(iter_frames(session, V, F), 1):
         views = frame_views(fr, cache)
@@ -356,13 +362,13 @@ def _render(args):
             save_png(img, out / f"{name}.png")
         if fr.name.startswith("morph"):
             morph.append(views[fr.name])
-        print(f"  [{k}/{n}] {out / (fr.name + '.png')}", flush=True)
+        _log(f"  [{k}/{n}] {out / (fr.name + '.png')}")
     if args.gif:
         if not morph:
             raise SketchDeformError("--gif: the session has no 'morph'; add "
                                     '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
         save_gif(morph, out / "morph.gif")
-        print(f"  {out / 'morph.gif'}")
+        _log(f"  {out / 'morph.gif'}")
 
 
 def _live(args):
@@ -448,6 +454,15 @@ def main(argv=None) -> int:
          "meshlab-filter": _meshlab_filter}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        # the reader of standard output went away (| head): one line, and no second error
+        # when Python flushes the closed stream at exit
+        import os
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        print("sketchdeform: error: standard output was closed before everything was "
+              "written (a pipe whose reader stopped)", file=sys.stderr)
         return 2
     except OSError as e:
         where = f" {e.filename}" if getattr(e, "filename", None) else ""

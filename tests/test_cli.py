@@ -21,7 +21,7 @@ def test_apply_writes_the_result(tmp_path):
     out = tmp_path / "bent.ply"
     r = run("apply", STROKES / "cow_leg.strokes.json", "-o", out)
     assert r.returncode == 0, r.stderr
-    assert "wrote" in r.stdout and out.is_file()
+    assert "wrote" in r.stderr and out.is_file() and r.stdout == ""     # messages: stderr
     U, F = load_mesh(str(out))
     V, F0 = load_mesh("builtin:cow")
     expect, _ = run_operations(V, F0, read_session(STROKES / "cow_leg.strokes.json").operations)[-1]
@@ -100,7 +100,7 @@ def test_render_with_gif(tmp_path):
     out = tmp_path / "r"
     r = run("render", STROKES / "cylinder_letter_j.strokes.json", "-o", out, "--gif")
     assert r.returncode == 0, r.stderr
-    assert "rendering" in r.stdout and "[1/" in r.stdout
+    assert "rendering" in r.stderr and "[1/" in r.stderr
     for name in ("input.png", "op0_bend.png", "op0_bend_before_after.png", "op0_bend_region.png",
                  "morph0_0.500.png", "morph.gif"):
         assert (out / name).is_file(), name

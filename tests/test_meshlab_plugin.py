@@ -73,7 +73,7 @@ def test_apply_filter_method_and_command_line_agree_bitwise(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     U, F = read_sdmesh(out)
-    assert "welded 1 coincident vertices" in r.stdout       # the cow has one pinched seam
+    assert "welded 1 coincident vertices" in r.stderr       # the cow has one pinched seam
     c = cow_set()
     w = weld(c.current_mesh().vertex_matrix(), c.current_mesh().face_matrix())
     assert w.merged == 1

@@ -49,7 +49,7 @@ def test_apply_keeps_the_seam_copies_and_the_vertex_order(tmp_path, cow):
     out = tmp_path / "bent.ply"
     r = run("apply", SESSION, "-o", out)
     assert r.returncode == 0, r.stderr
-    assert "welded 1 coincident vertices for the computation" in r.stdout
+    assert "welded 1 coincident vertices for the computation" in r.stderr
     ms = pymeshlab.MeshSet()
     ms.load_new_mesh(str(out))
     m = ms.current_mesh()
@@ -195,3 +195,19 @@ def test_an_output_folder_that_does_not_exist_is_an_error(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "does not exist" in r.stderr
     assert not (tmp_path / "no").exists()
+
+
+@pytest.mark.parametrize("args", [["apply", "cow_leg", "-o", "-", "--format", "obj"],
+                                  ["sessions"]])
+def test_a_closed_pipe_is_one_line(args):
+    """Standard output closed by its reader (``| head``): one line on stderr, exit 2, and
+    nothing claims the mesh was written."""
+    p = subprocess.Popen([sys.executable, "-m", "sketchdeform", *args], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=300) == 2
+    lines = [line for line in err.splitlines() if "error" in line.lower()]
+    assert lines == ["sketchdeform: error: standard output was closed before everything was "
+                     "written (a pipe whose reader stopped)"], err
+    assert "wrote" not in err and "Traceback" not in err

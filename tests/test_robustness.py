@@ -364,7 +364,7 @@ def test_a_triangle_soup_bends_like_the_welded_mesh(tmp_path):
     save_mesh(mesh, soup_V, soup_F)
     out = tmp_path / "out.sdmesh"
     r = run("apply", STROKES / "cylinder_s_curve.strokes.json", "--mesh", mesh, "-o", out)
-    assert r.returncode == 0 and "welded" in r.stdout, r.stderr
+    assert r.returncode == 0 and "welded" in r.stderr, r.stderr
     from sketchdeform.filters import read_sdmesh
     U, G = read_sdmesh(out)
     from sketchdeform.topology import bbox_diagonal, weld
