@@ -35,32 +35,103 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import Camera
-from .errors import MeshError
+from .errors import CameraError, MeshError
 from .operations import Bend, Scale, Twist, parse_camera
 from .parallel import pinned_blas
 
 
 def _mesh(V, F=None):
     """(V, F) arrays, or a mesh object in ``V`` with ``F`` None: an
-    ``open3d.geometry.TriangleMesh`` (``vertices``, ``triangles``), a ``trimesh.Trimesh``
-    (``vertices``, ``faces``) or a ``pymeshlab.Mesh`` (``vertex_matrix()``,
-    ``face_matrix()``)."""
+    ``open3d.geometry.TriangleMesh`` (``vertices``, ``triangles``), an
+    ``open3d.t.geometry.TriangleMesh`` (``vertex.positions``, ``triangle.indices``), a
+    ``trimesh.Trimesh`` (``vertices``, ``faces``) or a ``pymeshlab.Mesh``
+    (``vertex_matrix()``, ``face_matrix()``)."""
     from .meshio import check_mesh
     if F is None:
         m = V
         if hasattr(m, "vertex_matrix") and hasattr(m, "face_matrix"):
             V, F = m.vertex_matrix(), m.face_matrix()
+        elif hasattr(m, "vertex") and hasattr(m, "triangle"):     # Open3D's tensor mesh
+            V, F = m.vertex.positions.numpy(), m.triangle.indices.numpy()
         elif hasattr(m, "vertices") and hasattr(m, "faces"):     # trimesh (before its
             V, F = np.asarray(m.vertices), np.asarray(m.faces)   # .triangles, (m, 3, 3))
         elif hasattr(m, "vertices") and hasattr(m, "triangles"):
             V, F = np.asarray(m.vertices), np.asarray(m.triangles)
         else:
-            raise MeshError("mesh: give (V, F) arrays, an open3d TriangleMesh, a "
-                            "trimesh.Trimesh or a pymeshlab.Mesh")
+            raise MeshError("mesh: give (V, F) arrays, an open3d TriangleMesh (legacy or "
+                            "tensor), a trimesh.Trimesh or a pymeshlab.Mesh")
     return check_mesh(V, F, "mesh")
 
 
+def _like(mesh, U):
+    """The positions ``U`` handed back the way the caller gave the mesh (``mesh``: the object,
+    None for arrays): an array for arrays; for a mesh object a copy of it, of its own type,
+    with its attributes (colours, texture coordinates, ...) and ``U`` as its vertices, normals
+    recomputed where it had them."""
+    if mesh is None:
+        return U
+    if hasattr(mesh, "vertex_matrix"):                       # pymeshlab.Mesh
+        import pymeshlab
+        kw = {}
+        if mesh.has_vertex_color():
+            kw["v_color_matrix"] = mesh.vertex_color_matrix()
+        if mesh.has_vertex_scalar():
+            kw["v_scalar_array"] = mesh.vertex_scalar_array()
+        if mesh.has_vertex_tex_coord():
+            kw["v_tex_coords_matrix"] = mesh.vertex_tex_coord_matrix()
+        if mesh.has_wedge_tex_coord():
+            kw["w_tex_coords_matrix"] = mesh.wedge_tex_coord_matrix()
+        return pymeshlab.Mesh(vertex_matrix=U, face_matrix=mesh.face_matrix(), **kw)
+    if hasattr(mesh, "vertex") and hasattr(mesh, "triangle"):  # Open3D tensor mesh
+        import open3d as o3d
+        out = mesh.clone()
+        out.vertex.positions = o3d.core.Tensor(
+            U.astype(mesh.vertex.positions.numpy().dtype, copy=False))
+        if "normals" in out.vertex:
+            out.compute_vertex_normals()
+        return out
+    if hasattr(mesh, "triangles") and not hasattr(mesh, "faces"):   # Open3D legacy
+        import open3d as o3d
+        out = o3d.geometry.TriangleMesh(mesh)
+        out.vertices = o3d.utility.Vector3dVector(U)
+        if mesh.has_vertex_normals():
+            out.compute_vertex_normals()
+        if mesh.has_triangle_normals():
+            out.compute_triangle_normals()
+        return out
+    out = mesh.copy()                                        # trimesh: its caches follow
+    out.vertices = U
+    return out
+
+
+def _apply(V, F, op):
+    """(U, F) of one operation through the replay's path (coincident vertices welded for
+    the computation, the result on the caller's vertices)."""
+    from .sketch import replay
+    return replay(V, F, [op])
+
+
 def _cam(camera) -> Camera:
+    """Every camera form the filters take: a :class:`Camera`, a dict in a session's camera
+    forms (look-at, pinhole, Open3D's camera or view JSON), Open3D
+    ``PinholeCameraParameters``, or the path of a JSON file holding one of those."""
+    import json
+    import os
+
+    from .camera import from_open3d_parameters, is_open3d_parameters
+    if is_open3d_parameters(camera):
+        return from_open3d_parameters(camera)
+    if isinstance(camera, (str, os.PathLike)):
+        try:
+            with open(camera, encoding="utf-8") as f:
+                camera = json.load(f)
+        except (OSError, ValueError) as e:
+            raise CameraError(f"camera: cannot read the camera file {str(camera)!r} ({e}); give "
+                            f"a JSON file (a session's camera, or Open3D's)") from None
+    if not isinstance(camera, (dict, Camera)):
+        raise CameraError(f"camera: got a {type(camera).__name__}; give a sketchdeform.Camera, a "
+                        f"dict (look-at or pinhole form), Open3D PinholeCameraParameters or "
+                        f"the path of a camera JSON file")
     return parse_camera(camera, "camera")
 
 
@@ -91,14 +162,15 @@ def bend(V, F, camera, reference, target, *, turning_offset=None, partition=(),
 
     Returns
     -------
-    U : (n, 3) float array
-        Deformed positions; static rows are bitwise copies of ``V``.
+    U : (n, 3) float array, or a mesh of the caller's type
+        Deformed positions; static rows are bitwise copies of ``V``. Given a mesh object
+        (``F`` None), a copy of it with these positions and its own attributes.
     """
-    from .sketch import apply_operation
+    mesh = V if F is None else None
     V, F = _mesh(V, F)
     op = Bend(_cam(camera), reference, target, partition, turning_offset, smooth)
-    U, F2, _ = apply_operation(V, F, op, "")
-    return _result(U, F2, F)
+    U, F2 = _apply(V, F, op)
+    return _like(mesh, _result(U, F2, F))
 
 
 def bend_refined(V, F, camera, reference, target, *, turning_offset=None, partition=(),
@@ -111,11 +183,9 @@ def bend_refined(V, F, camera, reference, target, *, turning_offset=None, partit
         The input's vertices, deformed, then the new ones.
     F : (m', 3) int array
     """
-    from .sketch import apply_operation
     V, F = _mesh(V, F)
     op = Bend(_cam(camera), reference, target, partition, turning_offset, smooth, refine=True)
-    U, F2, _ = apply_operation(V, F, op, "")
-    return U, F2
+    return _apply(V, F, op)
 
 
 def twist(V, F, camera, reference, *, angle=None, amount=None, speed=None,
@@ -128,10 +198,10 @@ def twist(V, F, camera, reference, *, angle=None, amount=None, speed=None,
     -------
     U : (n, 3) float array
     """
-    from .sketch import apply_operation
+    mesh = V if F is None else None
     V, F = _mesh(V, F)
     op = Twist(_cam(camera), reference, angle, amount, speed, smooth)
-    return apply_operation(V, F, op, "")[0]
+    return _like(mesh, _apply(V, F, op)[0])
 
 
 def scale(V, F, camera, reference, profile) -> np.ndarray:
@@ -142,9 +212,9 @@ def scale(V, F, camera, reference, profile) -> np.ndarray:
     -------
     U : (n, 3) float array
     """
-    from .sketch import apply_operation
+    mesh = V if F is None else None
     V, F = _mesh(V, F)
-    return apply_operation(V, F, Scale(_cam(camera), reference, profile), "")[0]
+    return _like(mesh, _apply(V, F, Scale(_cam(camera), reference, profile))[0])
 
 
 @dataclass(frozen=True)

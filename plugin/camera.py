@@ -264,3 +264,16 @@ def from_open3d_view(width, height, front, lookat, up, zoom, field_of_view, bbox
         raise CameraError("front must not be zero")
     distance = zoom * extent / np.tan(np.radians(fov) / 2.0)
     return Camera.look_at(width, height, lookat + _unit(front) * distance, lookat, up, fov)
+
+
+def from_open3d_parameters(p) -> Camera:
+    """A :class:`Camera` from an ``open3d.camera.PinholeCameraParameters`` object (its
+    intrinsic's size and matrix, its extrinsic)."""
+    return from_open3d(p.intrinsic.width, p.intrinsic.height,
+                       np.asarray(p.intrinsic.intrinsic_matrix), np.asarray(p.extrinsic))
+
+
+def is_open3d_parameters(p) -> bool:
+    """Whether ``p`` looks like ``open3d.camera.PinholeCameraParameters``."""
+    return hasattr(p, "intrinsic") and hasattr(p, "extrinsic") and hasattr(
+        p.intrinsic, "intrinsic_matrix")

@@ -275,10 +275,9 @@ def _jsonable(v):
     from .camera import Camera
     if isinstance(v, Camera):
         return v.to_dict()
-    if hasattr(v, "intrinsic") and hasattr(v, "extrinsic"):        # Open3D camera parameters
-        from .camera import from_open3d
-        return from_open3d(v.intrinsic.width, v.intrinsic.height,
-                           np.asarray(v.intrinsic.intrinsic_matrix), v.extrinsic).to_dict()
+    from .camera import from_open3d_parameters, is_open3d_parameters
+    if is_open3d_parameters(v):                                   # Open3D camera parameters
+        return from_open3d_parameters(v).to_dict()
     if isinstance(v, np.ndarray):
         return v.tolist()
     if isinstance(v, dict):

@@ -54,20 +54,45 @@ def test_the_docstring_example_runs():
 
 
 def test_mesh_objects_in_place_of_arrays():
-    """An Open3D TriangleMesh, a pymeshlab.Mesh or a trimesh.Trimesh (F=None) gives the
-    arrays' result."""
+    """An Open3D TriangleMesh (legacy and tensor), a pymeshlab.Mesh or a trimesh.Trimesh
+    (F=None) gives the arrays' result, as a mesh of the caller's type with its attributes."""
     import open3d as o3d
     import pymeshlab
+    import trimesh
     s, V, F = load_session(STROKES / "cow_leg.strokes.json")
     op = s.operations[0]
     U = api.bend(V, F, op.camera, op.reference, op.target)
+    assert isinstance(U, np.ndarray)
+    colours = (V - V.min(0)) / np.ptp(V, axis=0)
+
     m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F))
-    assert np.array_equal(api.bend(m, None, op.camera, op.reference, op.target), U)
-    pm = pymeshlab.Mesh(V, F)
-    assert np.array_equal(api.bend(pm, None, op.camera, op.reference, op.target), U)
-    import trimesh  # its .triangles is (m, 3, 3): .faces is read first
-    tm = trimesh.Trimesh(V, F, process=False)
-    assert np.array_equal(api.bend(tm, None, op.camera, op.reference, op.target), U)
+    m.vertex_colors = o3d.utility.Vector3dVector(colours)
+    m.compute_vertex_normals()
+    out = api.bend(m, None, op.camera, op.reference, op.target)
+    assert isinstance(out, o3d.geometry.TriangleMesh) and out is not m
+    assert np.array_equal(np.asarray(out.vertices), U)
+    assert np.array_equal(np.asarray(out.vertex_colors), colours)
+    assert np.array_equal(np.asarray(m.vertices), V)                  # the input untouched
+    moved = np.any(U != V, axis=1)
+    assert not np.allclose(np.asarray(out.vertex_normals)[moved],
+                           np.asarray(m.vertex_normals)[moved])        # normals recomputed
+
+    t = o3d.t.geometry.TriangleMesh.from_legacy(m, vertex_dtype=o3d.core.float64)
+    out = api.bend(t, None, op.camera, op.reference, op.target)
+    assert isinstance(out, o3d.t.geometry.TriangleMesh)
+    assert np.array_equal(out.vertex.positions.numpy(), U)
+    assert np.allclose(out.vertex.colors.numpy(), colours)
+
+    pm = pymeshlab.Mesh(V, F, v_color_matrix=np.column_stack([colours, np.ones(len(V))]))
+    out = api.bend(pm, None, op.camera, op.reference, op.target)
+    assert isinstance(out, pymeshlab.Mesh)
+    assert np.array_equal(out.vertex_matrix(), U)
+    assert np.array_equal(out.vertex_color_matrix(), pm.vertex_color_matrix())
+
+    tm = trimesh.Trimesh(V, F, process=False)     # its .triangles is (m, 3, 3): .faces first
+    out = api.bend(tm, None, op.camera, op.reference, op.target)
+    assert isinstance(out, trimesh.Trimesh) and np.array_equal(out.vertices, U)
+    assert np.array_equal(tm.vertices, V)
     with pytest.raises(SketchDeformError, match="give .V, F. arrays"):
         api.bend(object(), None, op.camera, op.reference, op.target)
 
@@ -101,3 +126,28 @@ def test_drag_updates_preview_within_a_fraction_of_a_pixel():
     a, b = api.twist_update(ax0, tw.angle), api.twist_update(ax0, tw.angle, drag=True)
     assert 0 < screen_distance(tw.camera, a, b) < 1e-3                # float32 cosines only
     assert np.array_equal(api.twist_update(ax0, 0.0, drag=True), V)    # identity: bitwise
+
+
+def test_every_camera_form_the_filters_take(tmp_path):
+    """A Camera, a dict, Open3D PinholeCameraParameters and a camera JSON file give the same
+    bend; anything else is one line naming the forms."""
+    import json
+
+    import open3d as o3d
+
+    from sketchdeform.camera import to_open3d
+    s, V, F = load_session(STROKES / "cow_leg.strokes.json")
+    op = s.operations[0]
+    U = api.bend(V, F, op.camera, op.reference, op.target)
+    d = op.camera.to_dict()
+    path = tmp_path / "camera.json"
+    path.write_text(json.dumps(d))
+    w, h, fx, fy, cx, cy, E = to_open3d(op.camera)
+    p = o3d.camera.PinholeCameraParameters()
+    p.intrinsic = o3d.camera.PinholeCameraIntrinsic(w, h, fx, fy, cx, cy)
+    p.extrinsic = E
+    for cam in (d, str(path), path, p):
+        got = api.bend(V, F, cam, op.reference, op.target)
+        assert np.abs(got - U).max() < 1e-9, type(cam)
+    with pytest.raises(SketchDeformError, match="camera: got a list; give a sketchdeform.Camera"):
+        api.bend(V, F, [1, 2], op.reference, op.target)
