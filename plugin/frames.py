@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .morph import morph_frame
-from .sketch import apply_operation, target_of
+from .sketch import apply_operation, bend_target
 from .topology import AdjacencyCache
 
 
@@ -57,7 +57,7 @@ def iter_frames(session, V, F):
         yield Frame(f"op{i}_{op.type}", U, F, cam, op, i, before, pre, F_before)
         if session.morph_operation == i:
             # the in-betweens bend the mesh as it was (refinement applies to the result only)
-            T = target_of(pre, op.target, f"{key}.target")
+            T = bend_target(pre, op.target, f"{key}.target", op.turning_offset)
             for a in session.morph_frames:
                 yield Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), F_before, cam,
                             op, i, before, pre, F_before)

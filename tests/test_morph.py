@@ -79,3 +79,26 @@ def test_morph_filter_adds_layers(cow):
         ms.generate_sketch_morph_frames(reference=op.reference, target=op.target,
                                         camera=op.camera, frames=[1.5])
     assert ms.mesh_number() == 4
+
+
+def test_a_turning_offset_bends_morph_ends_on_the_bend():
+    """strokes/cylinder_s_curve has turning offsets (paper 5.3): with a morph added, the
+    frames that `render`, the harness and --gif draw end on the bend itself (they ended 14.5 %
+    of the diagonal away when the morph's target left the offsets out)."""
+    import json
+
+    from helpers import STROKES
+    from sketchdeform.frames import session_frames
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.session import session_from_dict
+    d = json.loads((STROKES / "cylinder_s_curve.strokes.json").read_text())
+    assert d["operations"][0].get("turning_offset")
+    d["morph"] = {"operation": 0, "frames": [0.0, 0.5, 1.0]}
+    s = session_from_dict(d)
+    V, F = load_mesh(s.mesh)
+    frames = session_frames(s, V, F)
+    bent = next(f for f in frames if f.name == "op0_bend").U
+    last = next(f for f in frames if f.name == "morph0_1.000").U
+    first = next(f for f in frames if f.name == "morph0_0.000").U
+    assert np.abs(last - bent).max() <= 1e-9 * diag(V)
+    assert np.abs(first - V).max() <= 1e-12 * diag(V)
