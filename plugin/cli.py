@@ -339,6 +339,36 @@ def _not_an_input(out: Path, *inputs):
                                     f"another file")
 
 
+class _Written:
+    """The files (and the folder) a command creates, removed again if it fails: a failed
+    command leaves nothing behind (a file it replaced is not brought back)."""
+
+    def __init__(self, folder: Path):
+        self.folder, self.made = folder, not folder.exists()
+        self.files: list = []
+
+    def __enter__(self):
+        self.folder.mkdir(parents=True, exist_ok=True)
+        return self
+
+    def add(self, path: Path) -> Path:
+        if not path.exists():
+            self.files.append(path)
+        return path
+
+    def __exit__(self, kind, value, tb):
+        if kind is None:
+            return False
+        for p in self.files:
+            p.unlink(missing_ok=True)
+        if self.made:
+            try:
+                self.folder.rmdir()
+            except OSError:
+                pass
+        return False
+
+
 def _render(args):
     from .frames import frame_count, iter_frames
     from .meshio import load_session
@@ -352,23 +382,23 @@ def _render(args):
         raise SketchDeformError("--gif: the session has no 'morph'; add "
                                 '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
     n = frame_count(session)
     _log(f"rendering {n} frame(s) with {renderer_name()}")
     morph, cache = [], {}
-    for k, fr in enumerate(iter_frames(session, V, F), 1):
-        views = frame_views(fr, cache)
-        for name, img in views.items():
-            save_png(img, out / f"{name}.png")
-        if fr.name.startswith("morph"):
-            morph.append(views[fr.name])
-        _log(f"  [{k}/{n}] {out / (fr.name + '.png')}")
-    if args.gif:
-        if not morph:
-            raise SketchDeformError("--gif: the session has no 'morph'; add "
-                                    '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
-        save_gif(morph, out / "morph.gif")
-        _log(f"  {out / 'morph.gif'}")
+    with _Written(out) as written:              # a stroke that misses leaves no input.png
+        for k, fr in enumerate(iter_frames(session, V, F), 1):
+            views = frame_views(fr, cache)
+            for name, img in views.items():
+                save_png(img, written.add(out / f"{name}.png"))
+            if fr.name.startswith("morph"):
+                morph.append(views[fr.name])
+            _log(f"  [{k}/{n}] {out / (fr.name + '.png')}")
+        if args.gif:
+            if not morph:
+                raise SketchDeformError("--gif: the session has no 'morph'; add "
+                                        '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
+            save_gif(morph, written.add(out / "morph.gif"))
+            _log(f"  {out / 'morph.gif'}")
 
 
 def _live(args):
@@ -432,13 +462,16 @@ def _demo(args):
     V = mesh.V
     U, F = replay(V, mesh.F, session.operations)            # the demo's bend does not refine
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    save_result(out / "cow_input.ply", mesh, V, F)
-    save_result(out / "cow_bent.ply", mesh, U, F)
-    written = ["cow_input.ply", "cow_bent.ply"]
+    from .optional import require
+    require("moderngl", "the demo's picture")      # before anything is written
+    require("PIL", "the demo's picture")
     from .views import before_after_png
-    before_after_png(V, U, F, session.operations[0], out / "cow_before_after.png")
-    written.append("cow_before_after.png")
+    with _Written(out) as files:
+        save_result(files.add(out / "cow_input.ply"), mesh, V, F)
+        save_result(files.add(out / "cow_bent.ply"), mesh, U, F)
+        before_after_png(V, U, F, session.operations[0],
+                         files.add(out / "cow_before_after.png"))
+    written = ["cow_input.ply", "cow_bent.ply", "cow_before_after.png"]
     moved = int((U != V).any(axis=1).sum())
     print(f"sketchdeform demo: bent the cow's front leg from {path.name} "
           f"({moved} of {len(V)} vertices moved)")

@@ -211,3 +211,20 @@ def test_a_closed_pipe_is_one_line(args):
     assert lines == ["sketchdeform: error: standard output was closed before everything was "
                      "written (a pipe whose reader stopped)"], err
     assert "wrote" not in err and "Traceback" not in err
+
+
+def test_a_failed_render_leaves_nothing(tmp_path):
+    """A stroke that misses fails after the input's frame was drawn: that frame and the
+    folder the command made are gone again; a folder that was there stays, with its files."""
+    d = json.loads(SESSION.read_text())
+    d["operations"][0]["reference"] = [[5, 5], [40, 8], [80, 12]]
+    bad = tmp_path / "miss.strokes.json"
+    bad.write_text(json.dumps(d))
+    out = tmp_path / "frames"
+    r = run("render", bad, "-o", out)
+    assert r.returncode == 2 and "no point of the stroke hits the model" in r.stderr
+    assert not out.exists()
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    assert run("render", bad, "-o", out).returncode == 2
+    assert [p.name for p in out.iterdir()] == ["mine.txt"]
