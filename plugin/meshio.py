@@ -55,7 +55,40 @@ def plain_obj(path):
 
 def implicit_mesh(expr, lo, hi, voxel):
     """(V, F) of the implicit surface ``expr`` = 0 (muparser, in x, y, z) in the box ``lo`` ..
-    ``hi`` by pymeshlab's marching cubes at ``voxel``, duplicate vertices merged."""
+    ``hi`` by pymeshlab's marching cubes at ``voxel``, duplicate vertices merged.
+
+    Kept in a cache (``$XDG_CACHE_HOME/sketchdeform/builtin``, else ``~/.cache``), keyed by
+    the expression, the box, the voxel and pymeshlab's version: the figure costs seconds of
+    marching cubes, once per machine instead of once per process (every test, batch task and
+    Dask worker). The cached arrays are the computed ones, bitwise; a cache that cannot be
+    read or written is passed by."""
+    import hashlib
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        pm = version("pymeshlab")
+    except PackageNotFoundError:
+        pm = "?"
+    key = hashlib.sha1(repr((expr, tuple(map(float, lo)), tuple(map(float, hi)),
+                             float(voxel), pm)).encode()).hexdigest()[:20]
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / \
+        "sketchdeform" / "builtin" / f"{key}.npz"
+    try:
+        with np.load(cache) as z:
+            return z["V"].copy(), z["F"].copy()
+    except (OSError, ValueError, KeyError):
+        pass
+    V, F = _marching_cubes(expr, lo, hi, voxel)
+    try:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cache.with_name(f".{cache.stem}.{os.getpid()}.npz")
+        np.savez(tmp, V=V, F=F)
+        os.replace(tmp, cache)
+    except OSError:
+        pass
+    return V, F
+
+
+def _marching_cubes(expr, lo, hi, voxel):
     import pymeshlab
     ms = pymeshlab.MeshSet()
     ms.create_implicit_surface(expr=expr, voxelsize=voxel, minx=lo[0], miny=lo[1], minz=lo[2],

@@ -289,3 +289,19 @@ def test_back_bend_with_four_legs_cut_off():
         turn.append((r.virtual_vertices[g, 0], np.degrees(np.arctan2(abs(a[0]), abs(a[1])))))
     turn.sort()
     assert turn[-1][1] > turn[0][1] + 5
+
+
+def test_implicit_meshes_are_cached_bitwise(tmp_path, monkeypatch):
+    """A builtin implicit mesh is marched once per machine: the cached arrays are the
+    computed ones, bitwise, and a cache that cannot be written is passed by."""
+    from sketchdeform import meshio
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    args = ("x*x + y*y + z*z - 0.25", (-0.6, -0.6, -0.6), (0.6, 0.6, 0.6), 0.05)
+    fresh = meshio._marching_cubes(*args)
+    first = meshio.implicit_mesh(*args)
+    assert list((tmp_path / "sketchdeform" / "builtin").glob("*.npz"))
+    again = meshio.implicit_mesh(*args)
+    for a, b, c in zip(fresh, first, again, strict=True):
+        assert np.array_equal(a, b) and np.array_equal(b, c) and a.dtype == c.dtype
+    monkeypatch.setenv("XDG_CACHE_HOME", "/proc/no-such-folder")
+    assert np.array_equal(meshio.implicit_mesh(*args)[0], fresh[0])
