@@ -218,23 +218,14 @@ class MeshLabGUI:
         time.sleep(0.5)
         _, _, w, h = self.geometry(dialog)
         self.click(dialog, 141, h - 27)           # Open Script
-        picker = self._find_window("Open Filter Script File")
-        time.sleep(0.5)
-        self.focus(picker)
-        self.key("ctrl+a", refocus=False)
-        self.xdo("type", "--delay", "5", str(mlx))
-        time.sleep(0.3)
-        self.xdo("key", "Return")
-        time.sleep(1.0)
+        self._choose_file("Open Filter Script File", mlx)
         self.click(dialog, w - 260, h - 27)       # Apply Script
         return self.wait_for_log("Re-Applied filter", count=count)
 
-    def export(self, path, count=1):
-        """File > Export Mesh As (Ctrl+Shift+E) to ``path`` (a new file: the dialog proposes
-        the input itself), its save options as they are; waits for MeshLab's "Saved Mesh"
-        (the ``count``-th time)."""
-        self.key("ctrl+shift+e")
-        dialog = self._find_window("Layer")              # Save "NAME" Layer
+    def _choose_file(self, title, path):
+        """In the file dialog whose title holds ``title``: the name field's text replaced by
+        ``path``, then Return."""
+        dialog = self._find_window(title)
         time.sleep(0.5)
         self.focus(dialog)
         self.key("ctrl+a", refocus=False)
@@ -242,6 +233,13 @@ class MeshLabGUI:
         time.sleep(0.3)
         self.xdo("key", "Return")
         time.sleep(1.0)
+
+    def export(self, path, count=1):
+        """File > Export Mesh As (Ctrl+Shift+E) to ``path`` (a new file: the dialog proposes
+        the input itself), its save options as they are; waits for MeshLab's "Saved Mesh"
+        (the ``count``-th time)."""
+        self.key("ctrl+shift+e")
+        self._choose_file("Layer", path)          # the dialog 'Save "NAME" Layer'
         self.xdo("key", "Return")                 # the format's save options: as they are
         self.wait_for_log("Saved Mesh", count=count)
         return Path(path)

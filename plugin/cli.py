@@ -177,10 +177,6 @@ def _log(message: str):
     print(message, file=_LOG or sys.stderr, flush=True)
 
 
-def _say(message: str):
-    _log(f"sketchdeform: {message}")
-
-
 def _sessions(args):
     from .session import read_session
     for name, path in packaged_sessions().items():
@@ -377,7 +373,7 @@ def _render(args):
     one = _batch_or_one(args)
     if one is None:
         return
-    session, V, F = load_session(_session_arg(one), args.mesh, _say)
+    session, V, F = load_session(_session_arg(one), args.mesh)   # welding: internal
     if args.gif and session.morph_operation is None:    # before anything is written
         raise SketchDeformError("--gif: the session has no 'morph'; add "
                                 '"morph": {"operation": 0, "frames": [0, 0.5, 1]}')
@@ -410,14 +406,14 @@ def _live(args):
         if args.camera:
             raise SketchDeformError("--camera: a session starts in its own camera; give a mesh "
                                     "to start in another view, or turn the view in the window")
-        session, V, F = load_session(_session_arg(args.input), args.mesh, _say)
+        session, V, F = load_session(_session_arg(args.input), args.mesh)
         c = controller_from_session(session, V, F, args.output)
         if args.mesh:
             c.mesh = str(Path(args.mesh).resolve())
         elif session.path is not None and not session.mesh.startswith("builtin:"):
             c.mesh = session.mesh_path()
     else:
-        V, F = load_mesh(args.input, log=_say)
+        V, F = load_mesh(args.input)
         w, h = args.size
         if not (16 <= w <= MAX_WINDOW_PX and 16 <= h <= MAX_WINDOW_PX):
             raise SketchDeformError(f"--size: give a window from 16 x 16 to {MAX_WINDOW_PX} x "
