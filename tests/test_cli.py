@@ -204,6 +204,8 @@ def test_apply_a_batch(tmp_path, how):
     assert "version: must be 1" in r.stdout or "version" in r.stdout
     summary = json.loads((tmp_path / "out" / "batch.json").read_text())
     assert (summary["ok"], summary["failed"]) == (3, 1)
+    for bad in ("malloc", "corrupt", "signal 6", "Traceback"):    # workers end cleanly
+        assert bad not in r.stderr, r.stderr[-2000:]
     for n in BATCH:
         one = tmp_path / f"{n}.ply"
         assert run("apply", STROKES / f"{n}.strokes.json", "-o", one).returncode == 0
@@ -246,3 +248,4 @@ def test_apply_a_batch_on_a_dask_scheduler(tmp_path):
     one = tmp_path / "one.ply"
     assert run("apply", STROKES / "cow_leg.strokes.json", "-o", one).returncode == 0
     assert (tmp_path / "out" / "cow_leg.ply").read_bytes() == one.read_bytes()
+
