@@ -219,6 +219,8 @@ class MeshLabGUI:
         _, _, w, h = self.geometry(dialog)
         self.click(dialog, 141, h - 27)           # Open Script
         self._choose_file("Open Filter Script File", mlx)
+        self.wait_for_log("Reading filter with name", count=count)   # the list is filled
+        time.sleep(0.5)
         self.click(dialog, w - 260, h - 27)       # Apply Script
         return self.wait_for_log("Re-Applied filter", count=count)
 
@@ -232,15 +234,29 @@ class MeshLabGUI:
         self.xdo("type", "--delay", "5", str(path))
         time.sleep(0.3)
         self.xdo("key", "Return")
-        time.sleep(1.0)
+        self._wait_gone(dialog)
+        time.sleep(0.5)
+
+    def _wait_gone(self, window, timeout=60.0):
+        """Wait until ``window`` is no longer shown (a dialog closing, on a busy machine)."""
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            shown = self.xdo("search", "--onlyvisible", "--name", ".", check=False).split()
+            if window not in shown:
+                return
+            time.sleep(0.1)
+        raise RuntimeError(f"the window {window} stayed open")
 
     def export(self, path, count=1):
         """File > Export Mesh As (Ctrl+Shift+E) to ``path`` (a new file: the dialog proposes
         the input itself), its save options as they are; waits for MeshLab's "Saved Mesh"
         (the ``count``-th time)."""
+        before = set(self.xdo("search", "--onlyvisible", "--name", ".", check=False).split())
         self.key("ctrl+shift+e")
         self._choose_file("Layer", path)          # the dialog 'Save "NAME" Layer'
-        self.xdo("key", "Return")                 # the format's save options: as they are
+        options = self._find_window(".", exclude=before)   # the format's save options
+        time.sleep(0.3)
+        self.key("Return", window=options)        # as they are
         self.wait_for_log("Saved Mesh", count=count)
         return Path(path)
 
