@@ -518,16 +518,21 @@ def _declares_normals(path) -> bool:
     return False
 
 
+_SERIAL = [0]
+
+
 def _write_meshset(tmp, ext, source: MeshFile, U):
     """pymeshlab writes the input's MeshSet with the positions ``U`` (set exactly through
     custom attributes: the filter copies doubles) and its normals recomputed, saving what the
     input had and nothing it did not."""
     ms = source.meshset
     m = ms.current_mesh()
-    for k, c in enumerate("xyz"):
+    _SERIAL[0] += 1                      # a MeshSet refuses a name it has: one per write
+    names = [f"sketchdeform_{c}{_SERIAL[0]}" for c in "xyz"]
+    for k, name in enumerate(names):
         m.add_vertex_custom_scalar_attribute(np.ascontiguousarray(U[:, k], dtype=np.float64),
-                                             f"sketchdeform_{c}")
-    ms.compute_coord_by_function(x="sketchdeform_x", y="sketchdeform_y", z="sketchdeform_z")
+                                             name)
+    ms.compute_coord_by_function(x=names[0], y=names[1], z=names[2])
     ms.compute_normal_per_face()
     ms.compute_normal_per_vertex()
     m = ms.current_mesh()

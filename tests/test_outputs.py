@@ -228,3 +228,19 @@ def test_a_failed_render_leaves_nothing(tmp_path):
     (out / "mine.txt").write_text("keep")
     assert run("render", bad, "-o", out).returncode == 2
     assert [p.name for p in out.iterdir()] == ["mine.txt"]
+
+
+def test_one_input_written_twice(tmp_path, cow):
+    """save_result twice from one read (the input, then the result): both files right."""
+    from sketchdeform.meshio import save_result
+    V, F, U = cow
+    mesh = tmp_path / "cow.ply"
+    coloured_ply(mesh, V, F)
+    m = read_mesh(str(mesh))
+    save_result(tmp_path / "a.ply", m, m.V, m.F)
+    save_result(tmp_path / "b.ply", m, U, m.F)
+    for name, expect in (("a.ply", V), ("b.ply", U)):
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(tmp_path / name))
+        assert np.array_equal(ms.current_mesh().vertex_matrix(), expect)
+        assert ms.current_mesh().has_vertex_color()
