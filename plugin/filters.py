@@ -315,10 +315,7 @@ def _unwelded(r: FilterResult, w, F) -> FilterResult:
     """A result computed on the welded mesh, on the caller's vertices again (every copy of a
     position moves alike); a refined mesh stays welded."""
     inv = w.inverse
-    mesh = r.mesh
-    if mesh is not None:
-        U, F2 = mesh
-        mesh = (U[inv], F) if F2 is w.F else (U, F2)
+    mesh = None if r.mesh is None else w.unwelded(*r.mesh, F)
     vsel = None if r.vertex_selection is None else r.vertex_selection[inv]
     return FilterResult(
         mesh=mesh, quality=None if r.quality is None else r.quality[inv],
@@ -329,7 +326,7 @@ def _unwelded(r: FilterResult, w, F) -> FilterResult:
 
 
 def _run(name, params, V, F) -> FilterResult:
-    from .sketch import replay, run_operation
+    from .sketch import replay_welded, run_operation
     if name in ("apply_coord_sketch_bend", "apply_coord_sketch_twist",
                 "apply_coord_sketch_scale"):
         op = operation(name, params)
@@ -340,7 +337,7 @@ def _run(name, params, V, F) -> FilterResult:
         from .session import read_session
         path = _session_path(params)
         session = read_session(path)
-        return FilterResult(mesh=replay(V, F, session.operations),
+        return FilterResult(mesh=replay_welded(V, F, session.operations),
                             log=[f"sketchdeform: replayed {len(session.operations)} "
                                  f"operation(s) of {path.name}"])
     if name == "generate_sketch_morph_frames":
@@ -377,7 +374,7 @@ def _live_window(V, F, params):
     """Open ``sketchdeform live`` on the mesh (unless the session exists and ``edit`` is off),
     then replay the session it saved."""
     from .session import read_session
-    from .sketch import replay
+    from .sketch import replay_welded
     path = _session_path(params, must_exist=False)
     if _flag(params, "edit") or not path.is_file():
         with tempfile.TemporaryDirectory(prefix="sketchdeform-") as tmp:
@@ -395,6 +392,6 @@ def _live_window(V, F, params):
             raise SketchDeformError(f"session: the window closed without saving {path}; "
                                     f"draw an operation and quit with q")
     session = read_session(path)
-    return FilterResult(mesh=replay(V, F, session.operations),
+    return FilterResult(mesh=replay_welded(V, F, session.operations),
                         log=[f"sketchdeform: applied {len(session.operations)} operation(s) "
                              f"of {path}"])

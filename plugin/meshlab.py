@@ -50,7 +50,8 @@ class PluginError(SketchDeformError):
 
 def build_dir(precision: str = "double") -> Path:
     """Where ``build-plugin`` puts the plugin of ``precision`` ("double" or "float"):
-    ``$SKETCHDEFORM_PLUGIN_DIR/<precision>`` or ``plugin/meshlab_cpp/build-<precision>``."""
+    ``$SKETCHDEFORM_PLUGIN_DIR/<precision>``; else ``plugin/meshlab_cpp/build-<precision>`` in
+    a checkout, ``~/.cache/sketchdeform/build-<precision>`` from an installed package."""
     root = os.environ.get("SKETCHDEFORM_PLUGIN_DIR")
     if root:
         return Path(root) / precision

@@ -351,13 +351,20 @@ def replay(V, F, operations, progress=None, log=None) -> tuple:
     if w.merged and log is not None:
         log(f"welded {w.merged} coincident vertices for the computation ({len(V)} -> "
             f"{len(w.V)}); the result keeps all {len(V)}")
-    U, F2 = w.V, w.F
+    U, F2 = replay_welded(w.V, w.F, operations, progress)
+    return w.unwelded(U, F2, np.asarray(F))
+
+
+def replay_welded(V, F, operations, progress=None) -> tuple:
+    """:func:`replay` of a mesh whose coincident vertices the caller has welded already (the
+    MeshLab filters weld once for every filter): no second weld."""
+    U, F = np.asarray(V, dtype=np.float64), np.asarray(F)
     cache = AdjacencyCache()
     for i, op in enumerate(operations):
         if progress is not None:
             progress(i, op)
-        U, F2, _ = apply_operation(U, F2, op, f"operations[{i}]", cache.of(F2, len(U)))
-    return w.unwelded(U, F2, np.asarray(F))
+        U, F, _ = apply_operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
+    return U, F
 
 
 def run_operations(V, F, operations, stop=None) -> list:
