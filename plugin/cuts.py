@@ -45,6 +45,9 @@ class PlaneLoops:
         Loop label of each crossing point.
     edges : (e, 2) int array
         The crossing edge of each point.
+    segments : (c, 2) int array, optional
+        Per crossing face, its two crossing points (indices into ``points``): the loops as
+        polylines in the plane.
     """
 
     faces: np.ndarray
@@ -53,6 +56,7 @@ class PlaneLoops:
     points: np.ndarray
     point_loop: np.ndarray
     edges: np.ndarray
+    segments: np.ndarray | None = None
 
     def nearest(self, p) -> int:
         """Label of the loop holding the crossing nearest ``p`` (-1 when there is none)."""
@@ -69,6 +73,78 @@ class PlaneLoops:
 
     def loop_points(self, label: int) -> np.ndarray:
         return self.points[self.point_loop == label] if label >= 0 else self.points[:0]
+
+    def on(self, body) -> PlaneLoops:
+        """The loops on ``body`` ((nv,) bool per vertex, or None: all of them), relabelled
+        0 .. count-1 in their order: the loops of the part a stroke is drawn over, without
+        those of the eyes, teeth or clothes beside it."""
+        if body is None or self.count == 0:
+            return self
+        keep = np.zeros(self.count, dtype=bool)
+        keep[self.point_loop[body[self.edges[:, 0]]]] = True
+        if keep.all():
+            return self
+        new = np.cumsum(keep) - 1
+        fk, pk = keep[self.loop], keep[self.point_loop]
+        seg = None
+        if self.segments is not None:
+            seg = (np.cumsum(pk) - 1)[self.segments[fk]]
+        return PlaneLoops(self.faces[fk], new[self.loop[fk]], int(keep.sum()), self.points[pk],
+                          new[self.point_loop[pk]], self.edges[pk], seg)
+
+    def seen_first(self, eye, p, n) -> int:
+        """Label of the loop that the line of sight from ``eye`` through ``p`` meets first in
+        the plane (normal ``n``), -1 where it meets none. A stroke's cutting planes hold the
+        viewing direction (the curve lies parallel to the screen), so this is the loop the
+        stroke was drawn over at ``p``: the limb's outline, not a nostril or a fold beside
+        the curve that happens to lie nearer."""
+        if self.count == 0 or self.segments is None or len(self.segments) == 0:
+            return -1
+        p = np.asarray(p, dtype=np.float64)
+        n = np.asarray(n, dtype=np.float64)
+        d = p - np.asarray(eye, dtype=np.float64)
+        d = d - (d @ n) * n                       # the sight line, within the plane
+        nd = float(np.linalg.norm(d))
+        if nd == 0.0:
+            return -1
+        u = d / nd
+        w = np.cross(n, u)
+        X = self.points - p
+        along, across = X @ u, X @ w
+        a, b = self.segments[:, 0], self.segments[:, 1]
+        ya, yb = across[a], across[b]
+        crosses = (ya <= 0.0) != (yb <= 0.0)
+        ya, yb = ya[crosses], yb[crosses]
+        xa, xb = along[a[crosses]], along[b[crosses]]
+        x = xa + (xb - xa) * ya / (ya - yb)
+        ahead = x > -nd                           # in front of the eye
+        if not ahead.any():
+            return -1
+        hit = np.flatnonzero(crosses)[ahead][np.argmin(x[ahead])]
+        return int(self.loop[hit])
+
+    def encloses(self, label: int, q, n) -> bool:
+        """True where the point ``q`` (on the plane, normal ``n``) lies inside loop ``label``
+        as a polygon of the plane (an odd number of its segments cross a line from q)."""
+        if label < 0 or self.segments is None:
+            return False
+        seg = self.segments[self.loop == label]
+        if not len(seg):
+            return False
+        n = np.asarray(n, dtype=np.float64)
+        X = self.points - np.asarray(q, dtype=np.float64)
+        u = np.cross(n, [1.0, 0.0, 0.0])
+        if np.linalg.norm(u) < 0.5:
+            u = np.cross(n, [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        w = np.cross(n, u)
+        along, across = X @ u, X @ w
+        ya, yb = across[seg[:, 0]], across[seg[:, 1]]
+        crosses = (ya <= 0.0) != (yb <= 0.0)
+        xa, xb = along[seg[crosses, 0]], along[seg[crosses, 1]]
+        ya, yb = ya[crosses], yb[crosses]
+        x = xa + (xb - xa) * ya / (ya - yb)
+        return bool(np.count_nonzero(x > 0.0) % 2)
 
     def loop_size(self, label: int) -> float:
         """Largest distance of a loop's crossing points from their centroid (0 if none)."""
@@ -127,7 +203,11 @@ def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
     t = dlo[eo] / (dlo[eo] - dhi[eo])
     Va = np.take(V, ia, axis=0)
     X = Va + t[:, None] * (np.take(V, ib, axis=0) - Va)
-    return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]))
+    # each face's two crossing edges (its entries, in face order) -> their points
+    point = np.empty(len(key), dtype=np.int64)
+    point[order] = np.cumsum(first) - 1
+    return PlaneLoops(cf, loop, int(count), X, loop[fi[eo]], np.column_stack([ia, ib]),
+                      point.reshape(-1, 2))
 
 
 def _plane_faces(V, F, p, n, boxes=None, reach=None):

@@ -32,8 +32,25 @@ def _candidate_pairs(V, F):
     T = V[F]
     c = T.mean(axis=1)
     r = np.linalg.norm(T - c[:, None, :], axis=2).max(axis=1)
-    tree = cKDTree(c)
-    pairs = tree.query_pairs(2.0 * float(r.max()) if len(r) else 0.0, output_type="ndarray")
+    if not len(r):
+        return np.zeros((0, 2), dtype=np.int64)
+    # An artist's mesh mixes tiny faces with long ones (seams, caps, a loincloth): one radius
+    # for all (twice the largest face's) pairs every face with thousands. Faces go into
+    # levels of radius (doubling from the median); two levels meet within their two largest
+    # radii, so each face meets only the faces near it of its own size or larger.
+    med = max(float(np.median(r)), 1e-300)
+    level = np.clip(np.floor(np.log2(np.maximum(r, med) / med)), 0, 60).astype(np.int64)
+    members = [np.flatnonzero(level == k) for k in np.unique(level)]
+    trees = [(m, cKDTree(c[m]), float(r[m].max())) for m in members]
+    pairs = []
+    for a, (ma, ta, ra) in enumerate(trees):
+        p = ta.query_pairs(2.0 * ra, output_type="ndarray")
+        pairs.append(ma[p.reshape(-1, 2)])
+        for mb, tb, rb in trees[a + 1:]:
+            d = ta.sparse_distance_matrix(tb, ra + rb, output_type="ndarray")
+            pairs.append(np.column_stack([ma[d["i"]], mb[d["j"]]]))
+    pairs = np.vstack(pairs).astype(np.int64)
+    pairs = np.column_stack([pairs.min(axis=1), pairs.max(axis=1)])
     if not len(pairs):
         return pairs.reshape(0, 2)
     i, j = pairs[:, 0], pairs[:, 1]

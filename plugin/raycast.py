@@ -161,6 +161,8 @@ def first_hits(V, F, camera: Camera, P, boxes=None) -> tuple[np.ndarray, np.ndar
     """
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
     t_out, face_out = np.full(len(P), np.inf), np.full(len(P), -1)
+    if len(P) == 0:
+        return t_out, face_out
     f = candidate_faces(V, F, camera, P, boxes=boxes)
     if len(f) == 0:
         return t_out, face_out

@@ -118,7 +118,7 @@ class Parts:
     conflict: str | None
 
 
-def _parts(adjacency, cut0, cut1, extra, V, p0) -> Parts:
+def _parts(adjacency, cut0, cut1, extra, V, p0, body=None) -> Parts:
     """The pieces once the cuts are taken out. ``extra`` holds (plane, Cut) pairs of the
     planes' other loops (plane 0: start, 1: end); each acts as its plane's cut does (region on
     the side the curve runs into)."""
@@ -136,7 +136,8 @@ def _parts(adjacency, cut0, cut1, extra, V, p0) -> Parts:
             isG[comp[c.pos]] = True
     if not len(cut0.edges) and not len(cut1.edges):
         # Neither plane meets the surface: the piece the curve starts on is the region.
-        isR[comp[np.argmin(np.linalg.norm(V - p0, axis=1))]] = True
+        on = np.arange(len(V)) if body is None else np.flatnonzero(body)
+        isR[comp[on[np.argmin(np.linalg.norm(V[on] - p0, axis=1))]]] = True
     conflict = ("start" if np.any(isR & isS) else "end" if np.any(isR & isG)
                 else "around" if np.any(isS & isG) else None)
     return Parts(comp, isR, isS, isG, conflict)
@@ -155,7 +156,7 @@ _CONFLICT = {
 
 
 def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=0.0,
-                       partitions=None, boxes=None) -> Region:
+                       partitions=None, boxes=None, body=None, camera=None) -> Region:
     """Static, deformable and rigid parts for the reference curve ``C``.
 
     Parameters
@@ -176,6 +177,13 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     boxes : spatial.MeshBoxes, optional
         The mesh's chunk boxes at ``V`` (``spatial.boxes_of``): the planes look at the faces
         near them only (the same region; without it every plane walks the whole mesh).
+    body : (n,) bool array, optional
+        The vertices of the component(s) the stroke is drawn over (``sketch.stroke_body``):
+        only their loops are cuts (not an eye's or a lip's that the plane meets beside the
+        curve); None: every loop.
+    camera : camera.Camera, optional
+        The camera the stroke was drawn in: a plane's cut is then the loop the stroke lies
+        over as seen (:func:`limb_loop`); None: the nearest loop.
 
     Returns
     -------
@@ -191,20 +199,20 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     C = np.asarray(C, dtype=np.float64)
-    ends = end_cuts(V, F, C, boxes)
+    ends = end_cuts(V, F, C, boxes, body, camera)
     (p0, n0, loops0, l0), (p1, n1, loops1, l1) = ends
     cut0, cut1 = run_all(lambda: cut(V, F, loops0, l0, p0, n0, width, boxes),
                          lambda: cut(V, F, loops1, l1, p1, n1, width, boxes))
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
-    pieces = _parts(adjacency, cut0, cut1, [], V, p0)
+    pieces = _parts(adjacency, cut0, cut1, [], V, p0, body)
     if pieces.conflict and width > 0:
         # a band that reaches past the limb (onto the body beside it) may not separate: the
         # plain loop of that end then cuts instead
         plain0 = loop_cut(V, F, loops0, l0, p0, n0)
         plain1 = loop_cut(V, F, loops1, l1, p1, n1)
         for c0, c1 in ((plain0, cut1), (cut0, plain1), (plain0, plain1)):
-            r = _parts(adjacency, c0, c1, [], V, p0)
+            r = _parts(adjacency, c0, c1, [], V, p0, body)
             if not r.conflict:
                 cut0, cut1, pieces = c0, c1, r
                 break
@@ -220,12 +228,12 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
                     d = float(np.linalg.norm(loops.loop_points(other).mean(axis=0) - end))
                     far.append((d, (k, cut(V, F, loops, other, p, n, width, boxes))))
         extra = [c for _, c in sorted(far, key=lambda dc: -dc[0])]
-        res = _parts(adjacency, cut0, cut1, extra, V, p0)
+        res = _parts(adjacency, cut0, cut1, extra, V, p0, body)
         if res.conflict:
             raise RegionError(_CONFLICT[pieces.conflict])
         for c in list(extra):
             trial = [x for x in extra if x is not c]
-            r = _parts(adjacency, cut0, cut1, trial, V, p0)
+            r = _parts(adjacency, cut0, cut1, trial, V, p0, body)
             if not r.conflict:
                 extra, res = trial, r
         pieces = res
@@ -347,7 +355,7 @@ def curve_frame(C, s, t=None):
     return point_at(C, np.array([s]), t)[0], _unit(C[j + 1] - C[j])
 
 
-def end_cuts(V, F, C, boxes=None):
+def end_cuts(V, F, C, boxes=None, body=None, camera=None):
     """The cuts at both ends of the curve: for each end, (point, normal, PlaneLoops, label).
 
     The normal points along the curve (into the region at the start, out of it at the end).
@@ -356,15 +364,17 @@ def end_cuts(V, F, C, boxes=None):
     armpit); the cut then moves along the curve, in steps of ``tol.LOOP_SEARCH_STEP``, to
     the first loop that fits the limb, and what lies before it stays on the end's side. A
     plane whose loops all lie far from the curve (past the hand of a stroke run beyond it, the
-    plane across a leg far below) meets nothing of the limb: that end has no cut.
+    plane across a leg far below) meets nothing of the limb: that end has no cut. With
+    ``body`` (a vertex mask) only the loops on it count; with ``camera`` the loop is the one
+    the stroke lies over as seen (:func:`limb_loop`).
     """
     t = arc_length_parameters(C)
     pm, nm = curve_frame(C, 0.5, t)
     frames = [curve_frame(C, s, t) for s in (0.0, 1.0)]
     # the middle's plane and both end planes at once (what the search starts from)
-    mid, *first = run_all(*(lambda p=p, n=n: plane_loops(V, F, p, n, boxes)
+    mid, *first = run_all(*(lambda p=p, n=n: plane_loops(V, F, p, n, boxes).on(body)
                             for p, n in [(pm, nm)] + frames))
-    size_mid = mid.loop_size(mid.nearest(pm))
+    size_mid = mid.loop_size(limb_loop(mid, pm, nm, camera))
     # how far from the curve a loop may lie and still be the limb's: as far as the middle's
     # (a stroke drawn beside the limb) twice over, plus LOOP_SIZE_RATIO of its size
     reach = np.inf
@@ -381,8 +391,8 @@ def end_cuts(V, F, C, boxes=None):
                 (p, n), loops = frames[e], first[e]
             else:
                 p, n = curve_frame(C, s, t)
-                loops = plane_loops(V, F, p, n, boxes)
-            lab = loops.nearest(p)
+                loops = plane_loops(V, F, p, n, boxes).on(body)
+            lab = limb_loop(loops, p, n, camera)
             if lab >= 0 and np.min(np.linalg.norm(loops.points - p, axis=1)) > reach:
                 lab = -1       # the plane meets only other parts, far off (past a fingertip)
             if k == 0:
@@ -394,6 +404,22 @@ def end_cuts(V, F, C, boxes=None):
                 break
         cuts.append(best)
     return cuts
+
+
+def limb_loop(loops, p, n, camera=None) -> int:
+    """The loop of a plane (point ``p`` on the curve, normal ``n``) that is the limb's: the
+    nearest loop (the paper's choice), unless it lies inside the loop that the line of sight
+    through ``p`` in ``camera`` meets first (a stroke's planes hold the viewing direction):
+    then that one, the outline the stroke was drawn over, not a nostril or a mouth inside a
+    head that happens to lie nearer the curve. A stroke drawn a little beside a limb keeps
+    the limb (the body seen behind it does not hold it)."""
+    near = loops.nearest(p)
+    if camera is None or near < 0:
+        return near
+    seen = loops.seen_first(camera.eye, p, n)
+    if seen < 0 or seen == near:
+        return near
+    return seen if loops.encloses(seen, loops.loop_points(near).mean(axis=0), n) else near
 
 
 def _unit(v):

@@ -82,6 +82,23 @@ def lift_reference(V, F, camera: Camera, reference, name="reference", boxes=None
     return Q, reference_curve(Q, camera, hit), sketch_plane(camera, hit)
 
 
+def stroke_body(V, F, camera: Camera, Q, adjacency, boxes=None):
+    """The vertices of the component(s) a stroke is drawn over: (n,) bool, or None on a mesh
+    of one component. Of the components the stroke's rays hit first, the one hit most, and
+    any other hit at least ``tolerances.BODY_HIT_SHARE`` as often (an artist's head is skin,
+    eyes, lips and teeth: the cuts are the skin's). None too where no ray hits."""
+    comp = adjacency.components()
+    if len(comp) == 0 or comp.max() == 0:
+        return None
+    _, face = raycast.first_hits(V, F, camera, Q, boxes)
+    face = face[face >= 0]
+    if len(face) == 0:
+        return None
+    hits = np.bincount(comp[np.asarray(F)[face, 0]], minlength=int(comp.max()) + 1)
+    chosen = np.flatnonzero(hits >= max(1.0, tol.BODY_HIT_SHARE * hits.max()))
+    return np.isin(comp, chosen)
+
+
 def pixel_size(camera: Camera, point) -> float:
     """The world length of one pixel of ``camera`` at the depth of ``point``."""
     depth = float((np.asarray(point, float) - camera.eye) @ camera.forward)
@@ -145,7 +162,8 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
         C = smoothed_curve(C, curve_sigma(camera, plane.origin))
     region = region_of_interest(V, F, C, adjacency, band_width(camera, C[0]),
                                 cut_planes(camera, partition,
-                                           name.replace("reference", "partition")), boxes)
+                                           name.replace("reference", "partition")), boxes,
+                                stroke_body(V, F, camera, Q, adjacency, boxes), camera)
     joint = 0.0                  # the joint at the start cut, in s (a length in pixels)
     if smooth and tol.JOINT_PX > 0:
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
@@ -261,7 +279,9 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
     A = lift_axis(V, F, camera, reference, name, smooth, boxes)
-    region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]), boxes=boxes)
+    body = stroke_body(V, F, camera, filtered_stroke(reference, name=name), adjacency, boxes)
+    region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]), boxes=boxes,
+                                body=body, camera=camera)
     return axis_precomputation(V, A, region, adjacency, smooth)
 
 

@@ -146,3 +146,8 @@ CUT_FLOW_SCALE = 100000
 #: of the diagonal of its nearest vertex), joins the rigid part it sits on, or moves rigidly
 #: with the curve point nearest its centre. 0 leaves every other component static.
 ATTACH_REACH = 0.1
+
+#: The cuts are the loops of the component(s) a stroke is drawn over (``sketch.stroke_body``):
+#: the component its rays hit most, and any other hit at least this share as often. An eye,
+#: a lip or a loincloth the stroke crosses briefly is not the part it bends.
+BODY_HIT_SHARE = 0.5

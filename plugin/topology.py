@@ -94,6 +94,15 @@ class VertexAdjacency:
             return None
         return self.patches()
 
+    def components(self) -> np.ndarray:
+        """(n,) the connected component of each vertex (scipy's numbering), built on first use
+        and kept with the adjacency (topology only: every pose shares them)."""
+        kept = self.__dict__.get("_components")
+        if kept is None:
+            kept = _components(self.indptr, self.indices, self.n, sorted_rows=True)
+            self.__dict__["_components"] = kept
+        return kept
+
     def find(self, a, b) -> np.ndarray:
         """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour
         of a: a search within each row (a mesh's rows are short), nothing per mesh."""

@@ -1,0 +1,44 @@
+"""Artist edits on real characters (``harness.corpus``): quality beside Open3D's ARAP.
+
+    python bench/bench_corpus.py [--no-peer] [NAME ...]
+
+Per edit: faces through faces and folded faces added, volume change, how far the tip lands
+from where the target puts it (percent of the reference curve's length), seconds; then the
+same for Open3D's ``deform_as_rigid_as_possible`` (10 iterations) given the same fixed part
+(our static vertices) and the same tip (the part beyond the end cut, or the region's last
+5 %, where the unsmoothed bend puts it). Edits whose mesh is not here (``../shared/meshes``)
+are left out. Nothing here gates a test; results go in docs/QUALITY.md.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from harness.corpus import EDITS, available, evaluate  # noqa: E402
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("names", nargs="*", help="edits to run (substrings; default all)")
+    p.add_argument("--no-peer", action="store_true", help="skip Open3D's ARAP")
+    a = p.parse_args(argv)
+    head = ("edit", "ours: +isect", "+fold", "vol %", "tip %", "s",
+            "ARAP: +isect", "+fold", "vol %", "tip %", "s")
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for e in EDITS:
+        if a.names and not any(n in e.name for n in a.names):
+            continue
+        if not available(e):
+            continue
+        _, ours, arap, _ = evaluate(e, peer=not a.no_peer)
+        row = [e.name + (" (known)" if e.known else "")] + ours.row() + \
+            (arap.row() if arap else ["-"] * 5)
+        print("| " + " | ".join(str(x) for x in row) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,53 @@
+"""Artist edits of the corpus (``harness.corpus``), before (with the strokes) and after.
+
+    python docs/figure_corpus.py [--out docs/images] [NAME ...]
+
+Writes ``corpus_edits.png``: one row per edit, the mesh with the reference (blue) and target
+(red) strokes | the result. Edits whose mesh is not here (``../shared/meshes``) are left out.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from harness.corpus import EDITS, available, evaluate, mesh_of  # noqa: E402
+from sketchdeform.operations import Bend  # noqa: E402
+from sketchdeform.render import render  # noqa: E402
+from sketchdeform.views import draw_strokes, save_png, side_by_side  # noqa: E402
+
+DEFAULT = ("ogre_head_tilt", "ogre_arm_raise", "armadillo_arm_lower", "horse_neck_raise",
+           "beast_arm_curl")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("names", nargs="*", default=list(DEFAULT))
+    p.add_argument("--out", default=str(ROOT / "docs" / "images"))
+    a = p.parse_args(argv)
+    rows = []
+    for name in a.names:
+        e = next(x for x in EDITS if x.name == name)
+        if not available(e):
+            print(f"{name}: {e.path()} not here, left out")
+            continue
+        V, F = mesh_of(e)
+        cam = e.view.camera()
+        U, _, _, _ = evaluate(e, measure=False)
+        op = Bend(cam, np.asarray(e.reference, float), np.asarray(e.target, float))
+        pair = side_by_side(draw_strokes(render(V, F, cam), op), render(U, F, cam))
+        rows.append(np.asarray(pair)[::2, ::2])          # half size
+    if not rows:
+        sys.exit("no edit's mesh is here")
+    out = Path(a.out) / "corpus_edits.png"
+    save_png(np.vstack(rows), out)
+    print(out)
+
+
+if __name__ == "__main__":
+    main()
