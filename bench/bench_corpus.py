@@ -34,9 +34,10 @@ def main(argv=None):
             continue
         if not available(e):
             continue
-        _, ours, arap, _ = evaluate(e, peer=not a.no_peer)
-        row = [e.name + (" (known)" if e.known else "")] + ours.row() + \
-            (arap.row() if arap else ["-"] * 5)
+        _, ours, arap, d = evaluate(e, peer=not a.no_peer)
+        peer = arap.row() if arap else (["failed"] + ["-"] * 4 if "arap_error" in d
+                                        else ["-"] * 5)
+        row = [e.name + (" (known)" if e.known else "")] + ours.row() + peer
         print("| " + " | ".join(str(x) for x in row) + " |", flush=True)
 
 

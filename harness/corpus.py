@@ -278,12 +278,19 @@ def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
                         secs)
 
     ours = numbers(U, seconds)
-    arap = numbers(*_arap(V, F, pre.region.static, tip, R[tip])) if peer else None
+    arap = None
+    if peer:
+        try:
+            arap = numbers(*_arap(V, F, pre.region.static, tip, R[tip]))
+        except RuntimeError as e:            # Open3D's ARAP fails on some artists' meshes
+            details["arap_error"] = str(e).splitlines()[0][:120]
     return U, ours, arap, details
 
 
 def _arap(V, F, static, handle, positions, iterations=10):
-    """Open3D's ARAP with the static part fixed and the handle at ``positions``."""
+    """Open3D's ARAP with the static part fixed and the handle at ``positions`` (raises
+    RuntimeError where Open3D's solve fails: "something went wrong with updating R" on a
+    mesh with degenerate faces, as the ogre's)."""
     import open3d as o3d
     mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V),
                                      o3d.utility.Vector3iVector(np.asarray(F, np.int32)))

@@ -155,8 +155,18 @@ def _session_arg(value: str):
     if value == "-":
         import tempfile
         f = tempfile.NamedTemporaryFile("w", suffix=".strokes.json", dir=".", delete=False)
+        import os
+
+        from .session import MAX_SESSION_BYTES
         with f:
-            f.write(sys.stdin.read())
+            text = sys.stdin.read(MAX_SESSION_BYTES + 1)
+            if len(text) > MAX_SESSION_BYTES:
+                f.close()
+                os.unlink(f.name)
+                raise SketchDeformError(f"-: more than {MAX_SESSION_BYTES} characters on "
+                                        f"standard input, more than a session holds; give a "
+                                        f"*.strokes.json session")
+            f.write(text)
         _TEMPORARY.append(Path(f.name))
         return Path(f.name)
     p = Path(value)
@@ -235,6 +245,7 @@ def _run_batch(args, paths):
     items = [BatchItem(session_name(p), str(Path(p).resolve()),
                        str((out / f"{session_name(p)}{suffix}").resolve()), mesh, gif)
              for p in paths]
+    _batch_not_inputs(items, mesh)
     out.mkdir(parents=True, exist_ok=True)
     if not args.dask:
         how = f"{jobs} process{'es' if jobs > 1 else ''}"
@@ -256,6 +267,27 @@ def _run_batch(args, paths):
     if failed:
         raise SketchDeformError(f"{len(failed)} of {len(results)} sessions failed (see the "
                                 f"table, and {out / 'batch.json'}); the others were written")
+
+
+def _batch_not_inputs(items, mesh):
+    """Refuse a batch, before any work, where an output would overwrite an input of any of
+    its sessions (a session file, the mesh it names, ``--mesh``, a pymeshlab sample)."""
+    from .errors import SessionError
+    from .session import read_session
+    inputs = [mesh] if mesh else []
+    for it in items:
+        inputs.append(it.session)
+        if not mesh:
+            try:
+                inputs.append(read_session(it.session).mesh_path())
+            except (SessionError, OSError):
+                pass                          # that session's own row says what is wrong
+    for it in items:
+        try:
+            _not_an_input(Path(it.output), *inputs)
+        except SketchDeformError as e:
+            raise SketchDeformError(f"session {it.name}: {e}; or give -o another "
+                                    f"folder") from None
 
 
 def _apply(args):
@@ -322,12 +354,25 @@ def _output_folder(out: Path):
                                 f"it first or write somewhere else")
 
 
+def _input_file(p):
+    """The file an input names: ``builtin:NAME`` of a pymeshlab sample is that sample's file
+    (pymeshlab's own copy, which no command may overwrite); other builtins have none."""
+    if not p:
+        return None
+    if str(p).startswith("builtin:"):
+        from .builtin_meshes import SAMPLES
+        from .meshio import sample_mesh_dir
+        name = str(p)[len("builtin:"):]
+        return sample_mesh_dir() / SAMPLES[name] if name in SAMPLES else None
+    return Path(p)
+
+
 def _not_an_input(out: Path, *inputs):
-    """Refuse an output that would overwrite an input (the session or the mesh)."""
+    """Refuse an output that would overwrite an input (the session, the mesh, a sample)."""
     for p in inputs:
-        if not p or str(p).startswith("builtin:"):
+        p = _input_file(p)
+        if p is None:
             continue
-        p = Path(p)
         same = out.resolve() == p.resolve() or (out.exists() and p.exists() and
                                                  out.samefile(p))
         if same:
@@ -430,7 +475,8 @@ def _camera_file(path, size):
     from .errors import SessionError
     from .operations import parse_camera
     try:
-        data = json.loads(Path(path).read_text())
+        from .session import read_text_file
+        data = json.loads(read_text_file(path, "camera", 16 * 1024 * 1024))
     except json.JSONDecodeError as e:
         raise SketchDeformError(f"--camera {path}: not JSON ({e.msg} at line {e.lineno}); "
                                 f"give a camera JSON file") from None

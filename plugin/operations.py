@@ -457,7 +457,7 @@ def operation_from_dict(o, key: str, camera: Camera) -> Operation:
     if not isinstance(o, dict):
         raise SessionError(f"{key}: each operation must be an object with a 'type'")
     t = o.get("type")
-    if t not in OPERATION_TYPES:
+    if not isinstance(t, str) or t not in OPERATION_TYPES:
         raise SessionError(f"{key}.type: unknown operation type {t!r}; use one of "
                            f"{', '.join(OPERATION_TYPES)}")
     return OPERATION_TYPES[t].from_dict(o, key, camera)

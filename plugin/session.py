@@ -85,6 +85,40 @@ class Session:
 
 # -- reading ---------------------------------------------------------------------------------
 
+#: The largest session file read (bytes): a recorded session of a long live sitting is a few
+#: MB; more is not a session (``/dev/zero``, a mesh given by mistake) and is refused unread.
+MAX_SESSION_BYTES = 256 * 1024 * 1024
+
+
+def read_text_file(path, what: str = "session", limit: int = MAX_SESSION_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes. A FIFO, a device or a
+    socket is refused before it is opened for reading (it could block for ever or never end),
+    and so is a larger file.
+
+    Raises
+    ------
+    SessionError
+        Not a regular file, or too large; the message says what to give instead.
+    FileNotFoundError, OSError, UnicodeDecodeError
+        As reading it raises them.
+    """
+    import stat
+    path = Path(path)
+    st = path.stat()
+    if not stat.S_ISREG(st.st_mode):
+        raise SessionError(f"{path}: not a regular file (a pipe, a device or a socket); give "
+                           f"a {what} file saved on disk (or - for standard input)")
+    if st.st_size > limit:
+        raise SessionError(f"{path}: {st.st_size} bytes, more than a {what} file holds "
+                           f"(at most {limit}); give a *.strokes.json {what}")
+    with open(path, "rb") as f:
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise SessionError(f"{path}: more than {limit} bytes, more than a {what} file holds; "
+                           f"give a *.strokes.json {what}")
+    return data.decode("utf-8")
+
+
 def read_session(path) -> Session:
     """Read and check a ``*.strokes.json`` file.
 
@@ -95,7 +129,7 @@ def read_session(path) -> Session:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_text_file(path, "session")
     except FileNotFoundError:
         raise SessionError(f"{path}: no such session file; give the path of a "
                            f"*.strokes.json") from None

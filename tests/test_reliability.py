@@ -1,0 +1,93 @@
+"""Reliability at the edges (issue: no file of the user's lost, no wait without end): inputs
+that are not regular files, sessions larger than a session can be, operation types that are
+not names, and batches or single runs whose output is one of their inputs. Each ends with one
+line on stderr and exit code 2, and changes no file."""
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from helpers import STROKES
+from sketchdeform.meshio import sample_mesh_dir
+
+
+def run(*args, cwd=None, stdin=None, timeout=120):
+    return subprocess.run([sys.executable, "-m", "sketchdeform.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, stdin=stdin,
+                          timeout=timeout)
+
+
+def digest(p):
+    return hashlib.sha256(open(p, "rb").read()).hexdigest()
+
+
+def one_line_exit_2(r, *words):
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("sketchdeform: error")]
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_a_fifo_or_a_device_as_a_session_is_refused_not_waited_on(tmp_path):
+    fifo = tmp_path / "x.strokes.json"
+    os.mkfifo(fifo)
+    one_line_exit_2(run("apply", fifo, "-o", tmp_path / "a.ply", timeout=60), "not a regular file")
+    one_line_exit_2(run("apply", "/dev/zero", "-o", tmp_path / "b.ply", timeout=60),
+                    "not a regular file")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.strokes.json"]
+
+
+def test_a_fifo_in_a_batch_folder_is_its_row_the_others_are_written(tmp_path):
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    os.mkfifo(corpus / "x.strokes.json")
+    shutil.copy(STROKES / "cow_leg.strokes.json", corpus)
+    r = run("apply", corpus, "-o", tmp_path / "out", timeout=120)
+    assert r.returncode == 2
+    assert (tmp_path / "out" / "cow_leg.ply").is_file()
+    assert "x " in r.stdout and "not a regular file" in r.stdout
+
+
+def test_endless_standard_input_is_cut_off_with_a_line(tmp_path):
+    with open("/dev/zero", "rb") as zero:
+        r = run("apply", "-", "-o", tmp_path / "a.ply", stdin=zero, cwd=tmp_path, timeout=120)
+    one_line_exit_2(r, "standard input")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_operation_type_that_is_a_list_is_one_line(tmp_path):
+    d = json.loads((STROKES / "cow_leg.strokes.json").read_text())
+    d["operations"][0]["type"] = ["bend"]
+    p = tmp_path / "t.strokes.json"
+    p.write_text(json.dumps(d))
+    one_line_exit_2(run("apply", p, "-o", tmp_path / "a.ply"), "operations[0].type")
+
+
+@pytest.fixture
+def leg(tmp_path):
+    """A folder with leg.strokes.json and the mesh it names, leg.obj, beside it."""
+    shutil.copy(sample_mesh_dir() / "cow.obj", tmp_path / "leg.obj")
+    d = json.loads((STROKES / "cow_leg.strokes.json").read_text())
+    d["mesh"] = "leg.obj"
+    (tmp_path / "leg.strokes.json").write_text(json.dumps(d))
+    shutil.copy(STROKES / "cow_neck_twist.strokes.json", tmp_path)
+    return tmp_path
+
+
+def test_a_batch_never_writes_over_a_sessions_mesh(leg):
+    before = {p.name: digest(p) for p in leg.iterdir()}
+    r = run("apply", leg, "-o", leg, "--format", "obj")
+    one_line_exit_2(r, "leg.obj", "input")
+    assert {p.name: digest(p) for p in leg.iterdir()} == before      # nothing written at all
+
+
+def test_no_run_writes_over_the_sample_pymeshlab_ships(tmp_path):
+    cow = sample_mesh_dir() / "cow.obj"
+    before = digest(cow)
+    one_line_exit_2(run("apply", "cow_leg", "-o", cow), "input")
+    assert digest(cow) == before
