@@ -128,6 +128,29 @@ def test_refine_keeps_the_mesh_in_place():
     assert GENERATED
 
 
+def test_refine_keeps_the_input_vertices_colours_and_quality():
+    """A refined bend used to rebuild the mesh: every vertex colour and quality value of the
+    whole mesh was wiped, even where nothing was split. The input's vertices keep theirs,
+    bitwise; a new vertex gets a mix of its neighbours' (within their range)."""
+    s = read_session(STROKES / "cylinder_coarse_refine.strokes.json")
+    V, F = load_mesh(s.mesh)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)), "coarse")
+    ms.compute_color_by_function_per_vertex(x="255*(y>0.5)", y="128", z="0")
+    ms.compute_scalar_by_function_per_vertex(q="y")
+    m0 = ms.current_mesh()
+    c0, q0 = m0.vertex_color_matrix().copy(), m0.vertex_scalar_array().copy()
+    ms.apply_sketch_session(session=str(STROKES / "cylinder_coarse_refine.strokes.json"))
+    m = ms.current_mesh()
+    n = len(V)
+    assert m.vertex_number() > n                                     # it refined
+    c, q = m.vertex_color_matrix(), m.vertex_scalar_array()
+    assert np.array_equal(c[:n], c0) and np.array_equal(q[:n], q0)
+    assert np.all(c[n:, 1] == c0[0, 1]) and np.all(c[n:, 2] == 0)    # the constant channels
+    assert c[n:, 0].min() >= 0 and c[n:, 0].max() <= 1 and len(np.unique(c[n:, 0])) > 2
+    assert q[n:].min() >= q0.min() and q[n:].max() <= q0.max()
+
+
 def test_region_selection_quality_and_morph_layers():
     op = bend_op()
     ms = cow_set()

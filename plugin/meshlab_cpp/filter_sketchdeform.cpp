@@ -2,8 +2,11 @@
  * SPDX-License-Identifier: GPL-3.0-or-later */
 #include "filter_sketchdeform.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <map>
 #include <vector>
 
 #include <QDir>
@@ -275,6 +278,104 @@ void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F
 	for (size_t i = 0; i < nf; ++i)
 		for (int k = 0; k < 3; ++k)
 			m.face[i].V(k) = &m.vert[F[3 * i + k]];
+}
+
+/* A refined result (paper 5.5): the input's vertices come first, unchanged in order, the new
+ * ones after them; each input face is still at its index (one half of it where it was split)
+ * and the other halves follow. So the mesh keeps its vertices and faces with every attribute
+ * they carry (colour, quality, texture coordinates, custom attributes), gets the new ones
+ * appended, and each new vertex takes the attributes of its neighbours made before it (its
+ * edge's ends) - colour and quality their mean -, each new face those of the earlier face
+ * it shares an edge with. */
+void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F)
+{
+	size_t nv0 = m.vert.size(), nf0 = m.face.size();
+	size_t nv = V.size() / 3, nf = F.size() / 3;
+	if (nv < nv0 || nf < nf0) {          /* not a refinement of this mesh: a new mesh */
+		m.Clear();
+		nv0 = nf0 = 0;
+	}
+	if (nv > nv0)
+		vcg::tri::Allocator<CMeshO>::AddVertices(m, nv - nv0);
+	if (nf > nf0)
+		vcg::tri::Allocator<CMeshO>::AddFaces(m, nf - nf0);
+	for (size_t i = 0; i < nv; ++i)
+		m.vert[i].P() = Point3m(V[3 * i], V[3 * i + 1], V[3 * i + 2]);
+	for (size_t i = 0; i < nf; ++i)
+		for (int k = 0; k < 3; ++k)
+			m.face[i].V(k) = &m.vert[F[3 * i + k]];
+	if (nv0 == 0)
+		return;
+	/* new vertices: from their neighbours made before them (by induction all set), else,
+	 * where later splits took those away, from any neighbour set already */
+	std::vector<std::vector<int>> nbr(nv - nv0);
+	for (size_t i = 0; i < nf; ++i)
+		for (int k = 0; k < 3; ++k) {
+			int a = F[3 * i + k];
+			if ((size_t)a >= nv0)
+				for (int j = 1; j < 3; ++j)
+					nbr[a - nv0].push_back(F[3 * i + (k + j) % 3]);
+		}
+	std::vector<char> set(nv, 0);
+	std::fill(set.begin(), set.begin() + nv0, 1);
+	bool col = vcg::tri::HasPerVertexColor(m), qual = vcg::tri::HasPerVertexQuality(m);
+	for (bool changed = true; changed;) {
+		changed = false;
+		for (size_t a = nv0; a < nv; ++a) {
+			if (set[a])
+				continue;
+			std::vector<int> e;
+			for (int b : nbr[a - nv0])
+				if (set[b] && (size_t)b < a)
+					e.push_back(b);
+			if (e.empty())
+				for (int b : nbr[a - nv0])
+					if (set[b])
+						e.push_back(b);
+			if (e.empty())
+				continue;
+			std::sort(e.begin(), e.end());
+			e.erase(std::unique(e.begin(), e.end()), e.end());
+			Point3m p = m.vert[a].P();
+			m.vert[a].ImportData(m.vert[e[0]]);
+			m.vert[a].P() = p;
+			if (col) {
+				double c[4] = {0, 0, 0, 0};
+				for (int b : e)
+					for (int k = 0; k < 4; ++k)
+						c[k] += m.vert[b].C()[k];
+				for (int k = 0; k < 4; ++k)
+					m.vert[a].C()[k] = (unsigned char)std::lround(c[k] / e.size());
+			}
+			if (qual) {
+				double q = 0;
+				for (int b : e)
+					q += m.vert[b].Q();
+				m.vert[a].Q() = (Scalarm)(q / e.size());
+			}
+			set[a] = 1;
+			changed = true;
+		}
+	}
+	/* new faces: from the earlier face they share an edge with */
+	std::map<std::pair<int, int>, size_t> edgeFace;
+	for (size_t i = 0; i < nf; ++i) {
+		for (int k = 0; k < 3; ++k) {
+			int a = F[3 * i + k], b = F[3 * i + (k + 1) % 3];
+			std::pair<int, int> key(std::min(a, b), std::max(a, b));
+			auto it = edgeFace.find(key);
+			if (i >= nf0 && it != edgeFace.end() && it->second < i) {
+				m.face[i].ImportData(m.face[it->second]);
+				for (int c = 0; c < 3; ++c)
+					m.face[i].V(c) = &m.vert[F[3 * i + c]];
+				break;
+			}
+		}
+		for (int k = 0; k < 3; ++k) {
+			int a = F[3 * i + k], b = F[3 * i + (k + 1) % 3];
+			edgeFace.emplace(std::make_pair(std::min(a, b), std::max(a, b)), i);
+		}
+	}
 }
 
 bool validIndices(const std::vector<int>& F, size_t nv)
@@ -576,7 +677,7 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 			postConditionMask = MeshModel::MM_VERTCOORD | MeshModel::MM_VERTNORMAL | MeshModel::MM_FACENORMAL;
 		}
 		else {   /* refined: the same mesh (layer, id, name) with the new vertices and faces */
-			fillMesh(m, x.outV, x.outF);
+			refineMesh(m, x.outV, x.outF);
 			postConditionMask = MeshModel::MM_ALL;
 		}
 		vcg::tri::UpdateBounding<CMeshO>::Box(m);
