@@ -350,7 +350,34 @@ def check_mesh(V, F, name="mesh"):
         raise MeshError(f"{name}: vertex coordinates contain NaN or infinite numbers")
     if F.min() < 0 or F.max() >= len(V):
         raise MeshError(f"{name}: face indices out of range")
+    _check_magnitudes(V, name)
     return V, F.astype(np.int32, copy=False)
+
+
+#: The largest coordinate a mesh may have (the spatial kernels square coordinates in float32,
+#: which ends at 3.4e38: 1e15 keeps their squares far inside it).
+MAX_COORDINATE = 1e15
+
+#: The farthest a mesh may lie from the origin in units of its own size: double precision holds
+#: 16 digits, so a mesh 1e9 of its sizes away keeps 7 digits of its shape, below that the bend
+#: is rounding noise.
+MAX_OFFSET_RATIO = 1e9
+
+
+def _check_magnitudes(V, name):
+    """Refuse coordinates that double precision cannot bend: beyond ``MAX_COORDINATE``, or a
+    mesh farther from the origin than ``MAX_OFFSET_RATIO`` times its size."""
+    big = float(np.abs(V).max())
+    if big > MAX_COORDINATE:
+        raise MeshError(f"{name}: coordinates up to {big:.3g}, more than {MAX_COORDINATE:.0e}; "
+                        f"scale the mesh down (in MeshLab: Transform: Scale) before deforming it")
+    size = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    centre = float(np.abs(0.5 * (V.max(axis=0) + V.min(axis=0))).max())
+    if centre > MAX_OFFSET_RATIO * size:
+        raise MeshError(f"{name}: the mesh lies {centre:.3g} from the origin, more than "
+                        f"{MAX_OFFSET_RATIO:.0e} times its size ({size:.3g}): double precision "
+                        f"cannot bend it there; move it near the origin first (in MeshLab: "
+                        f"Transform: Translate, Center on bbox)")
 
 
 #: Extensions of the mesh formats the output may have: each holds faces (a point-cloud format

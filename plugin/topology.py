@@ -383,6 +383,9 @@ def edge_faces(F, faces, E, nv: int):
     q = E.min(axis=1) * nv + E.max(axis=1)
     first = np.searchsorted(ks, q, side="left")
     last = np.searchsorted(ks, q, side="right")
+    if len(fid) == 0:                                     # no faces: no edge has one
+        none = np.full(len(E), -1, dtype=np.int64)
+        return none, none.copy()
     fa = np.where(last > first, fid[np.minimum(first, len(fid) - 1)], -1)
     fb = np.where(last - first >= 2, fid[np.minimum(first + 1, len(fid) - 1)], -1)
     return fa, fb

@@ -91,3 +91,46 @@ def test_no_run_writes_over_the_sample_pymeshlab_ships(tmp_path):
     before = digest(cow)
     one_line_exit_2(run("apply", "cow_leg", "-o", cow), "input")
     assert digest(cow) == before
+
+
+def _cylinder_case():
+    import numpy as np
+
+    from sketchdeform.builtin_meshes import cylinder
+    from sketchdeform.camera import Camera
+    V, F = cylinder(0.1, 1.0, 16, 9)
+    cam = Camera.look_at(800, 800, [0, 0.5, 3], [0, 0.5, 0], [0, 1, 0], 30)
+    ref = cam.project(np.linspace([0, 0.2, 0.1], [0, 0.9, 0.1], 20))[0]
+    tgt = ref.copy()
+    tgt[10:, 0] += np.linspace(0, 80, 10)
+    return V, F, cam, ref, tgt
+
+
+@pytest.mark.parametrize("how, words", [("offset", "from the origin"), ("scale", "scale the mesh")])
+def test_magnitudes_double_precision_cannot_bend_are_refused(how, words):
+    """A mesh 1e12 from the origin (1e12 of its sizes) bent to rounding noise, one scaled by
+    1e30 overflowed the float32 kernels: both came back without a word."""
+    from sketchdeform import api
+    from sketchdeform.errors import MeshError
+    V, F, cam, ref, tgt = _cylinder_case()
+    W = V + 1e12 if how == "offset" else V * 1e30
+    with pytest.raises(MeshError, match=words):
+        api.bend(W, F, cam, ref, tgt)
+    from sketchdeform.camera import Camera
+    far = Camera.look_at(800, 800, [1e6, 1e6 + 0.5, 1e6 + 3], [1e6, 1e6 + 0.5, 1e6],
+                         [0, 1, 0], 30)
+    U = api.bend(V + 1e6, F, far, ref, tgt)       # a million sizes away still bends
+    assert abs(U - (V + 1e6)).max() > 0.05
+
+
+def test_a_single_triangle_is_one_clear_error_not_a_traceback():
+    import numpy as np
+
+    from sketchdeform import api
+    from sketchdeform.camera import Camera
+    from sketchdeform.errors import SketchDeformError
+    cam = Camera.look_at(800, 800, [0.3, 0.3, 3], [0.3, 0.3, 0], [0, 1, 0], 30)
+    ref = cam.project(np.linspace([0.1, 0.1, 0], [0.3, 0.6, 0], 20))[0]
+    with pytest.raises(SketchDeformError):
+        api.bend(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]]), cam,
+                 ref, ref + [40, 0])
