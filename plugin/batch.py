@@ -201,6 +201,22 @@ def _on_processes(task, items, jobs, done):
             done(i, r)
 
 
+def _worker_imports(distributed):
+    """A worker plugin that imports pymeshlab and sketchdeform on each worker's event-loop
+    (main) thread before any task runs: a process that first imports them in a thread (a
+    worker's task thread) may abort at exit with glibc's ``malloc_consolidate(): unaligned
+    fastbin chunk detected`` (README: Troubleshooting); imported on the main thread first,
+    never (0 of 24 runs)."""
+    class SketchdeformImports(distributed.WorkerPlugin):
+        name = "sketchdeform-imports"
+
+        def setup(self, worker):
+            import pymeshlab  # noqa: F401
+
+            import sketchdeform  # noqa: F401
+    return SketchdeformImports()
+
+
 def _on_dask(task, items, jobs, address, done):
     from .optional import require
     distributed = require("distributed", "--dask")
@@ -211,6 +227,7 @@ def _on_dask(task, items, jobs, address, done):
     else:
         cluster, client = None, distributed.Client(address)
     try:
+        client.register_plugin(_worker_imports(distributed))
         futures = client.map(task, items, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for f in distributed.as_completed(futures):
