@@ -76,6 +76,11 @@ def expand_sessions(args, packaged: dict) -> tuple[list, bool]:
         else:
             paths.append(p)
     names = [session_name(p) for p in paths]
+    for p, n in zip(paths, names, strict=True):
+        if n in ("", ".", "..") or n.startswith("-"):
+            raise SketchDeformError(f"{p}: its name would make the output {n!r}, outside the "
+                                    f"output folder or not a name; rename the session "
+                                    f"(NAME.strokes.json)")
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         raise SketchDeformError(f"two sessions named {twice[0]} would write the same output; "
@@ -189,16 +194,36 @@ def _on_processes(task, items, jobs, done):
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
     ctx = multiprocessing.get_context("spawn")        # no forked pymeshlab / Qt state
-    with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=ctx) as pool:
+    reported: set = set()
+
+    def report(f, i):
+        try:
+            r = f.result()
+        except BrokenProcessPool:
+            r = BatchResult(items[i].name, "error", 0.0, items[i].output,
+                            error="its worker process died (out of memory?)")
+        reported.add(i)
+        done(i, r)
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=ctx)
+    futures: dict = {}
+    try:
         futures = {pool.submit(task, it): i for i, it in enumerate(items)}
         for f in as_completed(futures):
-            i = futures[f]
-            try:
-                r = f.result()
-            except BrokenProcessPool:
-                r = BatchResult(items[i].name, "error", 0.0, items[i].output,
-                                error="its worker process died (out of memory?)")
-            done(i, r)
+            report(f, futures[f])
+    except KeyboardInterrupt:
+        # Ctrl-C: the sessions not started are not, the running ones finish (their writes are
+        # atomic) and are reported, so the caller can say what was written
+        for f in futures:
+            f.cancel()
+        for f, i in futures.items():
+            if i not in reported and not f.cancelled():
+                try:
+                    report(f, i)
+                except BaseException:            # noqa: BLE001 - a worker Ctrl-C hit too
+                    pass
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _worker_imports(distributed):

@@ -259,7 +259,18 @@ def _run_batch(args, paths):
         _log(f"  [{k}/{n}] {r.name}: {r.status}{'' if r.status == 'ok' else ' (' + r.error + ')'}"
              f" {r.seconds:.2f} s")
     t = time.perf_counter()
-    results = run_batch(task, items, jobs, args.dask, progress)
+    finished: list = []
+
+    def counted(k, n, r):
+        finished.append(r)
+        progress(k, n, r)
+    try:
+        results = run_batch(task, items, jobs, args.dask, counted)
+    except KeyboardInterrupt:
+        ok = [r for r in finished if r.status == "ok"]
+        rest = "" if len(ok) == len(items) else ", the others not"
+        raise _Interrupted(f"{len(ok)} of {len(items)} sessions were written to {out}"
+                           f"{rest}") from None
     seconds = time.perf_counter() - t
     print(table(results, seconds, how), flush=True)       # the batch's result: data
     write_summary(out / "batch.json", results, seconds, how)
@@ -267,6 +278,10 @@ def _run_batch(args, paths):
     if failed:
         raise SketchDeformError(f"{len(failed)} of {len(results)} sessions failed (see the "
                                 f"table, and {out / 'batch.json'}); the others were written")
+
+
+class _Interrupted(KeyboardInterrupt):
+    """Ctrl-C in a batch: its argument says what was written."""
 
 
 def _batch_not_inputs(items, mesh):
@@ -548,8 +563,9 @@ def main(argv=None) -> int:
             e.errno or 0, "check the path and its permissions")
         print(f"sketchdeform: error:{where}: {e.strerror or e}; {hint}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("sketchdeform: interrupted (nothing was written)", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        what = e.args[0] if isinstance(e, _Interrupted) and e.args else "nothing was written"
+        print(f"sketchdeform: interrupted ({what})", file=sys.stderr)
         return 130
     finally:
         global _LOG

@@ -134,3 +134,37 @@ def test_a_single_triangle_is_one_clear_error_not_a_traceback():
     with pytest.raises(SketchDeformError):
         api.bend(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]]), cam,
                  ref, ref + [40, 0])
+
+
+def test_ctrl_c_in_a_batch_says_how_many_were_written(tmp_path):
+    """Ctrl-C in a --jobs batch said "nothing was written" after 6 of 8 outputs were: it says
+    how many were, and that many are there."""
+    import re
+    import signal
+    import time
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    for i in range(8):
+        shutil.copy(STROKES / "cow_leg.strokes.json", corpus / f"s{i}.strokes.json")
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "sketchdeform.cli", "apply", str(corpus), "-o",
+                          str(out), "--jobs", "2"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    t = time.time()
+    while time.time() - t < 120 and not (out.is_dir() and len(list(out.glob("*.ply"))) >= 1):
+        time.sleep(0.02)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    m = re.search(r"interrupted \((\d+) of 8 sessions were written", err)
+    assert m, err
+    assert int(m.group(1)) == len(list(out.glob("*.ply"))) >= 1
+
+
+def test_a_session_whose_name_leaves_the_output_folder_is_refused(tmp_path):
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    shutil.copy(STROKES / "cow_leg.strokes.json", corpus / "...strokes.json")
+    shutil.copy(STROKES / "cow_neck_twist.strokes.json", corpus)
+    one_line_exit_2(run("render", corpus, "-o", tmp_path / "out"), "rename the session")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["corpus"]
