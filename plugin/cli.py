@@ -462,6 +462,12 @@ def _live(args):
     from .controller import LiveController, controller_from_session
     from .live import run_live
     from .meshio import load_mesh, load_session
+    out = Path(args.output)
+    if not out.name.endswith(".json"):
+        raise SketchDeformError(f"-o {args.output}: the live window saves a stroke session "
+                                f"(JSON), not a mesh; give -o NAME.strokes.json (then "
+                                f"'sketchdeform apply NAME.strokes.json -o MESH' writes the mesh)")
+    _not_an_input(out, args.input if not args.input.endswith(".json") else None, args.mesh)
     if args.input.endswith(".json") or args.input in packaged_sessions():
         if args.camera:
             raise SketchDeformError("--camera: a session starts in its own camera; give a mesh "

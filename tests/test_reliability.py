@@ -168,3 +168,13 @@ def test_a_session_whose_name_leaves_the_output_folder_is_refused(tmp_path):
     shutil.copy(STROKES / "cow_neck_twist.strokes.json", corpus)
     one_line_exit_2(run("render", corpus, "-o", tmp_path / "out"), "rename the session")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["corpus"]
+
+
+def test_live_never_writes_its_session_over_a_mesh(tmp_path):
+    """``live scan.obj -o scan.obj`` replaced the mesh with session JSON on exit."""
+    scan = tmp_path / "scan.obj"
+    shutil.copy(sample_mesh_dir() / "cow.obj", scan)
+    before = digest(scan)
+    one_line_exit_2(run("live", scan, "-o", scan), "NAME.strokes.json")
+    one_line_exit_2(run("live", "builtin:cow", "--mesh", scan, "-o", scan), "NAME.strokes.json")
+    assert digest(scan) == before and sorted(p.name for p in tmp_path.iterdir()) == ["scan.obj"]
