@@ -433,32 +433,53 @@ def reference_markdown() -> str:
     return "\n".join(out)
 
 
-#: MeshSets whose last filter call failed, kept alive until a later call succeeds.
-_failed_sets: list = []
+#: A MeshSet of our own, kept for the process: after a failed call a cheap filter succeeds on
+#: it, so pymeshlab's log pointer points into it rather than into the failed MeshSet.
+_log_holder: list = []
+
+
+def _reset_log_pointer(pymeshlab, original):
+    """Run a filter that cannot fail on the private MeshSet (``original``: the unguarded
+    ``apply_filter``): pymeshlab then points its log at that set, which lives as long as the
+    process."""
+    if not _log_holder:
+        _log_holder.append(pymeshlab.MeshSet())
+    holder = _log_holder[0]
+    original(holder, "create_cube", size=1.0)
+    holder.clear()
 
 
 def _guard_apply_filter(pymeshlab):
     """Work around a pymeshlab 2025.7 bug: a filter that raises leaves pymeshlab's static log
     pointer on the failing MeshSet's log (``applyFilterRPL`` resets it only on success), so
     once that MeshSet is freed the next load or filter of any MeshSet writes into freed memory
-    and the process dies. ``MeshSet.apply_filter`` (which the bound methods call) keeps a
-    failed MeshSet alive until a later call succeeds, which resets the pointer."""
+    and the process dies. After a failed ``MeshSet.apply_filter`` (which the bound methods
+    call) or ``apply_filter_script`` (an ``.mlx`` replay), a filter succeeds at once on a
+    private MeshSet kept for the process, which moves the pointer there: the failed MeshSet
+    may be freed (memory stays flat however many calls fail)."""
     original = pymeshlab.MeshSet.apply_filter
     if getattr(original, "_sketchdeform_guard", False):
         return
 
     def apply_filter(self, filter_name, **kwargs):
         try:
-            out = original(self, filter_name, **kwargs)
+            return original(self, filter_name, **kwargs)
         except BaseException:
-            if not any(m is self for m in _failed_sets):
-                _failed_sets.append(self)
+            _reset_log_pointer(pymeshlab, original)
             raise
-        _failed_sets.clear()
-        return out
     apply_filter.__doc__ = original.__doc__
     apply_filter._sketchdeform_guard = True
     pymeshlab.MeshSet.apply_filter = apply_filter
+    script = pymeshlab.MeshSet.apply_filter_script
+
+    def apply_filter_script(self, *args, **kwargs):
+        try:
+            return script(self, *args, **kwargs)
+        except BaseException:
+            _reset_log_pointer(pymeshlab, original)
+            raise
+    apply_filter_script.__doc__ = script.__doc__
+    pymeshlab.MeshSet.apply_filter_script = apply_filter_script
 
 
 def _bind(pymeshlab):

@@ -392,6 +392,46 @@ print("survived")
     assert r.returncode == 0 and "survived" in r.stdout, (r.returncode, r.stderr[-2000:])
 
 
+def test_failed_calls_and_scripts_free_their_meshsets():
+    """The guard used to keep every failed MeshSet alive until a call succeeded (300 failures:
+    84 -> 263 MB); now a filter succeeds at once on a private MeshSet after each failure,
+    of apply_filter and of apply_filter_script (an .mlx replay, which the guard did not
+    cover): memory stays flat, and a fresh MeshSet after a failed script and ``del`` works."""
+    code = r'''
+import resource, sys, pymeshlab, sketchdeform
+cow = sys.argv[1]
+ms = pymeshlab.MeshSet(); ms.load_new_mesh(cow)
+ms.compute_selection_by_condition_per_vertex(condselect="x > 0")
+ms.save_filter_script(sys.argv[2])
+bad = open(sys.argv[2]).read().replace("x &gt; 0", "x &gt;&lt; 2")
+open(sys.argv[2], "w").write(bad)
+def rss():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+for i in range(200):
+    ms = pymeshlab.MeshSet(); ms.load_new_mesh(cow)
+    try:
+        if i % 2:
+            ms.compute_selection_by_condition_per_vertex(condselect="x >< 2")
+        else:
+            ms.load_filter_script(sys.argv[2]); ms.apply_filter_script()
+    except pymeshlab.PyMeshLabException:
+        pass
+    del ms
+    if i == 19:
+        r0 = rss()
+ms = pymeshlab.MeshSet(); ms.load_new_mesh(cow)
+ms.compute_selection_by_condition_per_vertex(condselect="x > 0")
+print("grew", rss() - r0)
+'''
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        r = subprocess.run([sys.executable, "-c", code, COW, str(Path(tmp) / "bad.mlx")],
+                           capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
+    grew = float(r.stdout.split("grew")[1])
+    assert grew < 40, f"{grew} MB more after 180 failed calls"
+
+
 def test_twist_angle_travels_in_double_precision():
     """pymeshlab passes MeshLab float parameters in single precision; the angle is text, so a
     twist by 30.1 degrees is the session's twist by 30.1, bitwise."""
