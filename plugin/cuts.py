@@ -108,15 +108,7 @@ class PlaneLoops:
         if nd == 0.0:
             return -1
         u = d / nd
-        w = np.cross(n, u)
-        X = self.points - p
-        along, across = X @ u, X @ w
-        a, b = self.segments[:, 0], self.segments[:, 1]
-        ya, yb = across[a], across[b]
-        crosses = (ya <= 0.0) != (yb <= 0.0)
-        ya, yb = ya[crosses], yb[crosses]
-        xa, xb = along[a[crosses]], along[b[crosses]]
-        x = xa + (xb - xa) * ya / (ya - yb)
+        crosses, x = _line_crossings(self.points - p, self.segments, u, np.cross(n, u))
         ahead = x > -nd                           # in front of the eye
         if not ahead.any():
             return -1
@@ -137,13 +129,7 @@ class PlaneLoops:
         if np.linalg.norm(u) < 0.5:
             u = np.cross(n, [0.0, 1.0, 0.0])
         u /= np.linalg.norm(u)
-        w = np.cross(n, u)
-        along, across = X @ u, X @ w
-        ya, yb = across[seg[:, 0]], across[seg[:, 1]]
-        crosses = (ya <= 0.0) != (yb <= 0.0)
-        xa, xb = along[seg[crosses, 0]], along[seg[crosses, 1]]
-        ya, yb = ya[crosses], yb[crosses]
-        x = xa + (xb - xa) * ya / (ya - yb)
+        _, x = _line_crossings(X, seg, u, np.cross(n, u))
         return bool(np.count_nonzero(x > 0.0) % 2)
 
     def loop_size(self, label: int) -> float:
@@ -152,6 +138,19 @@ class PlaneLoops:
         if len(X) == 0:
             return 0.0
         return float(np.linalg.norm(X - X.mean(axis=0), axis=1).max())
+
+
+def _line_crossings(X, segments, u, w):
+    """Where the segments (pairs of rows of ``X``, points relative to a point q of the plane)
+    cross the line through q along ``u`` (``w``: the plane's direction across it): which
+    segments cross, (s,) bool, and where along ``u`` each crossing one does."""
+    along, across = X @ u, X @ w
+    a, b = segments[:, 0], segments[:, 1]
+    ya, yb = across[a], across[b]
+    crosses = (ya <= 0.0) != (yb <= 0.0)
+    ya, yb = ya[crosses], yb[crosses]
+    xa, xb = along[a[crosses]], along[b[crosses]]
+    return crosses, xa + (xb - xa) * ya / (ya - yb)
 
 
 def plane_loops(V, F, p, n, boxes=None) -> PlaneLoops:
