@@ -461,25 +461,18 @@ def _guard_apply_filter(pymeshlab):
     if getattr(original, "_sketchdeform_guard", False):
         return
 
-    def apply_filter(self, filter_name, **kwargs):
-        try:
-            return original(self, filter_name, **kwargs)
-        except BaseException:
-            _reset_log_pointer(pymeshlab, original)
-            raise
-    apply_filter.__doc__ = original.__doc__
-    apply_filter._sketchdeform_guard = True
-    pymeshlab.MeshSet.apply_filter = apply_filter
-    script = pymeshlab.MeshSet.apply_filter_script
-
-    def apply_filter_script(self, *args, **kwargs):
-        try:
-            return script(self, *args, **kwargs)
-        except BaseException:
-            _reset_log_pointer(pymeshlab, original)
-            raise
-    apply_filter_script.__doc__ = script.__doc__
-    pymeshlab.MeshSet.apply_filter_script = apply_filter_script
+    def guarded(call):
+        def method(self, *args, **kwargs):
+            try:
+                return call(self, *args, **kwargs)
+            except BaseException:
+                _reset_log_pointer(pymeshlab, original)
+                raise
+        method.__name__, method.__doc__ = call.__name__, call.__doc__
+        method._sketchdeform_guard = True
+        return method
+    pymeshlab.MeshSet.apply_filter_script = guarded(pymeshlab.MeshSet.apply_filter_script)
+    pymeshlab.MeshSet.apply_filter = guarded(original)
 
 
 def _bind(pymeshlab):

@@ -106,16 +106,17 @@ def read_text_file(path, what: str = "session", limit: int = MAX_SESSION_BYTES) 
     path = Path(path)
     st = path.stat()
     if not stat.S_ISREG(st.st_mode):
+        stdin = " (or - for standard input)" if what == "session" else ""
         raise SessionError(f"{path}: not a regular file (a pipe, a device or a socket); give "
-                           f"a {what} file saved on disk (or - for standard input)")
+                           f"a {what} file saved on disk{stdin}")
     if st.st_size > limit:
         raise SessionError(f"{path}: {st.st_size} bytes, more than a {what} file holds "
-                           f"(at most {limit}); give a *.strokes.json {what}")
+                           f"(at most {limit}); give the {what} file itself")
     with open(path, "rb") as f:
         data = f.read(limit + 1)
     if len(data) > limit:
         raise SessionError(f"{path}: more than {limit} bytes, more than a {what} file holds; "
-                           f"give a *.strokes.json {what}")
+                           f"give the {what} file itself")
     return data.decode("utf-8")
 
 
