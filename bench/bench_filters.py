@@ -1,7 +1,8 @@
 """The MeshLab filters' cost over the kernel: one bend of the cow (the recorded cow_leg
 strokes) as the kernel alone, as a bound MeshSet method and through apply_filter (both run
 in-process through the compiled plugin), and as the MeshLab GUI runs it (the plugin alone,
-computing through the `sketchdeform meshlab-filter` command); plus 1000 calls on one MeshSet.
+computing through its long-lived `sketchdeform meshlab-worker`: the first call, which starts
+it, and the later ones); plus 1000 calls on one MeshSet.
 
     python bench/bench_filters.py
 """
@@ -47,17 +48,21 @@ def main():
                 reference=op.reference, target=op.reference, camera=op.camera))),
             ("apply_filter", timed(lambda: ms.apply_filter(
                 "apply_coord_sketch_bend", reference=ref, target=ref, camera=cam)))]
-    code = ("import sys, pymeshlab; pymeshlab.load_plugin(sys.argv[1]); "
-            "ms = pymeshlab.MeshSet(); ms.load_new_mesh(sys.argv[2]); import time; "
-            "t = time.perf_counter(); ms.apply_filter('apply_coord_sketch_bend', "
+    # the plugin alone (no handler, as in MeshLab's GUI): its first call starts the
+    # `sketchdeform meshlab-worker` (Python and the package load), the next ones reuse it
+    code = ("import sys, time, pymeshlab; pymeshlab.load_plugin(sys.argv[1]); "
+            "ms = pymeshlab.MeshSet(); ms.load_new_mesh(sys.argv[2])\n"
+            "for _ in range(8):\n"
+            "    t = time.perf_counter(); ms.apply_filter('apply_coord_sketch_bend', "
             "reference=sys.argv[3], target=sys.argv[4], camera=sys.argv[5]); "
             "print(time.perf_counter() - t)")
     env = dict(os.environ, SKETCHDEFORM_EXE=str(Path(sys.executable).with_name("sketchdeform")))
     so = str(meshlab.loaded_plugin() or meshlab.plugin_path())
-    ext = [float(subprocess.run([sys.executable, "-c", code, so, COW,
-                                 ref, tgt, cam], capture_output=True, text=True, env=env,
-                                check=True).stdout) for _ in range(3)]
-    rows.append(("external run (MeshLab GUI path)", (min(ext), float(np.median(ext)))))
+    ext = [float(t) for t in subprocess.run(
+        [sys.executable, "-c", code, so, COW, ref, tgt, cam], capture_output=True, text=True,
+        env=env, check=True).stdout.split()]
+    rows.append(("GUI path, first call (starts the worker)", (ext[0], ext[0])))
+    rows.append(("GUI path, later calls (the worker)", (min(ext[1:]), float(np.median(ext[1:])))))
     base = rows[0][1][0]
     print(f"cow, {len(V)} vertices, one bend (identity target for the in-process calls)\n")
     print("| path | min | median | over the kernel (min) |\n|---|---|---|---|")

@@ -280,6 +280,28 @@ class MeshLabGUI:
             time.sleep(0.2)
         raise RuntimeError(f"{label} did not finish: {self.read_log()[-3000:]}")
 
+    def workers(self) -> list:
+        """The process ids of MeshLab's ``sketchdeform meshlab-worker`` children."""
+        found = []
+        for d in Path("/proc").iterdir():
+            if not d.name.isdigit():
+                continue
+            try:
+                stat = (d / "stat").read_text()
+                cmd = (d / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid == self.proc.pid and b"meshlab-worker" in cmd:
+                found.append(int(d.name))
+        return sorted(found)
+
+    def applied_msec(self, label) -> list:
+        """How long each run of the filter ``label`` took, as MeshLab logged it."""
+        import re
+        return [int(m) for m in re.findall(rf"Applied filter: {re.escape(label)} in (\d+) msec",
+                                           self.read_log())]
+
     def dismiss_message(self, title_part="Failure"):
         """Close a modal message box (a failed filter's) with Return; its window id."""
         box = self._find_window(title_part)

@@ -6,6 +6,7 @@
     sketchdeform live MESH_OR_SESSION [-o OUT.strokes.json] [--size W H] [--mesh PATH]
     sketchdeform build-plugin [--precision double|float] [--common-lib PATH]
     sketchdeform meshlab-filter NAME PARAMS.json IN.sdmesh OUT.sdres   (the plugin's GUI path)
+    sketchdeform meshlab-worker     (the same, one JSON line a call, for one MeshLab process)
 
 Bad input gets a one-line message that names the problem and the fix, exit code 2, and no
 output file.
@@ -121,6 +122,9 @@ def _parser():
     mf.add_argument("params", help="the filter's parameters, a JSON file")
     mf.add_argument("mesh", help="the input mesh, a .sdmesh file")
     mf.add_argument("result", help="where to write the result (.sdres)")
+    sub.add_parser("meshlab-worker", help="compute the MeshLab plugin's filter calls, one JSON "
+                                          "line each, until its input closes (started by the "
+                                          "plugin inside the MeshLab GUI)")
     sub.add_parser("sessions", help="list the sessions that ship with sketchdeform (use their "
                                     "names with apply, render, live)")
     d = sub.add_parser("demo", help="bend a leg of the pymeshlab cow from a recorded session")
@@ -517,6 +521,11 @@ def _meshlab_filter(args):
     run_external(args.name, args.params, args.mesh, args.result)
 
 
+def _meshlab_worker(args):
+    from .meshlab import serve_worker
+    serve_worker()
+
+
 def _demo(args):
     from .meshio import read_session_mesh, save_result
     from .sketch import replay
@@ -547,7 +556,7 @@ def main(argv=None) -> int:
     try:
         {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
          "sessions": _sessions, "build-plugin": _build_plugin,
-         "meshlab-filter": _meshlab_filter}[args.command](args)
+         "meshlab-filter": _meshlab_filter, "meshlab-worker": _meshlab_worker}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2

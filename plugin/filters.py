@@ -3,8 +3,9 @@
 The compiled MeshLab plugin (``plugin/meshlab_cpp/``) owns the filters: their names, parameters,
 help text, ``.mlx`` recording and the document. It hands every call to :func:`run_filter`,
 either in-process (pymeshlab: ``sketchdeform.meshlab`` installs a ctypes handler) or, in the
-MeshLab GUI, through ``sketchdeform meshlab-filter`` on a copy of the mesh. Both paths run this
-one function, so they agree bitwise with each other and with ``sketchdeform apply``.
+MeshLab GUI, through a long-lived ``sketchdeform meshlab-worker`` on a copy of the mesh. Both
+paths run this one function, so they agree bitwise with each other and with ``sketchdeform
+apply``.
 
 Parameter values arrive as MeshLab stores them: strokes, cameras and splines as JSON text,
 flags as booleans, the twist angle as a number. Every value is checked here, and a bad one is

@@ -514,5 +514,61 @@ def run_external(name, params_path, mesh_path, result_path) -> int:
     return 0
 
 
+#: The line protocol between the plugin and ``sketchdeform meshlab-worker`` (the plugin checks
+#: it on the worker's first line).
+WORKER_PROTOCOL = 1
+
+
+def serve_worker(requests=None, replies=None) -> int:
+    """``sketchdeform meshlab-worker``: the plugin's long-lived external run. The MeshLab GUI
+    starts one per MeshLab process (when a sketch filter's dialog opens) and hands it every
+    filter call, so Python and the package load once, not once a call.
+
+    The worker writes one JSON line when it is ready (``{"sketchdeform": version, "protocol":
+    1}``), then reads one request per line (``{"filter", "params", "mesh", "result"}``: the
+    filter's python name and the paths :func:`run_external` takes) and answers each with one
+    line: ``{"ok": true}`` once the result file is written, else ``{"error": message}`` (the
+    message the filter shows). It ends when its input closes (MeshLab quit). Anything else the
+    package or a library prints goes to standard error, never into the answers."""
+    if replies is None:
+        replies = os.fdopen(os.dup(sys.stdout.fileno()), "w", encoding="utf-8")
+        os.dup2(sys.stderr.fileno(), sys.stdout.fileno())   # prints cannot corrupt the answers
+    if requests is None:
+        requests = sys.stdin
+    from . import __version__, sketch, topology  # noqa: F401  (loaded before any request)
+
+    def answer(obj):
+        replies.write(json.dumps(obj) + "\n")
+        replies.flush()
+
+    answer({"sketchdeform": __version__, "protocol": WORKER_PROTOCOL})
+    for line in requests:
+        if not line.strip():
+            continue
+        try:
+            req = json.loads(line)
+            if not isinstance(req, dict):
+                raise SketchDeformError("worker request: must be a JSON object")
+            missing = [k for k in ("filter", "params", "mesh", "result") if k not in req]
+            if missing:
+                raise SketchDeformError(f"worker request: missing {', '.join(missing)}")
+            run_external(req["filter"], req["params"], req["mesh"], req["result"])
+            answer({"ok": True})
+        except SketchDeformError as e:
+            answer({"error": str(e)})
+        except ValueError as e:
+            answer({"error": f"worker request: not JSON ({e})"})
+        except OSError as e:
+            where = e.filename or "a temporary file"
+            answer({"error": f"sketchdeform: {e.strerror or e} ({where}); check free space "
+                             "and TMPDIR"})
+        except Exception as e:           # a bug: the filter fails, the worker lives on
+            import traceback
+            traceback.print_exc()
+            answer({"error": f"sketchdeform: internal error ({type(e).__name__}: {e}); "
+                             "please report it with the traceback MeshLab's terminal shows"})
+    return 0
+
+
 if __name__ == "__main__":          # pragma: no cover
     sys.exit(run_external(*sys.argv[1:5]))

@@ -177,3 +177,49 @@ def test_a_recorded_mlx_script_from_filters_filter_script(gui, tmp_path):
     out = gui.export(tmp_path / "script.ply")
     assert_same_to_float(exported(out), expect)
     assert not mark.exists()
+
+
+def _wait(predicate, timeout=30.0):
+    t_end = time.time() + timeout
+    while time.time() < t_end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    return predicate()
+
+
+def _running(pid):
+    try:                                         # a zombie nobody reaped has ended too
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_one_worker_serves_the_filter_runs_and_ends_with_meshlab(gui, tmp_path):
+    """Python loads once per MeshLab process: the worker starts when the dialog opens, serves
+    each Apply, is started again when it dies, and ends when MeshLab does."""
+    import signal
+    reference, target, camera = session_parts()
+    w = gui.open_filter("Sketch Bend")
+    first = _wait(gui.workers)                   # started by the dialog, before Apply
+    assert len(first) == 1, first
+    gui.fill(w, [json.dumps(reference), json.dumps(target), json.dumps(camera)])
+    gui.apply(w, "Sketch Bend")
+    gui.apply(w, "Sketch Bend")                  # the same bend again, on the bent cow
+    assert gui.workers() == first                # the same process served both
+    os.kill(first[0], signal.SIGKILL)            # a worker that died ...
+    assert _wait(lambda: not _running(first[0]))
+    gui.apply(w, "Sketch Bend")                  # ... is started again, and the run works
+    second = gui.workers()
+    assert len(second) == 1 and second != first
+    print("Sketch Bend from the GUI, msec:", gui.applied_msec("Sketch Bend"))
+    gui.dialog_button(w, "Close")
+    out = gui.export(tmp_path / "thrice.ply")
+
+    def thrice(ms):
+        for _ in range(3):
+            ms.apply_coord_sketch_bend(reference=reference, target=target, camera=camera)
+    assert_same_to_float(exported(out), in_process(thrice))
+    gui.quit()
+    assert _wait(lambda: not _running(second[0]), timeout=10), "the worker outlived MeshLab"

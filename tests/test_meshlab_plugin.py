@@ -294,6 +294,44 @@ except pymeshlab.PyMeshLabException as e:
 '''
 
 
+def test_the_gui_worker_answers_each_call_on_one_line_and_lives_on(tmp_path):
+    """``sketchdeform meshlab-worker`` (what the GUI plugin keeps running): a ready line, then
+    one answer per request; the result file is the in-process result byte for byte; a bad
+    request or a failing filter is an error answer, and the next call still works."""
+    from sketchdeform.filters import run_filter
+    V, F = load_mesh(COW)
+    write_sdmesh(tmp_path / "in.sdmesh", V, F)
+    s = json.loads(SESSION.read_text())
+    op = s["operations"][0]
+    params = {"reference": json.dumps(op["reference"]), "target": json.dumps(op["target"]),
+              "camera": json.dumps(s["camera"])}
+    (tmp_path / "p.json").write_text(json.dumps(params))
+    (tmp_path / "bad.json").write_text(json.dumps({**params, "reference": "[[1, 1], [2, 2]]"}))
+
+    def request(params_file, result):
+        return json.dumps({"filter": "apply_coord_sketch_bend", "params": str(params_file),
+                           "mesh": str(tmp_path / "in.sdmesh"), "result": str(result)})
+    lines = [request(tmp_path / "p.json", tmp_path / "a.sdres"), "not json", "[1, 2]",
+             '{"filter": "apply_coord_sketch_bend"}',
+             request(tmp_path / "bad.json", tmp_path / "bad.sdres"),
+             request(tmp_path / "p.json", tmp_path / "b.sdres")]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run([EXE, "meshlab-worker"], input="\n".join(lines) + "\n",
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    answers = [json.loads(line) for line in r.stdout.splitlines()]   # nothing else on stdout
+    assert answers[0] == {"sketchdeform": sketchdeform.__version__, "protocol": 1}
+    assert answers[1] == {"ok": True} and answers[6] == {"ok": True}
+    assert answers[2]["error"].startswith("worker request: not JSON")
+    assert answers[3] == {"error": "worker request: must be a JSON object"}
+    assert answers[4] == {"error": "worker request: missing params, mesh, result"}
+    assert answers[5]["error"].startswith("reference: no point of the stroke hits the model")
+    assert not (tmp_path / "bad.sdres").exists()
+    expect = run_filter("apply_coord_sketch_bend", params, V, F).to_bytes()
+    assert (tmp_path / "a.sdres").read_bytes() == expect
+    assert (tmp_path / "b.sdres").read_bytes() == expect
+
+
 def test_external_run_equals_in_process(plugin, tmp_path):
     r = _external(EXTERNAL, plugin, COW, SESSION, tmp_path / "V.npy", tmp_path / "F.npy")
     assert r.returncode == 0, r.stderr

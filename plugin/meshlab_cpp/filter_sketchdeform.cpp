@@ -9,6 +9,7 @@
 #include <map>
 #include <vector>
 
+#include <QCoreApplication>
 #include <QDir>
 #include <QFile>
 #include <QJsonArray>
@@ -209,6 +210,147 @@ QString executable()
 	return exe.isEmpty() ? QString("sketchdeform") : exe;
 }
 
+/* One long-lived `sketchdeform meshlab-worker` per MeshLab process: Python and the package
+ * load once, so a filter run costs its computation, not an interpreter's start (2-3 s). It is
+ * started when a sketch filter's dialog opens (initParameterList), so it is usually ready by
+ * the time Apply is pressed, and started again if it died. A request and its answer are one
+ * JSON line each (sketchdeform/meshlab.py, serve_worker); the mesh and the result travel as
+ * files, as for a one-shot run. Filters run on MeshLab's main thread; the progress callback
+ * processes events, so a second call during one is refused rather than interleaved. */
+class Worker
+{
+public:
+	void start(const QString& exe)
+	{
+		if (proc != nullptr && (proc->state() == QProcess::NotRunning || exe != program))
+			discard();
+		if (proc != nullptr)
+			return;
+		program = exe;
+		proc = new QProcess();
+		QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+		for (const char* v : {"LD_LIBRARY_PATH", "LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
+		                      "QT_PLUGIN_PATH", "QT_QPA_PLATFORM_PLUGIN_PATH"})
+			env.remove(v);
+		proc->setProcessEnvironment(env);
+		proc->setProcessChannelMode(QProcess::ForwardedErrorChannel);   // tracebacks: MeshLab's terminal
+		proc->start(exe, {"meshlab-worker"});
+		ready = false;
+	}
+
+	void call(const QString& exe, const QByteArray& request, Context& x)
+	{
+		if (busy)
+			throw MLException("sketchdeform: another sketch filter is still running; wait for it to finish");
+		busy = true;
+		try {
+			run(exe, request, x);
+		}
+		catch (...) {
+			busy = false;
+			throw;
+		}
+		busy = false;
+	}
+
+	/* MeshLab quits: the worker's input closes and it ends. */
+	void stop()
+	{
+		if (proc == nullptr)
+			return;
+		proc->closeWriteChannel();
+		if (!proc->waitForFinished(3000))
+			proc->kill();
+		proc->waitForFinished(1000);
+		delete proc;
+		proc = nullptr;
+	}
+
+private:
+	QProcess* proc = nullptr;
+	QString program;
+	bool ready = false;
+	bool busy = false;
+
+	void discard()
+	{
+		proc->kill();
+		proc->waitForFinished(1000);
+		delete proc;
+		proc = nullptr;
+	}
+
+	QString died(const QString& when)
+	{
+		QString why = proc->error() == QProcess::FailedToStart
+		    ? QString("cannot run '%1' (%2); install sketchdeform (pip install sketchdeform) and put "
+		              "its sketchdeform command on the PATH, or set SKETCHDEFORM_EXE to its path")
+		          .arg(program, proc->errorString())
+		    : QString("sketchdeform: the worker '%1 meshlab-worker' stopped %2 (exit %3); its "
+		              "messages are in MeshLab's terminal, and the next filter run starts a new one")
+		          .arg(program, when).arg(proc->exitCode());
+		discard();
+		return why;
+	}
+
+	/* The worker's next line; false if it ended first. Progress ticks keep the GUI alive. */
+	bool readLine(QByteArray& line, Context& x)
+	{
+		int tick = 0;
+		while (!proc->canReadLine()) {
+			if (proc->state() == QProcess::NotRunning)
+				return false;
+			proc->waitForReadyRead(100);
+			if (x.cb != nullptr)
+				x.cb((tick++ * 2) % 100, "sketchdeform: computing");
+		}
+		line = proc->readLine().trimmed();
+		return true;
+	}
+
+	void run(const QString& exe, const QByteArray& request, Context& x)
+	{
+		start(exe);
+		if (!proc->waitForStarted(30000) && proc->state() != QProcess::Running)
+			throw MLException(died("before it started"));
+		QByteArray line;
+		if (!ready) {
+			if (!readLine(line, x))
+				throw MLException(died("while starting"));
+			QJsonObject hello = QJsonDocument::fromJson(line).object();
+			if (hello.value("protocol").toInt(-1) != 1) {
+				discard();
+				throw MLException(QString("sketchdeform: '%1 meshlab-worker' does not speak this "
+				                          "plugin's protocol (it said: %2); install the sketchdeform "
+				                          "of this plugin's version").arg(program, QString::fromUtf8(line.left(200))));
+			}
+			ready = true;
+		}
+		proc->write(request + "\n");
+		if (!readLine(line, x))
+			throw MLException(died("during the filter"));
+		QJsonObject reply = QJsonDocument::fromJson(line).object();
+		if (reply.contains("error"))
+			throw MLException(reply.value("error").toString());
+		if (!reply.value("ok").toBool()) {
+			discard();
+			throw MLException(QString("sketchdeform: the worker answered '%1'; install the "
+			                          "sketchdeform of this plugin's version").arg(QString::fromUtf8(line.left(200))));
+		}
+	}
+};
+
+Worker& worker()
+{
+	static Worker* w = nullptr;
+	if (w == nullptr) {
+		w = new Worker();
+		if (QCoreApplication::instance() != nullptr)
+			QObject::connect(QCoreApplication::instance(), &QCoreApplication::aboutToQuit, [] { worker().stop(); });
+	}
+	return *w;
+}
+
 void runExternal(const QString& exe, const QString& filter, const QByteArray& params, Context& x)
 {
 	QTemporaryDir dir;
@@ -220,32 +362,12 @@ void runExternal(const QString& exe, const QString& filter, const QByteArray& pa
 	if (!writeMeshFile(in, x) || !pf.open(QIODevice::WriteOnly) || pf.write(params) != params.size())
 		throw MLException("sketchdeform: cannot write the mesh to a temporary folder; check free space");
 	pf.close();
-	QProcess proc;
-	QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
-	for (const char* v : {"LD_LIBRARY_PATH", "LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
-	                      "QT_PLUGIN_PATH", "QT_QPA_PLATFORM_PLUGIN_PATH"})
-		env.remove(v);
-	proc.setProcessEnvironment(env);
-	proc.start(exe, {"meshlab-filter", filter, pj, in, out});
-	if (!proc.waitForStarted(30000))
-		throw MLException(QString("sketchdeform: cannot run '%1' (%2); install sketchdeform "
-		                          "(pip install sketchdeform) and put its sketchdeform command on "
-		                          "the PATH, or set SKETCHDEFORM_EXE to its path").arg(exe, proc.errorString()));
-	QByteArray outText;
-	int tick = 0;
-	while (!proc.waitForFinished(100)) {              // keep the GUI alive, report progress
-		outText += proc.readAllStandardOutput();
-		if (x.cb != nullptr)
-			x.cb((tick++ * 2) % 100, "sketchdeform: computing");
-	}
-	QString err = QString::fromUtf8(proc.readAllStandardError()).trimmed();
-	if (proc.exitStatus() != QProcess::NormalExit || proc.exitCode() != 0) {
-		QString last = err.split('\n').last();
-		if (last.startsWith("sketchdeform: error: "))
-			last = last.mid(21);
-		throw MLException(last.isEmpty() ? QString("sketchdeform: '%1' failed (exit %2)")
-		                                         .arg(exe).arg(proc.exitCode()) : last);
-	}
+	QJsonObject req;
+	req["filter"] = filter;
+	req["params"] = pj;
+	req["mesh"] = in;
+	req["result"] = out;
+	worker().call(exe, QJsonDocument(req).toJson(QJsonDocument::Compact), x);
 	if (!readResultFile(out, x))
 		throw MLException(QString("sketchdeform: '%1' wrote no readable result; is it the "
 		                          "sketchdeform of this plugin's version?").arg(exe));
@@ -577,6 +699,11 @@ static RichParameterList parametersOf(int id)
 
 RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const MeshModel&)
 {
+	/* The GUI (not pymeshlab, which asks every filter's parameters when it loads the plugin):
+	 * the worker loads while the user fills the dialog. */
+	if (g_handler == nullptr && QCoreApplication::instance() != nullptr &&
+	    QCoreApplication::instance()->inherits("QGuiApplication"))
+		worker().start(executable());
 	return parametersOf(ID(a));
 }
 

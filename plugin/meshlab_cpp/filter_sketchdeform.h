@@ -1,7 +1,7 @@
 /* sketchdeform MeshLab filter plugin: the sketch filters (Kho & Garland 2005) as MeshLab
  * filters. The computation is sketchdeform's Python kernels: in a Python process (pymeshlab)
  * through a handler the package installs with sketchdeform_set_handler(); elsewhere (the
- * MeshLab GUI) by running the `sketchdeform meshlab-filter` command on a copy of the mesh.
+ * MeshLab GUI) by handing a copy of the mesh to one long-lived `sketchdeform meshlab-worker`.
  * SPDX-License-Identifier: GPL-3.0-or-later */
 #ifndef SKETCHDEFORM_FILTER_PLUGIN_H
 #define SKETCHDEFORM_FILTER_PLUGIN_H
