@@ -56,6 +56,7 @@ class MeshLabGUI:
         self.env.update(private_home(self.folder, Path(plugin)))
         self.env.update(DISPLAY=display.name, SKETCHDEFORM_EXE=sketchdeform_exe,
                         QT_QPA_PLATFORM="xcb", LC_ALL="C")
+        self._fields: dict = {}
         self.log_path = self.folder / "meshlab.log"
         self._log = open(self.log_path, "wb")
         self.proc = subprocess.Popen([str(exe), str(mesh)], env=self.env, stdout=self._log,
@@ -146,14 +147,19 @@ class MeshLabGUI:
     def text_fields(self, window) -> list:
         """The (x, y) centres of a filter dialog's one-line text fields, top to bottom: white
         boxes 12-30 px high in the column two thirds across (its labels stand left of them,
-        on the dialog's grey)."""
+        on the dialog's grey). Found once per dialog, while the fields are still empty (a
+        field with text in it is no longer white across)."""
         import numpy as np
+        if window in self._fields:
+            return self._fields[window]
         img = self.window_image(window)
         x = int(img.shape[1] * 0.67)
         white = np.all(img[:, x] == 255, axis=1).astype(np.int8)
         edges = np.flatnonzero(np.diff(np.concatenate([[0], white, [0]])))
         runs = edges.reshape(-1, 2)
-        return [(x, int((a + b) // 2)) for a, b in runs if 12 <= b - a <= 30]
+        found = [(x, int((a + b) // 2)) for a, b in runs if 12 <= b - a <= 30]
+        self._fields[window] = found
+        return found
 
     def fill(self, window, values):
         """Type ``values`` (texts, in order) into the dialog's text fields, each by a click into
@@ -168,6 +174,18 @@ class MeshLabGUI:
             self.click(window, x, y)
             time.sleep(0.2)
             self.paste(text)
+
+    def get_shot(self, window):
+        """Press Get shot (Current Trackball) in a filter dialog's View row, the row between its
+        third and fourth text fields (Camera and the next one), at the button's left end."""
+        import numpy as np
+        fields = self.text_fields(window)
+        (x, y3), (_, y4) = fields[2], fields[3]
+        row = np.all(self.window_image(window)[y3 - 6] == 255, axis=1)   # above any text
+        left = x
+        while left > 0 and row[left - 1]:
+            left -= 1
+        self.click(window, left + 30, (y3 + y4) // 2)
 
     def dialog_button(self, window, name):
         """Click a filter dialog's button: Apply, Close, or the PyMeshLab call's Copy (at their

@@ -197,7 +197,8 @@ def _spline(params, key):
 def _camera(params):
     from .operations import parse_camera
     what = ('a camera object, e.g. {"width": 800, "height": 600, "eye": [0, 0, 3], '
-            '"target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40}')
+            '"target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40}; in MeshLab\'s dialog, '
+            'View > Get shot (Current Trackball) makes the 3D view the camera')
     return parse_camera(_json(_required(params, "camera", what), "camera", what), "camera")
 
 

@@ -386,7 +386,8 @@ PARAMETER_KINDS = {
 
 def filter_docs() -> list:
     """Every filter's MeshLab name, help and parameters (name, label, help, type, default,
-    hidden) as the compiled plugin declares them: what MeshLab's GUI shows."""
+    hidden; ``gui_only`` for the view, a MeshLab shot that pymeshlab cannot pass) as the
+    compiled plugin declares them: what MeshLab's GUI shows."""
     load(required=True)
     return json.loads(_state["lib"].sketchdeform_filter_docs().decode())
 
@@ -426,7 +427,8 @@ def reference_markdown() -> str:
         for p in f["parameters"]:
             kind = FILTERS[name].get(p["name"])
             unit = PARAMETER_KINDS[kind][1] if kind else ""
-            label = p["label"] + (" (hidden)" if p["hidden"] else "")
+            label = p["label"] + (" (hidden)" if p["hidden"] else "") + (
+                " (MeshLab GUI only)" if p.get("gui_only") else "")
             out.append(f"| `{p['name']}` | {cell(label)} | {p['type']} | "
                        f"`{json.dumps(p['default'])}` | {cell(unit)} | {cell(p['help'])} |")
         out.append("")

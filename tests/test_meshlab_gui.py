@@ -223,3 +223,106 @@ def test_one_worker_serves_the_filter_runs_and_ends_with_meshlab(gui, tmp_path):
     assert_same_to_float(exported(out), in_process(thrice))
     gui.quit()
     assert _wait(lambda: not _running(second[0]), timeout=10), "the worker outlived MeshLab"
+
+
+def _silhouette(V, F, camera):
+    """(h, w) bool: the pixels the mesh covers in ``camera`` (its faces filled)."""
+    from PIL import Image, ImageDraw
+    uv, _ = camera.project(V)
+    img = Image.new("L", (camera.width, camera.height), 0)
+    draw = ImageDraw.Draw(img)
+    for f in F:
+        draw.polygon([tuple(p) for p in uv[f]], fill=255)
+    return np.asarray(img) > 0
+
+
+def _shown(window_pixels, top, size):
+    """(h, w) bool: what differs from the 3D view's background in a screenshot of MeshLab's
+    window, the view's top-left corner at (0, ``top``): the background is a vertical gradient
+    (each row's colour is that row's median, the mesh covering less than half of it); thin
+    lines (the trackball's circle and axes, the view's border) opened away."""
+    from scipy import ndimage
+    w, h = size
+    area = window_pixels[top:top + h, :w].astype(int)
+    differs = np.abs(area - np.median(area, axis=1, keepdims=True)).max(axis=2) > 30
+    return ndimage.binary_opening(differs, np.ones((3, 3)))
+
+
+def _view_match(window_pixels, mask):
+    """The best overlap (IoU) of ``mask`` with what the view shows, over the view's possible
+    places in the window (its top edge); the bottom fifth (MeshLab's info panel) left out.
+    Returns (IoU, top)."""
+    h, w = mask.shape
+    keep = np.zeros_like(mask)
+    keep[: int(0.8 * h)] = True
+    best = (0.0, 0)
+    for top in range(0, window_pixels.shape[0] - h + 1):
+        shown = _shown(window_pixels, top, (w, h))
+        iou = (shown & mask & keep).sum() / max(1, ((shown | mask) & keep).sum())
+        best = max(best, (float(iou), top), key=lambda b: b[0])
+    return best
+
+
+def test_the_view_is_the_camera(gui, tmp_path):
+    """Get shot (Current Trackball) makes MeshLab's 3D view the camera: strokes in the view's
+    pixels bend the leg the user drew over; the camera the plugin logs is the view (the mesh it
+    projects covers what MeshLab shows, bent and unbent), and pymeshlab given that camera
+    computes the same bend."""
+    import re
+
+    from sketchdeform.camera import Camera
+    from sketchdeform.operations import parse_camera
+    from sketchdeform.raycast import first_hits
+    w = gui.open_filter("Sketch Bend")
+    time.sleep(0.5)
+    reference, _, camera = session_parts()
+    gui.fill(w, [json.dumps(reference), json.dumps(reference), json.dumps(camera)])
+    gui.get_shot(w)
+    with pytest.raises(RuntimeError) as e:              # a camera and a view: which one?
+        gui.apply(w, "Sketch Bend")
+    assert str(e.value).startswith("camera and view: both are set"), e.value
+    gui.fill(w, ["[[1, 1], [2, 2]]", "[[1, 1], [3, 3]]", ""])    # camera emptied
+    with pytest.raises(RuntimeError) as e:              # a stroke that misses ...
+        gui.apply(w, "Sketch Bend")
+    assert str(e.value).startswith("reference: no point of the stroke hits the model"), e.value
+    found = re.findall(r"camera of the view: (\{.*\})", gui.read_log())
+    assert len(found) == 1                              # ... still shows the view's camera
+    view = json.loads(found[0])
+    cam = Camera(view["width"], view["height"], view["intrinsic"], view["extrinsic"])
+
+    # the front leg the session's stroke runs along, as the view shows it; the target swings it
+    V, F = exported(sample_mesh_dir() / "cow.obj")
+    s = json.loads(SESSION.read_text())
+    c0 = parse_camera(s["camera"], "camera")
+    t, face = first_hits(V, F, c0, np.asarray(reference, float))
+    O, D = c0.rays(np.asarray(reference, float))
+    P = (O + D * t[:, None])[face >= 0]
+    ref, _ = cam.project(P)
+    a = np.radians(35.0)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    tgt = ref[0] + (ref - ref[0]) @ rot.T
+    assert (ref.min(axis=0) > 0).all() and (ref.max(axis=0) < [cam.width, cam.height]).all()
+    ref_j, tgt_j = json.dumps(np.round(ref, 2).tolist()), json.dumps(np.round(tgt, 2).tolist())
+    gui.fill(w, [ref_j, tgt_j])
+    gui.apply(w, "Sketch Bend")
+    gui.dialog_button(w, "Close")
+    time.sleep(1.0)
+    shown = gui.window_image(gui.window)
+    gui.screenshot(tmp_path / "bent_in_view.png")
+    out = gui.export(tmp_path / "view_bend.ply")
+    expect = in_process(lambda ms: ms.apply_coord_sketch_bend(
+        reference=ref_j, target=tgt_j, camera=found[0]))
+    got = exported(out)
+    assert_same_to_float(got, expect)
+    moved = np.linalg.norm(got[0] - V, axis=1)
+    assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5     # the leg, not the cow
+    bent, unbent = _silhouette(got[0], got[1], cam), _silhouette(V, F, cam)
+    iou, top = _view_match(shown, bent)
+    assert iou > 0.9, iou                               # what MeshLab shows is that camera's view
+    seen = _shown(shown, top, (cam.width, cam.height))
+    changed = bent ^ unbent
+    changed[int(0.8 * cam.height):] = False
+    agree = float((seen[changed] == bent[changed]).mean())
+    assert changed.sum() > 500 and agree > 0.9, (changed.sum(), agree)    # the leg, where it went
+    print(f"view: IoU of the bent cow {iou:.3f}; of {changed.sum()} pixels the bend changed, "
+          f"{100 * agree:.1f} % show the bent leg")

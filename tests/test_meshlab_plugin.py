@@ -55,7 +55,10 @@ def test_filters_are_meshlab_filters(capfd):
         text = capfd.readouterr().out
         params = [line.split(":")[0].strip() for line in text.splitlines()
                   if line.startswith("\t")]
-        assert params == list(FILTERS[name]), (name, params)     # no program parameter
+        # no program parameter; the view (a MeshLab shot) is listed but pymeshlab cannot set it
+        view = ["view"] if "camera" in FILTERS[name] else []
+        assert [p for p in params if p != "view"] == list(FILTERS[name]), (name, params)
+        assert [p for p in params if p == "view"] == view, (name, params)
     assert issubclass(sketchdeform.SketchFilterError, pymeshlab.PyMeshLabException)
     assert issubclass(sketchdeform.SketchFilterError, sketchdeform.SketchDeformError)
 
@@ -510,9 +513,13 @@ def test_the_filter_reference_is_what_the_plugin_declares():
     assert [f["python_name"] for f in docs] == list(FILTERS)
     for f in docs:
         assert len(f["help"]) > 40
-        assert [p["name"] for p in f["parameters"]] == list(FILTERS[f["python_name"]])
+        python = [p for p in f["parameters"] if not p.get("gui_only")]
+        assert [p["name"] for p in python] == list(FILTERS[f["python_name"]])
+        gui = [p["name"] for p in f["parameters"] if p.get("gui_only")]
+        assert gui == (["view"] if "camera" in FILTERS[f["python_name"]] else [])
         for p in f["parameters"]:
             assert p["label"] and len(p["help"]) > 20, (f["python_name"], p["name"])
+        for p in python:
             doc = getattr(pymeshlab.MeshSet, f["python_name"]).__doc__
             assert p["help"] in doc
     text = (ROOT / "docs" / "FILTERS.md").read_text()

@@ -500,6 +500,40 @@ void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>&
 	}
 }
 
+/* A MeshLab shot (vcg: rows of rot are the view's axes, tra its viewpoint, the camera looking
+ * down -z, pixels from the bottom-left corner, y up) as the stroke-session camera (OpenCV:
+ * x right, y down, z forwards, pixels from the top-left corner). */
+QJsonObject cameraOfShot(const Shotm& shot)
+{
+	const vcg::Camera<Scalarm>& in = shot.Intrinsics;
+	const double w = in.ViewportPx[0], h = in.ViewportPx[1];
+	const double fx = in.FocalMm / in.PixelSizeMm[0], fy = in.FocalMm / in.PixelSizeMm[1];
+	const Point3m c = shot.GetViewPoint();
+	const double flip[3] = {1, -1, -1};
+	QJsonArray E, K;
+	for (int i = 0; i < 3; ++i) {
+		QJsonArray row;
+		double t = 0;
+		for (int j = 0; j < 3; ++j) {
+			double r = flip[i] * (double)shot.Extrinsics.Rot()[i][j];
+			row.append(r);
+			t -= r * (double)c[j];
+		}
+		row.append(t);
+		E.append(row);
+	}
+	E.append(QJsonArray{0.0, 0.0, 0.0, 1.0});
+	K.append(QJsonArray{fx, 0.0, (double)in.CenterPx[0]});
+	K.append(QJsonArray{0.0, fy, h - (double)in.CenterPx[1]});
+	K.append(QJsonArray{0.0, 0.0, 1.0});
+	QJsonObject cam;
+	cam["width"] = (int)w;
+	cam["height"] = (int)h;
+	cam["intrinsic"] = K;
+	cam["extrinsic"] = E;
+	return cam;
+}
+
 bool validIndices(const std::vector<int>& F, size_t nv)
 {
 	for (int i : F)
@@ -636,6 +670,11 @@ static const char* CAMERA =
 	"\"intrinsic\" (3x3), \"extrinsic\" (4x4 world-to-camera)}; or Open3D's camera JSON "
 	"(write_pinhole_camera_parameters), or the view Open3D's window copies with Ctrl+C with "
 	"\"width\" and \"height\" added.";
+static const char* VIEW =
+	"MeshLab's 3D view as the camera (GUI only): choose Current Trackball and press Get shot; "
+	"the strokes are then pixels of the 3D view, x to the right and y down from its top-left "
+	"corner. Used when Camera is empty; the log shows the camera it gave, for scripts "
+	"(MeshLab 2025.07 does not keep shots in filter scripts).";
 static const char* SPLINE = "Spline control points as JSON [[s, F(s)], ...], s strictly increasing in "
                             "[0, 1]; empty for none.";
 
@@ -648,6 +687,7 @@ static RichParameterList parametersOf(int id)
 		p.addParam(RichString("reference", "", "Reference stroke", QString("Drawn along the part to bend. ") + STROKE));
 		p.addParam(RichString("target", "", "Target stroke", QString("Where the reference should go. ") + STROKE));
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichShot("view", Shotm(), "View", VIEW));
 		p.addParam(RichString("turning_offset", "", "Turning offset spline",
 		                      QString("Offsets the target's turning angles by F(s) - s (paper 5.3, eq. 8). ") + SPLINE));
 		p.addParam(RichString("partition", "", "Cut lines",
@@ -659,6 +699,7 @@ static RichParameterList parametersOf(int id)
 	case FP_TWIST:
 		p.addParam(RichString("reference", "", "Axis stroke", QString("Drawn along the part to twist; every node's ray must enter and leave the model. ") + STROKE));
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichShot("view", Shotm(), "View", VIEW));
 		p.addParam(RichString("angle", "0", "Angle (degrees)",
 		                      "Maximum twist in degrees, reached at s = 1 (a number; kept as text so that it "
 		                      "travels in double precision: pymeshlab passes MeshLab float parameters in "
@@ -671,11 +712,13 @@ static RichParameterList parametersOf(int id)
 	case FP_SCALE:
 		p.addParam(RichString("reference", "", "Axis stroke", QString("Drawn along the part to scale. ") + STROKE));
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichShot("view", Shotm(), "View", VIEW));
 		p.addParam(RichString("profile", "", "Scale profile", QString("F(s), the factor on the distance from the axis (1: unchanged). ") + SPLINE));
 		break;
 	case FP_REGION:
 		p.addParam(RichString("reference", "", "Reference stroke", STROKE));
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichShot("view", Shotm(), "View", VIEW));
 		break;
 	case FP_SESSION:
 		p.addParam(RichFileOpen("session", "", {"*.strokes.json", "*.json"}, "Stroke session",
@@ -685,6 +728,7 @@ static RichParameterList parametersOf(int id)
 		p.addParam(RichString("reference", "", "Reference stroke", STROKE));
 		p.addParam(RichString("target", "", "Target stroke", STROKE));
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
+		p.addParam(RichShot("view", Shotm(), "View", VIEW));
 		p.addParam(RichString("frames", "[0, 0.25, 0.5, 0.75, 1]", "Frames",
 		                      "JSON list of fractions in [0, 1]: 0 the input, 1 the full bend."));
 		break;
@@ -731,6 +775,10 @@ SD_EXPORT const char* sketchdeform_filter_docs()
 					q["default"] = v.getBool();
 				else if (v.isString())
 					q["default"] = v.getString();
+				else if (v.isShot()) {       /* MeshLab's view: pymeshlab cannot pass a shot */
+					q["default"] = QJsonValue();
+					q["gui_only"] = true;
+				}
 				params.append(q);
 			}
 			QJsonObject f;
@@ -764,7 +812,22 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 		const QString key = own.at(i).name();
 		const RichParameter& rp = par.hasParameter(key) ? par.getParameterByName(key) : own.at(i);
 		const Value& v = rp.value();
-		if (v.isBool())
+		if (v.isShot()) {         /* the view (GUI only): the camera, when no camera is given */
+			const Shotm shot = v.getShot();
+			if (!shot.IsValid())
+				continue;
+			if (!params.value("camera").toString().trimmed().isEmpty())
+				throw MLException("camera and view: both are set; empty Camera to use the view, or "
+				                  "reopen the dialog (its View is unset) to use the camera");
+			if (shot.Intrinsics.cameraType != vcg::Camera<Scalarm>::PERSPECTIVE)
+				throw MLException("view: MeshLab's view is orthographic (FOV below 5 degrees); widen "
+				                  "the FOV (Shift + mouse wheel in the 3D view) and press Get shot again");
+			const QByteArray cam = QJsonDocument(cameraOfShot(shot)).toJson(QJsonDocument::Compact);
+			params["camera"] = QString::fromUtf8(cam);
+			/* logged before the computation: a run that fails still shows the camera */
+			log("sketchdeform: camera of the view: %s", cam.constData());
+		}
+		else if (v.isBool())
 			params[rp.name()] = v.getBool();
 		else if (v.isFloat())
 			params[rp.name()] = (double)v.getFloat();
