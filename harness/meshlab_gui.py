@@ -175,17 +175,19 @@ class MeshLabGUI:
             time.sleep(0.2)
             self.paste(text)
 
-    def get_shot(self, window):
-        """Press Get shot (Current Trackball) in a filter dialog's View row, the row between its
-        third and fourth text fields (Camera and the next one), at the button's left end."""
+    #: The height of a row of MeshLab 2025.07's filter dialog (its parameter rows' pitch).
+    ROW_PX = 31
+
+    def get_shot(self, window, camera_field=2):
+        """Press Get shot (Current Trackball) in a filter dialog's View row, the row below its
+        Camera field (the ``camera_field``-th text field), at the button's left end."""
         import numpy as np
-        fields = self.text_fields(window)
-        (x, y3), (_, y4) = fields[2], fields[3]
-        row = np.all(self.window_image(window)[y3 - 6] == 255, axis=1)   # above any text
+        x, y = self.text_fields(window)[camera_field]
+        row = np.all(self.window_image(window)[y - 6] == 255, axis=1)   # above any text
         left = x
         while left > 0 and row[left - 1]:
             left -= 1
-        self.click(window, left + 30, (y3 + y4) // 2)
+        self.click(window, left + 30, y + self.ROW_PX)
 
     def dialog_button(self, window, name):
         """Click a filter dialog's button: Apply, Close, or the PyMeshLab call's Copy (at their

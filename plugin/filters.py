@@ -44,11 +44,11 @@ FILTERS = {
     "apply_sketch_session": {"session": "file"},
     "generate_sketch_morph_frames": {"reference": "stroke", "target": "stroke",
                                      "camera": "camera", "frames": "frames"},
-    "apply_sketch_live_window": {"session": "file", "edit": "bool"},
+    "apply_sketch_live_window": {"session": "file", "edit": "bool", "camera": "camera?"},
 }
 
 #: The plugin's defaults (what MeshLab records when a parameter is left alone).
-DEFAULTS = {"smooth": True, "refine": False, "edit": False, "angle": "0",
+DEFAULTS = {"smooth": True, "refine": False, "edit": False, "angle": "0", "camera": "",
             "frames": "[0, 0.25, 0.5, 0.75, 1]"}
 
 @dataclass
@@ -378,6 +378,8 @@ def _live_window(V, F, params):
     from .session import read_session
     from .sketch import replay_welded
     path = _session_path(params, must_exist=False)
+    camera = _camera(params) if params.get("camera") not in ("", None) else None
+    log = []
     if _flag(params, "edit") or not path.is_file():
         with tempfile.TemporaryDirectory(prefix="sketchdeform-") as tmp:
             mesh = write_sdmesh(Path(tmp) / "mesh.sdmesh", V, F)
@@ -385,6 +387,13 @@ def _live_window(V, F, params):
             cmd = [sys.executable, "-m", "sketchdeform", "live", start, "-o", str(path)]
             if path.is_file():
                 cmd += ["--mesh", str(mesh)]
+                if camera is not None:
+                    log.append(f"sketchdeform: camera not used: the window goes on from "
+                               f"{path.name} in its own camera")
+            elif camera is not None:                # a new session, in the view given
+                view = Path(tmp) / "camera.json"
+                view.write_text(json.dumps(camera.to_dict()), encoding="utf-8")
+                cmd += ["--camera", str(view), "--size", str(camera.width), str(camera.height)]
             env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
             done = subprocess.run(cmd, stderr=subprocess.PIPE, text=True, env=env)
             if done.returncode != 0:
@@ -395,5 +404,5 @@ def _live_window(V, F, params):
                                     f"draw an operation and quit with q")
     session = read_session(path)
     return FilterResult(mesh=replay_welded(V, F, session.operations),
-                        log=[f"sketchdeform: applied {len(session.operations)} operation(s) "
-                             f"of {path}"])
+                        log=log + [f"sketchdeform: applied {len(session.operations)} "
+                                   f"operation(s) of {path}"])

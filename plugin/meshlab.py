@@ -375,6 +375,8 @@ PARAMETER_KINDS = {
     "strokes": ("list of (2, 2) array-like or JSON text", "pixels, two points per cut line"),
     "camera": ("Camera, dict (a stroke-session camera form), open3d PinholeCameraParameters or "
                "JSON text", "pixels (size, intrinsics), the mesh's units (eye, extrinsic)"),
+    "camera?": ("Camera, dict, open3d PinholeCameraParameters or JSON text, optional",
+                "pixels (size, intrinsics), the mesh's units (eye, extrinsic)"),
     "spline": ("(c, 2) array-like or JSON text, optional", "s in [0, 1] (fraction of the "
                "curve's length) to F(s), a factor"),
     "frames": ("list of float", "fractions of the bend, 0 the input, 1 the full bend"),

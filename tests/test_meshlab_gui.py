@@ -263,16 +263,40 @@ def _view_match(window_pixels, mask):
     return best
 
 
+def _logged_views(gui):
+    import re
+    return re.findall(r"camera of the view: (\{.*\})", gui.read_log())
+
+
+def _camera_of(text):
+    from sketchdeform.camera import Camera
+    view = json.loads(text)
+    return Camera(view["width"], view["height"], view["intrinsic"], view["extrinsic"])
+
+
+def _leg_strokes_in(cam):
+    """The front leg the cow_leg session's reference runs along, as ``cam`` shows it (its
+    points on the mesh projected), and a target that swings it 35 degrees in the image."""
+    from sketchdeform.operations import parse_camera
+    from sketchdeform.raycast import first_hits
+    reference, _, camera = session_parts()
+    V, F = exported(sample_mesh_dir() / "cow.obj")
+    c0 = parse_camera(camera, "camera")
+    t, face = first_hits(V, F, c0, np.asarray(reference, float))
+    O, D = c0.rays(np.asarray(reference, float))
+    ref, _ = cam.project((O + D * t[:, None])[face >= 0])
+    a = np.radians(35.0)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    tgt = ref[0] + (ref - ref[0]) @ rot.T
+    assert (ref.min(axis=0) > 0).all() and (ref.max(axis=0) < [cam.width, cam.height]).all()
+    return ref, tgt
+
+
 def test_the_view_is_the_camera(gui, tmp_path):
     """Get shot (Current Trackball) makes MeshLab's 3D view the camera: strokes in the view's
     pixels bend the leg the user drew over; the camera the plugin logs is the view (the mesh it
     projects covers what MeshLab shows, bent and unbent), and pymeshlab given that camera
     computes the same bend."""
-    import re
-
-    from sketchdeform.camera import Camera
-    from sketchdeform.operations import parse_camera
-    from sketchdeform.raycast import first_hits
     w = gui.open_filter("Sketch Bend")
     time.sleep(0.5)
     reference, _, camera = session_parts()
@@ -285,23 +309,12 @@ def test_the_view_is_the_camera(gui, tmp_path):
     with pytest.raises(RuntimeError) as e:              # a stroke that misses ...
         gui.apply(w, "Sketch Bend")
     assert str(e.value).startswith("reference: no point of the stroke hits the model"), e.value
-    found = re.findall(r"camera of the view: (\{.*\})", gui.read_log())
+    found = _logged_views(gui)
     assert len(found) == 1                              # ... still shows the view's camera
-    view = json.loads(found[0])
-    cam = Camera(view["width"], view["height"], view["intrinsic"], view["extrinsic"])
+    cam = _camera_of(found[0])
 
-    # the front leg the session's stroke runs along, as the view shows it; the target swings it
     V, F = exported(sample_mesh_dir() / "cow.obj")
-    s = json.loads(SESSION.read_text())
-    c0 = parse_camera(s["camera"], "camera")
-    t, face = first_hits(V, F, c0, np.asarray(reference, float))
-    O, D = c0.rays(np.asarray(reference, float))
-    P = (O + D * t[:, None])[face >= 0]
-    ref, _ = cam.project(P)
-    a = np.radians(35.0)
-    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-    tgt = ref[0] + (ref - ref[0]) @ rot.T
-    assert (ref.min(axis=0) > 0).all() and (ref.max(axis=0) < [cam.width, cam.height]).all()
+    ref, tgt = _leg_strokes_in(cam)
     ref_j, tgt_j = json.dumps(np.round(ref, 2).tolist()), json.dumps(np.round(tgt, 2).tolist())
     gui.fill(w, [ref_j, tgt_j])
     gui.apply(w, "Sketch Bend")
@@ -326,3 +339,68 @@ def test_the_view_is_the_camera(gui, tmp_path):
     assert changed.sum() > 500 and agree > 0.9, (changed.sum(), agree)    # the leg, where it went
     print(f"view: IoU of the bent cow {iou:.3f}; of {changed.sum()} pixels the bend changed, "
           f"{100 * agree:.1f} % show the bent leg")
+
+
+def test_a_live_window_opens_in_the_view_and_its_session_comes_back(gui, tmp_path):
+    """Sketch in a Live Window with Get shot: the Open3D window opens at the 3D view's size in
+    its camera; a bend drawn there with the mouse (xdotool) comes back into MeshLab when the
+    window is closed with q: the session file has the view's camera, and the mesh is its
+    replay."""
+    from sketchdeform.harness.xdrive import LiveProcess
+    from sketchdeform.session import read_session
+    saved = tmp_path / "drawn.strokes.json"
+    w = gui.open_filter("Sketch in a Live Window")
+    time.sleep(0.5)
+    gui.fill(w, [str(saved)])
+    gui.get_shot(w, camera_field=1)
+    done = gui.read_log().count("Applied filter: Sketch in a Live Window") + 1
+    gui.dialog_button(w, "Apply")
+    live = gui._find_window(LiveProcess.TITLE)
+    cam = _camera_of(_logged_views(gui)[-1])
+    _, _, width, height = gui.geometry(live)
+    assert (width, height) == (cam.width, cam.height)   # the window has the view's size
+    time.sleep(2.0)
+    ref, tgt = _leg_strokes_in(cam)
+
+    def drag(points):
+        gui.xdo("mousemove", "--window", live, *np.round(points[0]).astype(int))
+        time.sleep(0.05)
+        gui.xdo("mousedown", "1")
+        for x, y in np.round(points[1:]).astype(int):
+            time.sleep(0.03)
+            gui.xdo("mousemove", "--window", live, x, y)
+        time.sleep(0.05)
+        gui.xdo("mouseup", "1")
+
+    def shown():
+        return gui.window_image(live).astype(int)
+
+    def wait_for_change(before, timeout=60.0):
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            now = shown()
+            if (np.abs(now - before).max(axis=2) > 16).mean() > 0.002:
+                return now
+            time.sleep(0.3)
+        raise AssertionError("the live window did not change")
+
+    gui.xdo("key", "--window", live, "b")               # bend mode
+    first = shown()
+    drag(ref)
+    region = wait_for_change(first)                     # the region coloured by s
+    drag(tgt)
+    wait_for_change(region)                             # the bent leg
+    time.sleep(1.0)
+    gui.screenshot(tmp_path / "live_in_view.png")
+    gui.xdo("key", "--window", live, "q", check=False)  # save and close
+    gui.wait_for_log("Applied filter: Sketch in a Live Window", count=done)
+    gui.dialog_button(w, "Close")
+    session = read_session(saved)
+    assert [op.type for op in session.operations] == ["bend"]
+    assert np.allclose(session.camera.K, cam.K, rtol=0, atol=1e-9)
+    assert np.allclose(session.camera.E, cam.E, rtol=0, atol=1e-9)
+    out = gui.export(tmp_path / "live.ply")
+    got = exported(out)
+    assert_same_to_float(got, in_process(lambda ms: ms.apply_sketch_session(session=str(saved))))
+    moved = np.linalg.norm(got[0] - in_process(lambda ms: None)[0], axis=1)
+    assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5

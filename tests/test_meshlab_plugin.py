@@ -189,6 +189,17 @@ def test_live_window_filter_replays_a_saved_session(tmp_path):
                           expect.current_mesh().vertex_matrix())
 
 
+def test_live_window_filter_checks_its_camera_before_a_window_opens(tmp_path):
+    """A bad camera for a new session is the filter's one-line error: no window, no file."""
+    ms = cow_set()
+    new = tmp_path / "new.strokes.json"
+    with pytest.raises(sketchdeform.SketchFilterError, match=r"^camera\.height: required"):
+        ms.apply_sketch_live_window(session=new, camera='{"width": 640}')
+    assert not new.exists()
+    assert np.array_equal(ms.current_mesh().vertex_matrix(),
+                          cow_set().current_mesh().vertex_matrix())
+
+
 @pytest.mark.parametrize("kwargs,pattern", [
     (dict(reference=[[10, 10], [20, 12], [30, 15]]), r"^reference: no point of the stroke"),
     (dict(reference=[[325, 418]]), r"^reference: a stroke needs at least two distinct"),

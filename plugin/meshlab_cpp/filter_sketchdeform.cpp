@@ -675,6 +675,10 @@ static const char* VIEW =
 	"the strokes are then pixels of the 3D view, x to the right and y down from its top-left "
 	"corner. Used when Camera is empty; the log shows the camera it gave, for scripts "
 	"(MeshLab 2025.07 does not keep shots in filter scripts).";
+static const char* LIVE_VIEW =
+	"MeshLab's 3D view as the window's first view (GUI only): choose Current Trackball and press "
+	"Get shot; the window opens at the 3D view's size, seeing what it sees. Used when Camera is "
+	"empty.";
 static const char* SPLINE = "Spline control points as JSON [[s, F(s)], ...], s strictly increasing in "
                             "[0, 1]; empty for none.";
 
@@ -736,6 +740,10 @@ static RichParameterList parametersOf(int id)
 		p.addParam(RichFileSave("session", "sketch.strokes.json", "*.strokes.json", "Session file",
 		                        "Where the window saves the session; the filter applies it."));
 		p.addParam(RichBool("edit", false, "Edit", "Open the window even if the session file exists (going on from it)."));
+		p.addParam(RichString("camera", "", "Camera",
+		                      QString("The view the window opens in, when it opens on the mesh (a new session); "
+		                              "empty: a view framing the mesh. ") + CAMERA));
+		p.addParam(RichShot("view", Shotm(), "View", LIVE_VIEW));
 		break;
 	}
 	return p;
