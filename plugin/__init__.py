@@ -11,8 +11,7 @@ it is): ``apply_coord_sketch_bend``, ``apply_coord_sketch_twist``,
 skinning, bend, twist, ...) are pure numpy/scipy and work without pymeshlab, Open3D or
 moderngl.
 """
-__version__ = "0.1.0"
-
+from ._version import __version__  # noqa: F401  (sketchdeform.__version__)
 from .camera import Camera
 from .errors import (
     CameraError,
@@ -81,7 +80,7 @@ def __getattr__(name):
         from . import api
         return getattr(api, _API[name])
     if name == "SketchFilterError":
-        from .errors import filter_error_type
+        from .meshlab import filter_error_type
         return filter_error_type()
     if name in ("Session", "read_session", "write_session"):
         from . import session

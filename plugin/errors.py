@@ -35,22 +35,3 @@ class RegionError(SketchDeformError):
 
 class MeshError(SketchDeformError):
     """The mesh cannot be used (empty, not triangles, unreadable file, ...)."""
-
-
-_filter_error = None
-
-
-def filter_error_type():
-    """``SketchFilterError``: a ``pymeshlab.PyMeshLabException`` and a
-    :class:`SketchDeformError` (made once, on first use: it needs pymeshlab)."""
-    global _filter_error
-    if _filter_error is None:
-        import pymeshlab
-
-        class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
-            """Raised by the sketchdeform filters' ``MeshSet`` methods; the message names the
-            parameter and the fix, and the mesh is left as it was."""
-        SketchFilterError.__module__ = "sketchdeform"
-        SketchFilterError.__qualname__ = "SketchFilterError"
-        _filter_error = SketchFilterError
-    return _filter_error

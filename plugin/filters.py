@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SketchDeformError
+from .meshio import MESH_MAGIC, check_mesh, read_sdmesh, write_sdmesh  # noqa: F401
 
 #: Every filter's parameters, in the plugin's order, with their kind: "stroke", "strokes"
 #: (cut lines), "camera", "spline", "frames" (JSON text), "number" (a number as text: exact,
@@ -111,7 +112,6 @@ class FilterResult:
         return b"".join(out)
 
 
-MESH_MAGIC = b"SDMESH1\0"
 RESULT_MAGIC = b"SDRES1\0\0"
 
 
@@ -125,29 +125,6 @@ def _i32(a):
 
 def _u8(a):
     return np.ascontiguousarray(a, dtype=np.uint8).tobytes()
-
-
-def write_sdmesh(path, V, F) -> Path:
-    """The plain mesh file the plugin writes for an external run (``SDMESH1``, two int64
-    counts, float64 positions, int32 faces; little-endian): exact in both directions."""
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F)
-    Path(path).write_bytes(MESH_MAGIC + struct.pack("<qq", len(V), len(F)) + _f64(V) + _i32(F))
-    return Path(path)
-
-
-def read_sdmesh(path) -> tuple[np.ndarray, np.ndarray]:
-    """(V, F) of a ``.sdmesh`` file; a malformed one is a ``MeshError``."""
-    from .errors import MeshError
-    data = Path(path).read_bytes()
-    if len(data) < 24 or data[:8] != MESH_MAGIC:
-        raise MeshError(f"{path}: not a sketchdeform .sdmesh file")
-    nv, nf = struct.unpack("<qq", data[8:24])
-    if nv < 0 or nf < 0 or len(data) != 24 + 24 * nv + 12 * nf:
-        raise MeshError(f"{path}: the .sdmesh file is truncated or its counts are wrong")
-    V = np.frombuffer(data, "<f8", 3 * nv, 24).reshape(nv, 3).astype(np.float64)
-    F = np.frombuffer(data, "<i4", 3 * nf, 24 + 24 * nv).reshape(nf, 3).astype(np.int32)
-    return V, F
 
 
 # -- parameters --------------------------------------------------------------------------------
@@ -303,7 +280,6 @@ def run_filter(name: str, params: dict, V, F) -> FilterResult:
     SketchDeformError
         A bad parameter or a stroke that cannot be used; the message names the parameter.
     """
-    from .meshio import check_mesh
     from .topology import weld
     params = check_params(name, params)
     V, F = check_mesh(V, F, "current mesh")

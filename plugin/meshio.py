@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -174,7 +175,6 @@ def _load(spec: str):
         raise MeshError(f"mesh: no such file {spec!r}; give a path relative to the session file "
                         f"or a builtin:NAME")
     if spec.endswith(".sdmesh"):                      # the MeshLab plugin's exact hand-off
-        from .filters import read_sdmesh
         return (*check_mesh(*read_sdmesh(spec), spec), None, Path(spec))
     declared = check_mesh_file(spec)                  # before pymeshlab's importers see it
     import pymeshlab
@@ -622,7 +622,6 @@ def _write_ply(tmp, V, F):
 
 def _write(tmp, ext, V, F):
     if ext == ".sdmesh":
-        from .filters import write_sdmesh
         write_sdmesh(tmp, V, F)
         return
     if ext == ".ply":
@@ -633,3 +632,33 @@ def _write(tmp, ext, V, F):
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),
                                face_matrix=np.asarray(F, np.int32)))
     _save_current(ms, tmp, _FLAGS.setdefault(ext, {k: False for k in _NO_EXTRAS}))
+
+
+# -- the plugin's bridge format (plugin/meshlab_cpp, tests/meshlab_host) ------------------------
+
+#: ``.sdmesh``: the plain mesh file the MeshLab plugin hands to an external run.
+MESH_MAGIC = b"SDMESH1\0"
+
+
+def write_sdmesh(path, V, F) -> Path:
+    """The plain mesh file the plugin writes for an external run (``SDMESH1``, two int64
+    counts, float64 positions, int32 faces; little-endian): exact in both directions."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    Path(path).write_bytes(MESH_MAGIC + struct.pack("<qq", len(V), len(F))
+                           + np.ascontiguousarray(V, dtype="<f8").tobytes()
+                           + np.ascontiguousarray(F, dtype="<i4").tobytes())
+    return Path(path)
+
+
+def read_sdmesh(path) -> tuple[np.ndarray, np.ndarray]:
+    """(V, F) of a ``.sdmesh`` file; a malformed one is a ``MeshError``."""
+    data = Path(path).read_bytes()
+    if len(data) < 24 or data[:8] != MESH_MAGIC:
+        raise MeshError(f"{path}: not a sketchdeform .sdmesh file")
+    nv, nf = struct.unpack("<qq", data[8:24])
+    if nv < 0 or nf < 0 or len(data) != 24 + 24 * nv + 12 * nf:
+        raise MeshError(f"{path}: the .sdmesh file is truncated or its counts are wrong")
+    V = np.frombuffer(data, "<f8", 3 * nv, 24).reshape(nv, 3).astype(np.float64)
+    F = np.frombuffer(data, "<i4", 3 * nf, 24 + 24 * nv).reshape(nf, 3).astype(np.int32)
+    return V, F

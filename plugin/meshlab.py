@@ -480,15 +480,13 @@ def _guard_apply_filter(pymeshlab):
 
 
 def _bind(pymeshlab):
-    from . import errors
     _guard_apply_filter(pymeshlab)
     for name in FILTERS:
-        setattr(pymeshlab.MeshSet, name, _method(name, errors.filter_error_type()))
+        setattr(pymeshlab.MeshSet, name, _method(name, filter_error_type()))
 
 
 def _bind_missing(pymeshlab, why):
-    from . import errors
-    err = errors.filter_error_type()
+    err = filter_error_type()
 
     def missing(name):
         def method(self, *args, **kwargs):
@@ -498,6 +496,25 @@ def _bind_missing(pymeshlab, why):
         return method
     for name in FILTERS:
         setattr(pymeshlab.MeshSet, name, missing(name))
+
+
+_filter_error = None
+
+
+def filter_error_type():
+    """``SketchFilterError``: a ``pymeshlab.PyMeshLabException`` and a
+    :class:`SketchDeformError` (made once, on first use: it needs pymeshlab)."""
+    global _filter_error
+    if _filter_error is None:
+        import pymeshlab
+
+        class SketchFilterError(pymeshlab.PyMeshLabException, SketchDeformError):
+            """Raised by the sketchdeform filters' ``MeshSet`` methods; the message names the
+            parameter and the fix, and the mesh is left as it was."""
+        SketchFilterError.__module__ = "sketchdeform"
+        SketchFilterError.__qualname__ = "SketchFilterError"
+        _filter_error = SketchFilterError
+    return _filter_error
 
 
 def run_external(name, params_path, mesh_path, result_path) -> int:
@@ -539,7 +556,8 @@ def serve_worker(requests=None, replies=None) -> int:
         os.dup2(sys.stderr.fileno(), sys.stdout.fileno())   # prints cannot corrupt the answers
     if requests is None:
         requests = sys.stdin
-    from . import __version__, sketch, topology  # noqa: F401  (loaded before any request)
+    from . import sketch, topology  # noqa: F401  (loaded before any request)
+    from ._version import __version__
 
     def answer(obj):
         replies.write(json.dumps(obj) + "\n")

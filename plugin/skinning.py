@@ -13,7 +13,7 @@ import numpy as np
 from . import tolerances as tol
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
-from .topology import bounds
+from .spatial import bounds
 
 if TYPE_CHECKING:
     from .region_of_interest import Region
