@@ -8,6 +8,7 @@ import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from .compare import (
     write_atomic,
 )
 from .replay import CaseFrames, session_frames
+
+if TYPE_CHECKING:
+    from sketchdeform.quality import Quality
 
 
 @dataclass
@@ -51,7 +55,7 @@ class CaseCheck:
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
     geometry: list = field(default_factory=list)
-    quality: object = None
+    quality: Quality | None = None
 
     @property
     def only_missing(self) -> bool:

@@ -214,7 +214,7 @@ def _thumb(img, width=320):
     from PIL import Image
     im = Image.fromarray(np.asarray(img))
     h = max(1, round(im.height * width / im.width))
-    return np.asarray(im.resize((width, h), Image.BILINEAR))
+    return np.asarray(im.resize((width, h), Image.Resampling.BILINEAR))
 
 
 _ORDER = {"fail": 0, "missing": 0, "warn": 1, "pass": 2}

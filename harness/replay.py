@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from sketchdeform.frames import iter_frames
 from sketchdeform.meshio import load_session
 from sketchdeform.topology import bbox_diagonal
 from sketchdeform.views import frame_views
+
+if TYPE_CHECKING:
+    from sketchdeform.quality import Quality
 
 
 @dataclass
@@ -37,7 +41,7 @@ class CaseFrames:
     geometry: dict = field(default_factory=dict)
     positions: dict = field(default_factory=dict)
     diag: float = 1.0
-    quality: object = None
+    quality: Quality | None = None
 
 
 def fingerprint(U, F, diag) -> dict:

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 COW_CAMERA = {"width": 800, "height": 600, "eye": [2.2, -0.05, 0.0],
               "target": [0.0, -0.05, 0.0], "up": [0.0, 1.0, 0.0], "fov_y": 40.0}
@@ -109,6 +110,9 @@ class LiveProcess:
             display.wait_until_it_answers()
             self._start()
             self.window = self._find_window()
+
+    proc: subprocess.Popen
+    log: Any
 
     def _start(self):
         if getattr(self, "log", None) is not None and not self.log.closed:

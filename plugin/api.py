@@ -85,7 +85,7 @@ def _like(mesh, U):
     if hasattr(mesh, "vertex") and hasattr(mesh, "triangle"):  # Open3D tensor mesh
         import open3d as o3d
         out = mesh.clone()
-        out.vertex.positions = o3d.core.Tensor(
+        out.vertex.positions = o3d.core.Tensor(                # type: ignore[call-overload]
             U.astype(mesh.vertex.positions.numpy().dtype, copy=False))
         if "normals" in out.vertex:
             out.compute_vertex_normals()

@@ -232,7 +232,7 @@ def _worker_imports(distributed):
     worker's task thread) may abort at exit with glibc's ``malloc_consolidate(): unaligned
     fastbin chunk detected`` (README: Troubleshooting); imported on the main thread first,
     never (0 of 24 runs)."""
-    class SketchdeformImports(distributed.WorkerPlugin):
+    class SketchdeformImports(distributed.WorkerPlugin):    # type: ignore[name-defined]
         name = "sketchdeform-imports"
 
         def setup(self, worker):

@@ -444,7 +444,8 @@ def _render(args):
     out = Path(args.output)
     n = frame_count(session)
     _log(f"rendering {n} frame(s) with {renderer_name()}")
-    morph, cache = [], {}
+    morph: list = []
+    cache: dict = {}
     with _Written(out) as written:              # a stroke that misses leaves no input.png
         for k, fr in enumerate(iter_frames(session, V, F), 1):
             views = frame_views(fr, cache)

@@ -31,6 +31,7 @@ import time
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ class Step:
     ops: list
     U: np.ndarray
     F: np.ndarray
-    pre: object = None
+    pre: Any = None                 # the stroke's precomputation (SketchBend or AxisData)
     replaced: "Step | None" = None
 
 
@@ -152,7 +153,7 @@ class Pending:
     type: str
     reference: np.ndarray
     camera: Camera
-    pre: object
+    pre: Any                        # SketchBend or AxisData
     s: np.ndarray | None = None                  # per-vertex colour value (nan: static)
 
 
@@ -448,7 +449,7 @@ class LiveController:
 
     def _spline_preview(self):
         st = self.steps[-1] if self.steps else None
-        if st is None or st.pre is None:
+        if st is None or st.pre is None or self.spline is None:
             return None
         from .bend import drag_solve
         from .sketch import bend_target, twist_angle
@@ -517,7 +518,9 @@ class LiveController:
 
     def _second_stroke(self, P):
         p = self.pending
+        assert p is not None                     # called only with a first stroke pending
         t0 = time.perf_counter()
+        op: Bend | Twist | Scale
         if p.type == "bend":
             op = Bend(p.camera, reference=p.reference, target=P, partition=tuple(self.cuts),
                       refine=self.refine)
@@ -559,7 +562,8 @@ class LiveController:
         """The spline strip of the last operation (none after a view or with no steps)."""
         st = self.steps[-1] if self.steps else None
         op = st.ops[-1] if st is not None else None
-        if st is None or st.pre is None or isinstance(op, View) or op.type not in SPLINES:
+        if st is None or st.pre is None or op is None or isinstance(op, View) or \
+                op.type not in SPLINES:
             self.spline = None
             return
         field, _, _, default = SPLINES[op.type]
@@ -577,7 +581,7 @@ class LiveController:
         (through the replay's code path), as one undoable step that replaces it."""
         import dataclasses
         ed, st = self.spline, self.steps[-1]
-        if not ed.changed:
+        if ed is None or not ed.changed:
             return
         op = dataclasses.replace(st.ops[-1], **{ed.field: ed.points.copy()})
         before = self.steps[-2] if len(self.steps) > 1 else None
@@ -603,7 +607,8 @@ class LiveController:
         morph in the session (``morph``: that operation, frames 0, 0.25 .. 1)."""
         st = self.steps[-1] if self.steps else None
         op = st.ops[-1] if st is not None else None
-        if st is None or st.pre is None or getattr(op, "type", None) != "bend" or op.refine:
+        if st is None or st.pre is None or op is None or getattr(op, "type", None) != "bend" \
+                or op.refine:
             self.error("morph: the last operation is no bend (or a refined one); bend first")
             return
         from .morph import morph_frame

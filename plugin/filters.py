@@ -208,7 +208,7 @@ def operation(name, params):
             _json(part, "partition", "a list of cut lines, each two [x, y] screen points"),
             "partition")
         return Bend(_camera(params), reference=_stroke(params, "reference"),
-                    target=_stroke(params, "target"), partition=lines,
+                    target=_stroke(params, "target"), partition=tuple(lines),
                     turning_offset=_spline(params, "turning_offset"),
                     smooth=_flag(params, "smooth"), refine=_flag(params, "refine"))
     if name == "apply_coord_sketch_twist":

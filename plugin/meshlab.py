@@ -473,7 +473,7 @@ def _guard_apply_filter(pymeshlab):
                 _reset_log_pointer(pymeshlab, original)
                 raise
         method.__name__, method.__doc__ = call.__name__, call.__doc__
-        method._sketchdeform_guard = True
+        method._sketchdeform_guard = True             # type: ignore[attr-defined]
         return method
     pymeshlab.MeshSet.apply_filter_script = guarded(pymeshlab.MeshSet.apply_filter_script)
     pymeshlab.MeshSet.apply_filter = guarded(original)

@@ -5,6 +5,7 @@ harness reports them per session, a test holds every recorded session to them).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,7 @@ def _candidate_pairs(V, F):
     level = np.clip(np.floor(np.log2(np.maximum(r, med) / med)), 0, 60).astype(np.int64)
     members = [np.flatnonzero(level == k) for k in np.unique(level)]
     trees = [(m, cKDTree(c[m]), float(r[m].max())) for m in members]
-    pairs = []
+    pairs: Any = []
     for a, (ma, ta, ra) in enumerate(trees):
         p = ta.query_pairs(2.0 * ra, output_type="ndarray")
         pairs.append(ma[p.reshape(-1, 2)])

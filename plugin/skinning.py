@@ -208,19 +208,19 @@ def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
             kk = j + off
             inside = (kk >= 0) & (kk < K)
             np.clip(kk, 0, K - 1, out=kk)
-            dk = [Dc[c][kk] for c in range(3)]
-            r = [y[c] - Ac[c][kk] for c in range(3)]
+            dk = [Dc[q][kk] for q in range(3)]
+            r = [y[q] - Ac[q][kk] for q in range(3)]
             t = r[0] * dk[0]
             t += r[1] * dk[1]
             t += r[2] * dk[2]
             t /= DDsafe[kk]
             np.clip(t, 0.0, 1.0, out=t)
             d2 = np.zeros(m)
-            for c in range(3):
-                dk[c] *= t
-                r[c] -= dk[c]
-                r[c] *= r[c]
-                d2 += r[c]
+            for q in range(3):
+                dk[q] *= t
+                r[q] -= dk[q]
+                r[q] *= r[q]
+                d2 += r[q]
             better = inside & (d2 < best_d)
             best_d[better], best_k[better], best_t[better] = d2[better], kk[better], t[better]
         so = tnode[best_k] + best_t * (tnode[best_k + 1] - tnode[best_k])

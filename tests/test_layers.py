@@ -5,9 +5,8 @@ import re
 import tomllib
 from pathlib import Path
 
-from helpers import ROOT
-
 import sketchdeform
+from helpers import ROOT
 
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 
