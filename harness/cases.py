@@ -19,6 +19,7 @@ from .compare import (
     References,
     Tolerance,
     compare_frame,
+    describe,
     out_dir,
     save_png,
     write_artifacts,
@@ -82,30 +83,37 @@ def _write_positions(path: Path, positions: dict):
     write_atomic(path, buf.getvalue())
 
 
-def moved_vertices(want, got, diag) -> str:
-    """Which vertices moved between a reference frame's positions and this run's, and by how
-    much (in units and in % of the input's diagonal)."""
+def moved_vertices(want, got, diag, tol=1e-6) -> str:
+    """Which vertices moved (by more than ``tol`` of the diagonal) between a reference frame's
+    positions and this run's, and by how much (in units and in % of the input's diagonal)."""
     if want is None:
         return "no reference positions to say which vertices moved"
     if len(want) != len(got):
         return f"vertex count {len(want)} -> {len(got)}"
     d = np.linalg.norm(np.asarray(got, np.float64) - np.asarray(want, np.float64), axis=1)
-    moved = np.flatnonzero(d > 1e-6 * diag)
+    moved = np.flatnonzero(d > tol * diag)
     if not len(moved):
-        return "no vertex moved by more than 1e-6 of the diagonal (faces or rounding changed)"
+        return f"no vertex moved by more than {tol:g} of the diagonal (faces changed)"
     k = int(moved[np.argmax(d[moved])])
     return (f"{len(moved)} of {len(d)} vertices moved, by up to {d[k]:.3g} "
             f"({100 * d[k] / diag:.3g} % of the diagonal; mean {d[moved].mean():.3g}), the "
             f"most vertex {k}")
 
 
-def same_geometry(want: dict, got: dict, diag: float) -> bool:
-    """Whether two fingerprints describe the same frame: counts and the rounded positions'
-    hash equal, and the bounding boxes within 1e-6 of the diagonal (the hash rounds relative
-    to the diagonal, so it alone misses a uniform scale)."""
-    if want["hash"] != got["hash"] or want["vertices"] != got["vertices"] or \
-            want.get("faces", got["faces"]) != got["faces"]:
+def same_geometry(want: dict, got: dict, diag: float, tol: float = 1e-6, want_pos=None,
+                  got_pos=None) -> bool:
+    """Whether two fingerprints describe the same frame: the counts equal, and either the
+    rounded positions' hash equal with the bounding boxes within 1e-6 of the diagonal (the
+    hash rounds relative to the diagonal, so it alone misses a uniform scale), or, given the
+    positions, every vertex within ``tol`` of the diagonal of its reference (the geometry
+    tolerance; a hash also differs where a coordinate rounds the other way)."""
+    if want["vertices"] != got["vertices"] or want.get("faces", got["faces"]) != got["faces"]:
         return False
+    if want["hash"] != got["hash"]:
+        if want_pos is None or got_pos is None or len(want_pos) != len(got_pos):
+            return False
+        d = np.abs(np.asarray(got_pos, np.float64) - np.asarray(want_pos, np.float64))
+        return bool(d.max(initial=0.0) <= tol * diag)
     box = np.abs(np.subtract(want["bbox_min"] + want["bbox_max"],
                              got["bbox_min"] + got["bbox_max"]))
     return bool(box.max() <= 1e-6 * diag)
@@ -138,10 +146,11 @@ def update_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES) 
 def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
                  tol: Tolerance = DEFAULT_TOLERANCE, artifacts=None,
                  update=UPDATE_COMMAND) -> CaseCheck:
-    """Compare ``frames`` with ``case``'s references: every geometry fingerprint exactly (a
-    changed one says which vertices moved), then every image (exact on the backend that made
-    the references, tolerant elsewhere). Failing frames get their artefacts (expected,
-    actual, diff) under ``artifacts`` (default ``harness_out/``)."""
+    """Compare ``frames`` with ``case``'s references: every frame's geometry (within
+    ``tol.geometry``; a changed one says which vertices moved), then every image (exact on
+    the backend that made the references unless ``tol.exact`` is off, tolerant elsewhere).
+    Failing frames get their artefacts (expected, actual, diff) under ``artifacts`` (default
+    ``harness_out/``)."""
     from sketchdeform.render import backend_name, renderer_name
     backend = backend_name()
     out = CaseCheck(case, quality=frames.quality)
@@ -155,11 +164,12 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
             w = want.get(name)
             if w is None:
                 out.geometry.append(f"{case}/{name}: no geometry reference")
-            elif not same_geometry(w, g, frames.diag):
-                out.geometry.append(
-                    f"{case}/{name}: geometry changed: "
-                    f"{moved_vertices(pos.get(name), frames.positions[name], frames.diag)}; "
-                    f"volume {w['volume']:.6g} -> {g['volume']:.6g}")
+            elif not same_geometry(w, g, frames.diag, tol.geometry, pos.get(name),
+                                   frames.positions.get(name)):
+                moved = moved_vertices(pos.get(name), frames.positions[name], frames.diag,
+                                       tol.geometry)
+                out.geometry.append(f"{case}/{name}: geometry changed: {moved}; "
+                                    f"volume {w['volume']:.6g} -> {g['volume']:.6g}")
     out.problems += out.geometry
     for name, img in frames.images.items():
         r = compare_frame(img, backend, case, name, refs, tol)
@@ -167,11 +177,10 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
         if r["status"] in ("fail", "missing"):
             d = write_artifacts(r, artifacts or out_dir(), case, backend, renderer_name(),
                                 update)
-            what = "no reference" if r["status"] == "missing" else \
-                f"{100 * r['fraction']:.4f} % of pixels differ ({r['how']} comparison)"
+            what = "no reference" if r["status"] == "missing" else describe(r)
             out.problems.append(f"{case}/{name}: {what}; see {d}")
         elif r["status"] == "warn":
-            out.warnings.append(f"{case}/{name}: {100 * r['fraction']:.4f} % of pixels differ")
+            out.warnings.append(f"{case}/{name}: {describe(r)}")
     return out
 
 

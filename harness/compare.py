@@ -37,12 +37,21 @@ class Tolerance:
     warn, fail : float
         Fractions of a frame's pixels: above ``warn`` it warns, above ``fail`` it fails.
         Defaults 0.0002 and 0.001.
+    exact : bool
+        Against a reference made by the same renderer and version, compare the bytes (the
+        default: there, any difference is a change). False applies the tolerances there too;
+        a test's ``sketch_images`` marker that gives any tolerance turns it off.
+    geometry : float
+        How far (a fraction of the input's bounding-box diagonal) a vertex may lie from its
+        reference position. Default 1e-6.
     """
 
     levels: int = 2
     shift: int = 1
     warn: float = 0.0002
     fail: float = 0.001
+    exact: bool = True
+    geometry: float = 1e-6
 
     def __post_init__(self):
         if not (isinstance(self.levels, int) and 0 <= self.levels <= 255):
@@ -52,6 +61,9 @@ class Tolerance:
         if not 0 <= self.warn <= self.fail <= 1:
             raise ValueError(f"warn, fail: fractions with 0 <= warn <= fail <= 1, got "
                              f"{self.warn!r}, {self.fail!r}")
+        if not (isinstance(self.geometry, float) and 0 <= self.geometry <= 0.1):
+            raise ValueError(f"geometry: a fraction of the diagonal from 0 to 0.1, got "
+                             f"{self.geometry!r}")
 
 
 @dataclass(frozen=True)
@@ -70,8 +82,14 @@ class References:
     def vertices(self, case) -> Path:
         return Path(self.root) / f"{case}.vertices.npz"
 
-    def other_backends(self, case, frame) -> list:
-        return sorted(Path(self.root).glob(f"*/{case}/{frame}.png"))
+    def other_backends(self, case, frame, backend="") -> list:
+        """The frame's references of other backends: the same renderer's other versions
+        first (``llvmpipe-mesa-22.3.6`` before ``nvidia-...`` for ``llvmpipe-mesa-23.1.0``),
+        then the rest, each group sorted."""
+        family = backend.split("-")[0]
+        found = [p for p in sorted(Path(self.root).glob(f"*/{case}/{frame}.png"))
+                 if p.parent.parent.name != backend]
+        return sorted(found, key=lambda p: p.parent.parent.name.split("-")[0] != family)
 
     def cases(self) -> set:
         """Every case that has a reference of any kind."""
@@ -168,30 +186,48 @@ def compare_frame(img, backend, case, frame, refs: References = REPO_REFERENCES,
     Returns
     -------
     result : dict
-        status ('pass', 'warn', 'fail', 'missing'), how ('exact', 'tolerant'), fraction of
-        failing pixels, the reference's path as shown, and the images.
+        status ('pass', 'warn', 'fail', 'missing'); how ('exact', 'tolerant'); ``fraction``,
+        the pixels that count against the comparison (exact: every pixel that differs at
+        all; tolerant: those beyond the tolerance); ``differ`` and ``pixels``, how many
+        pixels differ at all and of how many; ``beyond``, the fraction beyond the tolerance;
+        the reference's path as shown, and the images.
     """
     ref = refs.image(backend, case, frame)
-    how = "exact"
+    how = "exact" if tol.exact else "tolerant"
     if not ref.is_file():
-        others = refs.other_backends(case, frame)
+        others = refs.other_backends(case, frame, backend)
         if not others:
             return {"status": "missing", "frame": frame, "actual": img}
         ref, how = others[0], "tolerant"
     expected = load_png(ref)
     res = {"frame": frame, "how": how, "reference": refs.shown(ref),
            "actual": img, "expected": expected}
-    if how == "exact" and expected.shape == img.shape and rgba_hash(expected) == rgba_hash(img):
-        res.update(status="pass", fraction=0.0)
+    pixels = int(img.shape[0] * img.shape[1]) if img.ndim >= 2 else int(img.size)
+    if expected.shape == img.shape and rgba_hash(expected) == rgba_hash(img):
+        res.update(status="pass", fraction=0.0, differ=0, pixels=pixels, beyond=0.0)
         return res
     mask = failing_pixels(img, expected, tol.levels, tol.shift)
-    frac = float(mask.mean())
-    res.update(fraction=frac, mask=mask)
-    if how == "exact":
-        res["status"] = "fail"
+    if expected.shape == img.shape:
+        differ = int(np.any(np.asarray(img) != np.asarray(expected), axis=-1).sum())
     else:
-        res["status"] = "fail" if frac > tol.fail else "warn" if frac > tol.warn else "pass"
+        differ = pixels
+    beyond = float(mask.mean())
+    res.update(mask=mask, differ=differ, pixels=pixels, beyond=beyond)
+    if how == "exact":
+        res.update(status="fail", fraction=differ / max(pixels, 1))
+    else:
+        res.update(fraction=beyond, status="fail" if beyond > tol.fail else
+                   "warn" if beyond > tol.warn else "pass")
     return res
+
+
+def describe(res) -> str:
+    """How a compared frame differs, in words: '508 of 76800 pixels differ (0.6615 %), 0
+    beyond the tolerance (exact comparison)'."""
+    n, d = res.get("pixels") or 0, res.get("differ") or 0
+    beyond = round((res.get("beyond") or 0.0) * n)
+    return (f"{d} of {n} pixels differ ({100 * d / max(n, 1):.4f} %), {beyond} beyond the "
+            f"tolerance ({res.get('how')} comparison)")
 
 
 def write_artifacts(res, out_dir, case, backend, renderer, update=UPDATE_COMMAND):
@@ -233,7 +269,8 @@ def record_case(out_dir, case, results, geometry=(), quality=None):
     p = out / "images" / case
     frames = []
     for r in sorted(results, key=lambda r: (_ORDER[r["status"]], -(r.get("fraction") or 0.0))):
-        rec = {k: r.get(k) for k in ("frame", "status", "how", "fraction", "reference")}
+        rec = {k: r.get(k) for k in ("frame", "status", "how", "fraction", "reference",
+                                     "differ", "pixels", "beyond")}
         for label in ("expected", "actual", "diff"):
             img = r.get(label)
             if label == "diff" and "mask" in r and r.get("expected") is not None and \
@@ -255,12 +292,21 @@ def record_case(out_dir, case, results, geometry=(), quality=None):
     write_atomic(out / "cases" / f"{case}.json", (json.dumps(data, indent=1) + "\n").encode())
 
 
+def _inline(out: Path, rel: str) -> str:
+    """The PNG at ``out/rel`` as a data URI: the page carries its images."""
+    import base64
+    return "data:image/png;base64," + base64.b64encode((out / rel).read_bytes()).decode()
+
+
 def write_report(out_dir, renderer, update=UPDATE_COMMAND) -> Path:
     """``report.html`` and ``report.json`` from every case :func:`record_case` wrote.
 
     The page counts pass / warn / fail, lists failing cases first (largest differences
-    first), labels expected / actual / diff, shows thumbnails linked to the full images, and
-    has a switch to show failures only; the JSON holds the same per frame.
+    first), labels expected / actual / diff, says how many pixels differ and how many lie
+    beyond the tolerance, and has a switch to show failures only; the JSON holds the same
+    per frame. The page is one self-contained file (its images inline: a CI job keeps it as
+    one artifact): a passing frame shows its image once, a frame that differs its expected,
+    actual and diff thumbnails, each opening to the full image.
     """
     out = Path(out_dir)
     cases = {p.stem: json.loads(p.read_text()) for p in sorted((out / "cases").glob("*.json"))}
@@ -287,16 +333,24 @@ def write_report(out_dir, renderer, update=UPDATE_COMMAND) -> Path:
         strip = []
         for f in d["frames"]:
             cells = []
+            same = f["status"] == "pass" and not f.get("differ")
             for label in ("expected", "actual", "diff"):
-                if label not in f:
+                if label not in f or (same and label != "actual"):
                     cells.append("<td></td>")
                     continue
                 full, thumb = f[label]
-                cells.append(f"<td><a href='{full}'><img src='{thumb}'></a></td>")
+                if same:
+                    cells.append(f"<td><img src='{_inline(out, thumb)}'></td>")
+                else:
+                    cells.append(f"<td><details><summary><img src='{_inline(out, thumb)}'>"
+                                 f"</summary><img src='{_inline(out, full)}'></details></td>")
             if f["frame"].startswith("morph") and "actual" in f:
-                strip.append(f"<img src='{f['actual'][1]}' width=160>")
+                strip.append(f"<img src='{_inline(out, f['actual'][1])}' width=160>")
             frac = f.get("fraction")
-            fs = "" if frac is None else f"<br>{100 * frac:.4f} % of pixels"
+            if f.get("pixels"):
+                fs = "<br>" + html.escape(describe(f))
+            else:
+                fs = "" if frac is None else f"<br>{100 * frac:.4f} % of pixels"
             body.append(f"<tr class='{f['status']}'><td style='color:{colors[f['status']]}'>"
                         f"<b>{f['status']}</b><br>{html.escape(f['frame'])}<br>"
                         f"{f.get('how') or ''}{fs}</td>" + "".join(cells) + "</tr>")

@@ -13,8 +13,13 @@ camera, against references kept next to the tests, the way pytest-mpl and syrupy
 references of this rendering backend; otherwise a missing reference fails. References live in
 ``reference_images/`` beside the test file (``sketchdeform_references`` in the ini, relative
 to the rootdir, picks one folder for all): ``CASE.geometry.json``, ``CASE.vertices.npz``,
-``BACKEND/CASE/FRAME.png``. Ini options and their defaults: ``sketchdeform_levels = 2``,
-``sketchdeform_shift = 1``, ``sketchdeform_warn = 0.0002``, ``sketchdeform_fail = 0.001``,
+``BACKEND/CASE/FRAME.png`` (BACKEND: the renderer and its driver's version, e.g.
+``llvmpipe-mesa-22.3.6``). Against references of this backend images compare exactly; a
+marker that gives an image tolerance applies it here too (and on other backends, where the
+tolerances always apply: another version of the same renderer first). Ini options and their
+defaults: ``sketchdeform_levels = 2``, ``sketchdeform_shift = 1``, ``sketchdeform_warn =
+0.0002``, ``sketchdeform_fail = 0.001``, ``sketchdeform_exact = true``,
+``sketchdeform_geometry = 1e-6`` (how far a vertex may move, of the diagonal),
 ``sketchdeform_report = harness_out`` (``SKETCHDEFORM_HARNESS_OUT`` overrides it). After the
 run, ``REPORT/report.html`` and ``report.json`` hold every checked case (also with
 pytest-xdist: the workers write their cases, the controller joins them).
@@ -34,6 +39,11 @@ INI = {"sketchdeform_references": ("folder of references, relative to the rootdi
        "sketchdeform_shift": ("sketchdeform images: pixels a match may lie away", "1"),
        "sketchdeform_warn": ("sketchdeform images: fraction of pixels that warns", "0.0002"),
        "sketchdeform_fail": ("sketchdeform images: fraction of pixels that fails", "0.001"),
+       "sketchdeform_exact": ("sketchdeform images: compare the bytes against references of "
+                              "the same renderer and version (true) or use the tolerances "
+                              "there too (false)", "true"),
+       "sketchdeform_geometry": ("sketchdeform geometry: how far a vertex may move, a fraction "
+                                 "of the bounding-box diagonal", "1e-6"),
        "sketchdeform_report": ("sketchdeform images: report folder, relative to the rootdir",
                                "harness_out")}
 
@@ -49,7 +59,9 @@ def pytest_addoption(parser):
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "sketch_images(levels=2, shift=1, warn=0.0002, "
-                            "fail=0.001, references=None): tolerances (and the reference "
+                            "fail=0.001, exact=True, geometry=1e-6, references=None): "
+                            "tolerances (an image tolerance given turns exact off; and the "
+                            "reference "
                             "folder) of this test's sketch_images checks")
 
 
@@ -109,13 +121,20 @@ class SketchImages:
         config = request.config
         mark = request.node.get_closest_marker("sketch_images")
         opts = dict(mark.kwargs) if mark else {}
-        ini = {k: config.getini(f"sketchdeform_{k}") for k in ("levels", "shift", "warn", "fail")}
+        ini = {k: config.getini(f"sketchdeform_{k}")
+               for k in ("levels", "shift", "warn", "fail", "exact", "geometry")}
+        # a marker that gives an image tolerance means it, on every backend: it turns the
+        # exact comparison (against references of this renderer and version) off
+        loosened = any(k in opts for k in ("levels", "shift", "warn", "fail"))
+        exact = opts.get("exact", False if loosened else
+                         str(ini["exact"]).strip().lower() not in ("false", "0", "no"))
         try:
             self.tolerance = Tolerance(
                 levels=int(opts.get("levels", ini["levels"])),
                 shift=int(opts.get("shift", ini["shift"])),
                 warn=float(opts.get("warn", ini["warn"])),
-                fail=float(opts.get("fail", ini["fail"])))
+                fail=float(opts.get("fail", ini["fail"])), exact=bool(exact),
+                geometry=float(opts.get("geometry", ini["geometry"])))
         except ValueError as e:
             raise pytest.UsageError(f"sketch_images tolerances: {e}") from None
         folder = opts.get("references") or config.getini("sketchdeform_references")

@@ -61,13 +61,31 @@ def renderer_name() -> str:
     return context().info["GL_RENDERER"]
 
 
-def backend_name() -> str:
-    """A short, path-safe name of the rendering backend: 'llvmpipe', 'nvidia', ..."""
+def renderer_family() -> str:
+    """A short, path-safe name of the renderer: 'llvmpipe', 'nvidia', ..."""
     r = renderer_name().lower()
     for key in ("llvmpipe", "softpipe", "nvidia", "amd", "radeon", "intel"):
         if key in r:
             return key
     return "".join(c if c.isalnum() else "-" for c in r.split("(")[0].strip()) or "unknown"
+
+
+def backend_name() -> str:
+    """The renderer and its driver's version, path-safe: 'llvmpipe-mesa-22.3.6' (GL_VERSION
+    '4.5 (Core Profile) Mesa 22.3.6'), 'nvidia-535.54.03'. References made by one backend
+    compare exactly only against the same backend; another version of the same renderer is
+    compared with the tolerances."""
+    return backend_key(renderer_family(), context().info.get("GL_VERSION", ""))
+
+
+def backend_key(family: str, gl_version: str) -> str:
+    """``family`` and the driver's part of ``gl_version`` (what follows the GL version and
+    its profile), lower case, path-safe: ('llvmpipe', '4.5 (Core Profile) Mesa 22.3.6') ->
+    'llvmpipe-mesa-22.3.6'."""
+    import re
+    rest = re.sub(r"^\s*[\d.]+\s*(\([^)]*\))?\s*", "", gl_version).lower()
+    words = [w for w in re.split(r"[^a-z0-9.]+", rest) if w and w != family]
+    return "-".join([family] + words)
 
 
 def clip_coordinates(X, camera: Camera, near: float, far: float) -> np.ndarray:

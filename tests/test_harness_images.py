@@ -13,13 +13,16 @@ import numpy as np
 import pytest
 
 from helpers import ROOT, STROKES
-from sketchdeform.harness.cases import check_case, moved_vertices
+from sketchdeform.harness.cases import check_case, moved_vertices, same_geometry
 from sketchdeform.harness.compare import (
     UPDATE_COMMAND,
     References,
     Tolerance,
+    compare_frame,
+    describe,
     failing_pixels,
     record_case,
+    save_png,
     write_report,
 )
 from sketchdeform.harness.pytest_plugin import updating
@@ -88,6 +91,55 @@ def test_tolerant_metric():
         Tolerance(warn=0.1, fail=0.01)
 
 
+def test_tolerances_mean_what_they_say_on_the_backend_that_made_the_references(tmp_path):
+    """Against a reference of the same backend the comparison is exact by default, and says
+    truthfully how many pixels differ; a tolerance given (exact off) applies there too."""
+    rng = np.random.default_rng(2)
+    A = rng.integers(0, 255, size=(240, 320, 4), dtype=np.uint8)
+    refs = References(tmp_path)
+    save_png(A, refs.image("llvmpipe-mesa-22.3.6", "case", "input"))
+    B = A.copy()
+    B[:127, :4, 0] = np.clip(B[:127, :4, 0].astype(int) + 1, 0, 255)     # 508 pixels, 1 level
+    r = compare_frame(B, "llvmpipe-mesa-22.3.6", "case", "input", refs, Tolerance())
+    changed = int((B != A).any(axis=-1).sum())
+    assert r["status"] == "fail" and r["how"] == "exact" and r["differ"] == changed > 400
+    assert r["fraction"] == changed / 76800
+    assert describe(r) == (f"{changed} of 76800 pixels differ ({100 * changed / 76800:.4f} %), "
+                           "0 beyond the tolerance (exact comparison)")
+    loose = compare_frame(B, "llvmpipe-mesa-22.3.6", "case", "input", refs,
+                          Tolerance(levels=4, exact=False))
+    assert loose["status"] == "pass" and loose["how"] == "tolerant"
+    assert loose["differ"] == changed and loose["fraction"] == 0.0
+    strict = compare_frame(B, "llvmpipe-mesa-22.3.6", "case", "input", refs,
+                           Tolerance(levels=0, shift=0, warn=0.0, fail=0.001, exact=False))
+    assert strict["status"] == "fail" and strict["fraction"] == changed / 76800
+    # another Mesa version of llvmpipe: the tolerances, against the same renderer first
+    save_png(A, refs.image("nvidia-535.54.03", "case", "input"))
+    other = compare_frame(B, "llvmpipe-mesa-23.1.0", "case", "input", refs, Tolerance())
+    assert other["how"] == "tolerant" and other["status"] == "pass"
+    assert other["reference"].endswith("llvmpipe-mesa-22.3.6/case/input.png")
+
+
+def test_the_backend_is_the_renderer_and_its_version():
+    from sketchdeform.render import backend_key
+    assert backend_key("llvmpipe", "4.5 (Core Profile) Mesa 22.3.6") == "llvmpipe-mesa-22.3.6"
+    assert backend_key("nvidia", "4.6.0 NVIDIA 535.54.03") == "nvidia-535.54.03"
+
+
+def test_the_geometry_tolerance():
+    V = np.random.default_rng(3).random((50, 3))
+    fp = {"vertices": 50, "faces": 10, "hash": "a", "bbox_min": [0, 0, 0],
+          "bbox_max": [1, 1, 1]}
+    moved = V.copy()
+    moved[7] += [0.0, 4e-6, 0.0]
+    other = dict(fp, hash="b")
+    assert not same_geometry(fp, other, 1.0)                        # no positions: the hash
+    assert not same_geometry(fp, other, 1.0, 1e-6, V, moved)
+    assert same_geometry(fp, other, 1.0, 1e-5, V, moved)
+    assert not same_geometry(fp, dict(other, vertices=49), 1.0, 1.0, V, moved[:49])
+    assert "1 of 50 vertices moved" in moved_vertices(V, moved, 1.0, 1e-6)
+
+
 def test_no_reference_without_a_session(request):
     """References whose session is gone are reported (and removed by the update)."""
     import shutil
@@ -125,6 +177,8 @@ def test_the_report_shows_failures_first_with_diffs(tmp_path):
     assert text.index("geo: fail") < text.index("good: pass")
     assert "<th>expected</th><th>actual</th><th>diff</th>" in text
     assert (tmp_path / "images" / "bad" / "op0_bend.diff.png").is_file()
+    assert "src='images/" not in text and "href='images/" not in text   # one file
+    assert text.count("data:image/png;base64,") >= 7      # good: 1; bad: 3 thumbs, 3 full
     summary = json.loads((tmp_path / "report.json").read_text())
     assert summary["counts"] == {"pass": 1, "warn": 0, "fail": 2}
     assert summary["cases"]["geo"]["geometry"] == ["geo/input: geometry changed"]
