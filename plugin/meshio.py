@@ -182,7 +182,10 @@ def _load(spec: str):
     try:
         ms.load_new_mesh(spec)
     except pymeshlab.PyMeshLabException as e:
-        raise MeshError(f"mesh: pymeshlab cannot load {spec!r} ({e}); give a mesh file "
+        text = str(e)                            # several lines; the reader's own is the last
+        why = text.split("Error details:")[-1] if "Error details:" in text else text
+        why = " ".join(why.split()) or "no reason given"
+        raise MeshError(f"mesh: pymeshlab cannot load {spec!r} ({why}); give a mesh file "
                         f"(ply, obj, off, stl, ...)") from None
     m = ms.current_mesh()
     if declared is not None and m.vertex_number() != declared:
@@ -232,7 +235,7 @@ def _numbers(tokens, dtype, name, what):
 
 
 def _check_obj(data, name) -> int:
-    lines = data.splitlines()
+    lines = [ln.lstrip() for ln in data.splitlines()]        # "  f 1 2 3" is a face line too
     vs = [ln.split() for ln in lines if ln[:2] == b"v " or ln[:2] == b"v\t"]
     if any(len(v) < 4 for v in vs):
         raise _bad(name, "a 'v' line with fewer than three coordinates")
@@ -284,21 +287,131 @@ def _check_off(data, name) -> int:
     return nv
 
 
+_PLY_TYPES = {b"char": "i1", b"int8": "i1", b"uchar": "u1", b"uint8": "u1", b"short": "i2",
+              b"int16": "i2", b"ushort": "u2", b"uint16": "u2", b"int": "i4", b"int32": "i4",
+              b"uint": "u4", b"uint32": "u4", b"float": "f4", b"float32": "f4",
+              b"double": "f8", b"float64": "f8"}
+
+#: The most corners a PLY face may list (a polygon with more is taken for damage).
+PLY_MAX_CORNERS = 4096
+_CORNERS = (b"vertex_indices", b"vertex_index")
+
+
 def _check_ply(data, name) -> int:
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
         raise _bad(name, "no PLY header")
     counts = {}
+    elements: list = []                      # (name, count, [(property, type | (count, item))])
+    fmt = b"ascii"
     for ln in data[:end].splitlines():
         f = ln.split()
+        if len(f) >= 2 and f[0] == b"format":
+            fmt = f[1]
         if len(f) == 3 and f[0] == b"element":
             n = _numbers(f[2:3], np.int64, name, "element counts")
             counts[f[1].decode("ascii", "replace")] = int(n[0])
+            elements.append((f[1], int(n[0]), []))
+        elif len(f) >= 3 and f[0] == b"property" and elements:
+            if f[1] == b"list" and len(f) >= 5:
+                elements[-1][2].append((f[4], (_PLY_TYPES.get(f[2]), _PLY_TYPES.get(f[3]))))
+            else:
+                elements[-1][2].append((f[2], _PLY_TYPES.get(f[1])))
     size = len(data) - end
     for el, n in counts.items():
         if n < 0 or n > size:
             raise _bad(name, f"a header that claims {n} {el} elements in {size} bytes")
+    if fmt in (b"binary_little_endian", b"binary_big_endian"):
+        start = data.find(b"\n", end) + 1
+        _check_ply_binary(data, start, elements, "<" if b"little" in fmt else ">",
+                          counts.get("vertex", 0), name)
     return counts.get("vertex", 0)
+
+
+def _check_ply_binary(data, at, elements, order, nv, name) -> None:
+    """Walk a binary PLY's elements: every list's count sane and inside the file, and the
+    faces' corner indices in range (pymeshlab's reader trusts both: a huge count overflows
+    its buffer and aborts the process)."""
+    for el, n, props in elements:
+        if any(t is None or (isinstance(t, tuple) and None in t) for _, t in props):
+            raise _bad(name, f"a PLY property type it does not know in element {el!r}")
+        lists = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
+        if not lists:
+            stride = sum(np.dtype(t).itemsize for _, t in props)
+            at += n * stride
+            if at > len(data):
+                raise _bad(name, f"binary {el.decode('ascii', 'replace')} data shorter than "
+                                 f"its header says")
+            continue
+        at = _walk_ply_lists(data, at, el, n, props, order, nv, name)
+
+
+def _walk_ply_lists(data, at, el, n, props, order, nv, name) -> int:
+    """The offset after ``n`` records of an element with list properties: first as if every
+    list had the first record's counts (one strided view; every polygon mesh of one face
+    size), else record by record."""
+    def dt(t):
+        return np.dtype(t).newbyteorder(order)
+    first = at
+    fields: list = []
+    for p, t in props:                                    # the first record's layout
+        if isinstance(t, tuple):
+            c = np.frombuffer(data, dt(t[0]), 1, at) if at + dt(t[0]).itemsize <= len(data) \
+                else np.zeros(0)
+            if len(c) == 0:
+                raise _bad(name, "binary face data shorter than its header says")
+            k = int(c[0])
+            fields.append((p, t, k))
+            at += dt(t[0]).itemsize + max(k, 0) * dt(t[1]).itemsize
+        else:
+            fields.append((p, t, None))
+            at += dt(t).itemsize
+    stride = at - first
+    is_faces = el in (b"face", b"faces")
+    if all(k is None or 0 <= k <= PLY_MAX_CORNERS for _, _, k in fields) and \
+            first + n * stride <= len(data):
+        rec: list = []
+        for p, t, k in fields:
+            if k is None:
+                rec.append((p.decode("ascii", "replace"), dt(t)))
+            else:
+                rec.append((p.decode("ascii", "replace") + "#n", dt(t[0])))
+                rec.append((p.decode("ascii", "replace"), dt(t[1]), (k,)))
+        try:
+            arr = np.frombuffer(data, np.dtype(rec), n, first)
+        except ValueError:
+            arr = None
+        if arr is not None and all(k is None or np.all(arr[p.decode("ascii", "replace") + "#n"]
+                                                       == k) for p, _, k in fields):
+            if is_faces:
+                for p, _, k in fields:
+                    if k is not None and n and k and p in _CORNERS:
+                        ids = arr[p.decode("ascii", "replace")]
+                        if k < 3 or ids.min() < 0 or ids.max() >= nv:
+                            raise _bad(name, f"faces with fewer than 3 corners or corner "
+                                             f"indices outside 0..{nv - 1}")
+            return first + n * stride
+    at = first                                            # mixed face sizes: one by one
+    for _ in range(n):
+        for p, t in props:
+            if not isinstance(t, tuple):
+                at += dt(t).itemsize
+                continue
+            ct, it = dt(t[0]), dt(t[1])
+            if at + ct.itemsize > len(data):
+                raise _bad(name, "binary face data shorter than its header says")
+            k = int(np.frombuffer(data, ct, 1, at)[0])
+            at += ct.itemsize
+            if not 0 <= k <= PLY_MAX_CORNERS or at + k * it.itemsize > len(data):
+                raise _bad(name, f"a face that lists {k} corners (at most "
+                                 f"{PLY_MAX_CORNERS}, inside the file)")
+            if is_faces and k and p in _CORNERS:
+                ids = np.frombuffer(data, it, k, at)
+                if k < 3 or ids.min() < 0 or ids.max() >= nv:
+                    raise _bad(name, f"faces with fewer than 3 corners or corner indices "
+                                     f"outside 0..{nv - 1}")
+            at += k * it.itemsize
+    return at
 
 
 def _check_stl(data, name) -> None:

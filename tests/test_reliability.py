@@ -178,3 +178,50 @@ def test_live_never_writes_its_session_over_a_mesh(tmp_path):
     one_line_exit_2(run("live", scan, "-o", scan), "NAME.strokes.json")
     one_line_exit_2(run("live", "builtin:cow", "--mesh", scan, "-o", scan), "NAME.strokes.json")
     assert digest(scan) == before and sorted(p.name for p in tmp_path.iterdir()) == ["scan.obj"]
+
+
+def _ply(fmt, faces, count="uchar", body=b""):
+    head = (f"ply\nformat {fmt} 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+            f"property float z\nelement face {faces}\nproperty list {count} int "
+            f"vertex_indices\nend_header\n").encode()
+    import struct
+    return head + struct.pack("<12f", 0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0) + body
+
+
+def _faces(*rows, count="B"):
+    import struct
+    return b"".join(struct.pack(f"<{count}{len(r)}i", len(r), *r) for r in rows)
+
+
+@pytest.mark.parametrize("name,data,words", [
+    # pymeshlab's OBJ reader segfaulted on a face line with leading spaces
+    ("lead.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n  f 1 2 999999\n", ["face indices outside 1..3"]),
+    # its PLY reader trusts a binary list's count: a huge one overflowed a buffer and aborted
+    ("huge.ply", _ply("binary_little_endian", 1, "uint",
+                      _faces([0, 1, 2], count="I").replace(b"\x03\x00\x00\x00",
+                                                           b"\xff\xff\xff\x7f", 1)),
+     ["lists 2147483647 corners"]),
+    ("index.ply", _ply("binary_little_endian", 1, body=_faces([0, 1, 99])),
+     ["corner indices outside 0..3"]),
+    ("mixed.ply", _ply("binary_little_endian", 2, body=_faces([0, 1, 2], [0, 1, 3, -7])),
+     ["corner indices outside 0..3"]),
+    ("short.ply", _ply("binary_little_endian", 3, body=_faces([0, 1, 2])),
+     ["shorter than its header says"]),
+    # a reader's own refusal is one line too (pymeshlab's message has four)
+    ("ascii.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float "
+                  b"y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices"
+                  b"\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n", ["Bad vertex index in face"]),
+])
+def test_a_damaged_mesh_file_is_one_line_not_a_crash(tmp_path, name, data, words):
+    mesh = tmp_path / name
+    mesh.write_bytes(data)
+    one_line_exit_2(run("apply", "cow_leg", "--mesh", mesh, "-o", tmp_path / "out.ply"), *words)
+    assert not (tmp_path / "out.ply").exists()
+
+
+def test_a_binary_ply_of_quads_and_triangles_still_loads(tmp_path):
+    from sketchdeform.meshio import load_mesh
+    mesh = tmp_path / "mixed.ply"
+    mesh.write_bytes(_ply("binary_little_endian", 2, body=_faces([0, 1, 2], [1, 3, 2, 0])))
+    V, F = load_mesh(str(mesh))
+    assert V.shape == (4, 3) and len(F) == 3                # the quad in two triangles
