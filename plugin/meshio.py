@@ -546,7 +546,11 @@ def atomic_write(path, write) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
     os.close(fd)
     try:
-        write(tmp)
+        try:
+            write(tmp)
+            _check_complete(tmp, path)
+        except MeshError as e:             # the user's file is named, not the temporary one
+            raise MeshError(str(e).replace(tmp, str(path))) from None
         os.chmod(tmp, 0o666 & ~_umask())
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
@@ -556,6 +560,25 @@ def atomic_write(path, write) -> Path:
         Path(tmp + ".mtl").unlink(missing_ok=True)     # pymeshlab's OBJ writes one beside
         raise
     return path
+
+
+#: How the formats whose writers do not report a failed write end (pymeshlab's COLLADA and
+#: X3D writers leave a truncated file on a full disk and say nothing).
+_CLOSING = {".dae": b"</COLLADA>", ".x3d": b"</X3D>"}
+
+
+def _check_complete(tmp, path: Path) -> None:
+    """A written file of a format in :data:`_CLOSING` must end with its closing tag."""
+    end = _CLOSING.get(path.suffix.lower())
+    if end is None:
+        return
+    with open(tmp, "rb") as f:
+        f.seek(max(0, os.path.getsize(tmp) - 256))
+        tail = f.read().rstrip()
+    if not tail.endswith(end):
+        raise MeshError(f"{path}: the mesh was written only in part (it does not end with "
+                        f"{end.decode()}: the disk is full or a file size limit was hit); "
+                        f"free some space")
 
 
 def save_result(path, source: MeshFile, U, F) -> Path:
@@ -698,7 +721,8 @@ def _save_current(ms, tmp, flags: dict):
         except pymeshlab.PyMeshLabException as e:
             bad = [name for name in flags if f"Parameter {name} not found" in str(e)]
             if not bad:
-                raise MeshError(f"{tmp}: pymeshlab cannot save this ({e}); check the folder "
+                why = " ".join(str(e).replace(str(tmp), "").replace(":", " ").split())
+                raise MeshError(f"{tmp}: pymeshlab cannot save this ({why}); check the folder "
                                 f"and free space") from None
             for name in bad:
                 del flags[name]

@@ -225,3 +225,28 @@ def test_a_binary_ply_of_quads_and_triangles_still_loads(tmp_path):
     mesh.write_bytes(_ply("binary_little_endian", 2, body=_faces([0, 1, 2], [1, 3, 2, 0])))
     V, F = load_mesh(str(mesh))
     assert V.shape == (4, 3) and len(F) == 3                # the quad in two triangles
+
+
+def _file_size_limit(nbytes):
+    def limit():                                 # write() fails with EFBIG past nbytes, as
+        import resource  # on a full disk (no signal kills the run)
+        import signal
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+    return limit
+
+
+@pytest.mark.parametrize("ext", [".dae", ".x3d", ".ply", ".off", ".wrl", ".3ds"])
+def test_a_write_cut_short_keeps_the_old_file(tmp_path, ext):
+    """A disk that fills up (here a file size limit) while a mesh is written: one line, exit
+    2, the file that was there before unchanged, no temporary file left. pymeshlab's COLLADA
+    and X3D writers report nothing and left a truncated file behind ('wrote ...', exit 0)."""
+    out = tmp_path / f"bent{ext}"
+    assert run("apply", "cow_leg", "-o", out).returncode == 0
+    before = digest(out)
+    r = subprocess.run([sys.executable, "-m", "sketchdeform.cli", "apply", "cow_leg", "-o",
+                        str(out)], capture_output=True, text=True, timeout=120,
+                       preexec_fn=_file_size_limit(20000))
+    one_line_exit_2(r, str(out))
+    assert digest(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == [out.name]
