@@ -193,6 +193,7 @@ class LiveController:
         self.stroke: list | None = None
         self.button = "left"
         self.pending: Pending | None = None
+        self._autosave_failed = False
         self.messages: list[str] = []
         self.version = 0                 # bumps whenever the mesh or its colours change
         self.latencies: list[float] = []  # seconds from a second stroke's release to its mesh
@@ -717,7 +718,19 @@ class LiveController:
         return self.output.with_name(stem + ".autosave.strokes.json")
 
     def autosave(self):
-        write_session(self.session(self.autosave_path), self.autosave_path)
+        """Write the autosave beside the output. A failure (a full disk, a folder made
+        read-only) is a message, said once until it works again: the window and what was
+        drawn stay, and the session is still saved on closing (where it can be)."""
+        try:
+            write_session(self.session(self.autosave_path), self.autosave_path)
+        except (OSError, SketchDeformError) as e:
+            if not self._autosave_failed:
+                why = getattr(e, "strerror", None) or e
+                self.error(f"autosave: cannot write {self.autosave_path} ({why}); drawing "
+                           f"goes on, and q still saves {self.output}")
+            self._autosave_failed = True
+        else:
+            self._autosave_failed = False
 
     # -- what a window draws ------------------------------------------------------------
     def colours(self):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -386,7 +387,10 @@ def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=No
     import signal
     import threading
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if main else None
+    # SIGTERM (a kill, a scheduler) and SIGHUP (its terminal closed) save like q does
+    previous = {s: signal.signal(s, _terminate) for s in (signal.SIGTERM, signal.SIGHUP)} \
+        if main else {}
+    _save_when_the_display_goes(controller)
     try:
         try:
             w.run(max_seconds)
@@ -398,7 +402,41 @@ def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=No
         if stats:
             Path(stats).write_text(json.dumps(w.stats(), indent=1) + "\n")
     finally:
-        if main:
-            signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         w.close()
     return w
+
+
+_XIO_HANDLER: list = []          # the ctypes callback must outlive the window
+
+
+def _save_when_the_display_goes(controller) -> None:
+    """When the X server goes away (it crashed, the session ended, ssh dropped), Xlib's I/O
+    error handler ends the process before Python runs again: one of ours saves the session
+    first (Xlib exits when the handler returns). Nothing happens where libX11 is not there."""
+    import ctypes
+    import ctypes.util
+    name = ctypes.util.find_library("X11")
+    if name is None:
+        return
+    try:
+        x11 = ctypes.CDLL(name)
+    except OSError:
+        return
+    handler_type = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p)
+
+    def gone(_display):
+        try:
+            controller.say("the display went away: saving the session")
+            controller.save()
+        except BaseException as e:                     # noqa: BLE001  (exiting regardless)
+            print(f"sketchdeform: error: the display went away and the session could not be "
+                  f"saved ({e}); the autosave {controller.autosave_path} has the last "
+                  f"operation", file=sys.stderr)
+        sys.stderr.flush()
+        os._exit(1)
+    cb = handler_type(gone)
+    x11.XSetIOErrorHandler.argtypes = [handler_type]
+    x11.XSetIOErrorHandler(cb)
+    _XIO_HANDLER[:] = [cb]

@@ -327,3 +327,23 @@ def test_status_line_says_mode_next_stroke_and_last_error(ctl, leg):
     assert ctl.status() == "bend: draw the target stroke"
     ctl.key("f")
     assert "refined on release" in ctl.status() and "refine on" in ctl.status()
+
+
+def test_an_autosave_that_cannot_be_written_is_a_message_not_the_end(ctl, cow, leg):
+    """The autosave's place cannot be written (here a folder stands there): the bend is
+    applied and kept, one message says so once, and q's save still works."""
+    V, F = cow
+    ctl.autosave_path.mkdir()
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    drag(ctl, op.target)                                   # no exception out of the window
+    assert len(ctl.steps) == 1 and not np.array_equal(ctl.U, V)
+    said = [m for m in ctl.msgs if m.startswith("autosave: cannot write")]
+    assert len(said) == 1 and "q still saves" in said[0]
+    assert "autosave" in ctl.status()
+    ctl.key("u")
+    ctl.key("r")                                           # still failing: not said again
+    assert len([m for m in ctl.msgs if m.startswith("autosave: cannot write")]) == 1
+    path = ctl.save()
+    assert np.array_equal(replay(path, V, F)[0], ctl.U)

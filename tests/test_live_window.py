@@ -111,6 +111,38 @@ def test_sigterm_saves_the_session(display, tmp_path):
     assert [o.type for o in s.operations][-1] == "bend"
 
 
+def test_a_closed_terminal_saves_the_session(display, tmp_path):
+    import signal
+    live = LiveProcess(display, tmp_path, start_session(tmp_path))
+    try:
+        live.draw_leg_bend()
+        live.proc.send_signal(signal.SIGHUP)
+        assert live.proc.wait(60) == 0, live.read_log()
+    finally:
+        live.kill()
+    assert [o.type for o in read_session(live.out).operations][-1] == "bend"
+
+
+def test_the_display_going_away_saves_the_session(tmp_path):
+    """The X server ends under the window (it crashed, the desktop session ended): Xlib
+    would end the process at once; the window saves the session first."""
+    own = Display()
+    try:
+        live = LiveProcess(own, tmp_path, start_session(tmp_path))
+        try:
+            live.draw_leg_bend()
+            own.proc.kill()                                 # the X server is gone
+            own.proc.wait(10)
+            live.proc.wait(60)
+        finally:
+            live.kill()
+    finally:
+        own.close()
+    log = live.read_log()
+    assert "the display went away: saving the session" in log, log
+    assert [o.type for o in read_session(live.out).operations][-1] == "bend"
+
+
 def test_live_starts_in_an_open3d_view(display, tmp_path):
     """``live --camera`` with the view JSON Open3D copies (no window size in it: --size gives
     it): the window opens in that view, and the session records it as its camera."""
