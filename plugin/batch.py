@@ -13,6 +13,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from . import tolerances as tol
 from .errors import SketchDeformError
 
 
@@ -242,6 +243,37 @@ def _worker_imports(distributed):
     return SketchdeformImports()
 
 
+def probe_scheduler(address: str, seconds: float | None = None) -> None:
+    """A ``tcp://`` scheduler must accept a connection and send its handshake within
+    ``seconds`` (``tolerances.DASK_CONNECT_SECONDS``): a port that accepts and never answers
+    (or an HTTP server there, which waits for a request) would hang Dask's client forever.
+    Other schemes (tls://, ...) are left to Dask."""
+    import socket
+    seconds = tol.DASK_CONNECT_SECONDS if seconds is None else seconds
+    rest = address[len("tcp://"):] if address.startswith("tcp://") else \
+        address if "://" not in address else None
+    if rest is None:
+        return
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit():
+        raise SketchDeformError(f"--dask {address}: give the scheduler as tcp://HOST:PORT "
+                                f"(or 'local')")
+    try:
+        with socket.create_connection((host, int(port)), timeout=seconds) as s:
+            s.settimeout(seconds)
+            if not s.recv(1):
+                raise SketchDeformError(f"--dask {address}: the server closed the connection "
+                                        f"at once; is a Dask scheduler listening there?")
+    except socket.timeout:
+        raise SketchDeformError(f"--dask {address}: no Dask scheduler answered within "
+                                f"{seconds:g} s (the port accepts but says nothing: another "
+                                f"kind of server?); check the address") from None
+    except OSError as e:
+        raise SketchDeformError(f"--dask {address}: cannot connect ({e.strerror or e}); is the "
+                                f"scheduler running there?") from None
+
+
 def _on_dask(task, items, jobs, address, done):
     from .optional import require
     distributed = require("distributed", "--dask")
@@ -250,7 +282,9 @@ def _on_dask(task, items, jobs, address, done):
                                            processes=True, dashboard_address=None)
         client = distributed.Client(cluster)
     else:
-        cluster, client = None, distributed.Client(address)
+        probe_scheduler(address)
+        cluster, client = None, distributed.Client(address,
+                                                   timeout=tol.DASK_CONNECT_SECONDS)
     try:
         client.register_plugin(_worker_imports(distributed))
         futures = client.map(task, items, pure=False)

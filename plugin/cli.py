@@ -250,6 +250,9 @@ def _run_batch(args, paths):
                        str((out / f"{session_name(p)}{suffix}").resolve()), mesh, gif)
              for p in paths]
     _batch_not_inputs(items, mesh)
+    if args.dask and args.dask != "local":
+        from .batch import probe_scheduler
+        probe_scheduler(args.dask)               # before anything is made
     out.mkdir(parents=True, exist_ok=True)
     if not args.dask:
         how = f"{jobs} process{'es' if jobs > 1 else ''}"

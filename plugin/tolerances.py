@@ -151,3 +151,8 @@ ATTACH_REACH = 0.1
 #: the component its rays hit most, and any other hit at least this share as often. An eye,
 #: a lip or a loincloth the stroke crosses briefly is not the part it bends.
 BODY_HIT_SHARE = 0.5
+
+#: Seconds a ``--dask`` scheduler has to accept the connection and begin its handshake (a
+#: Dask scheduler speaks first, at once). Dask's own connect timeout does not cover a server
+#: that accepts and never answers: without this bound the batch waited forever.
+DASK_CONNECT_SECONDS = 10.0

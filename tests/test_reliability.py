@@ -250,3 +250,32 @@ def test_a_write_cut_short_keeps_the_old_file(tmp_path, ext):
     one_line_exit_2(r, str(out))
     assert digest(out) == before
     assert [p.name for p in tmp_path.iterdir()] == [out.name]
+
+
+def test_a_dask_address_that_never_answers_is_a_line_not_a_wait(tmp_path):
+    """A port that accepts and says nothing (no Dask scheduler: Dask's client waited there
+    forever, whatever its timeout) and a port nobody listens on: one line each, within the
+    bound, no output folder made."""
+    import socket
+    import time
+    pytest.importorskip("distributed")
+    from sketchdeform import tolerances as tol
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    shutil.copy(STROKES / "cow_leg.strokes.json", corpus)
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(4)
+        port = silent.getsockname()[1]
+        t = time.monotonic()
+        r = run("apply", corpus, "-o", tmp_path / "out", "--dask", f"tcp://127.0.0.1:{port}",
+                timeout=60)
+        took = time.monotonic() - t
+    one_line_exit_2(r, "no Dask scheduler answered within")
+    assert took < tol.DASK_CONNECT_SECONDS + 30
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        free = s.getsockname()[1]                # bound, not listening: refused
+        one_line_exit_2(run("apply", corpus, "-o", tmp_path / "out", "--dask",
+                            f"tcp://127.0.0.1:{free}", timeout=60), "cannot connect")
+    assert not (tmp_path / "out").exists()
