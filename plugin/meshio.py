@@ -234,19 +234,34 @@ def _numbers(tokens, dtype, name, what):
         raise _bad(name, f"{what} that are not numbers") from None
 
 
+#: Bytes of an OBJ checked at a time (the check's memory is a few times this, whatever the
+#: file's size).
+OBJ_CHECK_BLOCK = 1 << 22
+
+
 def _check_obj(data, name) -> int:
-    lines = [ln.lstrip() for ln in data.splitlines()]        # "  f 1 2 3" is a face line too
-    vs = [ln.split() for ln in lines if ln[:2] == b"v " or ln[:2] == b"v\t"]
-    if any(len(v) < 4 for v in vs):
-        raise _bad(name, "a 'v' line with fewer than three coordinates")
-    X = _numbers([t for v in vs for t in v[1:4]], np.float64, name, "vertex coordinates")
-    if not np.all(np.isfinite(X)):
-        raise _bad(name, "vertex coordinates that are NaN or infinite")
-    nv = len(vs)
-    idx = [t.split(b"/")[0] for ln in lines if ln[:2] in (b"f ", b"f\t")
-           for t in ln.split()[1:]]
-    I = _numbers(idx, np.int64, name, "face indices")
-    if len(I) and (np.any(I == 0) or np.any(I > nv) or np.any(I < -nv)):
+    nv, lo, hi, zero = 0, 0, 0, False
+    start = 0
+    while start < len(data):
+        end = data.find(b"\n", min(len(data), start + OBJ_CHECK_BLOCK))
+        end = len(data) if end < 0 else end + 1
+        block = data[start:end]
+        start = end
+        lines = [ln.lstrip() for ln in block.splitlines()]  # "  f 1 2 3" is a face line too
+        vs = [ln.split() for ln in lines if ln[:2] == b"v " or ln[:2] == b"v\t"]
+        if any(len(v) < 4 for v in vs):
+            raise _bad(name, "a 'v' line with fewer than three coordinates")
+        X = _numbers([t for v in vs for t in v[1:4]], np.float64, name, "vertex coordinates")
+        if not np.all(np.isfinite(X)):
+            raise _bad(name, "vertex coordinates that are NaN or infinite")
+        nv += len(vs)
+        idx = [t.split(b"/")[0] for ln in lines if ln[:2] in (b"f ", b"f\t")
+               for t in ln.split()[1:]]
+        I = _numbers(idx, np.int64, name, "face indices")
+        if len(I):
+            lo, hi, zero = min(lo, int(I.min())), max(hi, int(I.max())), zero or bool(
+                np.any(I == 0))
+    if zero or hi > nv or lo < -nv:
         raise _bad(name, f"face indices outside 1..{nv} (the file has {nv} vertices)")
     return nv
 
