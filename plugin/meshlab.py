@@ -39,6 +39,9 @@ if not VENDORED.is_dir():
 #: The pymeshlab the plugin is built against (the host checks MeshLab's version).
 PYMESHLAB_VERSION = "2025.7.post1"
 
+#: The version of the C interface this package speaks (``SKETCHDEFORM_ABI_VERSION`` of
+#: ``meshlab_cpp/sketchdeform_abi.h``); a plugin built for another is refused on load.
+ABI_VERSION = 1
 _HANDLER_TYPE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
                                  ctypes.c_void_p)
 _state: dict[str, Any] = {"lib": None, "handler": None, "path": None}
@@ -204,6 +207,11 @@ def load(required: bool = False) -> bool:
                               f"sketchdeform build-plugin (pymeshlab=={PYMESHLAB_VERSION})"
                               ) from None
     lib = ctypes.CDLL(str(path))
+    abi = lib.sketchdeform_abi_version()
+    if abi != ABI_VERSION:
+        raise PluginError(f"{path} speaks version {abi} of the plugin's C interface, this "
+                          f"sketchdeform version {ABI_VERSION}; rebuild it with: sketchdeform "
+                          f"build-plugin")
     _declare(lib)
     handler = _HANDLER_TYPE(_handle)
     lib.sketchdeform_set_handler(handler)

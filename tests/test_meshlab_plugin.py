@@ -537,3 +537,23 @@ def test_the_filter_reference_is_what_the_plugin_declares():
     assert text == meshlab.reference_markdown() + "\n", (
         "docs/FILTERS.md is stale: run python docs/make_reference.py")
     assert "| `angle` | Angle (degrees) |" in text and "| degrees |" in text
+
+
+def test_one_header_states_the_c_interface_and_its_version_is_checked(plugin):
+    """meshlab_cpp/sketchdeform_abi.h is the C interface: the functions it declares are the
+    ones the package declares for ctypes (and the plugin exports), and its version is the
+    package's; load() refuses a plugin of another version."""
+    import ctypes
+    import re
+    header = (ROOT / "plugin" / "meshlab_cpp" / "sketchdeform_abi.h").read_text()
+    declared = set(re.findall(r"^SD_EXPORT [^(]*?\b(\w+)\(", header, re.M))
+    version = int(re.search(r"#define SKETCHDEFORM_ABI_VERSION (\d+)", header).group(1))
+    assert version == meshlab.ABI_VERSION
+    source = (ROOT / "plugin" / "meshlab.py").read_text()
+    used = {n for n in re.findall(r"lib\.(\w+)", source) if n.startswith(("sd_", "sketchdeform_"))}
+    assert len(used) >= 12
+    assert used <= declared, used - declared
+    lib = ctypes.CDLL(str(plugin))
+    for name in declared:
+        assert hasattr(lib, name), name                   # exported by the built plugin
+    assert lib.sketchdeform_abi_version() == version

@@ -1,6 +1,7 @@
 /* sketchdeform MeshLab filter plugin (see filter_sketchdeform.h).
  * SPDX-License-Identifier: GPL-3.0-or-later */
 #include "filter_sketchdeform.h"
+#include "sketchdeform_abi.h"
 
 #include <algorithm>
 #include <cmath>
@@ -23,7 +24,6 @@
 #include <vcg/complex/algorithms/update/normal.h>
 #include <vcg/complex/allocate.h>
 
-#define SD_EXPORT extern "C" __attribute__((visibility("default")))
 
 namespace {
 
@@ -51,14 +51,14 @@ struct Context {
 	QStringList log;
 };
 
-typedef int (*Handler)(const char* filter, const char* params_json, void* ctx);
+typedef sketchdeform_handler Handler;
 Handler g_handler = nullptr;
 
 }  // namespace
 
 /* -- the C interface the Python package calls through ctypes ------------------------------ */
 
-SD_EXPORT int sketchdeform_abi_version() { return 1; }
+SD_EXPORT int sketchdeform_abi_version() { return SKETCHDEFORM_ABI_VERSION; }
 SD_EXPORT const char* sketchdeform_meshlab_version()
 {
 	static const std::string v = meshlab::meshlabVersion();

@@ -1,0 +1,41 @@
+/* The C interface between the sketchdeform MeshLab plugin and the Python package (ctypes, in
+ * sketchdeform/meshlab.py: _declare states the same signatures, and a test reads this file
+ * to check that both name the same functions). The package calls sketchdeform_abi_version()
+ * when it loads the plugin and refuses one built for another version of this interface.
+ * Change SKETCHDEFORM_ABI_VERSION with any change below (and meshlab.ABI_VERSION with it).
+ * SPDX-License-Identifier: GPL-3.0-or-later */
+#ifndef SKETCHDEFORM_ABI_H
+#define SKETCHDEFORM_ABI_H
+
+#define SKETCHDEFORM_ABI_VERSION 1
+
+#ifdef __cplusplus
+#define SD_EXPORT extern "C" __attribute__((visibility("default")))
+#else
+#define SD_EXPORT __attribute__((visibility("default")))
+#endif
+
+/* The package's handler: computes one filter call (its python name, its parameters as JSON)
+ * on the context ``ctx``, through the sd_* functions below; 0 on success. */
+typedef int (*sketchdeform_handler)(const char* filter, const char* params_json, void* ctx);
+
+SD_EXPORT int sketchdeform_abi_version(void);
+SD_EXPORT const char* sketchdeform_meshlab_version(void);
+SD_EXPORT void sketchdeform_set_handler(sketchdeform_handler h);
+SD_EXPORT const char* sketchdeform_filter_docs(void);
+
+/* the context of one call: the input mesh in, the results out */
+SD_EXPORT long long sd_vertex_count(void* ctx);
+SD_EXPORT long long sd_face_count(void* ctx);
+SD_EXPORT void sd_get_mesh(void* ctx, double* V, int* F);
+SD_EXPORT void sd_set_mesh(void* ctx, const double* V, long long nv, const int* F, long long nf);
+SD_EXPORT void sd_set_quality(void* ctx, const double* q, long long n);
+SD_EXPORT void sd_set_selection(void* ctx, const unsigned char* v, long long nv,
+                                const unsigned char* f, long long nf);
+SD_EXPORT void sd_add_layer(void* ctx, const char* name, const double* V, long long nv,
+                            const int* F, long long nf);
+SD_EXPORT void sd_set_error(void* ctx, const char* msg);
+SD_EXPORT void sd_log(void* ctx, const char* msg);
+SD_EXPORT void sd_progress(void* ctx, int percent, const char* msg);
+
+#endif
