@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -70,10 +71,27 @@ def case_name(path) -> str:
 
 
 def _read_positions(path: Path) -> dict:
+    """The stored positions per frame; none where the file is missing or damaged (the
+    geometry check still runs, and an update rewrites it)."""
     if not path.is_file():
         return {}
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return {}
+
+
+def _read_geometry(path: Path) -> dict | None:
+    """The geometry fingerprints per frame: {} where there is no file, None where it is
+    damaged (not a JSON object)."""
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
 
 
 def _write_positions(path: Path, positions: dict):
@@ -125,7 +143,7 @@ def update_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES) 
     from sketchdeform.render import backend_name
     backend = backend_name()
     gpath = refs.geometry(case)
-    old = json.loads(gpath.read_text()) if gpath.is_file() else {}
+    old = _read_geometry(gpath) or {}                # a damaged one is rewritten
     keep = {k: old[k] for k, g in frames.geometry.items()
             if k in old and same_geometry(old[k], g, frames.diag)}
     geometry = {**frames.geometry, **keep}
@@ -155,10 +173,13 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
     backend = backend_name()
     out = CaseCheck(case, quality=frames.quality)
     gpath = refs.geometry(case)
+    want = _read_geometry(gpath)
     if not gpath.is_file():
         out.geometry.append(f"{case}: no geometry reference {gpath.name}")
+    elif want is None:
+        out.geometry.append(f"{case}: the geometry reference {gpath.name} is damaged (not a "
+                            f"JSON object); rewrite it with --update-references")
     else:
-        want = json.loads(gpath.read_text())
         pos = _read_positions(refs.vertices(case))
         for name, g in frames.geometry.items():
             w = want.get(name)
@@ -177,7 +198,9 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
         if r["status"] in ("fail", "missing"):
             d = write_artifacts(r, artifacts or out_dir(), case, backend, renderer_name(),
                                 update)
-            what = "no reference" if r["status"] == "missing" else describe(r)
+            what = "no reference" if r["status"] == "missing" else \
+                f"the reference {r['reference']} is damaged (not a PNG); rewrite it with " \
+                f"--update-references" if r.get("damaged") else describe(r)
             out.problems.append(f"{case}/{name}: {what}; see {d}")
         elif r["status"] == "warn":
             out.warnings.append(f"{case}/{name}: {describe(r)}")

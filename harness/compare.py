@@ -199,7 +199,11 @@ def compare_frame(img, backend, case, frame, refs: References = REPO_REFERENCES,
         if not others:
             return {"status": "missing", "frame": frame, "actual": img}
         ref, how = others[0], "tolerant"
-    expected = load_png(ref)
+    try:
+        expected = load_png(ref)
+    except (OSError, ValueError):                 # PIL: not a PNG (a damaged reference)
+        return {"status": "fail", "frame": frame, "how": how, "reference": refs.shown(ref),
+                "actual": img, "damaged": True}
     res = {"frame": frame, "how": how, "reference": refs.shown(ref),
            "actual": img, "expected": expected}
     pixels = int(img.shape[0] * img.shape[1]) if img.ndim >= 2 else int(img.size)

@@ -258,3 +258,23 @@ def test_a_run_clears_only_a_report_folder_of_its_own(tmp_path):
                        timeout=300)
     assert r.returncode == 0, r.stdout
     assert (theirs / "keep.png").is_file()
+
+
+def test_damaged_references_are_named_and_an_update_repairs_them(tmp_path):
+    """A geometry JSON, a positions file and a PNG that are not what they should be: the run
+    fails with one line per reference naming it and the fix (no traceback), and
+    --update-references rewrites them."""
+    assert _pytest(tmp_path, "--update-references").returncode == 0
+    refs = tmp_path / "reference_images"
+    (refs / "tube.geometry.json").write_text("garbage")
+    (refs / "tube.vertices.npz").write_bytes(b"x")
+    png = next(refs.glob("*/tube/result.png"))
+    png.write_bytes(b"x")
+    r = _pytest(tmp_path)
+    assert r.returncode == 1 and "Traceback" not in r.stdout and "Error" not in r.stdout, r.stdout
+    assert "tube: the geometry reference tube.geometry.json is damaged" in r.stdout, r.stdout
+    assert "tube/result.png is damaged (not a PNG); rewrite it with --update-references" in \
+        r.stdout, r.stdout
+    assert _pytest(tmp_path, "--update-references").returncode == 0
+    r = _pytest(tmp_path)
+    assert r.returncode == 0, r.stdout
