@@ -98,29 +98,18 @@ def test_a_display_with_no_server_and_a_huge_size_are_one_line(tmp_path):
     assert r.returncode == 2 and "--size" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_sigterm_saves_the_session(display, tmp_path):
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])     # a kill; its terminal closed
+def test_a_signal_saves_the_session(display, tmp_path, signame):
     import signal
     live = LiveProcess(display, tmp_path, start_session(tmp_path))
     try:
         live.draw_leg_bend()
-        live.proc.send_signal(signal.SIGTERM)
+        live.proc.send_signal(getattr(signal, signame))
         assert live.proc.wait(60) == 0, live.read_log()
     finally:
         live.kill()
     s = read_session(live.out)
     assert [o.type for o in s.operations][-1] == "bend"
-
-
-def test_a_closed_terminal_saves_the_session(display, tmp_path):
-    import signal
-    live = LiveProcess(display, tmp_path, start_session(tmp_path))
-    try:
-        live.draw_leg_bend()
-        live.proc.send_signal(signal.SIGHUP)
-        assert live.proc.wait(60) == 0, live.read_log()
-    finally:
-        live.kill()
-    assert [o.type for o in read_session(live.out).operations][-1] == "bend"
 
 
 def test_the_display_going_away_saves_the_session(tmp_path):
