@@ -172,9 +172,16 @@ def run_batch(task, items, jobs=1, dask=None, progress=None) -> list:
     Returns
     -------
     results : list of BatchResult, in the order of ``items``.
+
+    A remote scheduler is probed first (:func:`probe_scheduler`); only then are the items'
+    output folders made, so a batch that cannot start leaves nothing behind.
     """
     items = list(items)
     out: dict = {}
+    if dask and dask != "local":
+        probe_scheduler(dask)
+    for folder in sorted({str(Path(it.output).parent) for it in items}):
+        Path(folder).mkdir(parents=True, exist_ok=True)
 
     def done(i, r):
         out[i] = r
@@ -281,8 +288,7 @@ def _on_dask(task, items, jobs, address, done):
         cluster = distributed.LocalCluster(n_workers=max(1, jobs), threads_per_worker=1,
                                            processes=True, dashboard_address=None)
         client = distributed.Client(cluster)
-    else:
-        probe_scheduler(address)
+    else:                                    # run_batch has probed it
         cluster, client = None, distributed.Client(address,
                                                    timeout=tol.DASK_CONNECT_SECONDS)
     try:

@@ -249,11 +249,7 @@ def _run_batch(args, paths):
     items = [BatchItem(session_name(p), str(Path(p).resolve()),
                        str((out / f"{session_name(p)}{suffix}").resolve()), mesh, gif)
              for p in paths]
-    _batch_not_inputs(items, mesh)
-    if args.dask and args.dask != "local":
-        from .batch import probe_scheduler
-        probe_scheduler(args.dask)               # before anything is made
-    out.mkdir(parents=True, exist_ok=True)
+    _batch_not_inputs(items, mesh)                # run_batch makes the output folder
     if not args.dask:
         how = f"{jobs} process{'es' if jobs > 1 else ''}"
     elif args.dask == "local":
