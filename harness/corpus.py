@@ -239,7 +239,7 @@ def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
     (ours is then None) and the peer."""
     from sketchdeform.bend import bend_solve
     from sketchdeform.polyline import length
-    from sketchdeform.quality import folded_faces, self_intersecting_faces, volume
+    from sketchdeform.quality import folds_added, self_intersecting_faces, volume
     from sketchdeform.sketch import (
         bend_target,
         sketch_bend_precomputation,
@@ -268,11 +268,10 @@ def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
     L = length(raw.C)
     v0 = volume(V, F)
     si0 = int(self_intersecting_faces(V, F).sum())
-    fo0 = int(folded_faces(V, F).sum())
 
     def numbers(W, secs):
         return Measured(max(0, int(self_intersecting_faces(W, F).sum()) - si0),
-                        max(0, int(folded_faces(W, F).sum()) - fo0),
+                        int(folds_added(V, W, F).sum()),
                         volume(W, F) / v0 - 1.0,
                         100.0 * float(np.linalg.norm(W[tip].mean(0) - R[tip].mean(0))) / L,
                         secs)

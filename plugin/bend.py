@@ -422,7 +422,7 @@ def _positions(data: BendData, T, theta, angles_of) -> np.ndarray:
             Xg = data.V[idx]
             U[idx] = Xg + rigid_displacement(Xg, vr_g[g], vt_g[g], th_rigid[g], pl)
     for_chunks(part, len(data.idx), also=[rigid_parts] if len(data.rigid) else [])
-    return U
+    return data.settle(U)
 
 
 def drag_solve(data: BendData, T) -> np.ndarray:
@@ -502,7 +502,7 @@ def _drag_positions(data: BendData, T, theta, angles_of) -> np.ndarray:
         if lo < hi:
             rigid_rows(lo, hi)
     for_chunks(part, n)
-    return U
+    return data.settle(U)
 
 
 def _rigid_angles(data: BendData, theta) -> np.ndarray:

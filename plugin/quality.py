@@ -116,6 +116,29 @@ def folded_faces(V, F, degrees=None) -> np.ndarray:
     return out
 
 
+def folds_added(V, U, F, degrees=None) -> np.ndarray:
+    """(m,) bool: faces of a pair (across an edge) that is folded in ``U`` (as in
+    :func:`folded_faces`) and was not in ``V``, where the pair's angle changed at all (its
+    normals' dot product by more than 1e-9): a sliver the deformation only moved rigidly,
+    whose normal rounding turns, is no fold added."""
+    degrees = FOLD_DEGREES if degrees is None else degrees
+    F = np.asarray(F, dtype=np.int64)
+    E = unique_edges(F)[0]
+    fa, fb = edge_faces(F, np.arange(len(F)), E, len(V))
+    m = (fa >= 0) & (fb >= 0)
+    fa, fb = fa[m], fb[m]
+    dots = []
+    for X in (V, U):
+        N = face_normals(np.asarray(X, dtype=np.float64), F)
+        dots.append(np.einsum("ij,ij->i", N[fa], N[fb]))
+    c = np.cos(np.radians(degrees))
+    bad = (dots[1] < c) & ~(dots[0] < c) & (np.abs(dots[1] - dots[0]) > 1e-9)
+    out = np.zeros(len(F), dtype=bool)
+    out[fa[bad]] = True
+    out[fb[bad]] = True
+    return out
+
+
 @dataclass(frozen=True)
 class Quality:
     """Quality of a deformation, input against result.

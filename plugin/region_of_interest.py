@@ -13,7 +13,9 @@ two cuts are taken out of the mesh's connectivity and what remains falls apart i
 
 Sides follow the stroke's direction: the start side is where the stroke begins, whichever way
 it was drawn. An end plane that meets nothing means no rigid part; a start plane that meets
-nothing means no static part. Pieces that no cut touches (other components) stay static.
+nothing means no static part. Pieces that no cut touches (other components) stay static,
+except those that sit on the moving part (an eye, a tooth, a garment): they move with the
+rigid part they sit on, or with the skin of the region under them (:func:`_attached`).
 The cuts themselves (a plane's loops, plain and fuzzy cuts of 4.2.1) are in ``cuts``. Where one
 loop does not separate the mesh (higher genus) the plane's other loops join the cut, each kept
 only where the sides would merge without it. The user's cut lines cut further pieces off the
@@ -55,6 +57,16 @@ class Region:
         The virtual vertex of each rigid part (4.3): the centre of the cut that bounds it.
     cut_faces : (c,) int array, optional
         Faces of the user's cut lines' cuts.
+    attached : (a,) int array, optional
+        REGION vertices of the separate components that sit on the region (an eye, a
+        tooth, a garment; ``tolerances.ATTACH_REACH``), piece by piece; empty by default.
+    attached_starts : (p + 1,) int array, optional
+        Where each such piece's vertices start in ``attached``.
+    bindings : (b, 2) int array, optional
+        (attached vertex, one of the ``tolerances.ATTACH_SKIN_NEIGHBOURS`` region vertices
+        of the cut pieces nearest it): the edges that tie each attached vertex into the
+        region's smoothing (paper 5.4), so that it takes the parameter and the angles of the
+        skin it sits on.
     """
 
     labels: np.ndarray
@@ -64,6 +76,9 @@ class Region:
     parts: np.ndarray | None = None
     virtual_vertices: np.ndarray | None = None
     cut_faces: np.ndarray | None = None
+    attached: np.ndarray | None = None
+    attached_starts: np.ndarray | None = None
+    bindings: np.ndarray | None = None
 
     def __post_init__(self):
         if self.parts is None:                      # one rigid part at most: beyond the end
@@ -72,6 +87,11 @@ class Region:
             self.virtual_vertices = np.asarray(vv, dtype=np.float64).reshape(-1, 3)
         if self.cut_faces is None:
             self.cut_faces = np.zeros(0, dtype=np.int64)
+        if self.attached is None:
+            self.attached = np.zeros(0, dtype=np.int64)
+            self.attached_starts = np.zeros(1, dtype=np.int64)
+        if self.bindings is None:
+            self.bindings = np.zeros((0, 2), dtype=np.int64)
 
     @property
     def rigid_parts(self) -> list:
@@ -252,10 +272,11 @@ def region_of_interest(V, F, C, adjacency: VertexAdjacency | None = None, width=
         labels, parts, vv, cut_faces = _partitioned(V, F, C, adjacency, labels, parts, vv,
                                                     cut0, cut1, partitions, width, boxes)
     free = ~(pieces.region | pieces.static | pieces.rigid)     # pieces no cut touched
+    on_skin: tuple = ()
     if tol.ATTACH_REACH > 0 and free.any():
-        labels, parts, vv = _attached(V, pieces.comp, free, labels, parts, vv)
+        labels, parts, vv, on_skin = _attached(V, pieces.comp, free, labels, parts, vv)
     return Region(labels, cut0.faces, cut1.faces, cut1.centre if has_end else None, parts,
-                  np.asarray(vv, dtype=np.float64).reshape(-1, 3), cut_faces)
+                  np.asarray(vv, dtype=np.float64).reshape(-1, 3), cut_faces, *on_skin)
 
 
 def _partitioned(V, F, C, adjacency, labels, parts, vv, cut0, cut1, partitions, width,
@@ -302,32 +323,45 @@ def _attached(V, comp, free, labels, parts, vv):
     """Components that sit on the moving part move with it (``tolerances.ATTACH_REACH``):
     each free piece (one that no cut touched: an eye, a tooth, a nail, a garment) whose centre
     lies in the moving part's box, and most of whose vertices have a moving vertex of the cut
-    pieces as their nearest, joins the rigid part it sits on (the most of its nearest moving
-    vertices' part), or becomes a rigid part of its own whose virtual vertex is its centre
-    (on the region: it turns with the curve there, paper 4.3). Other pieces stay static,
-    bitwise."""
+    pieces as their nearest, moves with what it sits on:
+
+    - on a rigid part (most of those nearest vertices are rigid): it joins that part, one body
+      with it (the most of their parts);
+    - on the region: it joins the region, each of its vertices tied to the region vertices
+      nearest it (``Region.bindings``), so that it takes the parameter and the angles of the
+      skin under it (the smoothing, paper 5.4); the solves then move each such piece by the
+      rigid motion that fits its vertices best (``skinning.fit_attached``). Pieces that touch
+      (an eye and its lid, teeth in a gum) so follow one field and keep their fit; a rigid
+      part of its own per piece, at the curve point nearest its centre, turned neighbouring
+      pieces by different angles.
+
+    Other pieces stay static, bitwise. Returns (labels, parts, vv, on_skin): ``on_skin`` is
+    () or the Region's (attached, attached_starts, bindings)."""
     moving = labels != STATIC
     cut_pieces = ~free[comp]
     lo, hi = V[moving].min(axis=0), V[moving].max(axis=0)
     reach = tol.ATTACH_REACH * float(np.linalg.norm(hi - lo))
     lo, hi = lo - reach, hi + reach
-    candidates = [p for p in np.flatnonzero(free)]
     order = np.argsort(comp, kind="stable")
     bounds = np.searchsorted(comp[order], np.arange(len(free) + 1))
     chosen = []
-    for p in candidates:
+    for p in np.flatnonzero(free):
         idx = order[bounds[p]:bounds[p + 1]]
         centre = V[idx].mean(axis=0)
         if np.all(centre >= lo) and np.all(centre <= hi):
-            chosen.append((p, idx, centre))
+            chosen.append(idx)
     if not chosen:
-        return labels, parts, vv
+        return labels, parts, vv, ()
     from scipy.spatial import cKDTree
     body = np.flatnonzero(cut_pieces)
     tree = cKDTree(V[body])
     labels, parts, vv = labels.copy(), parts.copy(), list(vv)
-    for _, idx, centre in chosen:
-        d, j = tree.query(V[idx], distance_upper_bound=reach)
+    on_region = []
+    every = np.concatenate(chosen)
+    d_all, j_all = tree.query(V[every], distance_upper_bound=reach, workers=-1)
+    at = np.concatenate([[0], np.cumsum([len(i) for i in chosen])])
+    for k, idx in enumerate(chosen):
+        d, j = d_all[at[k]:at[k + 1]], j_all[at[k]:at[k + 1]]
         near = np.isfinite(d)
         if not near.any():
             continue
@@ -337,13 +371,55 @@ def _attached(V, comp, free, labels, parts, vv):
             continue                            # it sits on the static part: it stays
         held = parts[nearest[on]]
         held = held[held >= 0]
-        labels[idx] = RIGID
         if 2 * len(held) > int(on.sum()):       # on a rigid part: one body with it
+            labels[idx] = RIGID
             parts[idx] = int(np.bincount(held).argmax())
         else:
-            parts[idx] = len(vv)
-            vv.append(centre)
-    return labels, parts, vv
+            on_region.append(idx)
+    if not on_region:
+        return labels, parts, vv, ()
+    skin = np.flatnonzero(cut_pieces & (labels == REGION))
+    on_region = _touching(V, on_region)
+    attached = np.concatenate(on_region).astype(np.int64)
+    starts = np.concatenate([[0], np.cumsum([len(i) for i in on_region])]).astype(np.int64)
+    k = max(1, min(int(tol.ATTACH_SKIN_NEIGHBOURS), len(skin)))
+    _, j = cKDTree(V[skin]).query(V[attached], k=k, workers=-1)
+    j = j.reshape(len(attached), k)
+    labels[attached] = REGION
+    bindings = np.column_stack([np.repeat(attached, k), skin[j.ravel()]])
+    return labels, parts, vv, (attached, starts, bindings)
+
+
+def _touching(V, pieces) -> list:
+    """``pieces`` (lists of vertex indices) merged where they touch or pass into each other (a
+    tooth set in its gum, an eye under its lid): two pieces are one where a vertex of one
+    lies within twice the pieces' typical vertex spacing (the median distance of a vertex to
+    its nearest neighbour) of a vertex of the other. Such pieces then move as one body."""
+    if len(pieces) < 2:
+        return pieces
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+    rows = np.concatenate(pieces)
+    label = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
+    tree = cKDTree(V[rows])
+    d, _ = tree.query(V[rows[::7]], k=2, workers=-1)       # a sample gives the spacing
+    spacing = float(np.median(d[:, 1]))
+    if not spacing > 0:
+        return pieces
+    d, j = tree.query(V[rows], k=tol.ATTACH_TOUCH_NEIGHBOURS,
+                      distance_upper_bound=tol.ATTACH_TOUCH * spacing, workers=-1)
+    hit = np.isfinite(d)
+    a = np.repeat(label[:, None], d.shape[1], axis=1)[hit]
+    b = label[j[hit]]
+    other = a != b
+    g = len(pieces)
+    graph = coo_matrix((np.ones(int(other.sum())), (a[other], b[other])), shape=(g, g))
+    count, merged = connected_components(graph, directed=False)
+    if count == g:
+        return pieces
+    return [np.concatenate([pieces[k] for k in np.flatnonzero(merged == c)])
+            for c in range(count)]
 
 
 def curve_frame(C, s, t=None):

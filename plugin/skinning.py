@@ -271,6 +271,74 @@ def virtual_vertex_parameters(region, C) -> np.ndarray:
     return closest_point_parameters(vv, C)
 
 
+@dataclass(frozen=True)
+class AttachedPieces:
+    """The separate components that sit on the region (``Region.attached``: an eye, a tooth, a
+    garment), which the solves move rigidly: each piece by the rigid motion (or, for a scale,
+    the similarity) that best fits where the region's field puts its vertices (Kabsch). The
+    field is the skin's under them (each vertex is tied into the region's smoothing), so
+    pieces that touch follow one motion and an eye keeps its socket.
+
+    Attributes
+    ----------
+    rows : (a,) int array
+        Their vertices, piece by piece.
+    piece : (a,) int array
+        The piece of each row.
+    centred : (a, 3) float array
+        Rest positions less their piece's rest centre.
+    """
+
+    rows: np.ndarray
+    piece: np.ndarray
+    centred: np.ndarray
+
+    @classmethod
+    def of(cls, V, region) -> AttachedPieces | None:
+        rows = np.asarray(region.attached, dtype=np.int64)
+        if not len(rows):
+            return None
+        starts = np.asarray(region.attached_starts, dtype=np.int64)
+        piece = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+        X = np.asarray(V, dtype=np.float64)[rows]
+        return cls(rows, piece, X - _piece_means(X, piece, len(starts) - 1)[piece])
+
+    def fit(self, U, V, similarity=False) -> None:
+        """Move each piece of ``U`` (n, 3; written in place) by the rigid motion (with
+        ``similarity``, rotation, translation and one scale) that best fits its rows of ``U``
+        to its rest shape; a piece the solve left at ``V`` stays bitwise."""
+        p = int(self.piece[-1]) + 1
+        Y = U[self.rows]
+        moved = np.zeros(p, dtype=bool)
+        moved[self.piece[np.any(Y != V[self.rows], axis=1)]] = True
+        if not moved.any():
+            return
+        cy = _piece_means(Y, self.piece, p)
+        X = self.centred
+        H = np.empty((p, 3, 3))
+        for i in range(3):
+            for j in range(3):
+                H[:, i, j] = np.bincount(self.piece, X[:, i] * Y[:, j], minlength=p)
+        Us, S, Vt = np.linalg.svd(H)
+        d = np.sign(np.linalg.det(np.matmul(Us, Vt)))
+        d[d == 0] = 1.0
+        Us[:, :, 2] *= d[:, None]
+        R = np.matmul(Us, Vt)                     # rows x: x @ R is the rotated row
+        if similarity:
+            S[:, 2] *= d
+            xx = np.bincount(self.piece, np.einsum("ij,ij->i", X, X), minlength=p)
+            R *= np.where(xx > 0, S.sum(axis=1) / np.where(xx > 0, xx, 1.0), 1.0)[:, None, None]
+        out = np.einsum("ai,aij->aj", X, R[self.piece]) + cy[self.piece]
+        keep = moved[self.piece]
+        U[self.rows[keep]] = out[keep]
+
+
+def _piece_means(X, piece, p) -> np.ndarray:
+    count = np.maximum(np.bincount(piece, minlength=p), 1)
+    return np.column_stack([np.bincount(piece, X[:, k], minlength=p) for k in range(3)]) \
+        / count[:, None]
+
+
 @dataclass
 class SkinnedRegion:
     """A stroke's region skinned to its curve (paper 4.3): what a bend, a twist and a scale
@@ -303,6 +371,8 @@ class SkinnedRegion:
         Values of its fixed ring.
     free : (r,) bool array or None
         Region rows in the system (the others, past the curve's far end, are held).
+    attached : AttachedPieces or None
+        The components that sit on the region (moved rigidly by :meth:`settle`), or None.
     basis : smoothing.SmoothingBasis or None
         The smoothing in closed form for a live drag, once built (``smoothing.drag_basis``;
         not part of a replay).
@@ -321,11 +391,19 @@ class SkinnedRegion:
     smoothing: SmoothingData | None
     ring: RingValues | None
     free: np.ndarray | None
+    attached: AttachedPieces | None
     basis: SmoothingBasis | None = field(default=None, init=False, repr=False, compare=False)
 
     def shared(self) -> dict:
         """The fields as keyword arguments (for the records that extend this one)."""
         return {f.name: getattr(self, f.name) for f in fields(SkinnedRegion) if f.init}
+
+    def settle(self, U, similarity=False):
+        """``U`` (n, 3) with the attached pieces moved rigidly (``AttachedPieces.fit``, in
+        place); every solve's last step. Returns ``U``."""
+        if self.attached is not None:
+            self.attached.fit(U, self.V, similarity)
+        return U
 
 
 def skin_region(V, C, region: Region, adjacency=None, smooth=False,
@@ -343,11 +421,15 @@ def skin_region(V, C, region: Region, adjacency=None, smooth=False,
     s = closest_point_parameters(rest, C)
     s_rigid = virtual_vertex_parameters(region, C)
     smoothing = ring = free = None
+    bindings = np.asarray(region.bindings, dtype=np.int64).reshape(-1, 2)
     if smooth:
+        if len(bindings) and adjacency is not None:
+            adjacency = adjacency.with_edges(bindings)    # attached pieces: the skin's field
         smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
         if smooth_s:
             s = s.copy()
             s[free] = np.clip(smoothing_solve(smoothing, s[free], ring(s_rigid, s)), 0.0, 1.0)
     anchors = point_at(C, s, arc_length_parameters(C))
     return SkinnedRegion(V, C, region, idx, s, anchors, rest, region.rigid, s_rigid,
-                         region.rigid_parts, smoothing, ring, free)
+                         region.rigid_parts, smoothing, ring, free,
+                         AttachedPieces.of(V, region))

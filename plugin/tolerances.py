@@ -143,9 +143,22 @@ CUT_FLOW_SCALE = 100000
 #: artist's model that no cut touches) move with it, rigidly: a component whose centre lies
 #: within the moving part's bounding box grown by this fraction of its diagonal, and most of
 #: whose vertices are nearer to moving vertices than to static ones (each within this fraction
-#: of the diagonal of its nearest vertex), joins the rigid part it sits on, or moves rigidly
-#: with the curve point nearest its centre. 0 leaves every other component static.
+#: of the diagonal of its nearest vertex), joins the rigid part it sits on, or moves with the
+#: skin of the region under it (by the rigid motion that best fits it there). 0 leaves every
+#: other component static.
 ATTACH_REACH = 0.1
+
+#: Components that sit on the region and touch or pass into each other (a tooth set in its
+#: gum, an eye under its lid) move as one body: two are one where a vertex of one lies within
+#: this many times the components' typical vertex spacing (the median distance of a vertex to
+#: its nearest neighbour) of a vertex of the other, among its ATTACH_TOUCH_NEIGHBOURS nearest.
+ATTACH_TOUCH = 2.0
+ATTACH_TOUCH_NEIGHBOURS = 16
+
+#: Each vertex of a component that sits on the region is tied into the region's smoothing by
+#: edges to this many region vertices nearest it, so that it takes the skin's parameter and
+#: angles there (docs/QUALITY.md measures the choice).
+ATTACH_SKIN_NEIGHBOURS = 4
 
 #: The cuts are the loops of the component(s) a stroke is drawn over (``sketch.stroke_body``):
 #: the component its rays hit most, and any other hit at least this share as often. An eye,

@@ -103,6 +103,21 @@ class VertexAdjacency:
             self.__dict__["_components"] = kept
         return kept
 
+    def with_edges(self, E) -> VertexAdjacency:
+        """A new adjacency with the undirected edges ``E`` (e, 2) added (those already there
+        are kept once); none of this one's kept work comes with it."""
+        E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+        if not len(E):
+            return self
+        n = self.n
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(self.indptr))  # not kept
+        a = np.concatenate([rows, E[:, 0], E[:, 1]])
+        b = np.concatenate([self.indices.astype(np.int64), E[:, 1], E[:, 0]])
+        G = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
+        G.sum_duplicates()
+        idt = self.indices.dtype
+        return VertexAdjacency(n, G.indptr.astype(np.int64), np.array(G.indices, dtype=idt))
+
     def find(self, a, b) -> np.ndarray:
         """Entry positions of the directed pairs (a, b) (q,) each, -1 where b is no neighbour
         of a: a search within each row (a mesh's rows are short), nothing per mesh."""

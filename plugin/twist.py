@@ -153,7 +153,7 @@ def twist_solve(data: AxisData, theta_max: float, speed=None, drag=False) -> np.
             X = data.V[idx]
             U[idx] = X + rotate_about(X, P[g], K[g], np.full(len(idx), th[g]))
     for_chunks(part, len(data.idx), also=[rigid_parts] if len(data.rigid) else [])
-    return U
+    return data.settle(U)
 
 
 def scale_solve(data: AxisData, profile=None) -> np.ndarray:
@@ -170,4 +170,4 @@ def scale_solve(data: AxisData, profile=None) -> np.ndarray:
         P = point_at(data.curve, data.s_rigid)
         for g, idx in enumerate(data.parts):
             U[idx] = data.V[idx] + f[g] * (data.V[idx] - P[g])
-    return U
+    return data.settle(U, similarity=True)

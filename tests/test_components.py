@@ -151,3 +151,96 @@ def test_ogre_head_tilt_takes_the_eyes_and_teeth():
     low = [c for c in np.unique(comp) if V[comp == c, 1].max() < 20]          # cloth, nails
     for c in low:
         assert not moved[comp == c].any(), c
+
+
+@pytest.fixture(scope="module")
+def lidded():
+    return lidded_head()
+
+
+def lidded_head():
+    """The head above with a lid over each eye (a second ball passing into the eye) and a
+    tooth set into a gum (a flattened ball the tooth passes into)."""
+    body = cylinder(0.1, 1.0, 32, 65)
+    pieces = {}
+    for k, x in enumerate((-0.04, 0.04)):
+        pieces[f"eye{k}"] = sphere([x, 0.85, 0.085], 0.025)
+        pieces[f"lid{k}"] = sphere([x, 0.872, 0.085], 0.02)
+    gum = sphere([0.0, 0.74, 0.05], 0.03)
+    pieces["gum"] = (gum[0] * [1, 0.4, 1] + [0, 0.74 * 0.6, 0], gum[1])
+    pieces["tooth"] = sphere([0.0, 0.755, 0.05], 0.012)
+    names = list(pieces)
+    V, F = join(body, *(pieces[n] for n in names))
+    cuts = np.cumsum([len(body[0])] + [len(pieces[n][0]) for n in names])
+    idx = {n: np.arange(cuts[i], cuts[i + 1]) for i, n in enumerate(names)}
+    return V, F, idx
+
+
+def rigid_error(U, V, idx):
+    return float(np.abs(pairwise(U[idx]) - pairwise(V[idx])).max())
+
+
+@pytest.mark.parametrize("drag", [False, True])
+def test_pieces_that_touch_move_as_one_body(lidded, drag):
+    """An eye and its lid, a tooth and its gum: each pair keeps its placement exactly (one
+    rigid motion), so a bend cannot push one through the other; the exact update and the
+    live drag's preview alike."""
+    V, F, idx = lidded
+    ref, tgt = strokes(120)
+    pre = api.bend_precomputation(V, F, CAM, ref)
+    U = api.bend_update(pre, tgt, drag=drag)
+    d = diag(V)
+    for a, b in (("eye0", "lid0"), ("eye1", "lid1"), ("gum", "tooth")):
+        both = np.concatenate([idx[a], idx[b]])
+        assert np.abs(U[both] - V[both]).max() > 0.02 * d, a       # they moved
+        assert rigid_error(U, V, both) < 1e-9 * d, (a, b)          # as one body
+    # the two eyes do not touch: each has its own motion, so they need not keep their distance
+    assert rigid_error(U, V, np.concatenate([idx["eye0"], idx["eye1"]])) > 1e-6 * d
+
+
+def test_the_reference_as_target_leaves_every_piece_bitwise(lidded):
+    V, F, _ = lidded
+    ref, _ = strokes(120)
+    U = api.bend(V, F, CAM, ref, ref)
+    assert np.array_equal(U, V)
+
+
+def test_a_twist_turns_the_pieces_rigidly_and_a_scale_scales_them_uniformly(lidded):
+    V, F, idx = lidded
+    ref = CAM.project(np.array([[0, 0.45, 0.1], [0, 0.7, 0.1], [0, 0.97, 0.1]]))[0]
+    d = diag(V)
+    U = api.twist(V, F, CAM, ref, angle=60.0)
+    for name in ("eye0", "lid0", "tooth"):
+        assert np.abs(U[idx[name]] - V[idx[name]]).max() > 0.005 * d, name
+        assert rigid_error(U, V, idx[name]) < 1e-9 * d, name
+    U = api.scale(V, F, CAM, ref, [[0.0, 1.0], [0.5, 1.6], [1.0, 1.6]])
+    for name in ("eye0", "gum"):
+        i = idx[name]
+        ratio = pairwise(U[i])[np.triu_indices(len(i), 1)] / pairwise(V[i])[np.triu_indices(
+            len(i), 1)]
+        assert ratio.min() > 1.05, name                       # it grew with the head
+        assert ratio.max() - ratio.min() < 1e-9, name          # by one factor: its shape kept
+
+
+def test_with_edges_adds_edges_once_and_both_ways():
+    from sketchdeform.topology import vertex_adjacency
+    F = np.array([[0, 1, 2]])
+    adj = vertex_adjacency(F, 5)
+    out = adj.with_edges([[3, 4], [0, 1], [4, 3]])
+    assert out is not adj and adj.indices.tolist() == [1, 2, 0, 2, 0, 1]
+    got = {(i, int(j)) for i in range(5) for j in out.indices[out.indptr[i]:out.indptr[i + 1]]}
+    assert got == {(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (3, 4), (4, 3)}
+    assert adj.with_edges(np.zeros((0, 2))) is adj
+
+
+@pytest.mark.parametrize("top_x", [60, 200])
+def test_pieces_stay_out_of_the_skin_they_sit_in(lidded, top_x):
+    """Faces that newly pass through others after a bend of the lidded head: the pieces follow
+    the skin under them (the old way, a rigid part per piece at the curve point nearest its
+    centre, added 145 and 49 here)."""
+    from sketchdeform.quality import self_intersecting_faces
+    V, F, _ = lidded
+    ref, tgt = strokes(top_x)
+    U = api.bend(V, F, CAM, ref, tgt)
+    before, after = self_intersecting_faces(V, F), self_intersecting_faces(U, F)
+    assert int((after & ~before).sum()) <= 15

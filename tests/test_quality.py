@@ -3,7 +3,13 @@ import numpy as np
 
 from helpers import rotation_about
 from sketchdeform.builtin_meshes import cylinder
-from sketchdeform.quality import folded_faces, quality, self_intersecting_faces, volume
+from sketchdeform.quality import (
+    folded_faces,
+    folds_added,
+    quality,
+    self_intersecting_faces,
+    volume,
+)
 
 
 def test_two_overlapping_tubes_intersect_and_a_rotated_one_does_not():
@@ -30,3 +36,18 @@ def test_a_fold_and_the_volume():
     q = quality(V, F, U, F)
     assert q.new_folded >= 16 and q.volume_change < 0
     assert set(q.to_dict()) == {"intersecting faces", "folded faces", "volume"}
+
+
+def test_folds_added_count_new_folds_not_a_rigidly_moved_crease():
+    """A crease already sharper than the threshold, moved rigidly, adds no fold; the cap
+    pushed through adds its faces."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, 0.05, 0.001]], float)
+    F = np.array([[0, 1, 2], [1, 0, 3]])                      # the second folded back flat
+    assert folded_faces(V, F).all()
+    R = rotation_about([0.3, 0.5, 0.8], 0.83)
+    assert not folds_added(V, V @ R.T + 1e3, F).any()
+    W, G = cylinder(0.1, 1.0, 16, 9)
+    U = W.copy()
+    top = np.argmax(W[:, 1] - 10 * np.abs(W[:, 0]) - 10 * np.abs(W[:, 2]))
+    U[top] -= [0, 0.5, 0]
+    assert folds_added(W, U, G).sum() == folded_faces(U, G).sum() >= 16
