@@ -48,10 +48,33 @@ class _BindWhenImported:
         run = loader.exec_module
 
         def exec_module(module):
-            run(module)
+            with _gnutls_not_implicit():
+                run(module)
             _bind_filters()
         loader.exec_module = exec_module
         return spec
+
+
+class _gnutls_not_implicit:
+    """While pymeshlab is imported, ``GNUTLS_NO_IMPLICIT_INIT=1`` (unless the environment
+    sets it). pymeshlab's plugins bring a GnuTLS (with libcurl) that otherwise initializes
+    itself in its library constructor, on the thread that imports pymeshlab; where that is
+    not the main thread, its destructor then aborts the process at exit ("malloc_consolidate():
+    unaligned fastbin chunk detected", exit 134, in libtasn1 under GnuTLS's deinit). Nothing
+    pymeshlab does here needs TLS, and libcurl initializes GnuTLS itself when it does."""
+
+    KEY = "GNUTLS_NO_IMPLICIT_INIT"
+
+    def __enter__(self):
+        import os
+        self.set = self.KEY not in os.environ
+        if self.set:
+            os.environ[self.KEY] = "1"
+
+    def __exit__(self, *exc):
+        import os
+        if self.set:
+            os.environ.pop(self.KEY, None)
 
 
 def _install():
