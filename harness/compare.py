@@ -61,9 +61,10 @@ class Tolerance:
         if not 0 <= self.warn <= self.fail <= 1:
             raise ValueError(f"warn, fail: fractions with 0 <= warn <= fail <= 1, got "
                              f"{self.warn!r}, {self.fail!r}")
-        if not (isinstance(self.geometry, float) and 0 <= self.geometry <= 0.1):
-            raise ValueError(f"geometry: a fraction of the diagonal from 0 to 0.1, got "
-                             f"{self.geometry!r}")
+        g = self.geometry
+        if isinstance(g, bool) or not isinstance(g, (int, float)) or not 0 <= g <= 0.1:
+            raise ValueError(f"geometry: a fraction of the diagonal from 0 to 0.1, got {g!r}")
+        object.__setattr__(self, "geometry", float(g))      # 0 as well as 0.0
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,11 @@ def test_tolerant_metric():
         :, 2:-2].any()
     with pytest.raises(ValueError, match="warn, fail"):
         Tolerance(warn=0.1, fail=0.01)
+    assert Tolerance(geometry=0).geometry == 0.0 and isinstance(Tolerance(geometry=0).geometry,
+                                                                  float)
+    for bad in (True, "1e-6", -1e-6, 0.5):
+        with pytest.raises(ValueError, match="geometry"):
+            Tolerance(geometry=bad)
 
 
 def test_tolerances_mean_what_they_say_on_the_backend_that_made_the_references(tmp_path):
