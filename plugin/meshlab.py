@@ -544,7 +544,7 @@ def run_external(name, params_path, mesh_path, result_path) -> int:
 
 
 #: The line protocol between the plugin and ``sketchdeform meshlab-worker`` (the plugin checks
-#: it on the worker's first line).
+#: it on the worker's first line): ``SKETCHDEFORM_WORKER_PROTOCOL`` of sketchdeform_abi.h.
 WORKER_PROTOCOL = 1
 
 

@@ -549,6 +549,8 @@ def test_one_header_states_the_c_interface_and_its_version_is_checked(plugin):
     declared = set(re.findall(r"^SD_EXPORT [^(]*?\b(\w+)\(", header, re.M))
     version = int(re.search(r"#define SKETCHDEFORM_ABI_VERSION (\d+)", header).group(1))
     assert version == meshlab.ABI_VERSION
+    protocol = re.search(r"#define SKETCHDEFORM_WORKER_PROTOCOL (\d+)", header).group(1)
+    assert int(protocol) == meshlab.WORKER_PROTOCOL
     source = (ROOT / "plugin" / "meshlab.py").read_text()
     used = {n for n in re.findall(r"lib\.(\w+)", source) if n.startswith(("sd_", "sketchdeform_"))}
     assert len(used) >= 12

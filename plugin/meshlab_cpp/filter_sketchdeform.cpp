@@ -318,7 +318,7 @@ private:
 			if (!readLine(line, x))
 				throw MLException(died("while starting"));
 			QJsonObject hello = QJsonDocument::fromJson(line).object();
-			if (hello.value("protocol").toInt(-1) != 1) {
+			if (hello.value("protocol").toInt(-1) != SKETCHDEFORM_WORKER_PROTOCOL) {
 				discard();
 				throw MLException(QString("sketchdeform: '%1 meshlab-worker' does not speak this "
 				                          "plugin's protocol (it said: %2); install the sketchdeform "

@@ -9,6 +9,10 @@
 
 #define SKETCHDEFORM_ABI_VERSION 1
 
+/* The line protocol between the plugin and `sketchdeform meshlab-worker` (meshlab.py's
+ * WORKER_PROTOCOL; the worker's first line names it, and the plugin checks it). */
+#define SKETCHDEFORM_WORKER_PROTOCOL 1
+
 #ifdef __cplusplus
 #define SD_EXPORT extern "C" __attribute__((visibility("default")))
 #else
