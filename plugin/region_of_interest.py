@@ -330,10 +330,8 @@ def _attached(V, comp, free, labels, parts, vv):
     - on the region: it joins the region, each of its vertices tied to the region vertices
       nearest it (``Region.bindings``), so that it takes the parameter and the angles of the
       skin under it (the smoothing, paper 5.4); the solves then move each such piece by the
-      rigid motion that fits its vertices best (``skinning.fit_attached``). Pieces that touch
-      (an eye and its lid, teeth in a gum) so follow one field and keep their fit; a rigid
-      part of its own per piece, at the curve point nearest its centre, turned neighbouring
-      pieces by different angles.
+      rigid motion that fits its vertices best (``skinning.AttachedPieces.fit``). Pieces
+      that touch (an eye and its lid, teeth in a gum) are one piece (:func:`_touching`).
 
     Other pieces stay static, bitwise. Returns (labels, parts, vv, on_skin): ``on_skin`` is
     () or the Region's (attached, attached_starts, bindings)."""
