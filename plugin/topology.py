@@ -107,6 +107,7 @@ class VertexAdjacency:
         """A new adjacency with the undirected edges ``E`` (e, 2) added (those already there
         are kept once); none of this one's kept work comes with it."""
         E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+        E = E[E[:, 0] != E[:, 1]]                   # no vertex is its own neighbour
         if not len(E):
             return self
         n = self.n
@@ -141,6 +142,9 @@ def vertex_adjacency(F, n: int) -> VertexAdjacency:
     idt = np.int32 if n < 2**31 - 1 else np.int64
     a = F.ravel().astype(idt)
     b = np.take(F, [1, 2, 0], axis=1).ravel().astype(idt)
+    if np.any(a == b):                              # a degenerate face's side (i, i): no edge
+        keep = a != b
+        a, b = a[keep], b[keep]
     G = sp.coo_matrix((np.ones(2 * len(a), dtype=np.int8),
                        (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
     del a, b

@@ -269,3 +269,20 @@ def test_the_conjugate_gradient_is_scipys_bitwise(cow, monkeypatch, split):
             assert not np.array_equal(got, x0)
     zero = np.zeros(len(free))
     assert np.array_equal(S.conjugate_gradient(sm, zero, b, 1e-6), zero)
+
+
+def test_a_degenerate_face_on_the_free_vertices_gives_the_exact_system():
+    """A face (i, i, j) used to put a self-loop into the adjacency; its row's last slot of the
+    smoothing system was then never written (memory left as it was: NaN parameters and a
+    crash in the matrix product, found by the property tests). Now the system is the one of
+    the same faces without it, entry for entry."""
+    from sketchdeform.builtin_meshes import cylinder
+    from sketchdeform.smoothing import smoothing_precomputation
+    from sketchdeform.topology import vertex_adjacency
+    V, F = cylinder(0.1, 1.0, 8, 5)
+    free = np.arange(8, 32)
+    clean = smoothing_precomputation(V, vertex_adjacency(F, len(V)), free)
+    dirty = np.vstack([F, [[free[3], free[3], free[4]]]])
+    got = smoothing_precomputation(V, vertex_adjacency(dirty, len(V)), free)
+    assert np.array_equal(got.A.toarray(), clean.A.toarray())
+    assert np.array_equal(got.B.toarray(), clean.B.toarray())

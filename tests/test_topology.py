@@ -26,6 +26,9 @@ def test_adjacency_of_dirty_faces_is_the_edge_set():
         assert got == E and np.all(np.diff(adj.keys) > 0)
         assert adj.indptr.dtype == np.int64 and adj.indptr[-1] == len(adj.indices)
         assert adj.indptr[6] == adj.indptr[7]                      # vertex 6: no neighbours
+    degenerate = vertex_adjacency(np.array([[0, 0, 1], [2, 3, 3]]), 4)   # (i, i) is no edge
+    got = {(int(r), int(c)) for r, c in zip(degenerate.rows, degenerate.indices, strict=True)}
+    assert got == {(0, 1), (1, 0), (2, 3), (3, 2)}
     empty = vertex_adjacency(np.zeros((0, 3), dtype=np.int32), 3)
     assert np.array_equal(empty.indptr, [0, 0, 0, 0]) and len(empty.indices) == 0
 
