@@ -306,7 +306,8 @@ class AttachedPieces:
     def fit(self, U, V, similarity=False) -> None:
         """Move each piece of ``U`` (n, 3; written in place) by the rigid motion (with
         ``similarity``, rotation, translation and one scale) that best fits its rows of ``U``
-        to its rest shape; a piece the solve left at ``V`` stays bitwise."""
+        to its rest shape; a piece the solve left at ``V`` stays bitwise, and one with a
+        non-finite row is left as it is."""
         p = int(self.piece[-1]) + 1
         Y = U[self.rows]
         moved = np.zeros(p, dtype=bool)
@@ -319,6 +320,9 @@ class AttachedPieces:
         for i in range(3):
             for j in range(3):
                 H[:, i, j] = np.bincount(self.piece, X[:, i] * Y[:, j], minlength=p)
+        bad = ~np.isfinite(H).all(axis=(1, 2))    # left as the solve put them (and refused
+        H[bad] = np.eye(3)                        # there: checked_result); no SVD error
+        moved &= ~bad
         Us, S, Vt = np.linalg.svd(H)
         d = np.sign(np.linalg.det(np.matmul(Us, Vt)))
         d[d == 0] = 1.0

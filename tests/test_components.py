@@ -244,3 +244,18 @@ def test_pieces_stay_out_of_the_skin_they_sit_in(lidded, top_x):
     U = api.bend(V, F, CAM, ref, tgt)
     before, after = self_intersecting_faces(V, F), self_intersecting_faces(U, F)
     assert int((after & ~before).sum()) <= 15
+
+
+def test_the_fit_leaves_a_piece_with_a_non_finite_row_as_it_is():
+    from sketchdeform.region_of_interest import Region
+    from sketchdeform.skinning import AttachedPieces
+    V = np.random.default_rng(1).normal(size=(8, 3))
+    region = Region(np.ones(8, np.int8), np.zeros(0, int), np.zeros(0, int), None,
+                    attached=np.arange(8), attached_starts=np.array([0, 4, 8]))
+    pieces = AttachedPieces.of(V, region)
+    U = V + [1.0, 2.0, 3.0]
+    U[5, 1] = np.nan
+    want = U.copy()
+    pieces.fit(U, V)
+    assert np.allclose(U[:4], V[:4] + [1.0, 2.0, 3.0], atol=1e-12)  # a translation: exact
+    assert np.array_equal(U[4:], want[4:], equal_nan=True)         # the other left alone
