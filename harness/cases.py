@@ -50,6 +50,8 @@ class CaseCheck:
         The geometry problems among ``problems``.
     quality : sketchdeform.quality.Quality or None
         The frames' quality numbers (reported, not compared).
+    numbers : dict
+        The last bend's tip and ARAP's numbers (``CaseFrames.numbers``; reported only).
     """
 
     case: str
@@ -58,6 +60,13 @@ class CaseCheck:
     warnings: list = field(default_factory=list)
     geometry: list = field(default_factory=list)
     quality: Quality | None = None
+    numbers: dict = field(default_factory=dict)
+
+    def report(self) -> dict | None:
+        """The report's numbers: quality's, then :attr:`numbers` (None with neither)."""
+        if self.quality is None and not self.numbers:
+            return None
+        return {**({} if self.quality is None else self.quality.to_dict()), **self.numbers}
 
     @property
     def only_missing(self) -> bool:
@@ -171,7 +180,7 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
     ``harness_out/``)."""
     from sketchdeform.render import backend_name, renderer_name
     backend = backend_name()
-    out = CaseCheck(case, quality=frames.quality)
+    out = CaseCheck(case, quality=frames.quality, numbers=frames.numbers)
     gpath = refs.geometry(case)
     want = _read_geometry(gpath)
     if not gpath.is_file():

@@ -237,14 +237,8 @@ def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
     """Run ``edit``; returns (U, ours, arap or None, details). ``details`` holds the picked
     stay/move vertices and whether they held; ``measure`` False skips the quality numbers
     (ours is then None) and the peer."""
-    from sketchdeform.bend import bend_solve
     from sketchdeform.polyline import length
-    from sketchdeform.quality import folds_added, self_intersecting_faces, volume
-    from sketchdeform.sketch import (
-        bend_target,
-        sketch_bend_precomputation,
-        sketch_bend_solve,
-    )
+    from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
     V, F = mesh_of(edit)
     F = np.asarray(F)
     cam = edit.view.camera()
@@ -261,29 +255,62 @@ def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
                "region": len(pre.region.region), "rigid": len(pre.region.rigid)}
     if not measure:
         return U, None, None, details
-    # where the target puts the tip: eq. 6 with nothing smoothed (the raw curves)
-    raw = sketch_bend_precomputation(V, F, cam, np.asarray(edit.reference, float), smooth=False)
-    R = bend_solve(raw.data, bend_target(raw, np.asarray(edit.target, float)))
+    ours, arap, error = bend_numbers(V, F, cam, edit.reference, edit.target, U, F, seconds,
+                                     peer, static=pre.region.static)
+    if error:
+        details["arap_error"] = error
+    return U, ours, arap, details
+
+
+def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=True,
+                 static=None, partition=(), turning_offset=None):
+    """The numbers of a bend of (V, F) through ``camera`` from the ``reference`` to the
+    ``target`` stroke (screen points) whose result is (U, FU) (FU: F unless refined), and the
+    same for Open3D's ARAP given the same fixed part (``static``, the bend's static vertices;
+    computed here when None) and the same tip where the target puts it (eq. 6 unsmoothed,
+    with the bend's cut lines ``partition`` and ``turning_offset``).
+
+    Returns (ours: Measured, arap: Measured or None, error: str or None): arap is None without
+    ``peer`` or where Open3D's solve fails (``error`` then says how).
+    """
+    from sketchdeform.bend import bend_solve
+    from sketchdeform.polyline import length
+    from sketchdeform.quality import folds_added, self_intersecting_faces, volume
+    from sketchdeform.sketch import bend_target, sketch_bend_precomputation
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    FU = F if FU is None else np.asarray(FU)
+    ref, tgt = np.asarray(reference, float), np.asarray(target, float)
+    raw = sketch_bend_precomputation(V, F, camera, ref, smooth=False,
+                                     partition=partition or None)
+    R = bend_solve(raw.data, bend_target(raw, tgt, turning_offset=turning_offset))
     tip = _tip_set(raw)
     L = length(raw.C)
     v0 = volume(V, F)
     si0 = int(self_intersecting_faces(V, F).sum())
 
-    def numbers(W, secs):
-        return Measured(max(0, int(self_intersecting_faces(W, F).sum()) - si0),
-                        int(folds_added(V, W, F).sum()),
-                        volume(W, F) / v0 - 1.0,
+    def numbers(W, FW, secs):
+        folds = int(folds_added(V, W[:len(V)], F).sum()) if FW is F else \
+            max(0, int(_folded(W, FW)) - int(_folded(V, F)))
+        return Measured(max(0, int(self_intersecting_faces(W, FW).sum()) - si0), folds,
+                        volume(W, FW) / v0 - 1.0,
                         100.0 * float(np.linalg.norm(W[tip].mean(0) - R[tip].mean(0))) / L,
                         secs)
 
-    ours = numbers(U, seconds)
-    arap = None
-    if peer:
-        try:
-            arap = numbers(*_arap(V, F, pre.region.static, tip, R[tip]))
-        except RuntimeError as e:            # Open3D's ARAP fails on some artists' meshes
-            details["arap_error"] = str(e).splitlines()[0][:120]
-    return U, ours, arap, details
+    ours = numbers(np.asarray(U, dtype=np.float64), FU, seconds)
+    if not peer:
+        return ours, None, None
+    fixed = raw.region.static if static is None else static
+    try:
+        W, secs = _arap(V, F, fixed, tip, R[tip])
+    except RuntimeError as e:            # Open3D's ARAP fails on some artists' meshes
+        return ours, None, str(e).splitlines()[0][:120]
+    return ours, numbers(W, F, secs), None
+
+
+def _folded(V, F) -> int:
+    from sketchdeform.quality import folded_faces
+    return int(folded_faces(V, F).sum())
 
 
 def _arap(V, F, static, handle, positions, iterations=10):
@@ -300,3 +327,29 @@ def _arap(V, F, static, handle, positions, iterations=10):
                                            o3d.utility.Vector3dVector(pos), iterations)
     secs = time.perf_counter() - t
     return np.asarray(out.vertices), secs
+
+
+def frame_numbers(frame, peer=True):
+    """:func:`bend_numbers` of one operation frame (``sketchdeform.frames.Frame``) when it
+    shows a bend (that bend, on the mesh before it), else None."""
+    op = frame.op
+    if getattr(op, "type", "") != "bend" or frame.before is None:
+        return None
+    Fb = frame.F_before if frame.F_before is not None else frame.F
+    return bend_numbers(frame.before, Fb, op.camera, op.reference, op.target, frame.U, frame.F,
+                        peer=peer, partition=op.partition, turning_offset=op.turning_offset)
+
+
+def report_entries(got) -> dict:
+    """The harness report's entries for :func:`bend_numbers`' result (empty for None)."""
+    if got is None:
+        return {}
+    ours, arap, error = got
+    out = {"tip": f"{ours.tip_error:.1f} % of the stroke from where the target puts it"}
+    if arap is not None:
+        out["ARAP (same fixed part and tip)"] = (
+            f"{arap.new_intersecting} faces through faces and {arap.new_folded} folded "
+            f"added, volume {100 * arap.volume_change:+.1f} %, tip {arap.tip_error:.1f} %")
+    elif error:
+        out["ARAP (same fixed part and tip)"] = f"failed: {error}"
+    return out

@@ -45,7 +45,9 @@ INI = {"sketchdeform_references": ("folder of references, relative to the rootdi
        "sketchdeform_geometry": ("sketchdeform geometry: how far a vertex may move, a fraction "
                                  "of the bounding-box diagonal", "1e-6"),
        "sketchdeform_report": ("sketchdeform images: report folder, relative to the rootdir",
-                               "harness_out")}
+                               "harness_out"),
+       "sketchdeform_peer": ("sketchdeform report: measure Open3D's ARAP on each session's "
+                             "last bend beside ours (true) or not (false)", "true")}
 
 
 def pytest_addoption(parser):
@@ -153,7 +155,8 @@ class SketchImages:
         p = Path(path)
         if not p.is_absolute():
             p = Path(self.request.node.fspath).parent / p
-        return self._check(name or case_name(p), session_frames(p, perturb))
+        peer = self.request.config.getini("sketchdeform_peer").strip().lower() != "false"
+        return self._check(name or case_name(p), session_frames(p, perturb, peer))
 
     def mesh(self, name, V, F=None, camera=None):
         """Check (or update) one mesh seen through ``camera``; ``V`` may be a callable that
@@ -176,8 +179,7 @@ class SketchImages:
             return update_frames(case, frames, self.references)
         c = check_frames(case, frames, self.references, self.tolerance,
                          report_dir(config) / "failures", _update_command(config))
-        record_case(report_dir(config), case, c.results, c.geometry,
-                    None if c.quality is None else c.quality.to_dict())
+        record_case(report_dir(config), case, c.results, c.geometry, c.report())
         self.checked.append(c)
         for w in c.warnings:
             warnings.warn(w, stacklevel=3)

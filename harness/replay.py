@@ -35,6 +35,10 @@ class CaseFrames:
     quality : sketchdeform.quality.Quality or None
         Intersecting and folded faces and the volume change, input against the last
         operation's result (for the report).
+    numbers : dict
+        Where the last operation is a bend: how far its tip lands from where the target puts
+        it, and Open3D's ARAP's numbers on the same problem (``corpus.report_entries``; for
+        the report, not compared).
     """
 
     images: dict = field(default_factory=dict)
@@ -42,6 +46,7 @@ class CaseFrames:
     positions: dict = field(default_factory=dict)
     diag: float = 1.0
     quality: Quality | None = None
+    numbers: dict = field(default_factory=dict)
 
 
 def fingerprint(U, F, diag) -> dict:
@@ -64,15 +69,19 @@ def _not_blank(name, images):
             raise AssertionError(f"{name}: frame {frame} rendered blank")
 
 
-def session_frames(path, perturb=None) -> CaseFrames:
+def session_frames(path, perturb=None, peer=True) -> CaseFrames:
     """Images, fingerprints and positions of every frame of the session at ``path``.
 
     Parameters
     ----------
     perturb : callable, optional
         ``perturb(frame) -> U``: a deliberate change (for the harness's own self-test).
+    peer : bool, optional
+        Measure Open3D's ARAP on the last bend for the report (default True).
     """
     from sketchdeform.quality import quality
+
+    from .corpus import frame_numbers, report_entries
     session, V, F = load_session(path)
     out = CaseFrames(diag=bbox_diagonal(V))
     cache: dict = {}
@@ -88,6 +97,7 @@ def session_frames(path, perturb=None) -> CaseFrames:
     _not_blank(Path(path).name, out.images)
     if last is not None:
         out.quality = quality(V, F, last.U, last.F)
+        out.numbers = report_entries(frame_numbers(last, peer))
     return out
 
 

@@ -283,3 +283,20 @@ def test_damaged_references_are_named_and_an_update_repairs_them(tmp_path):
     assert _pytest(tmp_path, "--update-references").returncode == 0
     r = _pytest(tmp_path)
     assert r.returncode == 0, r.stdout
+
+
+def test_the_report_gives_the_last_bends_tip_and_arap_beside_it(tmp_path):
+    """A session ending in a bend: the report's numbers say where its tip landed and what
+    Open3D's ARAP does on the same problem; without the peer, the tip alone."""
+    from sketchdeform.harness.replay import session_frames
+    path = STROKES / "cylinder_letter_l.strokes.json"
+    frames = session_frames(path)
+    tip = frames.numbers["tip"]
+    assert tip.startswith("0.0 %"), tip
+    arap = frames.numbers["ARAP (same fixed part and tip)"]
+    assert "faces through faces" in arap and "volume" in arap, arap
+    added = int(arap.split()[0])
+    assert added > 0                         # ARAP passes the tube through itself here
+    assert set(session_frames(path, peer=False).numbers) == {"tip"}
+    c = check_case(path, artifacts=tmp_path)
+    assert c.report()["tip"] == tip and "intersecting faces" in c.report()
