@@ -204,9 +204,10 @@ def twist(V, F, camera, reference, *, angle=None, amount=None, speed=None,
     return _like(mesh, _apply(V, F, op)[0])
 
 
-def scale(V, F, camera, reference, profile) -> np.ndarray:
+def scale(V, F, camera, reference, profile, *, smooth=True) -> np.ndarray:
     """Scale each region vertex's offset from the axis under ``reference`` by the spline
-    ``profile`` ([s, F(s)] control points; paper 5.3).
+    ``profile`` ([s, F(s)] control points; paper 5.3); ``smooth`` smooths F - 1 over the
+    region (paper 5.4: no ridge where the profile starts away from 1 or changes fast).
 
     Returns
     -------
@@ -214,7 +215,7 @@ def scale(V, F, camera, reference, profile) -> np.ndarray:
     """
     mesh = V if F is None else None
     V, F = _mesh(V, F)
-    return _like(mesh, _apply(V, F, Scale(_cam(camera), reference, profile))[0])
+    return _like(mesh, _apply(V, F, Scale(_cam(camera), reference, profile, smooth))[0])
 
 
 @dataclass(frozen=True)

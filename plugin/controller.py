@@ -500,9 +500,9 @@ class LiveController:
             pre = sketch_bend_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
                                              partition=tuple(self.cuts))
             idx, s = pre.region.region, pre.s
-        else:                                # a twist smooths its angle, as its operation does
+        else:                    # a twist smooths its angle, a scale its F, as their ops do
             pre = sketch_axis_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
-                                             smooth=self.mode == "twist")
+                                             smooth=True)
             idx, s = pre.idx, pre.s
         col = np.full(len(self.U), np.nan)
         col[pre.region.labels == RIGID] = np.inf
@@ -528,7 +528,7 @@ class LiveController:
         elif p.type == "twist":
             op = Twist(p.camera, reference=p.reference, amount=P)
         else:
-            op = Scale(p.camera, reference=p.reference, profile=_bulge_profile(P))
+            op = Scale(p.camera, reference=p.reference, profile=_bulge_profile(P), smooth=True)
         self._apply(op)
         self.latencies.append(time.perf_counter() - t0)
         self.pending = None

@@ -384,28 +384,35 @@ class Twist:
 @dataclass(frozen=True)
 class Scale:
     """Local scale (paper 5.3): offsets from the axis under ``reference`` scaled by the
-    spline ``profile`` ([s, F(s)] control points; constant 1 when absent)."""
+    spline ``profile`` ([s, F(s)] control points; constant 1 when absent). ``smooth`` (an
+    optional key this implementation adds) smooths F - 1 over the region (paper 5.4), so a
+    profile that starts away from 1 or changes fast leaves no ridge; absent in a file it is
+    false, as the format's scale has always been, and it is written only when true."""
 
     type: ClassVar[str] = "scale"
     camera: Camera
     reference: np.ndarray
     profile: np.ndarray | None = None
+    smooth: bool = False
     extra: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "reference", _frozen(stroke_points(self.reference, "reference")))
         object.__setattr__(self, "profile", _frozen(spline_points(_list(self.profile), "profile")))
+        object.__setattr__(self, "smooth", flag(self.smooth, "smooth"))
         on_screen(self.reference, self.camera, "reference")
 
     @classmethod
     def from_dict(cls, o: dict, key: str, camera: Camera) -> "Scale":
         return _keyed(key, lambda: cls(camera, _required(o, "reference"), o.get("profile"),
-                                       _unknown(o, cls)))
+                                       o.get("smooth", False), _unknown(o, cls)))
 
     def to_dict(self) -> dict:
         d = {**self.extra, "type": self.type, "reference": self.reference.tolist()}
         if self.profile is not None:
             d["profile"] = self.profile.tolist()
+        if self.smooth:
+            d["smooth"] = True
         return d
 
 

@@ -274,7 +274,7 @@ def lift_axis(V, F, camera: Camera, reference, name="reference", smooth=False,
 def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference",
                                adjacency=None, smooth=False):
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
-    and with ``smooth`` the smoothing system of the twist angle (paper 5.4)."""
+    and with ``smooth`` the smoothing system of the twist angle or the scale (paper 5.4)."""
     boxes = _boxes(V, F, adjacency)
     if adjacency is None:
         adjacency = vertex_adjacency(F, len(V))
@@ -336,7 +336,7 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
         case Scale():
             profile = control_spline(op.profile, name=_key(key, "profile"))
             data = sketch_axis_precomputation(V, F, op.camera, op.reference,
-                                              _key(key, "reference"), adjacency)
+                                              _key(key, "reference"), adjacency, op.smooth)
             return checked_result(scale_solve(data, profile), key), F, data
     raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
                             f"Twist, Scale or View")

@@ -158,16 +158,23 @@ def twist_solve(data: AxisData, theta_max: float, speed=None, drag=False) -> np.
 
 def scale_solve(data: AxisData, profile=None) -> np.ndarray:
     """Positions (n, 3) with each region offset v - vr scaled by F(s) (``profile``, constant
-    1 when None); the rigid part is scaled by F at its virtual vertex about its axis point."""
+    1 when None); the rigid part is scaled by F at its virtual vertex about its axis point.
+    With the region's smoothing system (paper 5.4), F - 1 is smoothed over the region as a
+    twist's angle is (the static ring at 0, each rigid part at its own F - 1), so a profile
+    that starts away from 1 or changes fast along s does not leave a ridge where s does."""
     U = data.V.copy()
     if profile is None:
         return U
+    f_rigid = np.asarray(profile(data.s_rigid), float).reshape(-1) - 1.0
     if len(data.idx):
         f = np.asarray(profile(data.s), float) - 1.0
+        if data.smoothing is not None:
+            assert data.ring is not None and data.free is not None
+            f[data.free] = smoothing_solve(data.smoothing, f[data.free],
+                                           data.ring(f_rigid, f))
         U[data.idx] = data.rest + f[:, None] * data.D
     if len(data.rigid):
-        f = np.asarray(profile(data.s_rigid), float).reshape(-1) - 1.0
         P = point_at(data.curve, data.s_rigid)
         for g, idx in enumerate(data.parts):
-            U[idx] = data.V[idx] + f[g] * (data.V[idx] - P[g])
+            U[idx] = data.V[idx] + f_rigid[g] * (data.V[idx] - P[g])
     return data.settle(U, similarity=True)

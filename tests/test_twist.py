@@ -125,3 +125,38 @@ def test_a_head_turns_without_tearing_over_its_nose(monkeypatch):
     monkeypatch.setattr(tolerances, "AXIS_DEPTH_SMOOTHING", 0.0)          # the paper's axis
     torn = apply_operation(V, F, op)[0]
     assert np.sum(self_intersecting_faces(torn, F)) > 20
+
+
+@pytest.mark.parametrize("profile, bound", [([[0.0, 1.5], [1.0, 1.5]], 0.5),
+                                            ([[0.0, 1.0], [0.1, 1.8], [1.0, 1.8]], 0.75)])
+def test_a_smoothed_scale_leaves_no_ridge_at_the_start(cyl, front_camera, profile, bound):
+    """A profile that starts away from 1 (or jumps right after it) made a ridge where the
+    region meets the static part: the steps of the radius there. Smoothed (paper 5.4) the
+    radius grows over a few rings instead; the constant profile 1 stays bitwise."""
+    V, F = cyl
+    ref = screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1], 40)
+    spline = control_spline(profile)
+    steps = {}
+    for smooth in (False, True):
+        data = sketch_axis_precomputation(V, F, front_camera, ref, smooth=smooth)
+        U = scale_solve(data, spline)
+        r = np.hypot(U[:, 0], U[:, 2])
+        ys = np.unique(np.round(V[:, 1], 9))
+        ring = np.array([r[np.isclose(V[:, 1], y)].max() for y in ys])
+        steps[smooth] = np.abs(np.diff(ring)).max()
+        one = scale_solve(data, control_spline([[0.0, 1.0], [1.0, 1.0]]))
+        assert np.array_equal(one, V)
+    assert steps[True] < bound * steps[False], steps     # measured: 0.45 and 0.66
+
+
+def test_the_scale_smooth_key_reads_and_writes():
+    from sketchdeform.camera import Camera
+    from sketchdeform.operations import Scale
+    cam = Camera.look_at(600, 600, [0.0, 0.5, 3.0], [0.0, 0.5, 0.0], [0.0, 1.0, 0.0], 30.0)
+    o = {"type": "scale", "reference": [[300, 100], [300, 400]], "profile": [[0.5, 2.0]]}
+    old = Scale.from_dict(o, "operations[0]", cam)
+    assert old.smooth is False and "smooth" not in old.to_dict()          # as it always was
+    new = Scale.from_dict({**o, "smooth": True}, "operations[0]", cam)
+    assert new.smooth is True and new.to_dict()["smooth"] is True
+    with pytest.raises(Exception, match="smooth"):
+        Scale.from_dict({**o, "smooth": "yes"}, "operations[0]", cam)
