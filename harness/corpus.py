@@ -303,6 +303,8 @@ def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=
     fixed = raw.region.static if static is None else static
     try:
         W, secs = _arap(V, F, fixed, tip, R[tip])
+    except ImportError:                  # an install without the [live] extra
+        return ours, None, "Open3D is not installed (pip install 'sketchdeform[live]')"
     except RuntimeError as e:            # Open3D's ARAP fails on some artists' meshes
         return ours, None, str(e).splitlines()[0][:120]
     return ours, numbers(W, F, secs), None

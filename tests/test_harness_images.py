@@ -300,3 +300,11 @@ def test_the_report_gives_the_last_bends_tip_and_arap_beside_it(tmp_path):
     assert set(session_frames(path, peer=False).numbers) == {"tip"}
     c = check_case(path, artifacts=tmp_path)
     assert c.report()["tip"] == tip and "intersecting faces" in c.report()
+
+
+def test_without_open3d_the_report_says_so_and_keeps_the_tip(monkeypatch):
+    from sketchdeform.harness.replay import session_frames
+    monkeypatch.setitem(sys.modules, "open3d", None)          # import open3d: ImportError
+    frames = session_frames(STROKES / "cylinder_letter_l.strokes.json")
+    assert frames.numbers["tip"].startswith("0.0 %")
+    assert "not installed" in frames.numbers["ARAP (same fixed part and tip)"]
