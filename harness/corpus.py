@@ -275,7 +275,12 @@ def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=
     """
     from sketchdeform.bend import bend_solve
     from sketchdeform.polyline import length
-    from sketchdeform.quality import folds_added, self_intersecting_faces, volume
+    from sketchdeform.quality import (
+        folded_faces,
+        folds_added,
+        self_intersecting_faces,
+        volume,
+    )
     from sketchdeform.sketch import bend_target, sketch_bend_precomputation
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
@@ -291,7 +296,7 @@ def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=
 
     def numbers(W, FW, secs):
         folds = int(folds_added(V, W[:len(V)], F).sum()) if FW is F else \
-            max(0, int(_folded(W, FW)) - int(_folded(V, F)))
+            max(0, int(folded_faces(W, FW).sum()) - int(folded_faces(V, F).sum()))
         return Measured(max(0, int(self_intersecting_faces(W, FW).sum()) - si0), folds,
                         volume(W, FW) / v0 - 1.0,
                         100.0 * float(np.linalg.norm(W[tip].mean(0) - R[tip].mean(0))) / L,
@@ -308,11 +313,6 @@ def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=
     except RuntimeError as e:            # Open3D's ARAP fails on some artists' meshes
         return ours, None, str(e).splitlines()[0][:120]
     return ours, numbers(W, F, secs), None
-
-
-def _folded(V, F) -> int:
-    from sketchdeform.quality import folded_faces
-    return int(folded_faces(V, F).sum())
 
 
 def _arap(V, F, static, handle, positions, iterations=10):

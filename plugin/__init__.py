@@ -11,6 +11,8 @@ it is): ``apply_coord_sketch_bend``, ``apply_coord_sketch_twist``,
 skinning, bend, twist, ...) are pure numpy/scipy and work without pymeshlab, Open3D or
 moderngl.
 """
+import contextlib
+
 from ._version import __version__  # noqa: F401  (sketchdeform.__version__)
 from .camera import Camera
 from .errors import (
@@ -55,26 +57,24 @@ class _BindWhenImported:
         return spec
 
 
-class _gnutls_not_implicit:
+@contextlib.contextmanager
+def _gnutls_not_implicit():
     """While pymeshlab is imported, ``GNUTLS_NO_IMPLICIT_INIT=1`` (unless the environment
     sets it). pymeshlab's plugins bring a GnuTLS (with libcurl) that otherwise initializes
     itself in its library constructor, on the thread that imports pymeshlab; where that is
     not the main thread, its destructor then aborts the process at exit ("malloc_consolidate():
     unaligned fastbin chunk detected", exit 134, in libtasn1 under GnuTLS's deinit). Nothing
     pymeshlab does here needs TLS, and libcurl initializes GnuTLS itself when it does."""
-
-    KEY = "GNUTLS_NO_IMPLICIT_INIT"
-
-    def __enter__(self):
-        import os
-        self.set = self.KEY not in os.environ
-        if self.set:
-            os.environ[self.KEY] = "1"
-
-    def __exit__(self, *exc):
-        import os
-        if self.set:
-            os.environ.pop(self.KEY, None)
+    import os
+    key = "GNUTLS_NO_IMPLICIT_INIT"
+    ours = key not in os.environ
+    if ours:
+        os.environ[key] = "1"
+    try:
+        yield
+    finally:
+        if ours:
+            os.environ.pop(key, None)
 
 
 def _install():

@@ -100,20 +100,35 @@ def self_intersecting_faces(V, F) -> np.ndarray:
     return hit
 
 
+def _edge_pairs(F, n: int):
+    """(fa, fb): the two faces of each edge that has two (the pairs a fold is between)."""
+    E = unique_edges(F)[0]
+    fa, fb = edge_faces(F, np.arange(len(F)), E, n)
+    m = (fa >= 0) & (fb >= 0)
+    return fa[m], fb[m]
+
+
+def _pair_dots(X, F, fa, fb) -> np.ndarray:
+    """The dot products of the pairs' face normals at positions ``X``."""
+    N = face_normals(np.asarray(X, dtype=np.float64), F)
+    return np.einsum("ij,ij->i", N[fa], N[fb])
+
+
+def _faces_of_pairs(m: int, fa, fb, bad) -> np.ndarray:
+    out = np.zeros(m, dtype=bool)
+    out[fa[bad]] = True
+    out[fb[bad]] = True
+    return out
+
+
 def folded_faces(V, F, degrees=None) -> np.ndarray:
     """(m,) bool: faces whose normal turns by more than ``degrees`` (default
     :data:`FOLD_DEGREES`, read at call time) against a neighbour across an edge."""
     degrees = FOLD_DEGREES if degrees is None else degrees
     F = np.asarray(F, dtype=np.int64)
-    N = face_normals(np.asarray(V, dtype=np.float64), F)
-    E = unique_edges(F)[0]
-    fa, fb = edge_faces(F, np.arange(len(F)), E, len(V))
-    m = (fa >= 0) & (fb >= 0)
-    bad = np.einsum("ij,ij->i", N[fa[m]], N[fb[m]]) < np.cos(np.radians(degrees))
-    out = np.zeros(len(F), dtype=bool)
-    out[fa[m][bad]] = True
-    out[fb[m][bad]] = True
-    return out
+    fa, fb = _edge_pairs(F, len(V))
+    bad = _pair_dots(V, F, fa, fb) < np.cos(np.radians(degrees))
+    return _faces_of_pairs(len(F), fa, fb, bad)
 
 
 def folds_added(V, U, F, degrees=None) -> np.ndarray:
@@ -123,20 +138,11 @@ def folds_added(V, U, F, degrees=None) -> np.ndarray:
     whose normal rounding turns, is no fold added."""
     degrees = FOLD_DEGREES if degrees is None else degrees
     F = np.asarray(F, dtype=np.int64)
-    E = unique_edges(F)[0]
-    fa, fb = edge_faces(F, np.arange(len(F)), E, len(V))
-    m = (fa >= 0) & (fb >= 0)
-    fa, fb = fa[m], fb[m]
-    dots = []
-    for X in (V, U):
-        N = face_normals(np.asarray(X, dtype=np.float64), F)
-        dots.append(np.einsum("ij,ij->i", N[fa], N[fb]))
+    fa, fb = _edge_pairs(F, len(V))
+    before, after = _pair_dots(V, F, fa, fb), _pair_dots(U, F, fa, fb)
     c = np.cos(np.radians(degrees))
-    bad = (dots[1] < c) & ~(dots[0] < c) & (np.abs(dots[1] - dots[0]) > 1e-9)
-    out = np.zeros(len(F), dtype=bool)
-    out[fa[bad]] = True
-    out[fb[bad]] = True
-    return out
+    bad = (after < c) & ~(before < c) & (np.abs(after - before) > 1e-9)
+    return _faces_of_pairs(len(F), fa, fb, bad)
 
 
 @dataclass(frozen=True)
