@@ -16,9 +16,7 @@ import numpy as np
 from sketchdeform.builtin_meshes import cylinder_with
 from sketchdeform.camera import Camera
 from sketchdeform.sketch import sketch_axis_precomputation
-from sketchdeform.spline import control_spline
 from sketchdeform.topology import vertex_adjacency
-from sketchdeform.twist import scale_solve, twist_solve
 
 
 def med(fn, k):
@@ -37,22 +35,22 @@ def main():
     a = ap.parse_args()
     cam = Camera.look_at(800, 800, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
     ref = cam.project(np.linspace([0, 0.1, 0.1], [0, 0.8, 0.1], 120))[0]
-    prof = control_spline([[0.0, 1.0], [0.5, 1.6], [1.0, 1.0]])
+    prof = [[0.0, 1.0], [0.5, 1.6], [1.0, 1.0]]
     print("| vertices | twist full (cold) | twist full (per stroke) | twist update | "
           "scale full (cold) | scale full (per stroke) | scale update |")
     print("|---|---|---|---|---|---|---|")
     for n in a.sizes:
         V, F = cylinder_with(n)
-        data = sketch_axis_precomputation(V, F, cam, ref)
+        axis = sketch_axis_precomputation(V, F, cam, ref)
         adj = vertex_adjacency(F, len(V))
-        tf = med(lambda: twist_solve(sketch_axis_precomputation(V, F, cam, ref), 1.0), a.repeat)
-        tp = med(lambda: twist_solve(sketch_axis_precomputation(V, F, cam, ref, adjacency=adj),
-                                     1.0), a.repeat)
-        tu = med(lambda: twist_solve(data, 1.0), 10)
-        sf = med(lambda: scale_solve(sketch_axis_precomputation(V, F, cam, ref), prof), a.repeat)
-        sp = med(lambda: scale_solve(sketch_axis_precomputation(V, F, cam, ref, adjacency=adj),
-                                     prof), a.repeat)
-        su = med(lambda: scale_solve(data, prof), 10)
+        tf = med(lambda: sketch_axis_precomputation(V, F, cam, ref).twist(1.0), a.repeat)
+        tp = med(lambda: sketch_axis_precomputation(V, F, cam, ref, adjacency=adj).twist(1.0),
+                 a.repeat)
+        tu = med(lambda: axis.twist(1.0), 10)
+        sf = med(lambda: sketch_axis_precomputation(V, F, cam, ref).scale(prof), a.repeat)
+        sp = med(lambda: sketch_axis_precomputation(V, F, cam, ref, adjacency=adj).scale(prof),
+                 a.repeat)
+        su = med(lambda: axis.scale(prof), 10)
         print(f"| {len(V)} | {tf * 1e3:.0f} ms | {tp * 1e3:.0f} ms | {tu * 1e3:.1f} ms | "
               f"{sf * 1e3:.0f} ms | {sp * 1e3:.0f} ms | {su * 1e3:.1f} ms |")
 

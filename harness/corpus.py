@@ -230,7 +230,7 @@ def _tip_set(pre):
     if len(r.rigid):
         return r.rigid
     reg = r.region
-    return reg[pre.data.s >= 0.95 * pre.data.s.max()]
+    return reg[pre.s >= 0.95 * pre.s.max()]
 
 
 def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
@@ -238,13 +238,13 @@ def evaluate(edit: Edit, peer: bool = True, measure: bool = True):
     stay/move vertices and whether they held; ``measure`` False skips the quality numbers
     (ours is then None) and the peer."""
     from sketchdeform.polyline import length
-    from sketchdeform.sketch import sketch_bend_precomputation, sketch_bend_solve
+    from sketchdeform.sketch import sketch_bend_precomputation
     V, F = mesh_of(edit)
     F = np.asarray(F)
     cam = edit.view.camera()
     t0 = time.perf_counter()
     pre = sketch_bend_precomputation(V, F, cam, np.asarray(edit.reference, float))
-    U = sketch_bend_solve(pre, np.asarray(edit.target, float))
+    U = pre.solve(np.asarray(edit.target, float))
     seconds = time.perf_counter() - t0
     stay = picked(V, F, cam, edit.stay)
     move = picked(V, F, cam, edit.move)
@@ -273,7 +273,6 @@ def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=
     Returns (ours: Measured, arap: Measured or None, error: str or None): arap is None without
     ``peer`` or where Open3D's solve fails (``error`` then says how).
     """
-    from sketchdeform.bend import bend_solve
     from sketchdeform.polyline import length
     from sketchdeform.quality import (
         folded_faces,
@@ -281,14 +280,14 @@ def bend_numbers(V, F, camera, reference, target, U, FU=None, seconds=0.0, peer=
         self_intersecting_faces,
         volume,
     )
-    from sketchdeform.sketch import bend_target, sketch_bend_precomputation
+    from sketchdeform.sketch import sketch_bend_precomputation
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     FU = F if FU is None else np.asarray(FU)
     ref, tgt = np.asarray(reference, float), np.asarray(target, float)
     raw = sketch_bend_precomputation(V, F, camera, ref, smooth=False,
                                      partition=partition or None)
-    R = bend_solve(raw.data, bend_target(raw, tgt, turning_offset=turning_offset))
+    R = raw.solve(tgt, turning_offset)
     tip = _tip_set(raw)
     L = length(raw.C)
     v0 = volume(V, F)

@@ -241,36 +241,35 @@ class RegionResult:
 def region(V, F, camera, reference, *, partition=()) -> RegionResult:
     """Static, deformable and rigid parts of the mesh for ``reference``, and each vertex's
     parameter s."""
-    from .region_of_interest import RIGID
+    from .operations import parse_partition, stroke_points
     from .sketch import sketch_bend_precomputation
     V, F = _mesh(V, F)
-    pre = sketch_bend_precomputation(V, F, _cam(camera), reference, "reference",
-                                     partition=partition)
-    s = np.zeros(len(V))
-    s[pre.region.labels == RIGID] = 1.0
-    s[pre.region.region] = pre.s
-    return RegionResult(pre.region.labels.copy(), s, pre.C.copy())
+    pre = sketch_bend_precomputation(V, F, _cam(camera), stroke_points(reference, "reference"),
+                                     "reference",
+                                     partition=parse_partition(list(partition), "partition"))
+    return RegionResult(pre.region.labels.copy(), pre.vertex_parameters(), pre.C.copy())
 
 
-def morph(V, F, camera, reference, target, fractions=(0.0, 0.25, 0.5, 0.75, 1.0)) -> list:
+def morph(V, F, camera, reference, target, fractions=(0.0, 0.25, 0.5, 0.75, 1.0), *,
+          turning_offset=None) -> list:
     """In-between frames of a bend (paper 6.1): one (n, 3) array per fraction (0 the input,
-    1 the full bend)."""
-    from .morph import morph_frame
-    from .sketch import checked_result, sketch_bend_precomputation, target_of
+    1 the full bend :func:`bend` gives, with its ``turning_offset``)."""
+    from .operations import stroke_points
+    from .sketch import checked_result, sketch_bend_precomputation
     V, F = _mesh(V, F)
     fr = np.asarray(fractions, dtype=np.float64).reshape(-1)
     if len(fr) == 0 or not np.all((fr >= 0) & (fr <= 1)):
         raise MeshError("fractions: give numbers in [0, 1] (0 the input, 1 the full bend)")
-    pre = sketch_bend_precomputation(V, F, _cam(camera), reference)
-    T = target_of(pre, np.asarray(target, dtype=np.float64))
-    return [checked_result(morph_frame(pre.data, T, a), "target") for a in fr]
+    pre = sketch_bend_precomputation(V, F, _cam(camera), stroke_points(reference, "reference"))
+    frames = pre.morph(stroke_points(target, "target"), fr, turning_offset)
+    return [checked_result(U, "target") for U in frames]
 
 
 # -- precompute / update pairs -----------------------------------------------------------------
 
 def bend_precomputation(V, F, camera, reference, *, partition=(), smooth=True):
-    """The per-stroke work of a bend (region, skinning, smoothing system): pass the result to
-    :func:`bend_update` for every target (a drag)."""
+    """The per-stroke work of a bend (region, skinning, smoothing system): a
+    ``sketch.BendStroke``; pass it to :func:`bend_update` for every target (a drag)."""
     from .operations import parse_partition, stroke_points
     from .sketch import sketch_bend_precomputation
     V, F = _mesh(V, F)
@@ -282,26 +281,22 @@ def bend_precomputation(V, F, camera, reference, *, partition=(), smooth=True):
 
 def bend_update(pre, target, *, turning_offset=None, drag=False) -> np.ndarray:
     """The drag update of a bend: positions (n, 3) for ``target``. With ``drag``, a preview
-    through the stroke's smoothing basis (``smoothing.drag_basis``, built on the first such
+    through the stroke's smoothing basis (``BendStroke.prepare_drag``, built on the first such
     call: about 1 s at 100k vertices, once), within a fraction of a pixel of the exact update
     and about 3x cheaper; without, exactly what a replay gives."""
-    from .bend import drag_solve
     from .operations import stroke_points
     from .parallel import blas_threads
-    from .sketch import bend_target, checked_result, sketch_bend_solve
-    from .smoothing import drag_basis
+    from .sketch import checked_result
     T = stroke_points(np.asarray(target, float), "target")
-    if not drag:
-        return checked_result(sketch_bend_solve(pre, T, "target", turning_offset), "target")
     with blas_threads():
-        drag_basis(pre.data, pre.data.joint)
-        U = drag_solve(pre.data, bend_target(pre, T, "target", turning_offset))
-    return checked_result(U, "target")
+        if not drag:
+            return checked_result(pre.solve(T, turning_offset), "target")
+        return checked_result(pre.prepare_drag().drag(T, turning_offset), "target")
 
 
 def axis_precomputation(V, F, camera, reference, *, smooth=True):
     """The per-stroke work of a twist or scale (the axis inside the model, region, skinning):
-    pass the result to :func:`twist_update` or :func:`scale_update`."""
+    a ``sketch.AxisStroke``; pass it to :func:`twist_update` or :func:`scale_update`."""
     from .operations import stroke_points
     from .sketch import sketch_axis_precomputation
     V, F = _mesh(V, F)
@@ -315,19 +310,13 @@ def twist_update(pre, angle, *, speed=None, drag=False) -> np.ndarray:
     """Positions (n, 3) after a twist by ``angle`` degrees at s = 1; ``drag`` as in
     :func:`bend_update`."""
     from .sketch import checked_result
-    from .smoothing import drag_basis
-    from .spline import control_spline
-    from .twist import twist_solve
     if drag:
-        drag_basis(pre)
-    return checked_result(twist_solve(pre, float(np.radians(angle)),
-                                      control_spline(speed, name="speed"), drag=drag), "angle")
+        pre.prepare_drag()
+    return checked_result(pre.twist(float(np.radians(angle)), speed, drag=drag), "angle")
 
 
 @pinned_blas
 def scale_update(pre, profile) -> np.ndarray:
     """Positions (n, 3) with the region's offsets from the axis scaled by ``profile``."""
     from .sketch import checked_result
-    from .spline import control_spline
-    from .twist import scale_solve
-    return checked_result(scale_solve(pre, control_spline(profile, name="profile")), "profile")
+    return checked_result(pre.scale(profile), "profile")

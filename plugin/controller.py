@@ -63,7 +63,7 @@ class Step:
     ops: list
     U: np.ndarray
     F: np.ndarray
-    pre: Any = None                 # the stroke's precomputation (SketchBend or AxisData)
+    pre: Any = None                 # the stroke's precomputation (BendStroke or AxisStroke)
     replaced: "Step | None" = None
 
 
@@ -153,7 +153,7 @@ class Pending:
     type: str
     reference: np.ndarray
     camera: Camera
-    pre: Any                        # SketchBend or AxisData
+    pre: Any                        # BendStroke or AxisStroke
     s: np.ndarray | None = None                  # per-vertex colour value (nan: static)
 
 
@@ -409,20 +409,18 @@ class LiveController:
         return True
 
     def _start_drag_basis(self, pre):
-        """Build the smoothing basis a drag of ``pre`` (a bend's or a twist's per-stroke
-        state) previews through, as ``self.drag_basis`` says."""
-        data = getattr(pre, "data", pre)
-        if self.drag_basis == "off" or getattr(data, "smoothing", None) is None or \
-                any(ref() is data for ref in self._basis_for):
+        """Build the smoothing basis a drag of ``pre`` (a ``BendStroke`` or ``AxisStroke``)
+        previews through, as ``self.drag_basis`` says."""
+        if self.drag_basis == "off" or not pre.smoothed or \
+                any(ref() is pre for ref in self._basis_for):
             return
-        # weak: a region the session has dropped (and its basis) is not kept alive here
-        self._basis_for = [r for r in self._basis_for if r() is not None] + [weakref.ref(data)]
-        from .smoothing import drag_basis
+        # weak: a stroke the session has dropped (and its basis) is not kept alive here
+        self._basis_for = [r for r in self._basis_for if r() is not None] + [weakref.ref(pre)]
 
         def build():
             try:
                 with blas_threads():
-                    drag_basis(data, getattr(data, "joint", 0.0))
+                    pre.prepare_drag()
             except Exception:            # noqa: BLE001 (the preview then solves exactly)
                 pass
         if self.drag_basis == "now":
@@ -437,33 +435,26 @@ class LiveController:
         P = np.asarray(self.stroke, dtype=np.float64)
         if np.linalg.norm(P[-1] - P[0]) < 2.0:
             return None
-        from .bend import drag_solve
-        from .sketch import bend_target, twist_angle
-        from .twist import scale_solve, twist_solve
+        from .sketch import twist_angle
         if p.type == "bend":
-            return drag_solve(p.pre.data, bend_target(p.pre, P, "target"))
+            return p.pre.drag(P)
         if p.type == "twist":
-            return twist_solve(p.pre, twist_angle(Twist(p.camera, reference=p.reference,
-                                                        amount=P)), drag=True)
-        from .spline import control_spline
-        return scale_solve(p.pre, control_spline(_bulge_profile(P)))
+            return p.pre.twist(twist_angle(Twist(p.camera, reference=p.reference, amount=P)),
+                               drag=True)
+        return p.pre.scale(_bulge_profile(P))
 
     def _spline_preview(self):
         st = self.steps[-1] if self.steps else None
         if st is None or st.pre is None or self.spline is None:
             return None
-        from .bend import drag_solve
-        from .sketch import bend_target, twist_angle
-        from .spline import control_spline
-        from .twist import scale_solve, twist_solve
+        from .sketch import twist_angle
         op, pts = st.ops[-1], self.spline.points
         self._start_drag_basis(st.pre)              # the first handle drag of this step
         if op.type == "bend":
-            return drag_solve(st.pre.data, bend_target(st.pre, op.target, "target", pts))
-        f = control_spline(pts, name=self.spline.field)
+            return st.pre.drag(op.target, pts)
         if op.type == "twist":
-            return twist_solve(st.pre, twist_angle(op), f, drag=True)
-        return scale_solve(st.pre, f)
+            return st.pre.twist(twist_angle(op), pts, drag=True, name=self.spline.field)
+        return st.pre.scale(pts, self.spline.field)
 
     def shown_positions(self) -> np.ndarray:
         """What a window shows: the preview while one is dragged, else the mesh."""
@@ -612,11 +603,7 @@ class LiveController:
                 or op.refine:
             self.error("morph: the last operation is no bend (or a refined one); bend first")
             return
-        from .morph import morph_frame
-        from .sketch import bend_target
-        T = bend_target(st.pre, op.target, "target", op.turning_offset)
-        fractions = np.linspace(0.0, 1.0, 13)
-        frames = [morph_frame(st.pre.data, T, a) for a in fractions]
+        frames = st.pre.morph(op.target, np.linspace(0.0, 1.0, 13), op.turning_offset)
         self.playback = frames + frames[-2::-1] + [st.U]
         self.morph = (len(self.session_operations()) - 1, (0.0, 0.25, 0.5, 0.75, 1.0))
         self.say("morph: playing the in-betweens of the last bend; kept in the session "

@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .morph import morph_frame
-from .sketch import apply_operation, bend_target
+from .sketch import apply_operation
 from .topology import AdjacencyCache
 
 
@@ -16,7 +15,7 @@ from .topology import AdjacencyCache
 class Frame:
     """One frame: a name (file-safe), positions and faces, the camera to view them in, the
     operation it shows (None for the input), the mesh before that operation and its per-stroke
-    state (``SketchBend`` for a bend, ``AxisData`` for twist and scale)."""
+    state (``sketch.BendStroke`` for a bend, ``sketch.AxisStroke`` for twist and scale)."""
 
     name: str
     U: np.ndarray
@@ -57,7 +56,8 @@ def iter_frames(session, V, F):
         yield Frame(f"op{i}_{op.type}", U, F, cam, op, i, before, pre, F_before)
         if session.morph_operation == i:
             # the in-betweens bend the mesh as it was (refinement applies to the result only)
-            T = bend_target(pre, op.target, f"{key}.target", op.turning_offset)
-            for a in session.morph_frames:
-                yield Frame(f"morph{i}_{a:.3f}", morph_frame(pre.data, T, a), F_before, cam,
-                            op, i, before, pre, F_before)
+            frames = pre.in_betweens(op.target, session.morph_frames, op.turning_offset,
+                                     f"{key}.target")
+            for a, U_a in zip(session.morph_frames, frames, strict=True):
+                yield Frame(f"morph{i}_{a:.3f}", U_a, F_before, cam, op, i, before, pre,
+                            F_before)

@@ -22,28 +22,53 @@ from .bend import (
     bend_precomputation,
     bend_solve,
     curvature_limited,
+    drag_solve,
     segment_directions,
     turning_angles,
 )
 from .camera import Camera
 from .cuts import CutPlane
 from .errors import SketchDeformError, StrokeError
+from .morph import morph_frame
 from .operations import Bend, Operation, Scale, Twist, View
 from .parallel import pinned_blas
 from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
 from .refinement import refined_mesh
-from .region_of_interest import REGION, Region, region_of_interest
+from .region_of_interest import REGION, RIGID, Region, region_of_interest
+from .smoothing import drag_basis
 from .spatial import boxes_of
 from .spline import control_spline
 from .stroke import filtered_stroke
 from .topology import AdjacencyCache, vertex_adjacency, weld
-from .twist import axis_joints, axis_precomputation, scale_solve, twist_solve
+from .twist import AxisData, axis_joints, axis_precomputation, scale_solve, twist_solve
 
 
-@dataclass
-class SketchBend:
-    """Per-stroke state of a bend: what the drag update needs."""
+@dataclass(eq=False)
+class BendStroke:
+    """A bend's reference stroke, built once (paper 4: curve, region, skinning, smoothing
+    system) and asked for everything that depends on a target (paper 5): the exact update,
+    the live drag's preview, the morph's in-betweens, the refined bend. Every face (the numpy
+    API, the filters, the frames, the live window, the harness) calls these methods; none
+    reaches into ``data``, the kernels' record.
+
+    Targets are screen strokes (k, 2) and turning offsets [s, F(s)] control points, as the
+    session's records hold them; ``name`` is the field's name in messages
+    (``operations[0].target``).
+
+    Attributes
+    ----------
+    camera : Camera
+    Q : (k, 2) float array
+        The filtered reference stroke.
+    C : (k, 3) float array
+        The reference curve.
+    plane : SketchPlane
+    region : Region
+        Static, deformable and rigid parts (paper 4.2).
+    data : BendData
+        The kernels' per-stroke record (``bend.bend_precomputation``).
+    """
 
     camera: Camera
     Q: np.ndarray            # filtered reference stroke (k, 2)
@@ -56,6 +81,125 @@ class SketchBend:
     def s(self) -> np.ndarray:
         """(r,) parameters of the region vertices ``self.region.region``."""
         return self.data.s
+
+    @property
+    def smoothed(self) -> bool:
+        """Whether the stroke has the smoothing system of paper 5.4 (``smooth``)."""
+        return self.data.smoothing is not None
+
+    def vertex_parameters(self) -> np.ndarray:
+        """(n,) every vertex's s, the paper's Fig. 3 ramp: 0 on the static part, the curve
+        parameter on the region, 1 on the rigid parts."""
+        out = np.zeros(len(self.region.labels))
+        out[self.region.labels == RIGID] = 1.0
+        out[self.region.region] = self.s
+        return out
+
+    @property
+    def drag_ready(self) -> bool:
+        """Whether :meth:`drag` previews through the smoothing basis (built by
+        :meth:`prepare_drag`) rather than solving exactly."""
+        return self.data.basis is not None
+
+    def prepare_drag(self) -> BendStroke:
+        """Build the smoothing basis a live drag previews through (``smoothing.drag_basis``:
+        once per stroke, kept; nothing without smoothing). Safe from a background thread."""
+        drag_basis(self.data, self.data.joint)
+        return self
+
+    def target_curve(self, target, turning_offset=None, name="target") -> np.ndarray:
+        """The target curve (j, 3) of a target stroke (:func:`bend_target`)."""
+        return bend_target(self, target, name, turning_offset)
+
+    def solve(self, target, turning_offset=None, name="target") -> np.ndarray:
+        """The exact update (paper 5.1): positions (n, 3) for a target stroke, what a replay
+        gives."""
+        return bend_solve(self.data, self.target_curve(target, turning_offset, name))
+
+    def drag(self, target, turning_offset=None, name="target") -> np.ndarray:
+        """A live drag's preview: through the smoothing basis once :meth:`prepare_drag` has
+        built it (within a fraction of a pixel of :meth:`solve`, about 3x cheaper), else
+        exactly :meth:`solve`."""
+        return drag_solve(self.data, self.target_curve(target, turning_offset, name))
+
+    def morph(self, target, fractions, turning_offset=None, name="target") -> list:
+        """The in-between frames (paper 6.1) at each fraction in [0, 1] of the bend
+        :meth:`solve` gives: one (n, 3) array each, 0 the mesh, 1 the bend."""
+        return list(self.in_betweens(target, fractions, turning_offset, name))
+
+    def in_betweens(self, target, fractions, turning_offset=None, name="target"):
+        """:meth:`morph`'s frames one at a time (a caller that does not keep them holds one)."""
+        T = self.target_curve(target, turning_offset, name)
+        for a in fractions:
+            yield morph_frame(self.data, T, float(a))
+
+    def refined(self, F, target, turning_offset=None, name="target"):
+        """The bend with adaptive refinement (paper 5.5, :func:`refined_bend`): a
+        ``refinement.Refinement`` (its ``U`` and ``F``)."""
+        return refined_bend(self, F, self.target_curve(target, turning_offset, name))[1]
+
+
+#: The name earlier releases gave :class:`BendStroke`.
+SketchBend = BendStroke
+
+
+@dataclass(eq=False)
+class AxisStroke:
+    """A twist's or a scale's reference stroke, built once (paper 5.2: the axis inside the
+    model, its region, skinning, and with ``smooth`` the smoothing system), and asked for the
+    twist or scale of any amount. Splines are [s, F(s)] control points, as the records hold
+    them.
+
+    Attributes
+    ----------
+    camera : Camera
+    axis : (k, 3) float array
+        The axis curve.
+    data : AxisData
+        The kernels' per-stroke record (``twist.axis_precomputation``).
+    """
+
+    camera: Camera
+    axis: np.ndarray
+    data: AxisData
+
+    @property
+    def region(self) -> Region:
+        return self.data.region
+
+    @property
+    def idx(self) -> np.ndarray:
+        """(r,) the region's vertices, in the order of :attr:`s`."""
+        return self.data.idx
+
+    @property
+    def s(self) -> np.ndarray:
+        """(r,) parameters of the region vertices :attr:`idx`."""
+        return self.data.s
+
+    @property
+    def smoothed(self) -> bool:
+        return self.data.smoothing is not None
+
+    @property
+    def drag_ready(self) -> bool:
+        return self.data.basis is not None
+
+    def prepare_drag(self) -> AxisStroke:
+        """Build the smoothing basis a twist's drag previews through (kept; nothing without
+        smoothing). Safe from a background thread."""
+        drag_basis(self.data)
+        return self
+
+    def twist(self, theta: float, speed=None, drag=False, name="speed") -> np.ndarray:
+        """Positions (n, 3) after a twist by ``theta`` radians at s = 1, ``speed`` the F(s)
+        control points (identity when None); ``drag``: through the basis once built."""
+        return twist_solve(self.data, theta, control_spline(speed, name=name), drag=drag)
+
+    def scale(self, profile=None, name="profile") -> np.ndarray:
+        """Positions (n, 3) with the region's offsets from the axis scaled by the profile
+        F(s) (control points; unchanged when None)."""
+        return scale_solve(self.data, control_spline(profile, name=name))
 
 
 def sketch_plane(camera: Camera, point) -> SketchPlane:
@@ -146,7 +290,7 @@ def cut_planes(camera: Camera, lines, name="partition") -> list:
 
 @pinned_blas
 def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference",
-                               adjacency=None, smooth=True, partition=None) -> SketchBend:
+                               adjacency=None, smooth=True, partition=None) -> BendStroke:
     """Per-stroke work of a bend: paper 4.1 (curve), 4.2 (region, with fuzzy cuts and the
     user's cut lines ``partition``, 4.2.1), 4.3 (skinning) and, when ``smooth`` (the default,
     as in sessions), the smoothing system of 5.4. ``adjacency``
@@ -167,7 +311,7 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     joint = 0.0                  # the joint at the start cut, in s (a length in pixels)
     if smooth and tol.JOINT_PX > 0:
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
-    return SketchBend(camera, Q, C, plane, region,
+    return BendStroke(camera, Q, C, plane, region,
                       bend_precomputation(V, C, plane, region, adjacency, smooth, joint))
 
 
@@ -183,12 +327,12 @@ def curve_sigma(camera: Camera, point) -> float:
     return tol.CURVE_SMOOTHING_PX * pixel_size(camera, point)
 
 
-def _raw_target(pre: SketchBend, target, name) -> np.ndarray:
+def _raw_target(pre: BendStroke, target, name) -> np.ndarray:
     Qt = filtered_stroke(target, name=name)
     return target_curve(Qt, pre.camera, pre.plane.origin, pre.C[0])
 
 
-def _smoothed_target(pre: SketchBend, T) -> np.ndarray:
+def _smoothed_target(pre: BendStroke, T) -> np.ndarray:
     """With smoothing on, the target low-passed like the reference (``curve_sigma``)."""
     if pre.data.smoothing is None:
         return T
@@ -196,7 +340,7 @@ def _smoothed_target(pre: SketchBend, T) -> np.ndarray:
                              pre.data)
 
 
-def target_of(pre: SketchBend, target, name="target") -> np.ndarray:
+def target_of(pre: BendStroke, target, name="target") -> np.ndarray:
     """The target curve (j, 3): filtered like the reference, on its sketch plane, translated to
     start where the reference starts, and with smoothing on low-passed like the reference."""
     return _smoothed_target(pre, _raw_target(pre, target, name))
@@ -215,7 +359,7 @@ def offset_target(T, plane: SketchPlane, F) -> np.ndarray:
     return plane.origin + P2[:, :1] * plane.e1 + P2[:, 1:] * plane.e2
 
 
-def bend_target(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
+def bend_target(pre: BendStroke, target, name="target", turning_offset=None) -> np.ndarray:
     """The target curve (j, 3) of a target stroke, with turning offsets (eq. 8) when
     ``turning_offset`` ([s, F(s)] control points) is given (paper 5.3)."""
     T = _raw_target(pre, target, name)
@@ -226,13 +370,13 @@ def bend_target(pre: SketchBend, target, name="target", turning_offset=None) -> 
 
 
 @pinned_blas
-def sketch_bend_solve(pre: SketchBend, target, name="target", turning_offset=None) -> np.ndarray:
+def sketch_bend_solve(pre: BendStroke, target, name="target", turning_offset=None) -> np.ndarray:
     """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke;
     ``turning_offset`` ([s, F(s)] control points) bends the target's turning angles (5.3)."""
     return bend_solve(pre.data, bend_target(pre, target, name, turning_offset))
 
 
-def refined_bend(pre: SketchBend, F, T) -> tuple:
+def refined_bend(pre: BendStroke, F, T) -> tuple:
     """The bend into the target curve ``T`` with adaptive refinement (paper 5.5): the region's
     stretched and bent edges split, new vertices deformed with their edges' mean parameters.
 
@@ -272,7 +416,7 @@ def lift_axis(V, F, camera: Camera, reference, name="reference", smooth=False,
 
 @pinned_blas
 def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference",
-                               adjacency=None, smooth=False):
+                               adjacency=None, smooth=False) -> AxisStroke:
     """Per-stroke work of a twist or scale: the axis inside the model, its region, skinning,
     and with ``smooth`` the smoothing system of the twist angle or the scale (paper 5.4)."""
     boxes = _boxes(V, F, adjacency)
@@ -282,7 +426,7 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
     body = stroke_body(V, F, camera, filtered_stroke(reference, name=name), adjacency, boxes)
     region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]), boxes=boxes,
                                 body=body, camera=camera)
-    return axis_precomputation(V, A, region, adjacency, smooth)
+    return AxisStroke(camera, A, axis_precomputation(V, A, region, adjacency, smooth))
 
 
 def twist_angle(op: Twist, key="operation") -> float:
@@ -312,7 +456,7 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
         Positions after the operation.
     F : (m', 3) int array
         Faces after it (the input's unless the bend refines the mesh, paper 5.5).
-    pre : SketchBend, AxisData or None
+    pre : BendStroke, AxisStroke or None
         Its per-stroke state (region, parameters), for views of it.
     """
     match op:
@@ -322,22 +466,21 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
             pre = sketch_bend_precomputation(V, F, op.camera, op.reference,
                                              _key(key, "reference"), adjacency, op.smooth,
                                              op.partition)
-            T = bend_target(pre, op.target, _key(key, "target"), op.turning_offset)
+            name = _key(key, "target")
             if op.refine:
-                r = refined_bend(pre, F, T)[1]
+                r = pre.refined(F, op.target, op.turning_offset, name)
                 return checked_result(r.U, key), r.F, pre
-            return checked_result(bend_solve(pre.data, T), key), F, pre
+            return checked_result(pre.solve(op.target, op.turning_offset, name), key), F, pre
         case Twist():
             theta = twist_angle(op, key)
-            speed = control_spline(op.speed, name=_key(key, "speed"))
-            data = sketch_axis_precomputation(V, F, op.camera, op.reference,
+            axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               _key(key, "reference"), adjacency, op.smooth)
-            return checked_result(twist_solve(data, theta, speed), key), F, data
+            return checked_result(axis.twist(theta, op.speed, name=_key(key, "speed")),
+                                  key), F, axis
         case Scale():
-            profile = control_spline(op.profile, name=_key(key, "profile"))
-            data = sketch_axis_precomputation(V, F, op.camera, op.reference,
+            axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               _key(key, "reference"), adjacency, op.smooth)
-            return checked_result(scale_solve(data, profile), key), F, data
+            return checked_result(axis.scale(op.profile, _key(key, "profile")), key), F, axis
     raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
                             f"Twist, Scale or View")
 

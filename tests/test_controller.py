@@ -202,7 +202,7 @@ def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, c
         else:
             assert screen_distance(op.camera, shown[-1], want) < 0.1
     assert len(shown) >= 3 and not np.array_equal(shown[0], shown[-1])
-    assert (ctl.pending.pre.data.basis is None) == (basis == "off")
+    assert ctl.pending.pre.drag_ready == (basis != "off")
     assert np.array_equal(ctl.U, V)                       # nothing applied during the drag
     ctl.release(*T[-1])
     assert ctl.preview is None and np.array_equal(ctl.shown_positions(), ctl.U)
@@ -215,17 +215,17 @@ def test_the_preview_runs_as_an_operation_with_blas_pinned(ctl, leg, monkeypatch
     on one BLAS thread, as a stroke's do, and the caller's BLAS threads come back after."""
     from threadpoolctl import threadpool_info, threadpool_limits
 
-    import sketchdeform.bend as bend
+    from sketchdeform.sketch import BendStroke
 
     def blas_now():
         return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
     seen = []
-    real = bend.drag_solve
+    real = BendStroke.drag
 
     def observed(*a, **k):
         seen.append(blas_now())
         return real(*a, **k)
-    monkeypatch.setattr(bend, "drag_solve", observed)
+    monkeypatch.setattr(BendStroke, "drag", observed)
     op = leg.operations[0]
     ctl.drag_basis = "now"          # (a background build pins BLAS for the process meanwhile)
     ctl.key("b")

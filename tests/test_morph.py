@@ -102,3 +102,36 @@ def test_a_turning_offset_bends_morph_ends_on_the_bend():
     first = next(f for f in frames if f.name == "morph0_0.000").U
     assert np.abs(last - bent).max() <= 1e-9 * diag(V)
     assert np.abs(first - V).max() <= 1e-12 * diag(V)
+
+
+def test_every_face_s_morph_of_a_turning_offset_bend_ends_on_the_bend(tmp_path):
+    """The morph's last frame is the bend it morphs, turning offset (paper 5.3) included, in
+    every face that draws a morph: the session frames (``sketchdeform render``, the harness,
+    ``--gif``), the numpy API and the live window. (The session frames once built their
+    target without the offset and ended 14.5 % of the diagonal away.)"""
+    import dataclasses
+
+    from helpers import STROKES
+    from sketchdeform import api
+    from sketchdeform.controller import controller_from_session
+    from sketchdeform.frames import iter_frames
+    from sketchdeform.meshio import load_session
+    session, V, F = load_session(STROKES / "cylinder_s_curve.strokes.json")
+    op = session.operations[0]
+    assert op.turning_offset is not None
+    session = dataclasses.replace(session, morph_operation=0, morph_frames=np.array([0.5, 1.0]))
+    frames = {f.name: f for f in iter_frames(session, V, F)}
+    U = frames["op0_bend"].U
+    d = diag(V)
+    assert np.abs(U - V).max() > 0.1 * d                   # the bend bends
+    assert np.abs(frames["morph0_1.000"].U - U).max() <= 1e-9 * d
+    assert np.abs(frames["morph0_0.500"].U - U).max() > 0.05 * d
+    W = api.morph(V, F, op.camera, op.reference, op.target, [1.0],
+                  turning_offset=op.turning_offset)[0]
+    assert np.abs(W - api.bend(V, F, op.camera, op.reference, op.target,
+                               turning_offset=op.turning_offset)).max() <= 1e-9 * d
+    assert np.abs(W - U).max() <= 1e-9 * d
+    ctl = controller_from_session(session, V, F, tmp_path / "s.strokes.json", log=lambda m: None)
+    ctl.play_morph()
+    assert np.abs(ctl.playback[12] - ctl.U).max() <= 1e-9 * d     # the 13th frame: a = 1
+    assert np.array_equal(ctl.U, U)

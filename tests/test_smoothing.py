@@ -106,7 +106,7 @@ def test_smoothed_twist_keeps_axis_distances(cow):
     from sketchdeform.twist import twist_solve
     V, F = cow
     op = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0]
-    data = sketch_axis_precomputation(V, F, op.camera, op.reference, smooth=True)
+    data = sketch_axis_precomputation(V, F, op.camera, op.reference, smooth=True).data
     U = twist_solve(data, np.radians(op.angle))
     r0 = np.linalg.norm(V[data.idx] - data.anchors, axis=1)
     r1 = np.linalg.norm(U[data.idx] - data.anchors, axis=1)
@@ -199,7 +199,7 @@ def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
     assert np.array_equal(drag_solve(pre.data, pre.C), V)         # the reference as target
 
     tw = read_session(STROKES / "cow_neck_twist.strokes.json").operations[0]
-    data = sketch_axis_precomputation(V, F, tw.camera, tw.reference, smooth=True)
+    data = sketch_axis_precomputation(V, F, tw.camera, tw.reference, smooth=True).data
     drag_basis(data)
     a = np.radians(tw.angle)
     exact, fast = twist_solve(data, a), twist_solve(data, a, drag=True)

@@ -16,7 +16,7 @@ from sketchdeform.twist import scale_solve, twist_solve
 def axis(cyl, front_camera):
     V, F = cyl
     ref = screen_line(front_camera, [0, 0.2, 0.1], [0, 0.8, 0.1], 40)
-    return V, F, ref, sketch_axis_precomputation(V, F, front_camera, ref)
+    return V, F, ref, sketch_axis_precomputation(V, F, front_camera, ref).data
 
 
 def test_axis_is_inside(axis):
@@ -115,7 +115,8 @@ def test_a_head_turns_without_tearing_over_its_nose(monkeypatch):
     cam = Camera.look_at(800, 600, [0.0, 0.0, 3.6], [0.0, -0.05, 0.0], [0, 1, 0], 40.0)
     axis = np.column_stack([np.full(30, 0.003), np.linspace(0.57, 0.79, 30), np.zeros(30)])
     op = Twist(cam, reference=cam.project(axis)[0], angle=60.0)
-    U, _, data = apply_operation(V, F, op)
+    U, _, axis_stroke = apply_operation(V, F, op)
+    data = axis_stroke.data
     assert not np.any(self_intersecting_faces(U, F))
     nose = np.flatnonzero((V[:, 2] > 0.13) & (np.abs(V[:, 1] - 0.69) < 0.02))
     assert len(nose) and np.all(U[nose, 0] - V[nose, 0] > 0.05)          # turned aside
@@ -138,7 +139,7 @@ def test_a_smoothed_scale_leaves_no_ridge_at_the_start(cyl, front_camera, profil
     spline = control_spline(profile)
     steps = {}
     for smooth in (False, True):
-        data = sketch_axis_precomputation(V, F, front_camera, ref, smooth=smooth)
+        data = sketch_axis_precomputation(V, F, front_camera, ref, smooth=smooth).data
         U = scale_solve(data, spline)
         r = np.hypot(U[:, 0], U[:, 2])
         ys = np.unique(np.round(V[:, 1], 9))
