@@ -40,7 +40,7 @@ FILTERS = {
     "apply_coord_sketch_twist": {"reference": "stroke", "camera": "camera", "angle": "number",
                                  "amount": "stroke?", "speed": "spline", "smooth": "bool"},
     "apply_coord_sketch_scale": {"reference": "stroke", "camera": "camera",
-                                 "profile": "spline"},
+                                 "profile": "spline", "smooth": "bool"},
     "compute_selection_sketch_region": {"reference": "stroke", "camera": "camera"},
     "apply_sketch_session": {"session": "file"},
     "generate_sketch_morph_frames": {"reference": "stroke", "target": "stroke",
@@ -48,9 +48,18 @@ FILTERS = {
     "apply_sketch_live_window": {"session": "file", "edit": "bool", "camera": "camera?"},
 }
 
-#: The plugin's defaults (what MeshLab records when a parameter is left alone).
-DEFAULTS = {"smooth": True, "refine": False, "edit": False, "angle": "0", "camera": "",
-            "frames": "[0, 0.25, 0.5, 0.75, 1]"}
+#: The plugin's defaults per filter of its flags, numbers and frames, which a call may leave
+#: out (what MeshLab records when they are left alone; a test checks them against the
+#: plugin's table). A
+#: scale does not smooth unless asked, as in a session, so that an ``.mlx`` recorded before
+#: the parameter existed scales as it did.
+DEFAULTS = {
+    "apply_coord_sketch_bend": {"smooth": True, "refine": False},
+    "apply_coord_sketch_twist": {"angle": "0", "smooth": True},
+    "apply_coord_sketch_scale": {"smooth": False},
+    "generate_sketch_morph_frames": {"frames": "[0, 0.25, 0.5, 0.75, 1]"},
+    "apply_sketch_live_window": {"edit": False},
+}
 
 @dataclass
 class Layer:
@@ -180,7 +189,7 @@ def _camera(params):
 
 
 def _flag(params, key):
-    v = params.get(key, DEFAULTS[key])
+    v = params[key]
     if not isinstance(v, bool):
         raise SketchDeformError(f"{key}: must be true or false, got {v!r}")
     return v
@@ -195,13 +204,14 @@ def check_params(name, params) -> dict:
     if unknown:
         raise SketchDeformError(f"{unknown[0]}: {name} has no such parameter; its parameters "
                                 f"are {', '.join(FILTERS[name])}")
-    return {**{k: DEFAULTS[k] for k in FILTERS[name] if k in DEFAULTS}, **params}
+    return {**DEFAULTS.get(name, {}), **params}
 
 
 def operation(name, params):
     """The session operation (``operations.Bend``, ``Twist`` or ``Scale``) a deformation
     filter's parameters describe: the same record ``sketchdeform apply`` replays."""
     from .operations import Bend, Scale, Twist, parse_partition
+    params = check_params(name, params)
     if name == "apply_coord_sketch_bend":
         part = params.get("partition", "")
         lines = [] if part in ("", None) else parse_partition(
@@ -222,12 +232,12 @@ def operation(name, params):
                      speed=_spline(params, "speed"), smooth=_flag(params, "smooth"))
     if name == "apply_coord_sketch_scale":
         return Scale(_camera(params), reference=_stroke(params, "reference"),
-                     profile=_spline(params, "profile"))
+                     profile=_spline(params, "profile"), smooth=_flag(params, "smooth"))
     raise SketchDeformError(f"{name}: not a deformation filter")
 
 
 def _number(params, key, what):
-    v = params.get(key, DEFAULTS[key])
+    v = params[key]
     try:
         x = float(v) if isinstance(v, str) else None
     except ValueError:
@@ -238,7 +248,7 @@ def _number(params, key, what):
 
 
 def _frames(params):
-    fr = _json(params.get("frames", DEFAULTS["frames"]), "frames", "a list of fractions")
+    fr = _json(params["frames"], "frames", "a list of fractions")
     if not isinstance(fr, list) or not fr or not all(
             isinstance(a, (int, float)) and not isinstance(a, bool) and 0 <= a <= 1 for a in fr):
         raise SketchDeformError("frames: give a non-empty list of fractions in [0, 1] (0 the "
@@ -326,26 +336,22 @@ def _run(name, params, V, F) -> FilterResult:
 
 
 def _region(V, F, params):
-    from .region_of_interest import REGION, RIGID
+    from .region_of_interest import REGION
     from .sketch import sketch_bend_precomputation
     pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
-    q = np.zeros(len(V))
-    q[pre.region.labels == RIGID] = 1.0
-    q[pre.region.region] = pre.s
     vsel = pre.region.labels == REGION
-    return FilterResult(quality=q, vertex_selection=vsel, face_selection=vsel[F].all(axis=1),
+    return FilterResult(quality=pre.vertex_parameters(), vertex_selection=vsel,
+                        face_selection=vsel[F].all(axis=1),
                         log=[f"sketchdeform: region of {int(vsel.sum())} vertices"])
 
 
 def _morph(V, F, params):
-    from .morph import morph_frame
-    from .sketch import checked_result, sketch_bend_precomputation, target_of
+    from .sketch import checked_result, sketch_bend_precomputation
     fr = _frames(params)
     pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
-    T = target_of(pre, _stroke(params, "target"))
-    return FilterResult(layers=[Layer(f"morph_{a:.3f}",
-                                      checked_result(morph_frame(pre.data, T, a), "target"), F)
-                                for a in fr])
+    frames = pre.morph(_stroke(params, "target"), fr)
+    return FilterResult(layers=[Layer(f"morph_{a:.3f}", checked_result(U, "target"), F)
+                                for a, U in zip(fr, frames, strict=True)])
 
 
 def _live_window(V, F, params):

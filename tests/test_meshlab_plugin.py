@@ -15,7 +15,7 @@ import pytest
 import sketchdeform
 from helpers import ROOT, STROKES
 from sketchdeform import meshlab
-from sketchdeform.filters import FILTERS, read_sdmesh, write_sdmesh
+from sketchdeform.filters import DEFAULTS, FILTERS, read_sdmesh, write_sdmesh
 from sketchdeform.meshio import load_mesh, sample_mesh_dir
 from sketchdeform.session import read_session
 from sketchdeform.sketch import run_operations
@@ -533,6 +533,9 @@ def test_the_filter_reference_is_what_the_plugin_declares():
         for p in python:
             doc = getattr(pymeshlab.MeshSet, f["python_name"]).__doc__
             assert p["help"] in doc
+        declared = {p["name"]: p["default"] for p in python
+                    if FILTERS[f["python_name"]][p["name"]] in ("bool", "number", "frames")}
+        assert DEFAULTS.get(f["python_name"], {}) == declared, f["python_name"]
     text = (ROOT / "docs" / "FILTERS.md").read_text()
     assert text == meshlab.reference_markdown() + "\n", (
         "docs/FILTERS.md is stale: run python docs/make_reference.py")
@@ -559,3 +562,38 @@ def test_one_header_states_the_c_interface_and_its_version_is_checked(plugin):
     for name in declared:
         assert hasattr(lib, name), name                   # exported by the built plugin
     assert lib.sketchdeform_abi_version() == version
+
+
+def test_the_scale_filter_smooths_when_asked_and_old_scripts_scale_as_before(tmp_path):
+    """Sketch Local Scale's ``smooth`` (paper 5.4, off by default as in a session) gives what
+    the numpy API gives, on and off; an ``.mlx`` recorded before the parameter existed (no
+    ``smooth`` in it) replays unsmoothed."""
+    from sketchdeform import api
+    from sketchdeform.meshio import load_session
+    session, V, F = load_session(STROKES / "cylinder_inflate.strokes.json")
+    op = session.operations[-1]
+    got = {}
+    for smooth in (False, True):
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(pymeshlab.Mesh(V, F))
+        ms.apply_coord_sketch_scale(reference=op.reference, camera=op.camera,
+                                    profile=op.profile, smooth=smooth)
+        got[smooth] = ms.current_mesh().vertex_matrix()
+        assert np.array_equal(got[smooth], api.scale(V, F, op.camera, op.reference, op.profile,
+                                                     smooth=smooth))
+    assert np.abs(got[True] - got[False]).max() > 1e-4 * np.ptp(V)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(V, F))
+    ms.apply_coord_sketch_scale(reference=op.reference, camera=op.camera, profile=op.profile)
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), got[False])       # the default
+    script = tmp_path / "scale.mlx"
+    ms.save_filter_script(str(script))
+    lines = script.read_text().splitlines()
+    old = [line for line in lines if 'name="smooth"' not in line]
+    assert len(old) == len(lines) - 1
+    script.write_text("\n".join(old) + "\n")
+    replay = pymeshlab.MeshSet()
+    replay.add_mesh(pymeshlab.Mesh(V, F))
+    replay.load_filter_script(str(script))
+    replay.apply_filter_script()
+    assert np.array_equal(replay.current_mesh().vertex_matrix(), got[False])

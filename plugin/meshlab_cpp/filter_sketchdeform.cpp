@@ -718,6 +718,9 @@ static RichParameterList parametersOf(int id)
 		p.addParam(RichString("camera", "", "Camera", CAMERA));
 		p.addParam(RichShot("view", Shotm(), "View", VIEW));
 		p.addParam(RichString("profile", "", "Scale profile", QString("F(s), the factor on the distance from the axis (1: unchanged). ") + SPLINE));
+		p.addParam(RichBool("smooth", false, "Smooth the factor",
+		                    "Smooth F - 1 over the region (paper 5.4), so that a profile starting away from 1 "
+		                    "or changing fast leaves no ridge; off, each vertex takes F at its own s."));
 		break;
 	case FP_REGION:
 		p.addParam(RichString("reference", "", "Reference stroke", STROKE));
