@@ -57,6 +57,7 @@ class MeshLabGUI:
         self.env.update(DISPLAY=display.name, SKETCHDEFORM_EXE=sketchdeform_exe,
                         QT_QPA_PLATFORM="xcb", LC_ALL="C")
         self._fields: dict = {}
+        self.raised = 0              # clicks that needed their window raised first (click)
         self.log_path = self.folder / "meshlab.log"
         self._log = open(self.log_path, "wb")
         self.proc = subprocess.Popen([str(exe), str(mesh)], env=self.env, stdout=self._log,
@@ -117,10 +118,25 @@ class MeshLabGUI:
                               capture_output=True, text=True, timeout=30).stdout
 
     def click(self, window, x, y):
-        """A left click at (x, y) of ``window``."""
-        self.xdo("mousemove", "--window", window, x, y)
-        time.sleep(0.1)
+        """A left click at (x, y) of ``window``. Where another window lies over that point
+        (without a window manager nothing keeps a dialog above the main window, or above a
+        window that opened meanwhile), ``window`` is raised first, so the click cannot land
+        on another window's button; ``self.raised`` counts how often that was needed."""
+        for _ in range(3):
+            self.xdo("mousemove", "--window", window, x, y)
+            time.sleep(0.1)
+            if self.window_under_pointer() == str(window):
+                break
+            self.raised += 1
+            self.xdo("windowraise", window, check=False)
+            time.sleep(0.3)
         self.xdo("click", "1")
+
+    def window_under_pointer(self) -> str:
+        """The id of the top-level window under the pointer ("" over the root window)."""
+        out = self.xdo("getmouselocation", "--shell", check=False)
+        g = dict(line.split("=", 1) for line in out.splitlines() if "=" in line)
+        return g.get("WINDOW", "")
 
     def geometry(self, window) -> tuple:
         """(x, y, width, height) of ``window`` on the screen."""
