@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import datetime
 import os
+import re
 import shutil
 import subprocess
 import time
@@ -24,7 +25,8 @@ def missing_tools() -> list:
 
 def private_home(folder: Path, plugin: Path) -> dict:
     """A HOME for MeshLab in ``folder``: its settings seeded so that the first start asks
-    nothing and checks nothing online, and ``plugin`` in its extra-plugins folder. Returns the
+    nothing and checks nothing online, and ``plugin`` (with the edit tool built beside it) in
+    its extra-plugins folder. Returns the
     environment variables that point MeshLab there."""
     home = folder / "home"
     config, data = home / ".config", home / ".local" / "share"
@@ -38,6 +40,9 @@ def private_home(folder: Path, plugin: Path) -> dict:
     plugins = data / PLUGIN_FOLDER
     plugins.mkdir(parents=True, exist_ok=True)
     shutil.copy(plugin, plugins / plugin.name)
+    edit = plugin.with_name("libedit_sketchdeform.so")      # the edit tool, built beside it
+    if edit.is_file():
+        shutil.copy(edit, plugins / edit.name)
     run = folder / "run"
     run.mkdir(exist_ok=True)
     run.chmod(0o700)
@@ -212,6 +217,30 @@ class MeshLabGUI:
         x, y = {"Apply": (w - 99, h - 22), "Close": (99, h - 22),
                 "Copy": (w // 2, h - 95)}[name]
         self.click(window, x, y)
+
+    def view_origin(self, width, height) -> tuple:
+        """The screen position of MeshLab's 3D view, the child window of ``width`` x
+        ``height`` pixels (the size its camera says)."""
+        out = subprocess.run(["xwininfo", "-tree", "-id", self.window], env=self.env,
+                             capture_output=True, text=True, timeout=30).stdout
+        found = re.findall(rf"\b{int(width)}x{int(height)}\+-?\d+\+-?\d+\s+\+(-?\d+)\+(-?\d+)",
+                           out)
+        if not found:
+            raise RuntimeError(f"no {width}x{height} view among MeshLab's windows: {out[:2000]}")
+        return int(found[-1][0]), int(found[-1][1])
+
+    def drag(self, origin, points, pause=0.02):
+        """A left-button drag through ``points`` (pixels of the window at ``origin``), a
+        motion event per point, ``pause`` seconds apart (a hand's pace)."""
+        ox, oy = origin
+        P = [(int(round(ox + x)), int(round(oy + y))) for x, y in points]
+        self.xdo("mousemove", *P[0])
+        time.sleep(0.1)
+        self.xdo("mousedown", "1")
+        for p in P[1:]:
+            self.xdo("mousemove", *p)
+            time.sleep(pause)
+        self.xdo("mouseup", "1")
 
     # -- MeshLab -----------------------------------------------------------------------------
 

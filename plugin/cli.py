@@ -7,6 +7,7 @@
     sketchdeform build-plugin [--precision double|float] [--common-lib PATH]
     sketchdeform meshlab-filter NAME PARAMS.json IN.sdmesh OUT.sdres   (the plugin's GUI path)
     sketchdeform meshlab-worker     (the same, one JSON line a call, for one MeshLab process)
+    sketchdeform meshlab-edit-worker   (MeshLab's Sketch Deform edit tool: strokes on its canvas)
 
 Bad input gets a one-line message that names the problem and the fix, exit code 2, and no
 output file.
@@ -125,6 +126,10 @@ def _parser():
     sub.add_parser("meshlab-worker", help="compute the MeshLab plugin's filter calls, one JSON "
                                           "line each, until its input closes (started by the "
                                           "plugin inside the MeshLab GUI)")
+    sub.add_parser("meshlab-edit-worker", help="compute MeshLab's Sketch Deform edit tool "
+                                               "(strokes drawn on MeshLab's 3D view), one JSON "
+                                               "line each, until its input closes (started by "
+                                               "the tool)")
     sub.add_parser("sessions", help="list the sessions that ship with sketchdeform (use their "
                                     "names with apply, render, live)")
     d = sub.add_parser("demo", help="bend a leg of the pymeshlab cow from a recorded session")
@@ -526,6 +531,11 @@ def _meshlab_worker(args):
     serve_worker()
 
 
+def _meshlab_edit_worker(args):
+    from .meshlab_edit import serve
+    serve()
+
+
 def _demo(args):
     from .meshio import read_session_mesh, save_result
     from .sketch import replay
@@ -556,7 +566,8 @@ def main(argv=None) -> int:
     try:
         {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
          "sessions": _sessions, "build-plugin": _build_plugin,
-         "meshlab-filter": _meshlab_filter, "meshlab-worker": _meshlab_worker}[args.command](args)
+         "meshlab-filter": _meshlab_filter, "meshlab-worker": _meshlab_worker,
+         "meshlab-edit-worker": _meshlab_edit_worker}[args.command](args)
     except SketchDeformError as e:
         print(f"sketchdeform: error: {e}", file=sys.stderr)
         return 2

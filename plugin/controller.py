@@ -230,6 +230,11 @@ class LiveController:
         """The current view."""
         return self._camera
 
+    def set_view(self, cam: Camera):
+        """Take the view ``cam`` (a host that navigates itself, MeshLab's edit tool, hands
+        over its view before a stroke); the next operation records it."""
+        self._set_view_from(cam)
+
     def _rebuild_camera(self):
         fov = float(np.degrees(2 * np.arctan(0.5 * self.height / self.fy)))
         self._camera = Camera.look_at(self.width, self.height, self.eye, self.target, self.up,

@@ -50,16 +50,16 @@ FILTERS = {
 
 #: The plugin's defaults per filter of its flags, numbers and frames, which a call may leave
 #: out (what MeshLab records when they are left alone; a test checks them against the
-#: plugin's table). A
-#: scale does not smooth unless asked, as in a session, so that an ``.mlx`` recorded before
-#: the parameter existed scales as it did.
-DEFAULTS = {
+#: plugin's table). A scale does not smooth unless asked, as in a session, so that an
+#: ``.mlx`` recorded before the parameter existed scales as it did.
+DEFAULTS: dict[str, dict[str, object]] = {
     "apply_coord_sketch_bend": {"smooth": True, "refine": False},
     "apply_coord_sketch_twist": {"angle": "0", "smooth": True},
     "apply_coord_sketch_scale": {"smooth": False},
     "generate_sketch_morph_frames": {"frames": "[0, 0.25, 0.5, 0.75, 1]"},
     "apply_sketch_live_window": {"edit": False},
 }
+
 
 @dataclass
 class Layer:
@@ -81,6 +81,9 @@ class FilterResult:
     quality : (n,) float array or None
         Per-vertex quality (the region's s).
     vertex_selection, face_selection : (n,) and (m,) bool arrays or None
+    vertex_colors : (n, 4) uint8 array or None
+        RGBA per vertex for a view to draw over the mesh (the edit tool's region; alpha 0:
+        not drawn), never written into the document.
     layers : list of Layer
         Layers to add (morph frames), the current mesh unchanged.
     log : list of str
@@ -91,6 +94,7 @@ class FilterResult:
     quality: np.ndarray | None = None
     vertex_selection: np.ndarray | None = None
     face_selection: np.ndarray | None = None
+    vertex_colors: np.ndarray | None = None
     layers: list = field(default_factory=list)
     log: list = field(default_factory=list)
 
@@ -111,6 +115,8 @@ class FilterResult:
             fsel = self.face_selection if self.face_selection is not None else np.zeros(0)
             rec(b"VSEL", len(self.vertex_selection), len(fsel), _u8(self.vertex_selection),
                 _u8(fsel))
+        if self.vertex_colors is not None:
+            rec(b"VCOL", len(self.vertex_colors), 0, _u8(self.vertex_colors))
         for layer in self.layers:
             name = layer.name.encode("utf-8")
             rec(b"LAYR", len(layer.V), len(layer.F), struct.pack("<q", len(name)), name,
@@ -119,6 +125,47 @@ class FilterResult:
             text = line.encode("utf-8")
             rec(b"LOGM", len(text), 0, text)
         return b"".join(out)
+
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> FilterResult:
+        """The result :meth:`to_bytes` wrote (what the plugin reads, read the same way)."""
+        if data[:8] != RESULT_MAGIC:
+            raise SketchDeformError("result file: not a sketchdeform result (SDRES1)")
+        out, at = cls(), 8
+
+        def take(n):
+            nonlocal at
+            if n < 0 or at + n > len(data):
+                raise SketchDeformError("result file: cut short")
+            at += n
+            return data[at - n:at]
+
+        def arr(dtype, count, width=1):
+            a = np.frombuffer(take(count * width * np.dtype(dtype).itemsize), dtype=dtype)
+            return a.reshape(count, width) if width > 1 else a.copy()
+        while at < len(data):
+            tag = take(4)
+            a, b = struct.unpack("<qq", take(16))
+            if tag == b"MESH":
+                out.mesh = (arr("<f8", a, 3).astype(np.float64), arr("<i4", b, 3).astype(np.int32))
+            elif tag == b"QUAL":
+                out.quality = arr("<f8", a).astype(np.float64)
+            elif tag == b"VSEL":
+                out.vertex_selection = arr(np.uint8, a).astype(bool)
+                out.face_selection = arr(np.uint8, b).astype(bool)
+            elif tag == b"VCOL":
+                out.vertex_colors = arr(np.uint8, a, 4).copy()
+            elif tag == b"LAYR":
+                (n,) = struct.unpack("<q", take(8))
+                name = take(n).decode("utf-8")
+                out.layers.append(Layer(name, arr("<f8", a, 3).astype(np.float64),
+                                        arr("<i4", b, 3).astype(np.int32)))
+            elif tag == b"LOGM":
+                out.log.append(take(a).decode("utf-8"))
+            else:
+                raise SketchDeformError(f"result file: unknown record {tag!r}")
+        return out
 
 
 RESULT_MAGIC = b"SDRES1\0\0"

@@ -30,6 +30,9 @@ from .errors import SketchDeformError
 from .filters import FILTERS, run_filter
 
 PLUGIN_NAME = "libfilter_sketchdeform.so"
+#: MeshLab's Sketch Deform edit tool, built beside the filters (the GUI loads it; pymeshlab has
+#: no 3D view and does not).
+EDIT_PLUGIN_NAME = "libedit_sketchdeform.so"
 SOURCE_DIR = Path(__file__).resolve().parent / "meshlab_cpp"
 #: The vendored MeshLab headers: a checkout's (or an unpacked sdist's), else the copy a wheel
 #: holds (``sketchdeform/_plugin/meshlab-2025.07``).
@@ -162,7 +165,8 @@ def build(precision: str = "double", common_lib=None, qt_lib_dir=None, log=print
                               f"libeigen3-dev libglew-dev)")
     so = out / PLUGIN_NAME
     os.utime(so)            # up to date now, even where an unchanged build relinked nothing
-    log(f"built {so} ({precision})")
+    log(f"built {so} ({precision}) and, beside it, MeshLab's Sketch Deform edit tool "
+        f"{EDIT_PLUGIN_NAME}")
     return so
 
 

@@ -404,3 +404,62 @@ def test_a_live_window_opens_in_the_view_and_its_session_comes_back(gui, tmp_pat
     assert_same_to_float(got, in_process(lambda ms: ms.apply_sketch_session(session=str(saved))))
     moved = np.linalg.norm(got[0] - in_process(lambda ms: None)[0], axis=1)
     assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5
+
+
+def _dense(P, step=3.0):
+    """``P`` with a point every ``step`` pixels along it (a hand's drag sends many)."""
+    P = np.asarray(P, float)
+    t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    s = np.linspace(0.0, t[-1], max(2, int(t[-1] / step) + 1))
+    return np.column_stack([np.interp(s, t, P[:, 0]), np.interp(s, t, P[:, 1])])
+
+
+def test_the_sketch_deform_tool_bends_a_leg_on_meshlab_s_own_view(gui, tmp_path):
+    """MeshLab's Sketch Deform edit tool (Ctrl+Alt+K): a reference stroke dragged along the
+    cow's leg in the 3D view colours the region by s at once; the mesh follows the target
+    stroke while it is dragged, and the release applies the bend. The session the tool saves
+    (s) replays with ``sketchdeform apply`` to the mesh MeshLab exports, to float rounding; u
+    undoes it."""
+    import re
+    import subprocess
+    gui.key("ctrl+alt+k")
+    gui.wait_for_log("camera of the view")
+    cam = _camera_of(_logged_views(gui)[-1])
+    origin = gui.view_origin(cam.width, cam.height)
+    assert gui.xdo("search", "--onlyvisible", "--name", "^Sketch Deform$", check=False)  # panel
+    ref, tgt = _leg_strokes_in(cam)
+
+    def red(img):
+        v = img[origin[1]:origin[1] + cam.height, origin[0]:origin[0] + cam.width].astype(int)
+        return int(((v[..., 0] > 180) & (v[..., 1] < 90) & (v[..., 2] < 90)).sum())
+    before = red(gui.window_image("root"))
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("region of")
+    time.sleep(1.0)
+    gui.screenshot(tmp_path / "tool_region.png")
+    assert red(gui.window_image("root")) > before + 20      # the region's tip (s = 1) is red
+
+    gui.drag(origin, _dense(tgt, 2.0), pause=0.03)
+    log = gui.wait_for_log("bend applied")
+    updates = re.findall(r"drag: the mesh followed (\d+) times in ([\d.]+) s", log)
+    assert updates and int(updates[-1][0]) >= 10, updates   # it followed the drag
+    time.sleep(1.0)
+    gui.screenshot(tmp_path / "tool_bent.png")
+    gui.key("s")
+    gui.wait_for_log("saved")
+    session = tmp_path / "cow.strokes.json"                 # beside the mesh
+    got = exported(gui.export(tmp_path / "tool_bend.ply"))
+    replayed = tmp_path / "replayed.ply"
+    done = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", str(session), "-o",
+                           str(replayed)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert_same_to_float(got, exported(replayed))
+    V, F = exported(sample_mesh_dir() / "cow.obj")
+    moved = np.linalg.norm(got[0] - V, axis=1)
+    assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5     # the leg, not the cow
+
+    gui.key("u")
+    gui.wait_for_log("undone")
+    time.sleep(0.5)
+    assert_same_to_float(exported(gui.export(tmp_path / "undone.ply", count=2)), (V, F))
+    print(f"tool: the mesh followed the drag {updates[-1][0]} times in {updates[-1][1]} s")

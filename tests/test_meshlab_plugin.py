@@ -554,6 +554,9 @@ def test_one_header_states_the_c_interface_and_its_version_is_checked(plugin):
     assert version == meshlab.ABI_VERSION
     protocol = re.search(r"#define SKETCHDEFORM_WORKER_PROTOCOL (\d+)", header).group(1)
     assert int(protocol) == meshlab.WORKER_PROTOCOL
+    from sketchdeform.meshlab_edit import EDIT_PROTOCOL
+    edit = re.search(r"#define SKETCHDEFORM_EDIT_PROTOCOL (\d+)", header).group(1)
+    assert int(edit) == EDIT_PROTOCOL
     source = (ROOT / "plugin" / "meshlab.py").read_text()
     used = {n for n in re.findall(r"lib\.(\w+)", source) if n.startswith(("sd_", "sketchdeform_"))}
     assert len(used) >= 12

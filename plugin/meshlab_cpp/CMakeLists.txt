@@ -20,31 +20,40 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/meshlab_build.cmake)
 find_package(Qt5 REQUIRED COMPONENTS Core Gui Widgets OpenGL Xml)
 find_package(Eigen3 REQUIRED NO_MODULE)
 
-add_library(filter_sketchdeform MODULE
-  filter_sketchdeform.cpp filter_sketchdeform.h
-  ${MESHLAB_SOURCES}/vcglib/wrap/ply/plylib.cpp)
-target_include_directories(filter_sketchdeform PRIVATE
-  ${MESHLAB_SOURCES} ${MESHLAB_SOURCES}/vcglib ${MESHLAB_SOURCES}/common)
-target_compile_definitions(filter_sketchdeform PRIVATE
-  MESHLAB_VERSION=${MESHLAB_VERSION} MESHLAB_SCALAR=${MESHLAB_SCALAR})
-target_compile_options(filter_sketchdeform PRIVATE -w)
+find_package(OpenGL REQUIRED)
 
-if(MESHLAB_QT_LIBDIR)
-  # link the very Qt that the host loads (pymeshlab's wheel ships its own)
-  target_include_directories(filter_sketchdeform PRIVATE
-    $<TARGET_PROPERTY:Qt5::Core,INTERFACE_INCLUDE_DIRECTORIES>
-    $<TARGET_PROPERTY:Qt5::Gui,INTERFACE_INCLUDE_DIRECTORIES>
-    $<TARGET_PROPERTY:Qt5::Widgets,INTERFACE_INCLUDE_DIRECTORIES>
-    $<TARGET_PROPERTY:Qt5::OpenGL,INTERFACE_INCLUDE_DIRECTORIES>
-    $<TARGET_PROPERTY:Qt5::Xml,INTERFACE_INCLUDE_DIRECTORIES>)
-  target_link_libraries(filter_sketchdeform PRIVATE Eigen3::Eigen ${MESHLAB_COMMON_LIB}
-    ${MESHLAB_QT_LIBDIR}/libQt5OpenGL.so.5 ${MESHLAB_QT_LIBDIR}/libQt5Widgets.so.5
-    ${MESHLAB_QT_LIBDIR}/libQt5Xml.so.5 ${MESHLAB_QT_LIBDIR}/libQt5Gui.so.5
-    ${MESHLAB_QT_LIBDIR}/libQt5Core.so.5)
-else()
-  target_link_libraries(filter_sketchdeform PRIVATE Eigen3::Eigen ${MESHLAB_COMMON_LIB}
-    Qt5::Core Qt5::Gui Qt5::Widgets Qt5::OpenGL Qt5::Xml)
-endif()
-# no RUNPATH: the host (pymeshlab, MeshLab) has libmeshlab-common and Qt loaded already
-set_target_properties(filter_sketchdeform PROPERTIES SKIP_BUILD_RPATH ON INSTALL_RPATH ""
-  LINK_FLAGS "-Wl,--no-undefined")
+# the filters (pymeshlab and the GUI) and the Sketch Deform edit tool (the GUI only: MeshLab's
+# edit tools draw on its 3D view), one build
+add_library(filter_sketchdeform MODULE
+  filter_sketchdeform.cpp filter_sketchdeform.h sketchdeform_bridge.cpp sketchdeform_bridge.h
+  ${MESHLAB_SOURCES}/vcglib/wrap/ply/plylib.cpp)
+add_library(edit_sketchdeform MODULE
+  edit_sketchdeform.cpp edit_sketchdeform.h sketchdeform_bridge.cpp sketchdeform_bridge.h)
+
+foreach(target filter_sketchdeform edit_sketchdeform)
+  target_include_directories(${target} PRIVATE
+    ${MESHLAB_SOURCES} ${MESHLAB_SOURCES}/vcglib ${MESHLAB_SOURCES}/common)
+  target_compile_definitions(${target} PRIVATE
+    MESHLAB_VERSION=${MESHLAB_VERSION} MESHLAB_SCALAR=${MESHLAB_SCALAR})
+  target_compile_options(${target} PRIVATE -w)
+  if(MESHLAB_QT_LIBDIR)
+    # link the very Qt that the host loads (pymeshlab's wheel ships its own)
+    target_include_directories(${target} PRIVATE
+      $<TARGET_PROPERTY:Qt5::Core,INTERFACE_INCLUDE_DIRECTORIES>
+      $<TARGET_PROPERTY:Qt5::Gui,INTERFACE_INCLUDE_DIRECTORIES>
+      $<TARGET_PROPERTY:Qt5::Widgets,INTERFACE_INCLUDE_DIRECTORIES>
+      $<TARGET_PROPERTY:Qt5::OpenGL,INTERFACE_INCLUDE_DIRECTORIES>
+      $<TARGET_PROPERTY:Qt5::Xml,INTERFACE_INCLUDE_DIRECTORIES>)
+    target_link_libraries(${target} PRIVATE Eigen3::Eigen ${MESHLAB_COMMON_LIB}
+      ${MESHLAB_QT_LIBDIR}/libQt5OpenGL.so.5 ${MESHLAB_QT_LIBDIR}/libQt5Widgets.so.5
+      ${MESHLAB_QT_LIBDIR}/libQt5Xml.so.5 ${MESHLAB_QT_LIBDIR}/libQt5Gui.so.5
+      ${MESHLAB_QT_LIBDIR}/libQt5Core.so.5)
+  else()
+    target_link_libraries(${target} PRIVATE Eigen3::Eigen ${MESHLAB_COMMON_LIB}
+      Qt5::Core Qt5::Gui Qt5::Widgets Qt5::OpenGL Qt5::Xml)
+  endif()
+  # no RUNPATH: the host (pymeshlab, MeshLab) has libmeshlab-common and Qt loaded already
+  set_target_properties(${target} PROPERTIES SKIP_BUILD_RPATH ON INSTALL_RPATH ""
+    LINK_FLAGS "-Wl,--no-undefined")
+endforeach()
+target_link_libraries(edit_sketchdeform PRIVATE OpenGL::GL)

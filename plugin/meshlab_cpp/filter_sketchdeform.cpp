@@ -2,6 +2,7 @@
  * SPDX-License-Identifier: GPL-3.0-or-later */
 #include "filter_sketchdeform.h"
 #include "sketchdeform_abi.h"
+#include "sketchdeform_bridge.h"
 
 #include <algorithm>
 #include <cmath>
@@ -27,28 +28,16 @@
 
 namespace {
 
-/* Everything a filter's computation hands back; applied to the document only once the whole
- * computation has succeeded, so an error leaves every mesh as it was. */
-struct OutLayer {
-	QString name;
-	std::vector<double> V;
-	std::vector<int> F;
-};
+using sdbridge::OutLayer;
 
-struct Context {
+/* One filter call: the input mesh, the progress callback, the results (applied to the
+ * document only once the whole computation has succeeded, so an error leaves every mesh as
+ * it was). */
+struct Context : sdbridge::Result {
 	std::vector<double> V;          // input positions, (n, 3) row-major, double in both builds
 	std::vector<int> F;             // input faces, (m, 3)
 	vcg::CallBackPos* cb = nullptr;
-	bool hasMesh = false;
-	std::vector<double> outV;
-	std::vector<int> outF;
-	bool hasQuality = false;
-	std::vector<double> quality;
-	bool hasSelection = false;
-	std::vector<unsigned char> vsel, fsel;
-	std::vector<OutLayer> layers;
 	QString error;
-	QStringList log;
 };
 
 typedef sketchdeform_handler Handler;
@@ -113,102 +102,6 @@ SD_EXPORT void sd_progress(void* c, int percent, const char* msg)
 namespace {
 
 /* -- the external run (MeshLab's GUI, where no Python handler is installed) ---------------- */
-
-const char MESH_MAGIC[8] = {'S', 'D', 'M', 'E', 'S', 'H', '1', '\0'};
-const char RESULT_MAGIC[8] = {'S', 'D', 'R', 'E', 'S', '1', '\0', '\0'};
-
-bool writeMeshFile(const QString& path, const Context& x)
-{
-	QFile f(path);
-	if (!f.open(QIODevice::WriteOnly))
-		return false;
-	int64_t n[2] = {(int64_t)x.V.size() / 3, (int64_t)x.F.size() / 3};
-	f.write(MESH_MAGIC, 8);
-	f.write((const char*)n, sizeof(n));
-	f.write((const char*)x.V.data(), x.V.size() * sizeof(double));
-	f.write((const char*)x.F.data(), x.F.size() * sizeof(int));
-	return f.error() == QFile::NoError;
-}
-
-/* Records: a 4-byte tag, two int64 counts, then the payload (see sketchdeform/meshlab.py). */
-bool readResultFile(const QString& path, Context& x)
-{
-	QFile f(path);
-	if (!f.open(QIODevice::ReadOnly))
-		return false;
-	QByteArray all = f.readAll();
-	const char* p = all.constData();
-	const char* end = p + all.size();
-	if (all.size() < 8 || std::memcmp(p, RESULT_MAGIC, 8) != 0)
-		return false;
-	p += 8;
-	auto take = [&](void* dst, size_t bytes) {
-		if ((size_t)(end - p) < bytes)
-			return false;
-		std::memcpy(dst, p, bytes);
-		p += bytes;
-		return true;
-	};
-	while (p < end) {
-		char tag[4];
-		int64_t a, b;
-		if (!take(tag, 4) || !take(&a, 8) || !take(&b, 8) || a < 0 || b < 0)
-			return false;
-		QByteArray t(tag, 4);
-		if (t == "MESH" || t == "LAYR") {
-			QString name;
-			if (t == "LAYR") {
-				int64_t len;
-				if (!take(&len, 8) || len < 0 || len > end - p)
-					return false;
-				name = QString::fromUtf8(p, (int)len);
-				p += len;
-			}
-			std::vector<double> V(3 * a);
-			std::vector<int> F(3 * b);
-			if (!take(V.data(), V.size() * sizeof(double)) || !take(F.data(), F.size() * sizeof(int)))
-				return false;
-			if (t == "MESH") {
-				x.hasMesh = true;
-				x.outV.swap(V);
-				x.outF.swap(F);
-			}
-			else
-				x.layers.push_back({name, V, F});
-		}
-		else if (t == "QUAL") {
-			x.hasQuality = true;
-			x.quality.resize(a);
-			if (!take(x.quality.data(), a * sizeof(double)))
-				return false;
-		}
-		else if (t == "VSEL") {
-			x.hasSelection = true;
-			x.vsel.resize(a);
-			x.fsel.resize(b);
-			if (!take(x.vsel.data(), a) || !take(x.fsel.data(), b))
-				return false;
-		}
-		else if (t == "LOGM") {
-			if ((int64_t)(end - p) < a)
-				return false;
-			x.log << QString::fromUtf8(p, (int)a);
-			p += a;
-		}
-		else
-			return false;
-	}
-	return true;
-}
-
-/* The sketchdeform command the GUI runs: from the user's environment only ($SKETCHDEFORM_EXE,
- * else sketchdeform on the PATH), never from a parameter: a filter script (.mlx) from anyone
- * would otherwise choose the program the plugin starts. */
-QString executable()
-{
-	QString exe = QProcessEnvironment::systemEnvironment().value("SKETCHDEFORM_EXE");
-	return exe.isEmpty() ? QString("sketchdeform") : exe;
-}
 
 /* One long-lived `sketchdeform meshlab-worker` per MeshLab process: Python and the package
  * load once, so a filter run costs its computation, not an interpreter's start (2-3 s). It is
@@ -359,7 +252,7 @@ void runExternal(const QString& exe, const QString& filter, const QByteArray& pa
 	QString in = dir.filePath("input.sdmesh"), out = dir.filePath("result.sdres"),
 	        pj = dir.filePath("params.json");
 	QFile pf(pj);
-	if (!writeMeshFile(in, x) || !pf.open(QIODevice::WriteOnly) || pf.write(params) != params.size())
+	if (!sdbridge::writeMeshFile(in, x.V, x.F) || !pf.open(QIODevice::WriteOnly) || pf.write(params) != params.size())
 		throw MLException("sketchdeform: cannot write the mesh to a temporary folder; check free space");
 	pf.close();
 	QJsonObject req;
@@ -368,137 +261,12 @@ void runExternal(const QString& exe, const QString& filter, const QByteArray& pa
 	req["mesh"] = in;
 	req["result"] = out;
 	worker().call(exe, QJsonDocument(req).toJson(QJsonDocument::Compact), x);
-	if (!readResultFile(out, x))
+	if (!sdbridge::readResultFile(out, x))
 		throw MLException(QString("sketchdeform: '%1' wrote no readable result; is it the "
 		                          "sketchdeform of this plugin's version?").arg(exe));
 }
 
 /* -- the document side ----------------------------------------------------------------------- */
-
-void meshToContext(CMeshO& m, Context& x)
-{
-	if (m.vn != (int)m.vert.size() || m.fn != (int)m.face.size())
-		vcg::tri::Allocator<CMeshO>::CompactEveryVector(m);
-	x.V.resize(3 * m.vert.size());
-	x.F.resize(3 * m.face.size());
-	for (size_t i = 0; i < m.vert.size(); ++i)
-		for (int k = 0; k < 3; ++k)
-			x.V[3 * i + k] = (double)m.vert[i].P()[k];
-	for (size_t i = 0; i < m.face.size(); ++i)
-		for (int k = 0; k < 3; ++k)
-			x.F[3 * i + k] = (int)vcg::tri::Index(m, m.face[i].V(k));
-}
-
-void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F)
-{
-	m.Clear();
-	size_t nv = V.size() / 3, nf = F.size() / 3;
-	vcg::tri::Allocator<CMeshO>::AddVertices(m, nv);
-	vcg::tri::Allocator<CMeshO>::AddFaces(m, nf);
-	for (size_t i = 0; i < nv; ++i)
-		m.vert[i].P() = Point3m(V[3 * i], V[3 * i + 1], V[3 * i + 2]);
-	for (size_t i = 0; i < nf; ++i)
-		for (int k = 0; k < 3; ++k)
-			m.face[i].V(k) = &m.vert[F[3 * i + k]];
-}
-
-/* A refined result (paper 5.5): the input's vertices come first, unchanged in order, the new
- * ones after them; each input face is still at its index (one half of it where it was split)
- * and the other halves follow. So the mesh keeps its vertices and faces with every attribute
- * they carry (colour, quality, texture coordinates, custom attributes), gets the new ones
- * appended, and each new vertex takes the attributes of its neighbours made before it (its
- * edge's ends) - colour and quality their mean -, each new face those of the earlier face
- * it shares an edge with. */
-void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F)
-{
-	size_t nv0 = m.vert.size(), nf0 = m.face.size();
-	size_t nv = V.size() / 3, nf = F.size() / 3;
-	if (nv < nv0 || nf < nf0) {          /* not a refinement of this mesh: a new mesh */
-		m.Clear();
-		nv0 = nf0 = 0;
-	}
-	if (nv > nv0)
-		vcg::tri::Allocator<CMeshO>::AddVertices(m, nv - nv0);
-	if (nf > nf0)
-		vcg::tri::Allocator<CMeshO>::AddFaces(m, nf - nf0);
-	for (size_t i = 0; i < nv; ++i)
-		m.vert[i].P() = Point3m(V[3 * i], V[3 * i + 1], V[3 * i + 2]);
-	for (size_t i = 0; i < nf; ++i)
-		for (int k = 0; k < 3; ++k)
-			m.face[i].V(k) = &m.vert[F[3 * i + k]];
-	if (nv0 == 0)
-		return;
-	/* new vertices: from their neighbours made before them (by induction all set), else,
-	 * where later splits took those away, from any neighbour set already */
-	std::vector<std::vector<int>> nbr(nv - nv0);
-	for (size_t i = 0; i < nf; ++i)
-		for (int k = 0; k < 3; ++k) {
-			int a = F[3 * i + k];
-			if ((size_t)a >= nv0)
-				for (int j = 1; j < 3; ++j)
-					nbr[a - nv0].push_back(F[3 * i + (k + j) % 3]);
-		}
-	std::vector<char> set(nv, 0);
-	std::fill(set.begin(), set.begin() + nv0, 1);
-	bool col = vcg::tri::HasPerVertexColor(m), qual = vcg::tri::HasPerVertexQuality(m);
-	for (bool changed = true; changed;) {
-		changed = false;
-		for (size_t a = nv0; a < nv; ++a) {
-			if (set[a])
-				continue;
-			std::vector<int> e;
-			for (int b : nbr[a - nv0])
-				if (set[b] && (size_t)b < a)
-					e.push_back(b);
-			if (e.empty())
-				for (int b : nbr[a - nv0])
-					if (set[b])
-						e.push_back(b);
-			if (e.empty())
-				continue;
-			std::sort(e.begin(), e.end());
-			e.erase(std::unique(e.begin(), e.end()), e.end());
-			Point3m p = m.vert[a].P();
-			m.vert[a].ImportData(m.vert[e[0]]);
-			m.vert[a].P() = p;
-			if (col) {
-				double c[4] = {0, 0, 0, 0};
-				for (int b : e)
-					for (int k = 0; k < 4; ++k)
-						c[k] += m.vert[b].C()[k];
-				for (int k = 0; k < 4; ++k)
-					m.vert[a].C()[k] = (unsigned char)std::lround(c[k] / e.size());
-			}
-			if (qual) {
-				double q = 0;
-				for (int b : e)
-					q += m.vert[b].Q();
-				m.vert[a].Q() = (Scalarm)(q / e.size());
-			}
-			set[a] = 1;
-			changed = true;
-		}
-	}
-	/* new faces: from the earlier face they share an edge with */
-	std::map<std::pair<int, int>, size_t> edgeFace;
-	for (size_t i = 0; i < nf; ++i) {
-		for (int k = 0; k < 3; ++k) {
-			int a = F[3 * i + k], b = F[3 * i + (k + 1) % 3];
-			std::pair<int, int> key(std::min(a, b), std::max(a, b));
-			auto it = edgeFace.find(key);
-			if (i >= nf0 && it != edgeFace.end() && it->second < i) {
-				m.face[i].ImportData(m.face[it->second]);
-				for (int c = 0; c < 3; ++c)
-					m.face[i].V(c) = &m.vert[F[3 * i + c]];
-				break;
-			}
-		}
-		for (int k = 0; k < 3; ++k) {
-			int a = F[3 * i + k], b = F[3 * i + (k + 1) % 3];
-			edgeFace.emplace(std::make_pair(std::min(a, b), std::max(a, b)), i);
-		}
-	}
-}
 
 /* A MeshLab shot (vcg: rows of rot are the view's axes, tra its viewpoint, the camera looking
  * down -z, pixels from the bottom-left corner, y up) as the stroke-session camera (OpenCV:
@@ -532,14 +300,6 @@ QJsonObject cameraOfShot(const Shotm& shot)
 	cam["intrinsic"] = K;
 	cam["extrinsic"] = E;
 	return cam;
-}
-
-bool validIndices(const std::vector<int>& F, size_t nv)
-{
-	for (int i : F)
-		if (i < 0 || (size_t)i >= nv)
-			return false;
-	return true;
 }
 
 }  // namespace
@@ -758,7 +518,7 @@ RichParameterList SketchDeformPlugin::initParameterList(const QAction* a, const 
 	 * the worker loads while the user fills the dialog. */
 	if (g_handler == nullptr && QCoreApplication::instance() != nullptr &&
 	    QCoreApplication::instance()->inherits("QGuiApplication"))
-		worker().start(executable());
+		worker().start(sdbridge::executable());
 	return parametersOf(ID(a));
 }
 
@@ -850,24 +610,24 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 
 	Context x;
 	x.cb = cb;
-	meshToContext(m, x);
+	sdbridge::meshToArrays(m, x.V, x.F);
 	if (g_handler != nullptr) {
 		QByteArray n = name.toUtf8();
 		if (g_handler(n.constData(), json.constData(), &x) != 0 || !x.error.isEmpty())
 			throw MLException(x.error.isEmpty() ? QString("sketchdeform: %1 failed").arg(name) : x.error);
 	}
 	else
-		runExternal(executable(), name, json, x);
+		runExternal(sdbridge::executable(), name, json, x);
 
 	/* check everything before the document changes */
 	size_t nv = x.V.size() / 3;
-	if (x.hasMesh && (x.outV.size() % 3 != 0 || x.outF.size() % 3 != 0 || !validIndices(x.outF, x.outV.size() / 3)))
+	if (x.hasMesh && (x.outV.size() % 3 != 0 || x.outF.size() % 3 != 0 || !sdbridge::validIndices(x.outF, x.outV.size() / 3)))
 		throw MLException("sketchdeform: the computation returned a malformed mesh");
 	if ((x.hasQuality && x.quality.size() != nv) ||
 	    (x.hasSelection && (x.vsel.size() != nv || x.fsel.size() != x.F.size() / 3)))
 		throw MLException("sketchdeform: the computation returned per-vertex values of the wrong size");
 	for (const OutLayer& l : x.layers)
-		if (!validIndices(l.F, l.V.size() / 3))
+		if (!sdbridge::validIndices(l.F, l.V.size() / 3))
 			throw MLException("sketchdeform: the computation returned a malformed layer");
 
 	postConditionMask = MeshModel::MM_NONE;
@@ -878,7 +638,7 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 			postConditionMask = MeshModel::MM_VERTCOORD | MeshModel::MM_VERTNORMAL | MeshModel::MM_FACENORMAL;
 		}
 		else {   /* refined: the same mesh (layer, id, name) with the new vertices and faces */
-			refineMesh(m, x.outV, x.outF);
+			sdbridge::refineMesh(m, x.outV, x.outF);
 			postConditionMask = MeshModel::MM_ALL;
 		}
 		vcg::tri::UpdateBounding<CMeshO>::Box(m);
@@ -902,7 +662,7 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 	}
 	for (const OutLayer& l : x.layers) {
 		MeshModel* nm = md.addNewMesh("", mm->label() + "_" + l.name, false);
-		fillMesh(nm->cm, l.V, l.F);
+		sdbridge::fillMesh(nm->cm, l.V, l.F);
 		nm->updateBoxAndNormals();
 	}
 	for (const QString& line : x.log)

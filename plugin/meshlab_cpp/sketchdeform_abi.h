@@ -13,6 +13,10 @@
  * WORKER_PROTOCOL; the worker's first line names it, and the plugin checks it). */
 #define SKETCHDEFORM_WORKER_PROTOCOL 1
 
+/* The line protocol between the Sketch Deform edit tool and `sketchdeform meshlab-edit-worker`
+ * (meshlab_edit.py's EDIT_PROTOCOL, checked the same way). */
+#define SKETCHDEFORM_EDIT_PROTOCOL 1
+
 #ifdef __cplusplus
 #define SD_EXPORT extern "C" __attribute__((visibility("default")))
 #else

@@ -35,6 +35,7 @@ from setuptools.build_meta import (  # noqa: F401  (the hooks passed through as 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 PLUGIN = "libfilter_sketchdeform.so"
+EDIT_PLUGIN = "libedit_sketchdeform.so"       # MeshLab's Sketch Deform edit tool (the GUI)
 OUT = ROOT / "plugin" / "_plugin"
 
 BUILD_PACKAGES = "g++ cmake make qtbase5-dev libqt5opengl5-dev libeigen3-dev libglew-dev"
@@ -80,9 +81,10 @@ def build_plugin() -> Path:
                 print("\n".join(r.stdout.splitlines()[-25:]), file=sys.stderr)
                 _fail(f"{' '.join(cmd[:2])} failed (the build needs {BUILD_PACKAGES})")
         OUT.mkdir(exist_ok=True)
-        tmp = OUT / f".{PLUGIN}.tmp"
-        shutil.copy(Path(build) / PLUGIN, tmp)
-        os.replace(tmp, OUT / PLUGIN)
+        for name in (PLUGIN, EDIT_PLUGIN):        # the filters, and the GUI's edit tool
+            tmp = OUT / f".{name}.tmp"
+            shutil.copy(Path(build) / name, tmp)
+            os.replace(tmp, OUT / name)
     # the vendored headers too, so that an installed sketchdeform builds the float plugin for
     # the MeshLab GUI (sketchdeform build-plugin --precision float) without a checkout
     headers = OUT / vendored.name

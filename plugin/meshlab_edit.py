@@ -1,0 +1,235 @@
+"""``sketchdeform meshlab-edit-worker``: the computation behind MeshLab's Sketch Deform edit
+tool (``plugin/meshlab_cpp/edit_sketchdeform.cpp``), the live window's controller on
+MeshLab's canvas.
+
+The tool draws the strokes and the region over MeshLab's 3D view and forwards the pointer
+and the keys, in pixels of the view, to one long-lived worker per MeshLab process. The worker
+keeps a :class:`~sketchdeform.controller.LiveController` per tool session: the same modes,
+keys, cut lines, spline handles, morph, undo and redo as ``sketchdeform live``, and the same
+operations through ``sketch.apply_operation``, so the saved session replays to the vertices
+the tool showed.
+
+The protocol is one JSON line each way (``EDIT_PROTOCOL``, the plugin's
+``SKETCHDEFORM_EDIT_PROTOCOL``):
+
+- the worker's first line: ``{"sketchdeform": version, "protocol": n, "keys": [[key,
+  label], ...], "colours": {kind: [r, g, b]}}``;
+- ``{"start": {"mesh": .sdmesh path, "file": the mesh's file or "", "session": where "s"
+  saves, "camera": the view}}``: a new controller on that mesh (bend mode);
+- ``{"events": [["press", x, y, "left"|"right"], ["move", x, y], ["release", x, y],
+  ["key", name], ...], "camera": the view, "result": .sdres path}``: the events in order,
+  then at most one preview (so the moves that arrived while the last answer was computed
+  cost one update, not one each) or one frame of a morph playing;
+- ``{"stop": true}``: the controller is dropped (the autosave has every operation).
+
+Each answer is ``{"ok": true, "mesh": bool, "colours": bool, "status": line, "messages":
+[...], "strokes": [[kind, [[x, y], ...]], ...], "playing": bool, "previews": n}``, with the
+shown positions (``mesh``) and the region's colours (``colours``: RGBA, alpha 0 where the
+mesh is not coloured) in the result file when they changed; or ``{"error": message}``, the
+mesh left as it was. The view (a camera in the session's pinhole form) is taken when a stroke
+starts with no first stroke waiting; a first stroke waiting in another view is cancelled.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .colours import BASE, RIGID, STROKE_RGB8, s_colors
+from .errors import SketchDeformError
+
+#: The line protocol with the edit tool: ``SKETCHDEFORM_EDIT_PROTOCOL`` of sketchdeform_abi.h.
+EDIT_PROTOCOL = 1
+
+#: Keys the tool does not pass on: MeshLab navigates (Esc suspends the tool), MeshLab quits.
+_NOT_IN_MESHLAB = ("n", "q", "escape")
+
+
+def region_colours(values) -> np.ndarray | None:
+    """(n, 4) uint8 RGBA of the controller's region values (s on the region, inf on the
+    rigid parts, nan elsewhere: ``LiveController.colours``), alpha 0 where nan; None for
+    None."""
+    if values is None:
+        return None
+    v = np.asarray(values, dtype=np.float64)
+    rgb = np.tile(BASE, (len(v), 1))
+    region = np.isfinite(v)
+    rgb[region] = s_colors(v[region])
+    rgb[np.isinf(v)] = RIGID
+    out = np.zeros((len(v), 4), dtype=np.uint8)
+    out[:, :3] = np.round(255 * rgb).astype(np.uint8)
+    out[:, 3] = np.where(np.isnan(v), 0, 255)
+    return out
+
+
+class EditSession:
+    """One activation of the tool: the controller on the mesh MeshLab handed over (coincident
+    vertices welded for the computation, as the filters do; answers on MeshLab's vertices)."""
+
+    def __init__(self, start: dict):
+        from .controller import LiveController
+        from .meshio import read_sdmesh
+        from .operations import parse_camera
+        from .topology import weld
+        V, F = read_sdmesh(_text(start, "mesh"))
+        self.F_in = np.asarray(F)
+        self.weld = weld(np.asarray(V, dtype=np.float64), self.F_in)
+        camera = parse_camera(start.get("camera"), "camera")
+        file = str(start.get("file") or "")
+        session = str(start.get("session") or "") or "sketch.strokes.json"
+        self.messages: list[str] = []
+        self.ctl = LiveController(self.weld.V, self.weld.F, mesh=file or "mesh.sdmesh",
+                                  camera=camera, output=session, log=self.messages.append,
+                                  width=camera.width, height=camera.height)
+        self.ctl.set_mode("bend")
+        # what the tool shows now (kept, so that a new array is never taken for it)
+        self._shown = (self.ctl.shown_positions(), self.ctl.F)
+        self._coloured = None
+        self._drag: tuple | None = None  # (previews, time, second stroke) at the last press
+        if self.weld.merged:
+            self.messages.append(f"welded {self.weld.merged} coincident vertices for the "
+                                 f"computation; the mesh keeps all {len(V)}")
+
+    def events(self, req: dict, result: str) -> dict:
+        from .operations import parse_camera
+        camera = parse_camera(req["camera"], "camera") if req.get("camera") else None
+        ctl = self.ctl
+        for ev in req.get("events", []):
+            kind = ev[0] if isinstance(ev, list) and ev else None
+            if kind == "press":
+                self._view(camera)
+                ctl.press(float(ev[1]), float(ev[2]), str(ev[3]) if len(ev) > 3 else "left")
+                self._drag = (ctl.previews, time.perf_counter(), ctl.pending is not None)
+            elif kind == "move":
+                ctl.move(float(ev[1]), float(ev[2]))
+            elif kind == "release":
+                ctl.release(float(ev[1]), float(ev[2]))
+                self._say_drag()
+            elif kind == "key":
+                name = str(ev[1]).lower()
+                if name in _NOT_IN_MESHLAB:
+                    ctl.say(f"{name}: not in MeshLab (Esc suspends the tool to navigate)")
+                else:
+                    ctl.key(name)
+            else:
+                raise SketchDeformError(f"edit request: unknown event {ev!r}")
+        if ctl.playback:
+            ctl.advance_playback()
+        else:
+            ctl.update_preview()
+        return self._answer(result)
+
+    def _say_drag(self):
+        """After a second stroke: how often the mesh followed it."""
+        if self._drag is None or not self._drag[2]:
+            return
+        n, dt = self.ctl.previews - self._drag[0], time.perf_counter() - self._drag[1]
+        if n and dt > 0:
+            self.ctl.say(f"drag: the mesh followed {n} times in {dt:.1f} s "
+                         f"({n / dt:.0f} updates a second)")
+        self._drag = None
+
+    def _view(self, camera):
+        """Take MeshLab's view for a stroke that starts with nothing waiting; a first stroke
+        waiting in another view is dropped (its pixels mean nothing in this one)."""
+        from .controller import _same_camera
+        ctl = self.ctl
+        if camera is None or _same_camera(camera, ctl.camera):
+            return
+        if ctl.pending is not None:
+            ctl.cancel(quiet=True)
+            ctl.error("the view moved since the first stroke: draw it again in this view")
+        ctl.set_view(camera)
+
+    def _answer(self, result: str) -> dict:
+        from .filters import FilterResult
+        ctl = self.ctl
+        U = ctl.shown_positions()
+        mesh = U is not self._shown[0] or ctl.F is not self._shown[1]
+        values = ctl.colours()
+        colours = region_colours(values)
+        recolour = values is not self._coloured
+        out = FilterResult()
+        on_input = ctl.F is self.weld.F          # not refined: MeshLab's vertices
+        if mesh:
+            out.mesh = self.weld.unwelded(U, ctl.F, self.F_in)
+        if recolour:
+            n = len(self.weld.inverse) if on_input else len(U)
+            out.vertex_colors = np.zeros((n, 4), np.uint8) if colours is None else \
+                colours[self.weld.inverse] if on_input else colours
+        if mesh or recolour:
+            Path(result).write_bytes(out.to_bytes())
+        self._shown, self._coloured = (U, ctl.F), values
+        messages, self.messages[:] = list(self.messages), []
+        return {"ok": True, "mesh": mesh, "colours": recolour, "status": ctl.status(),
+                "messages": messages, "playing": bool(ctl.playback),
+                "previews": ctl.previews,
+                "strokes": [[kind, np.asarray(P, float).round(2).tolist()]
+                            for kind, P in ctl.strokes_to_draw()]}
+
+
+def _text(obj, key) -> str:
+    v = obj.get(key) if isinstance(obj, dict) else None
+    if not isinstance(v, str) or not v:
+        raise SketchDeformError(f"edit request: {key} must be a path")
+    return v
+
+
+def hello() -> dict:
+    from ._version import __version__
+    from .keys import KEY_BINDINGS
+    keys = [[k, text] for k, (_, text) in KEY_BINDINGS.items() if k not in _NOT_IN_MESHLAB]
+    return {"sketchdeform": __version__, "protocol": EDIT_PROTOCOL, "keys": keys,
+            "colours": {k: list(v) for k, v in STROKE_RGB8.items()}}
+
+
+def serve(requests=None, replies=None) -> int:
+    """The worker's loop: :data:`EDIT_PROTOCOL` on standard input and output until the
+    input closes (MeshLab quit). Prints of the package or a library go to standard error."""
+    if replies is None:
+        replies = os.fdopen(os.dup(sys.stdout.fileno()), "w", encoding="utf-8")
+        os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    if requests is None:
+        requests = sys.stdin
+    from . import controller, sketch  # noqa: F401  (loaded before the first stroke)
+
+    def answer(obj):
+        replies.write(json.dumps(obj) + "\n")
+        replies.flush()
+
+    answer(hello())
+    session: EditSession | None = None
+    for line in requests:
+        if not line.strip():
+            continue
+        try:
+            req = json.loads(line)
+            if not isinstance(req, dict):
+                raise SketchDeformError("edit request: must be a JSON object")
+            if "start" in req:
+                session = EditSession(req["start"])
+                answer(session._answer(os.devnull))
+            elif "stop" in req:
+                session = None
+                answer({"ok": True})
+            elif session is None:
+                raise SketchDeformError("edit request: no tool session; start one first")
+            else:
+                answer(session.events(req, _text(req, "result")))
+        except SketchDeformError as e:
+            answer({"error": str(e)})
+        except ValueError as e:
+            answer({"error": f"edit request: not JSON ({e})"})
+        except OSError as e:
+            answer({"error": f"sketchdeform: {e.strerror or e} ({e.filename or 'a file'}); "
+                             "check free space and TMPDIR"})
+        except Exception as e:           # a bug: this request fails, the worker lives on
+            import traceback
+            traceback.print_exc()
+            answer({"error": f"sketchdeform: internal error ({type(e).__name__}: {e}); "
+                             "please report it with the traceback MeshLab's terminal shows"})
+    return 0

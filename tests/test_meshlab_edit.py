@@ -1,0 +1,147 @@
+"""The worker behind MeshLab's Sketch Deform edit tool (``sketchdeform meshlab-edit-worker``),
+spoken to over its line protocol as the tool speaks to it: a mesh handed over, pointer events
+in pixels of the view, answers with the shown positions and the region's colours in a result
+file. The real tool in the real GUI is tests/test_meshlab_gui.py's."""
+import io
+import json
+
+import numpy as np
+import pytest
+
+from helpers import STROKES
+from sketchdeform.filters import FilterResult
+from sketchdeform.meshio import write_sdmesh
+from sketchdeform.meshlab_edit import EDIT_PROTOCOL, region_colours, serve
+from sketchdeform.operations import Bend
+from sketchdeform.session import read_session
+from sketchdeform.sketch import apply_operation, replay
+
+
+class Worker:
+    """The worker's loop fed one request at a time (as the tool does: one in flight)."""
+
+    def __init__(self, folder):
+        self.folder = folder
+        self.result = folder / "result.sdres"
+
+    def ask(self, *requests):
+        out = io.StringIO()
+        serve(requests=[json.dumps(r) + "\n" for r in requests], replies=out)
+        lines = [json.loads(line) for line in out.getvalue().splitlines()]
+        assert lines[0]["protocol"] == EDIT_PROTOCOL
+        return lines[1:]
+
+    def read(self) -> FilterResult:
+        return FilterResult.from_bytes(self.result.read_bytes())
+
+
+def stroke_events(P, step=1):
+    P = np.asarray(P, float)
+    ev = [["press", *P[0], "left"]]
+    ev += [["move", *p] for p in P[1:-1:step]]
+    return ev + [["release", *P[-1]]]
+
+
+@pytest.fixture
+def leg():
+    return read_session(STROKES / "cow_leg.strokes.json").operations[0]
+
+
+def test_a_bend_drawn_over_the_protocol_is_what_its_saved_session_replays(cow, leg, tmp_path):
+    V, F = cow
+    w = Worker(tmp_path)
+    write_sdmesh(tmp_path / "cow.sdmesh", V, F)
+    cam = leg.camera.to_dict()
+    session = tmp_path / "cow.strokes.json"
+    start = {"start": {"mesh": str(tmp_path / "cow.sdmesh"), "file": str(tmp_path / "cow.obj"),
+                       "session": str(session), "camera": cam}}
+    ref = {"events": stroke_events(leg.reference), "camera": cam, "result": str(w.result)}
+    T = np.asarray(leg.target, float)
+    half = {"events": stroke_events(T)[:-1][:len(T) // 2], "camera": cam,
+            "result": str(w.result)}
+    rest = {"events": [["move", *p] for p in T[len(T) // 2:]] + [["release", *T[-1]]],
+            "camera": cam, "result": str(w.result)}
+    save = {"events": [["key", "s"]], "camera": cam, "result": str(w.result)}
+    a = w.ask(start, ref)
+    assert a[0]["ok"] and a[0]["status"].startswith("bend: draw the reference")
+    assert a[1]["colours"] and not a[1]["mesh"]
+    assert any("region of" in m for m in a[1]["messages"])
+    assert [k for k, _ in a[1]["strokes"]] == ["reference"]
+    col = w.read().vertex_colors
+    assert col.shape == (len(V), 4) and 0 < (col[:, 3] > 0).sum() < len(V)
+
+    b = w.ask(start, ref, half)[2]                 # mid-drag: the mesh follows the target
+    assert b["mesh"] and b["previews"] == 1
+    U_half = w.read().mesh[0]
+    assert np.abs(U_half - V).max() > 0
+    assert [k for k, _ in b["strokes"]] == ["reference", "target"]
+
+    c = w.ask(start, ref, half, rest, save)
+    assert c[3]["mesh"] and c[3]["colours"]        # applied; the region is no longer shown
+    assert not c[4]["mesh"]                        # saving changes nothing shown
+    want = apply_operation(V, F, Bend(leg.camera, reference=leg.reference, target=T))[0]
+    assert np.array_equal(w.read().mesh[0], want)  # the release is the replay's operation
+    assert any("saved" in m for m in c[4]["messages"])
+    s = read_session(session)
+    got, _ = replay(V, F, s.operations)
+    assert np.array_equal(got, want)
+    assert s.mesh == "cow.obj"
+
+
+def test_undo_a_moved_view_and_bad_requests(cow, leg, tmp_path):
+    V, F = cow
+    w = Worker(tmp_path)
+    write_sdmesh(tmp_path / "cow.sdmesh", V, F)
+    cam = leg.camera.to_dict()
+    start = {"start": {"mesh": str(tmp_path / "cow.sdmesh"), "file": "", "session":
+                       str(tmp_path / "s.strokes.json"), "camera": cam}}
+
+    def ev(events, camera=cam):
+        return {"events": events, "camera": camera, "result": str(w.result)}
+    bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
+    r = w.ask(start, *bend, ev([["key", "u"]]))
+    assert r[2]["mesh"] and r[3]["mesh"]
+    assert np.array_equal(w.read().mesh[0], V)                   # undone: the mesh again
+    E = np.array(cam["extrinsic"], float)
+    E[0, 3] += 0.05                                # the view slid sideways
+    moved = dict(cam, extrinsic=E.tolist())
+    r = w.ask(start, bend[0], ev(stroke_events(leg.target), moved))   # a first stroke, then
+    assert any("view moved" in m for m in r[2]["messages"]) and not r[2]["mesh"]   # moves
+    r = w.ask({"events": [], "result": str(w.result)})
+    assert "start one first" in r[0]["error"]
+    r = w.ask(start, ev([["wiggle", 1, 2]]))
+    assert "unknown event" in r[1]["error"]
+    r = w.ask(start, ev([["key", "q"]]))
+    assert "not in MeshLab" in r[1]["messages"][0]
+    r = w.ask({"start": {"mesh": str(tmp_path / "missing.sdmesh"), "camera": cam}})
+    assert "error" in r[0]
+
+
+def test_region_colours():
+    c = region_colours(np.array([np.nan, 0.0, 1.0, np.inf]))
+    assert c[:, 3].tolist() == [0, 255, 255, 255]
+    assert c[1, 2] > c[1, 0] and c[2, 0] > c[2, 2]               # blue at 0, red at 1
+    assert region_colours(None) is None
+
+
+def test_the_result_file_reads_back_what_was_written():
+    """``FilterResult.from_bytes`` reads every record ``to_bytes`` writes (the plugin's reader
+    reads the same records; the real-GUI tests read them there)."""
+    from sketchdeform.filters import Layer
+    rng = np.random.default_rng(0)
+    V, F = rng.random((5, 3)), np.array([[0, 1, 2], [2, 3, 4]], np.int32)
+    r = FilterResult(mesh=(V, F), quality=rng.random(5),
+                     vertex_selection=np.array([1, 0, 1, 0, 1], bool),
+                     face_selection=np.array([0, 1], bool),
+                     vertex_colors=rng.integers(0, 256, (5, 4)).astype(np.uint8),
+                     layers=[Layer("morph_0.500", V + 1, F)], log=["one", "two é"])
+    b = FilterResult.from_bytes(r.to_bytes())
+    assert np.array_equal(b.mesh[0], V) and np.array_equal(b.mesh[1], F)
+    assert np.array_equal(b.quality, r.quality)
+    assert np.array_equal(b.vertex_selection, r.vertex_selection)
+    assert np.array_equal(b.face_selection, r.face_selection)
+    assert np.array_equal(b.vertex_colors, r.vertex_colors)
+    assert b.layers[0].name == "morph_0.500" and np.array_equal(b.layers[0].V, V + 1)
+    assert b.log == r.log
+    with pytest.raises(Exception, match="cut short"):
+        FilterResult.from_bytes(r.to_bytes()[:-3])
