@@ -84,6 +84,9 @@ class FilterResult:
     vertex_colors : (n, 4) uint8 array or None
         RGBA per vertex for a view to draw over the mesh (the edit tool's region; alpha 0:
         not drawn), never written into the document.
+    moved : tuple of ((k,) int array, (k, 3) float array, int) or None
+        Instead of ``mesh``, where only some vertices of an n-vertex mesh moved (the edit
+        tool's drag): their indices, their positions and n; the faces stay.
     layers : list of Layer
         Layers to add (morph frames), the current mesh unchanged.
     log : list of str
@@ -95,6 +98,7 @@ class FilterResult:
     vertex_selection: np.ndarray | None = None
     face_selection: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
+    moved: tuple | None = None
     layers: list = field(default_factory=list)
     log: list = field(default_factory=list)
 
@@ -115,6 +119,9 @@ class FilterResult:
             fsel = self.face_selection if self.face_selection is not None else np.zeros(0)
             rec(b"VSEL", len(self.vertex_selection), len(fsel), _u8(self.vertex_selection),
                 _u8(fsel))
+        if self.moved is not None:
+            idx, P, n = self.moved
+            rec(b"VMOV", len(idx), n, _i32(idx), _f64(P))
         if self.vertex_colors is not None:
             rec(b"VCOL", len(self.vertex_colors), 0, _u8(self.vertex_colors))
         for layer in self.layers:
@@ -154,6 +161,9 @@ class FilterResult:
             elif tag == b"VSEL":
                 out.vertex_selection = arr(np.uint8, a).astype(bool)
                 out.face_selection = arr(np.uint8, b).astype(bool)
+            elif tag == b"VMOV":
+                idx = arr("<i4", a).astype(np.int64)
+                out.moved = (idx, arr("<f8", a, 3).astype(np.float64), int(b))
             elif tag == b"VCOL":
                 out.vertex_colors = arr(np.uint8, a, 4).copy()
             elif tag == b"LAYR":

@@ -24,8 +24,9 @@ The protocol is one JSON line each way (``EDIT_PROTOCOL``, the plugin's
 
 Each answer is ``{"ok": true, "mesh": bool, "colours": bool, "status": line, "messages":
 [...], "strokes": [[kind, [[x, y], ...]], ...], "playing": bool, "previews": n}``, with the
-shown positions (``mesh``) and the region's colours (``colours``: RGBA, alpha 0 where the
-mesh is not coloured) in the result file when they changed; or ``{"error": message}``, the
+shown positions (``mesh``: the rows that moved since the last answer, or the whole mesh
+where a bend refined it) and the region's colours (``colours``: RGBA, alpha 0 where the mesh
+is not coloured) in the result file when they changed; or ``{"error": message}``, the
 mesh left as it was. The view (a camera in the session's pinhole form) is taken when a stroke
 starts with no first stroke waiting; a first stroke waiting in another view is cancelled.
 """
@@ -86,8 +87,10 @@ class EditSession:
                                   camera=camera, output=session, log=self.messages.append,
                                   width=camera.width, height=camera.height)
         self.ctl.set_mode("bend")
-        # what the tool shows now (kept, so that a new array is never taken for it)
+        # what the tool shows now (kept, so that a new array is never taken for it), and the
+        # positions MeshLab holds (a drag sends the rows that differ)
         self._shown = (self.ctl.shown_positions(), self.ctl.F)
+        self._held = np.asarray(V, dtype=np.float64)
         self._coloured = None
         self._drag: tuple | None = None  # (previews, time, second stroke) at the last press
         if self.weld.merged:
@@ -151,13 +154,19 @@ class EditSession:
         U = ctl.shown_positions()
         mesh = U is not self._shown[0] or ctl.F is not self._shown[1]
         values = ctl.colours()
-        colours = region_colours(values)
         recolour = values is not self._coloured
         out = FilterResult()
         on_input = ctl.F is self.weld.F          # not refined: MeshLab's vertices
         if mesh:
-            out.mesh = self.weld.unwelded(U, ctl.F, self.F_in)
+            W, F = self.weld.unwelded(U, ctl.F, self.F_in)
+            if on_input and len(W) == len(self._held):
+                rows = np.flatnonzero(np.any(W != self._held, axis=1))
+                out.moved = (rows, W[rows], len(W))
+            else:
+                out.mesh = (W, F)
+            self._held = W
         if recolour:
+            colours = region_colours(values)
             n = len(self.weld.inverse) if on_input else len(U)
             out.vertex_colors = np.zeros((n, 4), np.uint8) if colours is None else \
                 colours[self.weld.inverse] if on_input else colours

@@ -18,18 +18,36 @@ from sketchdeform.sketch import apply_operation, replay
 
 
 class Worker:
-    """The worker's loop fed one request at a time (as the tool does: one in flight)."""
+    """The worker's loop fed one request at a time (as the tool does: one in flight), each
+    answer's positions applied to ``shown`` as the tool applies them to MeshLab's mesh."""
 
-    def __init__(self, folder):
+    def __init__(self, folder, V):
         self.folder = folder
         self.result = folder / "result.sdres"
+        self.V = V
 
     def ask(self, *requests):
         out = io.StringIO()
-        serve(requests=[json.dumps(r) + "\n" for r in requests], replies=out)
+        self.shown = self.V.copy()
+
+        def feed():
+            for r in requests:
+                yield json.dumps(r) + "\n"
+                last = json.loads(out.getvalue().splitlines()[-1])   # its answer
+                if last.get("mesh"):
+                    self.take(self.read())
+        serve(requests=feed(), replies=out)
         lines = [json.loads(line) for line in out.getvalue().splitlines()]
         assert lines[0]["protocol"] == EDIT_PROTOCOL
         return lines[1:]
+
+    def take(self, r: FilterResult):
+        if r.moved is not None:
+            idx, P, n = r.moved
+            assert n == len(self.shown)
+            self.shown[idx] = P
+        else:
+            self.shown = r.mesh[0].copy()
 
     def read(self) -> FilterResult:
         return FilterResult.from_bytes(self.result.read_bytes())
@@ -49,7 +67,7 @@ def leg():
 
 def test_a_bend_drawn_over_the_protocol_is_what_its_saved_session_replays(cow, leg, tmp_path):
     V, F = cow
-    w = Worker(tmp_path)
+    w = Worker(tmp_path, V)
     write_sdmesh(tmp_path / "cow.sdmesh", V, F)
     cam = leg.camera.to_dict()
     session = tmp_path / "cow.strokes.json"
@@ -72,15 +90,15 @@ def test_a_bend_drawn_over_the_protocol_is_what_its_saved_session_replays(cow, l
 
     b = w.ask(start, ref, half)[2]                 # mid-drag: the mesh follows the target
     assert b["mesh"] and b["previews"] == 1
-    U_half = w.read().mesh[0]
-    assert np.abs(U_half - V).max() > 0
+    moved = w.read().moved
+    assert 0 < len(moved[0]) < len(V) and np.abs(w.shown - V).max() > 0   # the leg's rows
     assert [k for k, _ in b["strokes"]] == ["reference", "target"]
 
     c = w.ask(start, ref, half, rest, save)
     assert c[3]["mesh"] and c[3]["colours"]        # applied; the region is no longer shown
     assert not c[4]["mesh"]                        # saving changes nothing shown
     want = apply_operation(V, F, Bend(leg.camera, reference=leg.reference, target=T))[0]
-    assert np.array_equal(w.read().mesh[0], want)  # the release is the replay's operation
+    assert np.array_equal(w.shown, want)           # the release is the replay's operation
     assert any("saved" in m for m in c[4]["messages"])
     s = read_session(session)
     got, _ = replay(V, F, s.operations)
@@ -90,7 +108,7 @@ def test_a_bend_drawn_over_the_protocol_is_what_its_saved_session_replays(cow, l
 
 def test_undo_a_moved_view_and_bad_requests(cow, leg, tmp_path):
     V, F = cow
-    w = Worker(tmp_path)
+    w = Worker(tmp_path, V)
     write_sdmesh(tmp_path / "cow.sdmesh", V, F)
     cam = leg.camera.to_dict()
     start = {"start": {"mesh": str(tmp_path / "cow.sdmesh"), "file": "", "session":
@@ -101,7 +119,7 @@ def test_undo_a_moved_view_and_bad_requests(cow, leg, tmp_path):
     bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
     r = w.ask(start, *bend, ev([["key", "u"]]))
     assert r[2]["mesh"] and r[3]["mesh"]
-    assert np.array_equal(w.read().mesh[0], V)                   # undone: the mesh again
+    assert np.array_equal(w.shown, V)                            # undone: the mesh again
     E = np.array(cam["extrinsic"], float)
     E[0, 3] += 0.05                                # the view slid sideways
     moved = dict(cam, extrinsic=E.tolist())
@@ -134,6 +152,7 @@ def test_the_result_file_reads_back_what_was_written():
                      vertex_selection=np.array([1, 0, 1, 0, 1], bool),
                      face_selection=np.array([0, 1], bool),
                      vertex_colors=rng.integers(0, 256, (5, 4)).astype(np.uint8),
+                     moved=(np.array([1, 3]), rng.random((2, 3)), 5),
                      layers=[Layer("morph_0.500", V + 1, F)], log=["one", "two é"])
     b = FilterResult.from_bytes(r.to_bytes())
     assert np.array_equal(b.mesh[0], V) and np.array_equal(b.mesh[1], F)
@@ -141,6 +160,8 @@ def test_the_result_file_reads_back_what_was_written():
     assert np.array_equal(b.vertex_selection, r.vertex_selection)
     assert np.array_equal(b.face_selection, r.face_selection)
     assert np.array_equal(b.vertex_colors, r.vertex_colors)
+    assert np.array_equal(b.moved[0], [1, 3]) and np.array_equal(b.moved[1], r.moved[1])
+    assert b.moved[2] == 5
     assert b.layers[0].name == "morph_0.500" and np.array_equal(b.layers[0].V, V + 1)
     assert b.log == r.log
     with pytest.raises(Exception, match="cut short"):

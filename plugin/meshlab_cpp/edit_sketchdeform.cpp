@@ -13,6 +13,7 @@
 #include <QApplication>
 #include <QDesktopWidget>
 #include <QDir>
+#include <QElapsedTimer>
 #include <QFileInfo>
 #include <QGridLayout>
 #include <QJsonArray>
@@ -36,6 +37,9 @@
 namespace {
 
 class SketchDeformTool;
+
+/* How long a pointer move waits for the worker's answer to show it in the next paint. */
+const int ANSWER_WAIT_MS = 60;
 
 /* The worker: one `sketchdeform meshlab-edit-worker` per MeshLab process, kept between
  * activations of the tool, so that Python and the package load once. Its answers go to the
@@ -113,6 +117,23 @@ public:
 			return;
 		queue.append(QJsonArray{"move", px(e->pos().x()), px(e->pos().y())});
 		pump();
+		waitBriefly();
+	}
+
+	/* Once per paint, the answer to the moves so far is waited for here, up to ANSWER_WAIT_MS,
+	 * so that the paint this move asks for shows it. Otherwise Qt runs that paint first (and
+	 * with a mesh that paints slower than the pointer moves, one more after it) before the
+	 * answer's notifier: measured on a 100k-vertex mesh under llvmpipe, two paints per
+	 * update. An answer slower than the wait comes as before, the view never waiting longer. */
+	void waitBriefly()
+	{
+		if (!inFlight || answeredSincePaint || g_link.proc == nullptr)
+			return;
+		QElapsedTimer t;
+		t.start();
+		while (inFlight && g_link.proc != nullptr && t.elapsed() < ANSWER_WAIT_MS)
+			if (!g_link.proc->waitForReadyRead(int(ANSWER_WAIT_MS - t.elapsed())))
+				break;
 	}
 
 	void mouseReleaseEvent(QMouseEvent* e, MeshModel&, GLArea*) override
@@ -141,6 +162,7 @@ public:
 
 	void decorate(MeshModel& m, GLArea*, QPainter*) override
 	{
+
 		double mv[16], pr[16];
 		GLint vp[4];
 		glGetDoublev(GL_MODELVIEW_MATRIX, mv);
@@ -151,6 +173,7 @@ public:
 		if (view != nullptr && view->width() > 0)
 			dpr = (double)width / view->width();
 		camera = cameraOf(mv, pr, m.cm.Tr);
+		answeredSincePaint = false;
 		if (g_link.ready && !startSent)
 			sendStart();
 		drawRegion(m);
@@ -169,6 +192,7 @@ public:
 	void onAnswer(const QJsonObject& a)
 	{
 		inFlight = false;
+		answeredSincePaint = true;
 		if (a.contains("error")) {
 			const QString why = a.value("error").toString();
 			log("sketchdeform: %s", why.toUtf8().constData());
@@ -230,8 +254,10 @@ private:
 	QJsonArray strokes;           // what the worker says to draw: [kind, [[x, y], ...]]
 	std::vector<unsigned char> colours;   // RGBA per vertex: the region, alpha 0 elsewhere
 	std::vector<unsigned int> regionFaces;
+	std::vector<unsigned int> vertexFaceStart, vertexFaces;   // faces of each vertex (CSR)
 	QString status;
 	bool inFlight = false, startSent = false, drawing = false, playing = false;
+	bool answeredSincePaint = false;
 	int width = 0, height = 0, previews = 0;
 	double dpr = 1.0;
 
@@ -280,6 +306,7 @@ private:
 		strokes = QJsonArray();
 		colours.clear();
 		regionFaces.clear();
+		vertexFaces.clear();
 		delete panel;
 		panel = nullptr;
 		statusLabel = nullptr;
@@ -297,8 +324,18 @@ private:
 			return;
 		}
 		CMeshO& m = mm->cm;
-		if (mesh && r.hasMesh && r.outV.size() % 3 == 0 && r.outF.size() % 3 == 0 &&
-		    sdbridge::validIndices(r.outF, r.outV.size() / 3)) {
+		if (mesh && r.hasMoved && r.movedOf == (long long)m.vert.size() &&
+		    sdbridge::validIndices(r.movedIndex, m.vert.size())) {
+			/* a drag: the rows that moved, and the normals of the faces around them */
+			const size_t k = r.movedIndex.size();
+			for (size_t j = 0; j < k; ++j)
+				m.vert[r.movedIndex[j]].P() = Point3m(r.movedV[3 * j], r.movedV[3 * j + 1], r.movedV[3 * j + 2]);
+			updateNormalsAround(m, r.movedIndex);
+			vcg::tri::UpdateBounding<CMeshO>::Box(m);
+			buffersChanged(false);
+		}
+		else if (mesh && r.hasMesh && r.outV.size() % 3 == 0 && r.outF.size() % 3 == 0 &&
+		         sdbridge::validIndices(r.outF, r.outV.size() / 3)) {
 			const size_t nv = r.outV.size() / 3;
 			bool same = nv == m.vert.size() && r.outF.size() == 3 * m.face.size();
 			for (size_t i = 0; same && i < m.face.size(); ++i)
@@ -311,14 +348,9 @@ private:
 				sdbridge::refineMesh(m, r.outV, r.outF);
 			vcg::tri::UpdateBounding<CMeshO>::Box(m);
 			vcg::tri::UpdateNormal<CMeshO>::PerVertexNormalizedPerFaceNormalized(m);
-			if (shared != nullptr) {
-				MLRenderingData::RendAtts atts;
-				atts[MLRenderingData::ATT_NAMES::ATT_VERTPOSITION] = true;
-				atts[MLRenderingData::ATT_NAMES::ATT_VERTNORMAL] = true;
-				atts[MLRenderingData::ATT_NAMES::ATT_FACENORMAL] = true;
-				shared->meshAttributesUpdated(mm->id(), !same, same ? atts : MLRenderingData::RendAtts(true));
-				shared->manageBuffers(mm->id());
-			}
+			if (!same)
+				vertexFaces.clear();                /* made again on the next drag */
+			buffersChanged(!same);
 		}
 		if (colour && r.hasColours) {
 			colours = r.colours;
@@ -330,6 +362,68 @@ private:
 					if (colours[4 * a + 3] && colours[4 * b + 3] && colours[4 * c + 3])
 						regionFaces.insert(regionFaces.end(), {a, b, c});
 				}
+		}
+	}
+
+	void buffersChanged(bool connectivity)
+	{
+		if (shared == nullptr)
+			return;
+		MLRenderingData::RendAtts atts;
+		atts[MLRenderingData::ATT_NAMES::ATT_VERTPOSITION] = true;
+		atts[MLRenderingData::ATT_NAMES::ATT_VERTNORMAL] = true;
+		atts[MLRenderingData::ATT_NAMES::ATT_FACENORMAL] = true;
+		shared->meshAttributesUpdated(mm->id(), connectivity, connectivity ? MLRenderingData::RendAtts(true) : atts);
+		shared->manageBuffers(mm->id());
+	}
+
+	/* The normals MeshLab's filters leave (vcg's PerVertexNormalizedPerFaceNormalized: a face's
+	 * normal its edges' cross product, a vertex's the normalized sum of its faces'), made again
+	 * only around the vertices that moved: the faces on them, and those faces' vertices. */
+	void updateNormalsAround(CMeshO& m, const std::vector<int>& moved)
+	{
+		const size_t nv = m.vert.size(), nf = m.face.size();
+		if (vertexFaceStart.size() != nv + 1 || vertexFaces.empty()) {      /* once per topology */
+			vertexFaceStart.assign(nv + 1, 0);
+			for (size_t i = 0; i < nf; ++i)
+				for (int k = 0; k < 3; ++k)
+					++vertexFaceStart[vcg::tri::Index(m, m.face[i].V(k)) + 1];
+			for (size_t v = 0; v < nv; ++v)
+				vertexFaceStart[v + 1] += vertexFaceStart[v];
+			vertexFaces.assign(vertexFaceStart[nv], 0);
+			std::vector<unsigned int> at(vertexFaceStart.begin(), vertexFaceStart.end() - 1);
+			for (size_t i = 0; i < nf; ++i)
+				for (int k = 0; k < 3; ++k)
+					vertexFaces[at[vcg::tri::Index(m, m.face[i].V(k))]++] = (unsigned int)i;
+		}
+		std::vector<char> faceMark(nf, 0), vertMark(nv, 0);
+		std::vector<unsigned int> faces, verts;
+		for (int v : moved)
+			for (unsigned int j = vertexFaceStart[v]; j < vertexFaceStart[v + 1]; ++j) {
+				const unsigned int f = vertexFaces[j];
+				if (faceMark[f])
+					continue;
+				faceMark[f] = 1;
+				faces.push_back(f);
+				for (int k = 0; k < 3; ++k) {
+					const unsigned int w = vcg::tri::Index(m, m.face[f].V(k));
+					if (!vertMark[w]) {
+						vertMark[w] = 1;
+						verts.push_back(w);
+					}
+				}
+			}
+		for (unsigned int w : verts) {
+			Point3m n(0, 0, 0);
+			for (unsigned int j = vertexFaceStart[w]; j < vertexFaceStart[w + 1]; ++j) {
+				CFaceO& f = m.face[vertexFaces[j]];
+				n += (f.V(1)->P() - f.V(0)->P()) ^ (f.V(2)->P() - f.V(0)->P());
+			}
+			m.vert[w].N() = n.Normalize();
+		}
+		for (unsigned int fi : faces) {
+			CFaceO& f = m.face[fi];
+			f.N() = ((f.V(1)->P() - f.V(0)->P()) ^ (f.V(2)->P() - f.V(0)->P())).Normalize();
 		}
 	}
 

@@ -89,6 +89,14 @@ bool readResultFile(const QString& path, Result& x)
 			if (!take(x.vsel.data(), a) || !take(x.fsel.data(), b))
 				return false;
 		}
+		else if (t == "VMOV") {
+			x.hasMoved = true;
+			x.movedOf = b;
+			x.movedIndex.resize(a);
+			x.movedV.resize(3 * a);
+			if (!take(x.movedIndex.data(), a * sizeof(int)) || !take(x.movedV.data(), 3 * a * sizeof(double)))
+				return false;
+		}
 		else if (t == "VCOL") {
 			x.hasColours = true;
 			x.colours.resize(4 * a);

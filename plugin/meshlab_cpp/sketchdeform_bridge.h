@@ -33,6 +33,10 @@ struct Result {
 	std::vector<unsigned char> vsel, fsel;
 	bool hasColours = false;        // RGBA per vertex, for a view to draw (VCOL)
 	std::vector<unsigned char> colours;
+	bool hasMoved = false;          // instead of a mesh: some vertices of it moved (VMOV)
+	std::vector<int> movedIndex;    // (k,)
+	std::vector<double> movedV;     // (k, 3)
+	long long movedOf = 0;          // the mesh's vertex count
 	std::vector<OutLayer> layers;
 	QStringList log;
 };
