@@ -422,6 +422,8 @@ def test_the_sketch_deform_tool_bends_a_leg_on_meshlab_s_own_view(gui, tmp_path)
     undoes it."""
     import re
     import subprocess
+
+    from sketchdeform.session import read_session
     gui.key("ctrl+alt+k")
     gui.wait_for_log("camera of the view")
     cam = _camera_of(_logged_views(gui)[-1])
@@ -462,4 +464,20 @@ def test_the_sketch_deform_tool_bends_a_leg_on_meshlab_s_own_view(gui, tmp_path)
     gui.wait_for_log("undone")
     time.sleep(0.5)
     assert_same_to_float(exported(gui.export(tmp_path / "undone.ply", count=2)), (V, F))
+
+    gui.key("t")                                   # twist the leg: its axis, then the amount
+    gui.wait_for_log("mode: twist")
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("twist: region of")
+    gui.drag(origin, _dense([ref[0], ref[0] + [60.0, 0.0]]))     # 60 px right: 60 degrees
+    gui.wait_for_log("twist applied")
+    gui.key("s")
+    gui.wait_for_log("saved", count=2)
+    got = exported(gui.export(tmp_path / "tool_twist.ply", count=3))
+    done = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", str(session), "-o",
+                           str(replayed)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert_same_to_float(got, exported(replayed))
+    assert [op.type for op in read_session(session).operations] == ["twist"]   # bend undone
+    assert np.linalg.norm(got[0] - V, axis=1).max() > 0.01
     print(f"tool: the mesh followed the drag {updates[-1][0]} times in {updates[-1][1]} s")
