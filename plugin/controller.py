@@ -395,8 +395,7 @@ class LiveController:
         dragged, when a move asked for it since the last call (a window calls this once per
         frame). A stroke too short to say anything yet keeps the last preview; True when the
         preview changed. It runs as an operation does (``parallel.blas_threads``): the basis
-        drag's products in each worker on one BLAS thread (measured, the 100k long stroke's
-        drag: 3.8 -> 2.7 ms idle; with two busy processes beside it, median 12 -> 4.3 ms)."""
+        drag's products in each worker on one BLAS thread (measured: docs/SETTINGS.md)."""
         if not self._preview_asked:
             return False
         self._preview_asked = False

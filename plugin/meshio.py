@@ -13,7 +13,7 @@ from .errors import MeshError
 
 def sample_mesh_dir() -> Path:
     """``pymeshlab/tests/sample_meshes`` of the installed wheel (found without importing its
-    binding, which costs 0.2 s)."""
+    binding, which is slow to import: docs/SETTINGS.md)."""
     # sys.path's own finder: the import hooks (the filters' binding) stay for the import
     from importlib.machinery import PathFinder
     spec = PathFinder.find_spec("pymeshlab")
@@ -750,7 +750,7 @@ _PLY_CHUNK = 1 << 18
 def _write_ply(tmp, V, F):
     """Binary little-endian PLY, positions (double) and triangles, laid out as MeshLab writes
     it (the same bytes but the comment line), straight from the arrays: no MeshSet copies
-    (a 1M-vertex result: 0.3 s and 100 MB less than through pymeshlab)."""
+    (faster and smaller than through pymeshlab: docs/SETTINGS.md)."""
     V = np.asarray(V, dtype="<f8")
     F = np.asarray(F)
     head = (f"ply\nformat binary_little_endian 1.0\ncomment sketchdeform\n"

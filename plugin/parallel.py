@@ -82,9 +82,8 @@ def keep_freed_memory() -> bool:
     """Have glibc keep up to ``tolerances.KEEP_FREED_MB`` of freed memory in the process
     (once per process; True where it was set now or before). Blocks up to 32 MB come from
     the heap, not from fresh mappings, and the heap is trimmed only past that size: the
-    arrays a stroke makes and drops reuse the same pages (measured, the 100k long stroke:
-    5500-7800 page faults and 26-42 ms of system time per stroke -> about 50 and 5-10 ms;
-    per stroke 121-155 -> 104-124 ms on this 2-core VM). Both thresholds are set together:
+    arrays a stroke makes and drops reuse the same pages (measured: docs/SETTINGS.md). Both
+    thresholds are set together:
     either alone turns off glibc's adaptive threshold and faults more than before."""
     global _MALLOC_STATE
     from . import tolerances as tol
@@ -113,8 +112,7 @@ def keep_freed_memory() -> bool:
 def blas_threads():
     """BLAS pinned to ``tolerances.BLAS_THREADS`` threads while an operation runs: the
     kernels split their own work over the cores (``for_chunks``), and BLAS threads on top of
-    that thrash when other processes load the machine (measured: a 100k bend's drag update,
-    median under two busy processes, 555 ms with two OpenBLAS threads, 40 ms with one).
+    that thrash when other processes load the machine (measured: docs/SETTINGS.md).
     threadpoolctl, when installed; a cached controller costs microseconds per use. The first
     operation also sets :func:`keep_freed_memory`."""
     global _CONTROLLER

@@ -130,7 +130,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     del local, X, block
     # A = D + W_c - W_FF, CSR, each row's diagonal at its sorted place: the arrays (and so
     # every product with A) are those of ``sp.diags(d + wc) - W``; built in blocks of rows,
-    # so the per-entry work arrays stay small (a 700k-row system: peak 332 -> 163 MB).
+    # so the per-entry work arrays stay small (measured: docs/SETTINGS.md).
     def cat(k, blocks=blocks):              # one block (most regions): no copy
         return blocks[0][k] if len(blocks) == 1 else \
             np.concatenate([b[k] for b in blocks]) if blocks else np.zeros(0)
@@ -155,8 +155,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
 #: Rows of the smoothing system built in one block per worker, at most.
 _BLOCK_ROWS = 1 << 17
 
-#: Rows per block of a longer system (measured, 700k rows on two workers: blocks of 65536
-#: rows 218-236 ms, of 16384 rows 180-192 ms).
+#: Rows per block of a longer system (measured: docs/SETTINGS.md).
 _LONG_BLOCK = 1 << 14
 
 
@@ -242,12 +241,12 @@ try:                                    # the kernel scipy's own CSR matrix-vect
 except ImportError:                     # pragma: no cover - scipy moved it: its public product
     _csr_matvec = None
 
-#: Elements per block of a long system's conjugate gradient steps (measured, 700k rows, the
-#: whole solve: 126 ms as scipy's cg, 114 with the product split, 79 in blocks as well).
+#: Elements per block of a long system's conjugate gradient steps (measured:
+#: docs/SETTINGS.md).
 _CG_BLOCK = 16384
 
-#: Systems with at least this many rows split their matrix products over the workers
-#: (measured: 700k rows 4.2 -> 2.8 ms per product; 70k rows: threads cost more than they save).
+#: Systems with at least this many rows split their matrix products over the workers (below
+#: it threads cost more than they save; measured: docs/SETTINGS.md).
 _PARALLEL_ROWS = 1 << 17
 
 
@@ -432,8 +431,7 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
 
 
 #: Up to this many rows the basis factors the system once (SuperLU) for all its columns;
-#: above, a CG solve per column is cheaper (measured: 6k rows 230 -> 50 ms; 70k rows about
-#: equal, 0.8 s).
+#: above, a CG solve per column is cheaper (measured: docs/SETTINGS.md).
 _BASIS_LU_ROWS = 30000
 
 

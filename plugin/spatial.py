@@ -24,10 +24,9 @@ from . import tolerances as tol
 
 def bounds(V) -> tuple:
     """(lo, hi), each (d,): the per-coordinate least and greatest of the points ``V`` (n, d),
-    n >= 1. An axis-0 reduction of a narrow array is slow on numpy 2.4 (3.3 ms for 100k x 3):
-    the rows are reduced in blocks of 1024 seen as one wide row each (contiguous, vectorized
-    across it), then the block's 1024 points folded (1M x 3: 7.4 -> 2.4 ms; exact, as any
-    min and max)."""
+    n >= 1. An axis-0 reduction of a narrow array is slow on numpy 2.4: the rows are reduced
+    in blocks of 1024 seen as one wide row each (contiguous, vectorized across it), then the
+    block's 1024 points folded (exact, as any min and max; measured: docs/SETTINGS.md)."""
     V = np.asarray(V)
     n, d = V.shape[0], (V.shape[1] if V.ndim > 1 else 1)
     B = 1024
@@ -259,8 +258,8 @@ class MeshBoxes:
         A box's points project into the hull of its 8 projected corners (where all 8 lie in
         front), and the projection is affine up to the divide: each corner's homogeneous
         screen point is the centre's plus or minus the three half-extents' images, so the
-        corners cost a few broadcast adds, not a projection each (the query on the 1M
-        cylinder: 9.9 -> 5.5 ms)."""
+        corners cost a few broadcast adds, not a projection each (measured:
+        docs/SETTINGS.md)."""
         c = 0.5 * (self.lo + self.hi)
         h = 0.5 * (self.hi - self.lo)
         R, t = camera.R, camera.E[:3, 3]

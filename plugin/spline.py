@@ -31,7 +31,7 @@ def control_spline(P, default=None, name="spline"):
     s, y = P[:, 0], P[:, 1]
     if len(P) == 1:
         return lambda q: np.full(np.shape(q), y[0])
-    from scipy.interpolate import PchipInterpolator  # here: it costs 0.3 s to import
+    from scipy.interpolate import PchipInterpolator  # here: slow to import (docs/SETTINGS.md)
     f = PchipInterpolator(s, y, extrapolate=False)
 
     def F(q):

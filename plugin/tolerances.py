@@ -20,8 +20,8 @@ BLAS_THREADS = 1
 
 #: Freed memory (MB) that glibc's allocator keeps in the process rather than handing back to
 #: the system, set once by the first operation (``parallel.keep_freed_memory``): a stroke's
-#: work arrays are fresh pages otherwise, and a fresh page costs microseconds (a 100k
-#: long stroke here: 5500-7800 page faults, 26-42 ms of system time). 0 or None: leave the
+#: work arrays are fresh pages otherwise, and a fresh page costs microseconds (measured:
+#: docs/SETTINGS.md). 0 or None: leave the
 #: allocator as it is. Not set where the process's environment tunes malloc itself (``MALLOC_*_``,
 #: ``GLIBC_TUNABLES``) or where the C library is not glibc.
 KEEP_FREED_MB = 256
@@ -32,16 +32,14 @@ SPATIAL_CHUNK = 64
 
 #: Vertices per run of the patches a big mesh's cut pieces are found on
 #: (``topology.VertexPatches``), and the meshes that get them (built on a mesh's second
-#: stroke). Measured per stroke (whole graph against runs of 32 / 64 / 128 / 256): 1M short
-#: 45.7 against 18.5 / 13.9 / 13.1 / 13.6 ms, 300k long 18.8 against 12.0 / 8.6 / 9.2 /
-#: 11.6 ms; the patches cost 62 ms once at 300k, 170 ms at 1M. At 100k they save about a
-#: millisecond a stroke for 25 ms once, so smaller meshes keep the whole graph.
+#: stroke). Smaller meshes keep the whole graph: there the patches cost more once than they
+#: save per stroke (measured: docs/SETTINGS.md).
 PATCH_VERTICES = 64
 PATCH_MIN_VERTICES = 200_000
 
 #: Rows per chunk in the closest-point-on-polyline kernel: each chunk is a few dozen numpy
 #: calls, so long chunks keep the interpreter's share (and two threads' contention for it)
-#: small (measured on the 1M long stroke, two threads: 2048 rows 139 ms, 16384 rows 76 ms).
+#: small (measured: docs/SETTINGS.md).
 CLOSEST_POINT_CHUNK = 16384
 
 #: Values a chunk's float32 work arrays may hold (chunks get fewer rows where the curve has

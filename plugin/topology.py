@@ -136,8 +136,8 @@ def vertex_adjacency(F, n: int) -> VertexAdjacency:
     The directed sides, both ways, as int8 ones in a sparse matrix that scipy turns into CSR
     by a counting sort over the rows (each row's few entries then sorted, duplicates summed):
     no sort of the whole key array. Rows and columns are int32 below 2**31 vertices; only the
-    CSR arrays are kept (1M vertices: 394-429 -> 150-172 ms, peak 161 -> 108 MB above the
-    mesh, kept 32 MB; the same arrays as the sorted keys gave)."""
+    CSR arrays are kept (the same arrays as the sorted keys gave, faster and smaller:
+    docs/SETTINGS.md)."""
     F = np.asarray(F)
     idt = np.int32 if n < 2**31 - 1 else np.int64
     a = F.ravel().astype(idt)
@@ -263,8 +263,8 @@ def _components(indptr, indices, n: int, sorted_rows: bool = False) -> np.ndarra
     (``sorted_rows``: each row's indices are sorted): scipy's labels, numbered in the order of
     each component's smallest node."""
     # float64 ones, what connected_components works in (an int8 graph is copied to it), as
-    # one value broadcast: the graph's structure is all it reads (1M vertices: 48 MB and
-    # 25 ms less)
+    # one value broadcast: the graph's structure is all it reads (less memory and time:
+    # docs/SETTINGS.md)
     G = sp.csr_matrix((np.broadcast_to(np.float64(1.0), indices.shape), indices, indptr),
                       shape=(n, n))
     G.has_sorted_indices = sorted_rows

@@ -166,3 +166,25 @@ def test_the_result_file_reads_back_what_was_written():
     assert b.log == r.log
     with pytest.raises(Exception, match="cut short"):
         FilterResult.from_bytes(r.to_bytes()[:-3])
+
+
+def test_the_morph_plays_a_frame_an_answer_and_ends_on_the_bend(cow, leg, tmp_path):
+    """m after a bend: each answer brings the next in-between (``playing`` until the last),
+    the way the tool asks for them, and the playback ends on the bend."""
+    V, F = cow
+    w = Worker(tmp_path, V)
+    write_sdmesh(tmp_path / "cow.sdmesh", V, F)
+    cam = leg.camera.to_dict()
+    start = {"start": {"mesh": str(tmp_path / "cow.sdmesh"), "file": "", "session":
+                       str(tmp_path / "s.strokes.json"), "camera": cam}}
+
+    def ev(events):
+        return {"events": events, "camera": cam, "result": str(w.result)}
+    bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
+    r = w.ask(start, *bend, ev([["key", "m"]]), *[ev([]) for _ in range(40)])
+    bent = apply_operation(V, F, Bend(leg.camera, reference=leg.reference,
+                                      target=leg.target))[0]
+    playing = [a["playing"] for a in r[3:]]
+    assert playing[0] and not playing[-1]
+    assert sum(playing) >= 20 and all(a["mesh"] for a in r[3:3 + sum(playing)])
+    assert np.array_equal(w.shown, bent)
