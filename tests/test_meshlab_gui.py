@@ -481,3 +481,38 @@ def test_the_sketch_deform_tool_bends_a_leg_on_meshlab_s_own_view(gui, tmp_path)
     assert [op.type for op in read_session(session).operations] == ["twist"]   # bend undone
     assert np.linalg.norm(got[0] - V, axis=1).max() > 0.01
     print(f"tool: the mesh followed the drag {updates[-1][0]} times in {updates[-1][1]} s")
+
+
+def test_the_sketch_deform_tool_survives_a_stroke_that_misses_and_its_worker_dying(gui,
+                                                                                    tmp_path):
+    """A stroke beside the mesh is one line in MeshLab's log and changes nothing; a worker
+    killed mid-session is one line too, MeshLab goes on, and turning the tool off and on
+    starts a new worker that bends as before."""
+    import subprocess
+    gui.key("ctrl+alt+k")
+    gui.wait_for_log("camera of the view")
+    cam = _camera_of(_logged_views(gui)[-1])
+    origin = gui.view_origin(cam.width, cam.height)
+    gui.drag(origin, _dense([[5.0, 5.0], [40.0, 30.0]]))          # the background
+    gui.wait_for_log("no point of the stroke hits the model")
+    ref, tgt = _leg_strokes_in(cam)
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("region of")
+    worker = subprocess.run(["pgrep", "-P", str(gui.proc.pid), "-f", "meshlab-edit-worker"],
+                            capture_output=True, text=True).stdout.split()
+    assert len(worker) == 1, worker                                  # this MeshLab's own
+    subprocess.run(["kill", "-9", worker[0]], check=True)
+    gui.wait_for_log("meshlab-edit-worker' stopped")
+    assert gui.proc.poll() is None                                   # MeshLab goes on
+    V, F = exported(sample_mesh_dir() / "cow.obj")
+    assert_same_to_float(exported(gui.export(tmp_path / "after_kill.ply")), (V, F))
+    gui.key("ctrl+alt+k")                                            # off
+    time.sleep(0.5)
+    gui.key("ctrl+alt+k")                                            # on: a new worker
+    gui.wait_for_log("camera of the view", count=2)
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("region of", count=2)
+    gui.drag(origin, _dense(tgt, 2.0))
+    gui.wait_for_log("bend applied")
+    got = exported(gui.export(tmp_path / "bent.ply", count=2))
+    assert np.linalg.norm(got[0] - V, axis=1).max() > 0.05
