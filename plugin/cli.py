@@ -561,8 +561,42 @@ def _demo(args):
         print(f"  {out / w}")
 
 
+class _Signalled(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the process is, so that a write in progress cleans up
+    as after Ctrl-C: the user's file stays as it was and no temporary file is left."""
+
+
+#: The signal that stopped this command (SIGTERM or SIGHUP), for its exit status.
+_SIGNAL: int | None = None
+
+
+def _signals_raise(command: str) -> dict:
+    """SIGTERM and SIGHUP raise :class:`_Signalled` in the commands that write files (the live
+    window saves on them itself; the MeshLab workers end with MeshLab). A handler set by
+    whoever embeds ``main`` is kept. Returns the handlers replaced, for ``main`` to put back."""
+    import signal
+    if command in ("live", "meshlab-worker", "meshlab-edit-worker"):
+        return {}
+
+    def stop(signum, frame):
+        global _SIGNAL
+        _SIGNAL = signum
+        raise _Signalled(signal.Signals(signum).name)
+    replaced = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        try:
+            if signal.getsignal(sig) is signal.SIG_DFL:
+                replaced[sig] = signal.signal(sig, stop)
+        except ValueError:                        # not the main thread: nothing to set
+            break
+    return replaced
+
+
 def main(argv=None) -> int:
+    global _SIGNAL
     args = _parser().parse_args(argv)
+    _SIGNAL = None
+    replaced = _signals_raise(args.command)
     try:
         {"apply": _apply, "render": _render, "demo": _demo, "live": _live,
          "sessions": _sessions, "build-plugin": _build_plugin,
@@ -591,6 +625,13 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt as e:
         what = e.args[0] if isinstance(e, _Interrupted) and e.args else "nothing was written"
+        if _SIGNAL is not None:
+            import signal
+            if not isinstance(e, _Interrupted):
+                what = "a file being written was left as it was"
+            print(f"sketchdeform: stopped by {signal.Signals(_SIGNAL).name} ({what})",
+                  file=sys.stderr)
+            return 128 + _SIGNAL
         print(f"sketchdeform: interrupted ({what})", file=sys.stderr)
         return 130
     finally:
@@ -599,6 +640,9 @@ def main(argv=None) -> int:
         for t in _TEMPORARY:
             t.unlink(missing_ok=True)
         _TEMPORARY.clear()
+        import signal
+        for sig, handler in replaced.items():
+            signal.signal(sig, handler)
     return 0
 
 

@@ -279,3 +279,39 @@ def test_a_dask_address_that_never_answers_is_a_line_not_a_wait(tmp_path):
         one_line_exit_2(run("apply", corpus, "-o", tmp_path / "out", "--dask",
                             f"tcp://127.0.0.1:{free}", timeout=60), "cannot connect")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP"])
+def test_a_signal_during_a_save_leaves_the_old_file_and_no_temporary(tmp_path, sig):
+    """SIGTERM or SIGHUP (a closed terminal) while the result is being written: the file
+    that was there stays as it was, no temporary file is left beside it, one line, and the
+    exit status says which signal. The signal is sent when the temporary file appears."""
+    import signal
+    import time
+
+    from sketchdeform.builtin_meshes import cylinder_with
+    from sketchdeform.meshio import save_mesh
+    V, F = cylinder_with(300_000)
+    save_mesh(tmp_path / "big.ply", V, F)
+    session = tmp_path / "s.strokes.json"
+    session.write_text(json.dumps({
+        "format": "sketchdeform-strokes", "version": 1, "mesh": "big.ply",
+        "camera": {"width": 64, "height": 64, "eye": [0, 0, 3], "target": [0, 0, 0],
+                   "up": [0, 1, 0], "fov_y": 40}, "operations": []}))
+    out = tmp_path / "out.obj"
+    out.write_text("the user's file\n")
+    p = subprocess.Popen([sys.executable, "-m", "sketchdeform.cli", "apply", str(session),
+                          "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    t_end = time.time() + 120
+    while time.time() < t_end and p.poll() is None:
+        if any(q.name.startswith(".out.") for q in tmp_path.iterdir()):
+            p.send_signal(getattr(signal, sig))
+            break
+        time.sleep(0.002)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 128 + getattr(signal, sig), (p.returncode, err)
+    assert out.read_text() == "the user's file\n"
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["big.ply", "out.obj", "s.strokes.json"]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"sketchdeform: stopped by {sig}"), err
