@@ -11,7 +11,8 @@ bend (b: a reference stroke, then a target stroke), twist (t: an axis stroke ins
 then an amount stroke, one degree per pixel), scale (c: an axis stroke, then a stroke whose
 horizontal extent sets the bulge at the middle of the axis: +1 % per pixel to the right),
 partition (p: two-point cut lines for the next bend; each part they cut off the region
-moves rigidly, paper 4.2.1). Refinement of bends on / off (f), play the last bend's morph
+moves rigidly, paper 4.2.1). Refinement of bends on / off (f), smoothing of the parameters
+on / off (o, paper 5.4; on by default), play the last bend's morph
 and keep it in the session (m, paper 6.1), undo (u or z), redo (r or y), save (s), cancel the
 stroke in progress (Esc), key map (h), quit (q).
 
@@ -200,6 +201,7 @@ class LiveController:
         self._adjacency = AdjacencyCache()
         self._last_view = cam
         self.refine = False              # refine the next bends (key f)
+        self.smooth = True               # smooth the next operations' parameters (key o)
         self.preview: np.ndarray | None = None    # positions following the stroke in progress
         self._preview_asked = False
         self.previews = 0                # drag updates computed (bench_live counts them)
@@ -292,6 +294,8 @@ class LiveController:
             line += f" | drag the handles: {self.spline.label}"
         if self.refine:
             line += " | refine on"
+        if not self.smooth:
+            line += " | smoothing off"
         if self.last_error:
             line += f" | last error: {self.last_error}"
         return line
@@ -312,6 +316,14 @@ class LiveController:
     def toggle_refine(self):
         self.refine = not self.refine
         self.say(f"refinement of bends (paper 5.5) {'on' if self.refine else 'off'}")
+
+    def toggle_smooth(self):
+        """Smoothing of the next operations' parameters (paper 5.4) on or off; a first stroke
+        waiting is dropped (its precomputation was made the other way)."""
+        self.cancel(quiet=True)
+        self.smooth = not self.smooth
+        self.say(f"smoothing of the parameters (paper 5.4) {'on' if self.smooth else 'off'} "
+                 f"for the next operations")
 
     def help(self):
         self.say(KEY_MAP)
@@ -493,11 +505,11 @@ class LiveController:
         cam = self._camera
         if self.mode == "bend":             # with the cut lines: the drag shows the real bend
             pre = sketch_bend_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
-                                             partition=tuple(self.cuts))
+                                             smooth=self.smooth, partition=tuple(self.cuts))
             idx, s = pre.region.region, pre.s
         else:                    # a twist smooths its angle, a scale its F, as their ops do
             pre = sketch_axis_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
-                                             smooth=True)
+                                             smooth=self.smooth)
             idx, s = pre.idx, pre.s
         col = np.full(len(self.U), np.nan)
         col[pre.region.labels == RIGID] = np.inf
@@ -519,11 +531,12 @@ class LiveController:
         op: Bend | Twist | Scale
         if p.type == "bend":
             op = Bend(p.camera, reference=p.reference, target=P, partition=tuple(self.cuts),
-                      refine=self.refine)
+                      smooth=self.smooth, refine=self.refine)
         elif p.type == "twist":
-            op = Twist(p.camera, reference=p.reference, amount=P)
+            op = Twist(p.camera, reference=p.reference, amount=P, smooth=self.smooth)
         else:
-            op = Scale(p.camera, reference=p.reference, profile=_bulge_profile(P), smooth=True)
+            op = Scale(p.camera, reference=p.reference, profile=_bulge_profile(P),
+                       smooth=self.smooth)
         self._apply(op)
         self.latencies.append(time.perf_counter() - t0)
         self.pending = None

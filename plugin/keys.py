@@ -12,6 +12,7 @@ KEY_BINDINGS = {
     "c": ("scale", "scale"),
     "p": ("partition", "cut lines for the next bend"),
     "f": ("toggle_refine", "refine bends on/off"),
+    "o": ("toggle_smooth", "smoothing on/off (paper 5.4)"),
     "m": ("play_morph", "play the last bend's morph (kept in the session)"),
     "u": ("undo", "undo"), "z": ("undo", "undo"),
     "r": ("redo", "redo"), "y": ("redo", "redo"),

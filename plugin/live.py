@@ -374,7 +374,7 @@ def _short_key_map():
     """The first key of each action, from the controller's one table."""
     first: dict = {}
     for key, (action, _) in KEY_BINDINGS.items():
-        if action not in ("help", "cancel", "toggle_refine"):
+        if action not in ("help", "cancel", "toggle_refine", "toggle_smooth"):
             first.setdefault(action, key)
     return "keys: " + ", ".join(f"{k} {a.replace('partition', 'cut lines')}"
                                 for a, k in first.items())

@@ -347,3 +347,27 @@ def test_an_autosave_that_cannot_be_written_is_a_message_not_the_end(ctl, cow, l
     assert len([m for m in ctl.msgs if m.startswith("autosave: cannot write")]) == 1
     path = ctl.save()
     assert np.array_equal(replay(path, V, F)[0], ctl.U)
+
+
+def test_smoothing_can_be_turned_off_for_the_next_operations(ctl, cow, leg):
+    """o turns the parameters' smoothing (paper 5.4) off: the next bend's preview, its
+    release and its replay are the unsmoothed bend (smooth false in the session); o again
+    turns it back on. A first stroke waiting is dropped (it was precomputed the other way)."""
+    from sketchdeform.operations import Bend
+    from sketchdeform.sketch import apply_operation
+    V, F = cow
+    op = leg.operations[0]
+    ctl.key("b")
+    drag(ctl, op.reference)
+    ctl.key("o")
+    assert ctl.pending is None and "smoothing off" in ctl.status()
+    drag(ctl, op.reference)
+    drag(ctl, op.target)
+    s = read_session(ctl.save())
+    assert [o.smooth for o in s.operations if o.type == "bend"] == [False]
+    plain = apply_operation(V, F, Bend(op.camera, reference=op.reference, target=op.target,
+                                       smooth=False))[0]
+    assert np.array_equal(ctl.U, plain)
+    assert not np.array_equal(plain, apply_operation(V, F, op)[0])    # smoothing matters here
+    ctl.key("o")
+    assert ctl.smooth and "smoothing off" not in ctl.status()
