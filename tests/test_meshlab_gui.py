@@ -487,7 +487,8 @@ def test_the_sketch_deform_tool_survives_a_stroke_that_misses_and_its_worker_dyi
                                                                                     tmp_path):
     """A stroke beside the mesh is one line in MeshLab's log and changes nothing; a worker
     killed mid-session is one line too, MeshLab goes on, and turning the tool off and on
-    starts a new worker that bends as before."""
+    starts a new worker that bends as before. In an orthographic view (FOV below 5) a
+    stroke is refused with a line saying how to widen it."""
     import subprocess
     gui.key("ctrl+alt+k")
     gui.wait_for_log("camera of the view")
@@ -516,3 +517,14 @@ def test_the_sketch_deform_tool_survives_a_stroke_that_misses_and_its_worker_dyi
     gui.wait_for_log("bend applied")
     got = exported(gui.export(tmp_path / "bent.ply", count=2))
     assert np.linalg.norm(got[0] - V, axis=1).max() > 0.05
+    gui.key("Escape")                              # suspend the tool; Shift+wheel: FOV down
+    gui.xdo("mousemove", origin[0] + cam.width // 2, origin[1] + cam.height // 2)
+    gui.xdo("keydown", "shift")
+    for _ in range(70):                            # 60 degrees to orthographic
+        gui.xdo("click", "5")
+        time.sleep(0.03)
+    gui.xdo("keyup", "shift")
+    gui.key("Escape")                              # resume: a stroke is refused, in words
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("view is orthographic")
+    assert_same_to_float(exported(gui.export(tmp_path / "ortho.ply", count=3)), got)

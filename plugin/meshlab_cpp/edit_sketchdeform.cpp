@@ -106,6 +106,15 @@ public:
 	{
 		if (e->button() != Qt::LeftButton)
 			return;
+		if (orthographic) {
+			const char* why = "sketchdeform: MeshLab's view is orthographic (FOV below 5 degrees); "
+			                  "widen the FOV (Shift + mouse wheel in the 3D view) to draw strokes";
+			log("%s", why);
+			status = why;
+			if (statusLabel != nullptr)
+				statusLabel->setText(status);
+			return;
+		}
 		drawing = true;
 		queue.append(QJsonArray{"press", px(e->pos().x()), px(e->pos().y()), "left"});
 		pump();
@@ -172,6 +181,7 @@ public:
 		height = vp[3];
 		if (view != nullptr && view->width() > 0)
 			dpr = (double)width / view->width();
+		orthographic = std::fabs(pr[11]) < 0.5;      /* a perspective projection has -1 there */
 		camera = cameraOf(mv, pr, m.cm.Tr);
 		answeredSincePaint = false;
 		if (g_link.ready && !startSent)
@@ -258,6 +268,7 @@ private:
 	QString status;
 	bool inFlight = false, startSent = false, drawing = false, playing = false;
 	bool answeredSincePaint = false;
+	bool orthographic = false;    // MeshLab's view at FOV below 5 degrees: no camera of ours
 	int width = 0, height = 0, previews = 0;
 	double dpr = 1.0;
 
