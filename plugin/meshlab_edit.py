@@ -32,9 +32,7 @@ starts with no first stroke waiting; a first stroke waiting in another view is c
 """
 from __future__ import annotations
 
-import json
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -199,46 +197,18 @@ def hello() -> dict:
 def serve(requests=None, replies=None) -> int:
     """The worker's loop: :data:`EDIT_PROTOCOL` on standard input and output until the
     input closes (MeshLab quit). Prints of the package or a library go to standard error."""
-    if replies is None:
-        replies = os.fdopen(os.dup(sys.stdout.fileno()), "w", encoding="utf-8")
-        os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
-    if requests is None:
-        requests = sys.stdin
     from . import controller, sketch  # noqa: F401  (loaded before the first stroke)
+    from .meshlab_worker import serve_lines
+    state: dict = {"session": None}
 
-    def answer(obj):
-        replies.write(json.dumps(obj) + "\n")
-        replies.flush()
-
-    answer(hello())
-    session: EditSession | None = None
-    for line in requests:
-        if not line.strip():
-            continue
-        try:
-            req = json.loads(line)
-            if not isinstance(req, dict):
-                raise SketchDeformError("edit request: must be a JSON object")
-            if "start" in req:
-                session = EditSession(req["start"])
-                answer(session._answer(os.devnull))
-            elif "stop" in req:
-                session = None
-                answer({"ok": True})
-            elif session is None:
-                raise SketchDeformError("edit request: no tool session; start one first")
-            else:
-                answer(session.events(req, _text(req, "result")))
-        except SketchDeformError as e:
-            answer({"error": str(e)})
-        except ValueError as e:
-            answer({"error": f"edit request: not JSON ({e})"})
-        except OSError as e:
-            answer({"error": f"sketchdeform: {e.strerror or e} ({e.filename or 'a file'}); "
-                             "check free space and TMPDIR"})
-        except Exception as e:           # a bug: this request fails, the worker lives on
-            import traceback
-            traceback.print_exc()
-            answer({"error": f"sketchdeform: internal error ({type(e).__name__}: {e}); "
-                             "please report it with the traceback MeshLab's terminal shows"})
-    return 0
+    def handle(req: dict) -> dict:
+        if "start" in req:
+            state["session"] = EditSession(req["start"])
+            return state["session"]._answer(os.devnull)
+        if "stop" in req:
+            state["session"] = None
+            return {"ok": True}
+        if state["session"] is None:
+            raise SketchDeformError("edit request: no tool session; start one first")
+        return state["session"].events(req, _text(req, "result"))
+    return serve_lines(hello(), handle, "edit request", requests, replies)

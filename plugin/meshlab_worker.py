@@ -47,40 +47,54 @@ def serve_worker(requests=None, replies=None) -> int:
     line: ``{"ok": true}`` once the result file is written, else ``{"error": message}`` (the
     message the filter shows). It ends when its input closes (MeshLab quit). Anything else the
     package or a library prints goes to standard error, never into the answers."""
+    from . import sketch, topology  # noqa: F401  (loaded before any request)
+    from ._version import __version__
+
+    def handle(req: dict) -> dict:
+        missing = [k for k in ("filter", "params", "mesh", "result") if k not in req]
+        if missing:
+            raise SketchDeformError(f"worker request: missing {', '.join(missing)}")
+        run_external(req["filter"], req["params"], req["mesh"], req["result"])
+        return {"ok": True}
+    return serve_lines({"sketchdeform": __version__, "protocol": WORKER_PROTOCOL}, handle,
+                       "worker request", requests, replies)
+
+
+def serve_lines(hello: dict, handle, what: str, requests=None, replies=None) -> int:
+    """A line protocol's loop (the MeshLab workers'): ``hello`` as the first line, then for
+    each request line (a JSON object) the line ``handle(request)`` returns, until the input
+    closes. A request that fails is answered ``{"error": message}`` and the loop goes on: a
+    ``SketchDeformError`` with its message, bad JSON, a file that cannot be written, and a bug
+    (its traceback on standard error). Anything the package or a library prints goes to
+    standard error, never into the answers. ``what`` names the requests in messages."""
     if replies is None:
         replies = os.fdopen(os.dup(sys.stdout.fileno()), "w", encoding="utf-8")
         os.dup2(sys.stderr.fileno(), sys.stdout.fileno())   # prints cannot corrupt the answers
     if requests is None:
         requests = sys.stdin
-    from . import sketch, topology  # noqa: F401  (loaded before any request)
-    from ._version import __version__
 
     def answer(obj):
         replies.write(json.dumps(obj) + "\n")
         replies.flush()
 
-    answer({"sketchdeform": __version__, "protocol": WORKER_PROTOCOL})
+    answer(hello)
     for line in requests:
         if not line.strip():
             continue
         try:
             req = json.loads(line)
             if not isinstance(req, dict):
-                raise SketchDeformError("worker request: must be a JSON object")
-            missing = [k for k in ("filter", "params", "mesh", "result") if k not in req]
-            if missing:
-                raise SketchDeformError(f"worker request: missing {', '.join(missing)}")
-            run_external(req["filter"], req["params"], req["mesh"], req["result"])
-            answer({"ok": True})
+                raise SketchDeformError(f"{what}: must be a JSON object")
+            answer(handle(req))
         except SketchDeformError as e:
             answer({"error": str(e)})
         except ValueError as e:
-            answer({"error": f"worker request: not JSON ({e})"})
+            answer({"error": f"{what}: not JSON ({e})"})
         except OSError as e:
             where = e.filename or "a temporary file"
             answer({"error": f"sketchdeform: {e.strerror or e} ({where}); check free space "
                              "and TMPDIR"})
-        except Exception as e:           # a bug: the filter fails, the worker lives on
+        except Exception as e:           # a bug: this request fails, the worker lives on
             import traceback
             traceback.print_exc()
             answer({"error": f"sketchdeform: internal error ({type(e).__name__}: {e}); "

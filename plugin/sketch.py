@@ -9,6 +9,7 @@ before; the filters, the command line, the live session and the harness all call
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -44,8 +45,31 @@ from .topology import AdjacencyCache, vertex_adjacency, weld
 from .twist import AxisData, axis_joints, axis_precomputation, scale_solve, twist_solve
 
 
+class _SkinnedStroke:
+    """What a bend's and an axis's stroke objects share: their kernels' record ``data``
+    (a ``skinning.SkinnedRegion``) read as the region's parameters and smoothing state."""
+
+    data: Any
+
+    @property
+    def s(self) -> np.ndarray:
+        """(r,) parameters of the region vertices (``region.region``, in the same order)."""
+        return self.data.s
+
+    @property
+    def smoothed(self) -> bool:
+        """Whether the stroke has the smoothing system of paper 5.4 (``smooth``)."""
+        return self.data.smoothing is not None
+
+    @property
+    def drag_ready(self) -> bool:
+        """Whether a drag previews through the smoothing basis (built by ``prepare_drag``)
+        rather than solving exactly."""
+        return self.data.basis is not None
+
+
 @dataclass(eq=False)
-class BendStroke:
+class BendStroke(_SkinnedStroke):
     """A bend's reference stroke, built once (paper 4: curve, region, skinning, smoothing
     system) and asked for everything that depends on a target (paper 5): the exact update,
     the live drag's preview, the morph's in-betweens, the refined bend. Every face (the numpy
@@ -77,16 +101,6 @@ class BendStroke:
     region: Region
     data: BendData
 
-    @property
-    def s(self) -> np.ndarray:
-        """(r,) parameters of the region vertices ``self.region.region``."""
-        return self.data.s
-
-    @property
-    def smoothed(self) -> bool:
-        """Whether the stroke has the smoothing system of paper 5.4 (``smooth``)."""
-        return self.data.smoothing is not None
-
     def vertex_parameters(self) -> np.ndarray:
         """(n,) every vertex's s, the paper's Fig. 3 ramp: 0 on the static part, the curve
         parameter on the region, 1 on the rigid parts."""
@@ -94,12 +108,6 @@ class BendStroke:
         out[self.region.labels == RIGID] = 1.0
         out[self.region.region] = self.s
         return out
-
-    @property
-    def drag_ready(self) -> bool:
-        """Whether :meth:`drag` previews through the smoothing basis (built by
-        :meth:`prepare_drag`) rather than solving exactly."""
-        return self.data.basis is not None
 
     def prepare_drag(self) -> BendStroke:
         """Build the smoothing basis a live drag previews through (``smoothing.drag_basis``:
@@ -144,7 +152,7 @@ SketchBend = BendStroke
 
 
 @dataclass(eq=False)
-class AxisStroke:
+class AxisStroke(_SkinnedStroke):
     """A twist's or a scale's reference stroke, built once (paper 5.2: the axis inside the
     model, its region, skinning, and with ``smooth`` the smoothing system), and asked for the
     twist or scale of any amount. Splines are [s, F(s)] control points, as the records hold
@@ -171,19 +179,6 @@ class AxisStroke:
     def idx(self) -> np.ndarray:
         """(r,) the region's vertices, in the order of :attr:`s`."""
         return self.data.idx
-
-    @property
-    def s(self) -> np.ndarray:
-        """(r,) parameters of the region vertices :attr:`idx`."""
-        return self.data.s
-
-    @property
-    def smoothed(self) -> bool:
-        return self.data.smoothing is not None
-
-    @property
-    def drag_ready(self) -> bool:
-        return self.data.basis is not None
 
     def prepare_drag(self) -> AxisStroke:
         """Build the smoothing basis a twist's drag previews through (kept; nothing without

@@ -41,6 +41,17 @@ class Worker:
         assert lines[0]["protocol"] == EDIT_PROTOCOL
         return lines[1:]
 
+    def start(self, F, camera, file="", session="s.strokes.json"):
+        """The tool's start request on (``self.V``, ``F``) seen by ``camera`` (a dict)."""
+        write_sdmesh(self.folder / "cow.sdmesh", self.V, F)
+        self.camera = camera
+        return {"start": {"mesh": str(self.folder / "cow.sdmesh"), "file": file,
+                          "session": str(self.folder / session), "camera": camera}}
+
+    def ev(self, events, camera=None):
+        """An events request, in the start's camera unless another is given."""
+        return {"events": events, "camera": camera or self.camera, "result": str(self.result)}
+
     def take(self, r: FilterResult):
         if r.moved is not None:
             idx, P, n = r.moved
@@ -109,13 +120,8 @@ def test_a_bend_drawn_over_the_protocol_is_what_its_saved_session_replays(cow, l
 def test_undo_a_moved_view_and_bad_requests(cow, leg, tmp_path):
     V, F = cow
     w = Worker(tmp_path, V)
-    write_sdmesh(tmp_path / "cow.sdmesh", V, F)
     cam = leg.camera.to_dict()
-    start = {"start": {"mesh": str(tmp_path / "cow.sdmesh"), "file": "", "session":
-                       str(tmp_path / "s.strokes.json"), "camera": cam}}
-
-    def ev(events, camera=cam):
-        return {"events": events, "camera": camera, "result": str(w.result)}
+    start, ev = w.start(F, cam), w.ev
     bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
     r = w.ask(start, *bend, ev([["key", "u"]]))
     assert r[2]["mesh"] and r[3]["mesh"]
@@ -173,13 +179,7 @@ def test_the_morph_plays_a_frame_an_answer_and_ends_on_the_bend(cow, leg, tmp_pa
     the way the tool asks for them, and the playback ends on the bend."""
     V, F = cow
     w = Worker(tmp_path, V)
-    write_sdmesh(tmp_path / "cow.sdmesh", V, F)
-    cam = leg.camera.to_dict()
-    start = {"start": {"mesh": str(tmp_path / "cow.sdmesh"), "file": "", "session":
-                       str(tmp_path / "s.strokes.json"), "camera": cam}}
-
-    def ev(events):
-        return {"events": events, "camera": cam, "result": str(w.result)}
+    start, ev = w.start(F, leg.camera.to_dict()), w.ev
     bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
     r = w.ask(start, *bend, ev([["key", "m"]]), *[ev([]) for _ in range(40)])
     bent = apply_operation(V, F, Bend(leg.camera, reference=leg.reference,

@@ -677,11 +677,7 @@ void startWorker()
 	g_link.program = exe;
 	QProcess* proc = new QProcess();
 	g_link.proc = proc;
-	QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
-	for (const char* v : {"LD_LIBRARY_PATH", "LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
-	                      "QT_PLUGIN_PATH", "QT_QPA_PLATFORM_PLUGIN_PATH"})
-		env.remove(v);
-	proc->setProcessEnvironment(env);
+	proc->setProcessEnvironment(sdbridge::workerEnvironment());
 	proc->setProcessChannelMode(QProcess::ForwardedErrorChannel);   // tracebacks: MeshLab's terminal
 	QObject::connect(proc, &QProcess::readyReadStandardOutput, [proc] {
 		while (proc == g_link.proc && proc->canReadLine())

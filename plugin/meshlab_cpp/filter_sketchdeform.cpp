@@ -121,11 +121,7 @@ public:
 			return;
 		program = exe;
 		proc = new QProcess();
-		QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
-		for (const char* v : {"LD_LIBRARY_PATH", "LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
-		                      "QT_PLUGIN_PATH", "QT_QPA_PLATFORM_PLUGIN_PATH"})
-			env.remove(v);
-		proc->setProcessEnvironment(env);
+		proc->setProcessEnvironment(sdbridge::workerEnvironment());
 		proc->setProcessChannelMode(QProcess::ForwardedErrorChannel);   // tracebacks: MeshLab's terminal
 		proc->start(exe, {"meshlab-worker"});
 		ready = false;

@@ -124,6 +124,15 @@ QString executable()
 	return exe.isEmpty() ? QString("sketchdeform") : exe;
 }
 
+QProcessEnvironment workerEnvironment()
+{
+	QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+	for (const char* v : {"LD_LIBRARY_PATH", "LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
+	                      "QT_PLUGIN_PATH", "QT_QPA_PLATFORM_PLUGIN_PATH"})
+		env.remove(v);
+	return env;
+}
+
 void meshToArrays(CMeshO& m, std::vector<double>& V, std::vector<int>& F)
 {
 	if (m.vn != (int)m.vert.size() || m.fn != (int)m.face.size())

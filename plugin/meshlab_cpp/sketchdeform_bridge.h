@@ -9,6 +9,7 @@
 
 #include <vector>
 
+#include <QProcessEnvironment>
 #include <QString>
 #include <QStringList>
 
@@ -46,6 +47,9 @@ bool readResultFile(const QString& path, Result& x);
 
 /* The sketchdeform command the GUI runs: $SKETCHDEFORM_EXE, else sketchdeform on the PATH. */
 QString executable();
+/* MeshLab's environment for a worker it starts, less what would load MeshLab's libraries or
+ * Qt plugins into Python (LD_LIBRARY_PATH, LD_PRELOAD, PYTHONPATH, ...). */
+QProcessEnvironment workerEnvironment();
 
 /* A mesh's positions (double in both builds) and faces; compacts it first where needed. */
 void meshToArrays(CMeshO& m, std::vector<double>& V, std::vector<int>& F);
