@@ -25,3 +25,17 @@ def s_colors(s) -> np.ndarray:
     s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)[:, None]
     lo = _S_BLUE + (_S_GREEN - _S_BLUE) * np.clip(2 * s, 0, 1)
     return np.where(s < 0.5, lo, _S_GREEN + (_S_RED - _S_GREEN) * np.clip(2 * s - 1, 0, 1))
+
+
+def region_colours(values, n) -> np.ndarray:
+    """(n, 3) colours of a region shown by s: the base colour, s on the region (blue .. red),
+    gold on the rigid part (``values``: nan static, s in [0, 1] region, inf rigid, as the
+    live controller's ``colours()``; None: all base)."""
+    col = np.tile(BASE, (n, 1))
+    if values is None:
+        return col
+    v = np.asarray(values)
+    reg = np.isfinite(v)
+    col[reg] = s_colors(v[reg])
+    col[np.isposinf(v)] = RIGID
+    return col

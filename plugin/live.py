@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .colours import BASE, RIGID, STROKE, s_colors
+from .colours import STROKE, region_colours
 from .errors import SketchDeformError
 from .keys import KEY_BINDINGS
 from .topology import has_boundary
@@ -76,17 +76,8 @@ def _open3d():
     return require("open3d", "the live window")
 
 
-def vertex_colours(values, n) -> np.ndarray:
-    """(n, 3) colours: the base colour, s on the region (blue .. red), gold on the rigid part
-    (values: nan static, s in [0, 1] region, inf rigid; None: all base)."""
-    col = np.tile(BASE, (n, 1))
-    if values is None:
-        return col
-    v = np.asarray(values)
-    reg = np.isfinite(v)
-    col[reg] = s_colors(v[reg])
-    col[np.isposinf(v)] = RIGID
-    return col
+#: The window's colours of a region (``colours.region_colours``).
+vertex_colours = region_colours
 
 
 class LiveWindow:

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .colours import BASE, RIGID, STROKE_RGB8, s_colors
+from .colours import STROKE_RGB8, region_colours
 from .errors import SketchDeformError
 
 #: The line protocol with the edit tool: ``SKETCHDEFORM_EDIT_PROTOCOL`` of sketchdeform_abi.h.
@@ -48,19 +48,15 @@ EDIT_PROTOCOL = 1
 _NOT_IN_MESHLAB = ("n", "q", "escape")
 
 
-def region_colours(values) -> np.ndarray | None:
-    """(n, 4) uint8 RGBA of the controller's region values (s on the region, inf on the
-    rigid parts, nan elsewhere: ``LiveController.colours``), alpha 0 where nan; None for
+def region_rgba(values) -> np.ndarray | None:
+    """(n, 4) uint8 RGBA of the controller's region values (``colours.region_colours``),
+    alpha 0 on the static part (nan: the tool leaves MeshLab's own colours there); None for
     None."""
     if values is None:
         return None
     v = np.asarray(values, dtype=np.float64)
-    rgb = np.tile(BASE, (len(v), 1))
-    region = np.isfinite(v)
-    rgb[region] = s_colors(v[region])
-    rgb[np.isinf(v)] = RIGID
     out = np.zeros((len(v), 4), dtype=np.uint8)
-    out[:, :3] = np.round(255 * rgb).astype(np.uint8)
+    out[:, :3] = np.round(255 * region_colours(v, len(v))).astype(np.uint8)
     out[:, 3] = np.where(np.isnan(v), 0, 255)
     return out
 
@@ -103,14 +99,15 @@ class EditSession:
             kind = ev[0] if isinstance(ev, list) and ev else None
             if kind == "press":
                 self._view(camera)
-                ctl.press(float(ev[1]), float(ev[2]), str(ev[3]) if len(ev) > 3 else "left")
+                x, y = _xy(ev)
+                ctl.press(x, y, str(ev[3]) if len(ev) > 3 else "left")
                 self._drag = (ctl.previews, time.perf_counter(), ctl.pending is not None)
             elif kind == "move":
-                ctl.move(float(ev[1]), float(ev[2]))
+                ctl.move(*_xy(ev))
             elif kind == "release":
-                ctl.release(float(ev[1]), float(ev[2]))
+                ctl.release(*_xy(ev))
                 self._say_drag()
-            elif kind == "key":
+            elif kind == "key" and len(ev) == 2 and isinstance(ev[1], str):
                 name = str(ev[1]).lower()
                 if name in _NOT_IN_MESHLAB:
                     ctl.say(f"{name}: not in MeshLab (Esc suspends the tool to navigate)")
@@ -164,7 +161,7 @@ class EditSession:
                 out.mesh = (W, F)
             self._held = W
         if recolour:
-            colours = region_colours(values)
+            colours = region_rgba(values)
             n = len(self.weld.inverse) if on_input else len(U)
             out.vertex_colors = np.zeros((n, 4), np.uint8) if colours is None else \
                 colours[self.weld.inverse] if on_input else colours
@@ -177,6 +174,15 @@ class EditSession:
                 "previews": ctl.previews,
                 "strokes": [[kind, np.asarray(P, float).round(2).tolist()]
                             for kind, P in ctl.strokes_to_draw()]}
+
+
+def _xy(ev) -> tuple:
+    """The pixel (x, y) of a pointer event: two finite numbers after its name."""
+    from .operations import is_number
+    if len(ev) < 3 or not all(is_number(v) for v in ev[1:3]):
+        raise SketchDeformError(f"edit request: the event {ev!r} needs x and y pixels "
+                                f"(finite numbers)")
+    return float(ev[1]), float(ev[2])
 
 
 def _text(obj, key) -> str:

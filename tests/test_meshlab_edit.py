@@ -11,7 +11,7 @@ import pytest
 from helpers import STROKES
 from sketchdeform.filters import FilterResult
 from sketchdeform.meshio import write_sdmesh
-from sketchdeform.meshlab_edit import EDIT_PROTOCOL, region_colours, serve
+from sketchdeform.meshlab_edit import EDIT_PROTOCOL, region_rgba, serve
 from sketchdeform.operations import Bend
 from sketchdeform.session import read_session
 from sketchdeform.sketch import apply_operation, replay
@@ -133,8 +133,10 @@ def test_undo_a_moved_view_and_bad_requests(cow, leg, tmp_path):
     assert any("view moved" in m for m in r[2]["messages"]) and not r[2]["mesh"]   # moves
     r = w.ask({"events": [], "result": str(w.result)})
     assert "start one first" in r[0]["error"]
-    r = w.ask(start, ev([["wiggle", 1, 2]]))
-    assert "unknown event" in r[1]["error"]
+    r = w.ask(start, ev([["wiggle", 1, 2]]), ev([["press"]]), ev([["move", 1, "x"]]),
+              ev([["key", 3]]))
+    assert "unknown event" in r[1]["error"] and "unknown event" in r[4]["error"]
+    assert "needs x and y" in r[2]["error"] and "needs x and y" in r[3]["error"]
     r = w.ask(start, ev([["key", "q"]]))
     assert "not in MeshLab" in r[1]["messages"][0]
     r = w.ask({"start": {"mesh": str(tmp_path / "missing.sdmesh"), "camera": cam}})
@@ -142,10 +144,10 @@ def test_undo_a_moved_view_and_bad_requests(cow, leg, tmp_path):
 
 
 def test_region_colours():
-    c = region_colours(np.array([np.nan, 0.0, 1.0, np.inf]))
+    c = region_rgba(np.array([np.nan, 0.0, 1.0, np.inf]))
     assert c[:, 3].tolist() == [0, 255, 255, 255]
     assert c[1, 2] > c[1, 0] and c[2, 0] > c[2, 2]               # blue at 0, red at 1
-    assert region_colours(None) is None
+    assert region_rgba(None) is None
 
 
 def test_the_result_file_reads_back_what_was_written():
