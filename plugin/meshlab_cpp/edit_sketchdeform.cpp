@@ -49,6 +49,7 @@ struct Link {
 	QString program;
 	bool ready = false;           // its first line read and its protocol checked
 	QJsonObject hello;
+	int discard = 0;              // answers still to come for a tool that has ended
 };
 Link g_link;
 SketchDeformTool* g_tool = nullptr;
@@ -308,8 +309,11 @@ private:
 	void finish()
 	{
 		if (g_tool == this) {
-			if (startSent && g_link.proc != nullptr)
+			if (startSent && g_link.proc != nullptr) {
+				/* the answer in flight and the stop's are not the next tool's */
+				g_link.discard += (inFlight ? 1 : 0) + 1;
 				g_link.proc->write("{\"stop\": true}\n");
+			}
 			g_tool = nullptr;
 		}
 		startSent = inFlight = drawing = playing = false;
@@ -656,6 +660,10 @@ void dispatch(const QByteArray& line)
 		g_link.ready = true;
 		if (g_tool != nullptr)
 			g_tool->onReady();
+		return;
+	}
+	if (g_link.discard > 0) {
+		--g_link.discard;
 		return;
 	}
 	if (g_tool != nullptr)
