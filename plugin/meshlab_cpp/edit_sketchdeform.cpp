@@ -22,6 +22,9 @@
 #include <QKeyEvent>
 #include <QLabel>
 #include <QMouseEvent>
+#include <QPainter>
+#include <QPainterPath>
+#include <QPixmap>
 #include <QProcess>
 #include <QProcessEnvironment>
 #include <QPushButton>
@@ -724,9 +727,29 @@ void startWorker()
 
 }  // namespace
 
+/* The tool's button: a reference stroke (blue) bending into a target (red), drawn here (a
+ * MeshLab edit tool without an icon gets no toolbar button). */
+static QIcon sketchIcon()
+{
+	QPixmap pm(32, 32);
+	pm.fill(Qt::transparent);
+	QPainter p(&pm);
+	p.setRenderHint(QPainter::Antialiasing);
+	QPainterPath ref, tgt;
+	ref.moveTo(8, 29);
+	ref.cubicTo(8, 20, 8, 12, 8, 3);
+	tgt.moveTo(8, 29);
+	tgt.cubicTo(9, 17, 17, 9, 29, 7);
+	p.setPen(QPen(QColor(30, 60, 230), 3.0, Qt::SolidLine, Qt::RoundCap));
+	p.drawPath(ref);
+	p.setPen(QPen(QColor(230, 30, 30), 3.0, Qt::SolidLine, Qt::RoundCap));
+	p.drawPath(tgt);
+	return QIcon(pm);
+}
+
 SketchDeformEditFactory::SketchDeformEditFactory()
 {
-	sketch = new QAction("Sketch Deform", this);
+	sketch = new QAction(sketchIcon(), "Sketch Deform", this);
 	sketch->setCheckable(true);
 	sketch->setShortcut(QKeySequence("Ctrl+Alt+K"));
 	sketch->setToolTip("Sketch Deform: bend, twist and scale the mesh by drawing strokes on it (Ctrl+Alt+K)");
