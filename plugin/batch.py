@@ -126,11 +126,11 @@ def render_task(item: BatchItem) -> BatchResult:
 
 def _apply(item: BatchItem) -> dict:
     from .meshio import read_session_mesh, save_result
-    from .sketch import replay
+    from .sketch import replay_mesh
     session, mesh = read_session_mesh(item.session, item.mesh)
-    U, F = replay(mesh.V, mesh.F, session.operations)
-    save_result(item.output, mesh, U, F)
-    return {"vertices": len(U), "faces": len(F)}
+    r = replay_mesh(mesh.V, mesh.F, session.operations)
+    save_result(item.output, mesh, r.U, r.F, r.origin)
+    return {"vertices": len(r.U), "faces": len(r.F)}
 
 
 def _render(item: BatchItem) -> dict:

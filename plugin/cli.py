@@ -315,7 +315,7 @@ def _batch_not_inputs(items, mesh):
 
 def _apply(args):
     from .meshio import check_output_path, read_session_mesh, save_result
-    from .sketch import replay
+    from .sketch import replay_mesh
     one = _batch_or_one(args)
     if one is None:
         return
@@ -337,8 +337,9 @@ def _apply(args):
         if n > 1 or len(V) > 200_000:
             _log(f"  [{i + 1}/{n}] {op.type} ({len(V)} vertices)")
     notes: list = []                                # said once it worked: a failure is
-    U, F = replay(V, mesh.F, session.operations, progress, notes.append)   # one line
-    save_result(out, mesh, U, F)                    # the input's vertices and attributes
+    r = replay_mesh(V, mesh.F, session.operations, progress, notes.append)   # one line
+    U, F = r.U, r.F
+    save_result(out, mesh, U, F, r.origin)          # the input's vertices and attributes
     args.wrote = "\n".join([f"sketchdeform: {n}" for n in notes] + [
         f"wrote {getattr(args, 'shown_as', out)} ({len(U)} vertices, {len(F)} faces, "
         f"{len(session.operations)} operation(s))"])

@@ -596,18 +596,29 @@ def _check_complete(tmp, path: Path) -> None:
                         f"free some space")
 
 
-def save_result(path, source: MeshFile, U, F) -> Path:
+def save_result(path, source: MeshFile, U, F, origin=None) -> Path:
     """Write the result (``U``, ``F``) of an operation on ``source`` like ``source``: the
     input's vertices (count and order), faces (polygons too) and attributes (vertex colours,
     texture coordinates per vertex and per wedge, quality, face colours), with positions
     moved and normals recomputed. An OBJ from an OBJ is the input file with its ``v`` (and
     ``vn``) lines rewritten, every other line as it was (groups, materials, UVs, polygons);
-    other formats are written by pymeshlab from the MeshSet the input was read into. A
-    refined result (new faces), or one of a generated mesh, is written like
-    :func:`save_mesh`."""
+    other formats are written by pymeshlab from the MeshSet the input was read into.
+
+    A refined result comes with its ``origin`` (``refinement.InputOrigin``, from
+    ``sketch.replay_mesh``): the input's vertices first, then the new ones, whose attributes
+    are interpolated from the input's (per vertex, per wedge within each face) and whose
+    faces take their parent face's; an OBJ then keeps every line but the polygons that were
+    split, which become the triangles they were split into, in their place. A refined result
+    without an origin, or one of a generated mesh, is written like :func:`save_mesh`."""
     path = check_output_path(path)
     ext = path.suffix.lower()
     same = F is source.F or (F.shape == source.F.shape and np.array_equal(F, source.F))
+    if origin is not None and not same and ext != ".sdmesh" and source.meshset is not None:
+        if ext == ".obj" and source.path is not None and source.path.suffix.lower() == ".obj":
+            lines = _obj_refined(source, U, F, origin)
+            if lines is not None:
+                return atomic_write(path, lambda tmp: _write_lines(tmp, lines))
+        return atomic_write(path, lambda tmp: _write_refined(tmp, ext, source, U, F, origin))
     if not same or len(U) != len(source.V) or ext == ".sdmesh":
         return save_mesh(path, U, F)
     if ext == ".obj" and source.path is not None and source.path.suffix.lower() == ".obj":
@@ -628,12 +639,13 @@ def _write_lines(tmp, lines):
                         f"and free space") from None
 
 
-def _obj_like(src: Path, V, U, F):
+def _obj_like(src: Path, V, U, F, normals=None):
     """The lines of the OBJ ``src`` with the positions ``U`` (its ``v`` lines, in order; a
     vertex that did not move keeps its line as it was) and, where it has ``vn`` lines, the
     normals of the moved mesh (area-weighted, per vertex, each ``vn`` taking the normal of the
     vertex its face corners give it). None where the file's ``v`` lines are not ``V`` (then
-    pymeshlab's writer is used)."""
+    pymeshlab's writer is used). ``normals``: the vertex normals to write, where the caller
+    has them (a refined mesh's, at the input's vertices)."""
     try:
         text = src.read_text(encoding="utf-8", errors="surrogateescape")
     except OSError:
@@ -655,7 +667,7 @@ def _obj_like(src: Path, V, U, F):
     nrows = [i for i, line in enumerate(lines) if line.startswith("vn ")]
     if nrows and len(moved):
         from .topology import vertex_normals
-        N = vertex_normals(U, F)
+        N = vertex_normals(U, F) if normals is None else normals
         owner = np.full(len(nrows), -1, dtype=np.int64)
         nv = 0
         nn = 0
@@ -677,6 +689,160 @@ def _obj_like(src: Path, V, U, F):
             x, y, z = N[owner[k]].tolist()
             lines[nrows[k]] = f"vn {x!r} {y!r} {z!r}\n"
     return lines
+
+
+def _obj_refined(source: MeshFile, U, F, origin):
+    """The lines of the OBJ a refined result is written as: the input's lines (its ``v``
+    lines moved, its ``vn`` recomputed) with each polygon that was split replaced, in its
+    place, by the triangles it became; new corners get new ``v``, ``vt`` (interpolated in
+    the polygon's own texture coordinates) and ``vn`` lines after the last of each kind.
+    None where the file's faces cannot be matched with the triangles pymeshlab read (relative
+    indices, a polygon whose triangles are not of its corners): pymeshlab's writer is used
+    then."""
+    from .topology import vertex_normals
+    n = origin.n_input
+    N = vertex_normals(U, F)
+    lines = _obj_like(source.path, source.V, U[:n], None, normals=N[:n])
+    if lines is None:
+        return None
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    last = {"v": -1, "vt": -1, "vn": -1}
+    rows: list[int] = []                  # per input triangle: its line,
+    tri_corners: list[tuple] = []         # and its corners' (v, vt, vn)
+    uv: list[tuple[float, float]] = []
+    F_in = np.asarray(source.F)
+    for i, line in enumerate(lines):
+        head = line.split(None, 1)[0] if line.strip() else ""
+        if head in counts:
+            counts[head] += 1
+            last[head] = i
+            if head == "vt":
+                parts = line.split()
+                try:
+                    uv.append((float(parts[1]), float(parts[2]) if len(parts) > 2 else 0.0))
+                except (ValueError, IndexError):
+                    return None
+        elif head == "f":
+            corners = []
+            for token in line.split()[1:]:
+                ids = (token.split("/") + ["", ""])[:3]
+                try:
+                    v, vt, vn = (int(x) - 1 if x else -1 for x in ids)
+                except ValueError:
+                    return None
+                if v < 0 or vt < -1 or vn < -1:
+                    return None                          # relative indices: not handled here
+                corners.append((v, vt, vn))
+            # pymeshlab reads a polygon of k corners as k - 2 triangles of its corners, in
+            # the file's order (a fan, or ear by ear where it is not convex)
+            at = {c[0]: c for c in reversed(corners)}
+            for _ in range(len(corners) - 2):
+                k = len(rows)
+                if k >= len(F_in) or any(int(v) not in at for v in F_in[k]):
+                    return None
+                rows.append(i)
+                tri_corners.append(tuple(at[int(v)] for v in F_in[k]))
+    if len(tri_corners) != len(F_in):
+        return None
+    TC = np.array(tri_corners, dtype=np.int64)            # (m, 3, 3): corner, (v, t, n)
+    if not np.array_equal(TC[:, :, 0], F_in):
+        return None
+    lineage = origin.lineage
+    parent, W = lineage.parent, lineage.weights
+    m = len(F_in)
+    eye = np.broadcast_to(np.eye(3), (m, 3, 3))
+    changed = np.zeros(m, dtype=bool)
+    changed[parent[m:]] = True
+    changed[:m] |= np.any(W[:m] != eye, axis=(1, 2)) | (parent[:m] != np.arange(m))
+    tri_line = np.asarray(rows, dtype=np.int64)
+    changed_lines = set(tri_line[changed].tolist())
+    UV = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+    new_v = [f"v {x!r} {y!r} {z!r}\n" for x, y, z in U[n:].tolist()]
+    new_vt: list[str] = []
+    new_vn: list[str] = []
+    vt_of: dict[tuple[float, float], int] = {}
+    vn_of: dict[int, int] = {}
+    out_of_line: dict[int, list[str]] = {i: [] for i in changed_lines}
+    for f in np.flatnonzero(np.isin(tri_line[parent], list(changed_lines))).tolist():
+        p = parent[f]
+        parts = []
+        for c in range(3):
+            w = W[f, c]
+            j = int(np.argmax(w))
+            unit = w[j] == 1.0
+            v = int(F[f, c])
+            token = str(v + 1)
+            has_t, has_n = TC[p, 0, 1] >= 0, TC[p, 0, 2] >= 0
+            if has_t or has_n:
+                if unit:
+                    t = int(TC[p, j, 1])
+                elif has_t:
+                    if np.any(TC[p, :, 1] >= len(UV)):
+                        return None
+                    x, y = (w @ UV[TC[p, :, 1]]).tolist()
+                    t = vt_of.setdefault((x, y), counts["vt"] + len(new_vt))
+                    if t == counts["vt"] + len(new_vt):
+                        new_vt.append(f"vt {x!r} {y!r}\n")
+                token += "/" + (str(t + 1) if has_t else "")
+            if has_n:
+                if unit:
+                    k = int(TC[p, j, 2])
+                else:
+                    k = vn_of.setdefault(v, counts["vn"] + len(new_vn))
+                    if k == counts["vn"] + len(new_vn):
+                        x, y, z = N[v].tolist()
+                        new_vn.append(f"vn {x!r} {y!r} {z!r}\n")
+                token += "/" + str(k + 1)
+            parts.append(token)
+        out_of_line[int(tri_line[p])].append("f " + " ".join(parts) + "\n")
+    for i, faces in out_of_line.items():
+        lines[i] = "".join(faces)
+    for kind, extra in sorted((("v", new_v), ("vt", new_vt), ("vn", new_vn)),
+                              key=lambda e: -last[e[0]]):
+        if extra:
+            after = last[kind] if last[kind] >= 0 else (last["v"] if kind != "v" else -1)
+            lines[after + 1:after + 1] = extra
+    return lines
+
+
+def _write_refined(tmp, ext, source: MeshFile, U, F, origin):
+    """pymeshlab writes a refined result with the input's attributes carried over
+    (``origin``: the new vertices' interpolated, the faces' their parent's)."""
+    import pymeshlab
+    m = source.meshset.current_mesh()
+    extra = {}
+    if m.has_vertex_color():
+        extra["v_color_matrix"] = np.clip(origin.vertex_values(m.vertex_color_matrix()), 0, 1)
+    if m.has_vertex_scalar():
+        extra["v_scalar_array"] = origin.vertex_values(m.vertex_scalar_array())
+    if m.has_vertex_tex_coord():
+        extra["v_tex_coords_matrix"] = origin.vertex_values(m.vertex_tex_coord_matrix())
+    if m.has_wedge_tex_coord():
+        wedge = m.wedge_tex_coord_matrix().reshape(-1, 3, 2)
+        extra["w_tex_coords_matrix"] = origin.wedge_values(wedge).reshape(-1, 2)
+    if m.has_face_color():
+        extra["f_color_matrix"] = origin.face_values(m.face_color_matrix())
+    if m.has_face_scalar():
+        extra["f_scalar_array"] = origin.face_values(m.face_scalar_array())
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(U, np.float64),
+                               face_matrix=np.asarray(F, np.int32), **extra))
+    ms.compute_normal_per_face()
+    ms.compute_normal_per_vertex()
+    _save_current(ms, tmp, _keeping(ms.current_mesh(), source, polygonal=False))
+
+
+def _keeping(m, source: MeshFile, polygonal: bool) -> dict:
+    """pymeshlab's save flags that write what the mesh ``m`` has (and normals where the input
+    file had them), nothing it has not."""
+    return {
+        "save_vertex_color": m.has_vertex_color(), "save_vertex_quality": m.has_vertex_scalar(),
+        "save_vertex_normal": source.path is not None and _declares_normals(source.path),
+        "save_vertex_radius": False, "save_face_color": m.has_face_color(),
+        "save_face_quality": m.has_face_scalar(), "save_wedge_color": False,
+        "save_wedge_texcoord": m.has_wedge_tex_coord(), "save_wedge_normal": False,
+        "save_vertex_texcoord": m.has_vertex_tex_coord(), "save_polygonal": polygonal,
+        "save_textures": False}
 
 
 def _declares_normals(path) -> bool:
@@ -713,16 +879,7 @@ def _write_meshset(tmp, ext, source: MeshFile, U):
     ms.compute_coord_by_function(x=names[0], y=names[1], z=names[2])
     ms.compute_normal_per_face()
     ms.compute_normal_per_vertex()
-    m = ms.current_mesh()
-    flags = {
-        "save_vertex_color": m.has_vertex_color(), "save_vertex_quality": m.has_vertex_scalar(),
-        "save_vertex_normal": source.path is not None and _declares_normals(source.path),
-        "save_vertex_radius": False, "save_face_color": m.has_face_color(),
-        "save_face_quality": m.has_face_scalar(), "save_wedge_color": False,
-        "save_wedge_texcoord": m.has_wedge_tex_coord(), "save_wedge_normal": False,
-        "save_vertex_texcoord": m.has_vertex_tex_coord(), "save_polygonal": True,
-        "save_textures": False}
-    _save_current(ms, tmp, flags)
+    _save_current(ms, tmp, _keeping(ms.current_mesh(), source, polygonal=True))
 
 
 def _save_current(ms, tmp, flags: dict):

@@ -46,6 +46,8 @@ class Refinement:
         Where edges may split (new vertices are region vertices).
     rounds : int
         Rounds of splits made.
+    lineage : FaceLineage
+        Where each face of ``F`` lies in the input's faces.
     """
 
     V: np.ndarray
@@ -54,6 +56,46 @@ class Refinement:
     P: np.ndarray
     region: np.ndarray
     rounds: int
+    lineage: FaceLineage
+
+
+@dataclass(frozen=True)
+class FaceLineage:
+    """Where the faces of a refined mesh lie in the faces it was refined from: face ``f``
+    lies in input face ``parent[f]``, and its corner ``c`` is the point of weights
+    ``weights[f, c]`` (barycentric, over the parent's three corners in their order). An
+    input vertex's corner has a unit row; a new vertex's weights are halves, quarters, ...
+    (midpoints of midpoints), exact in binary. Attributes of the input (colours, quality,
+    texture coordinates per vertex or per wedge) follow: a corner's is the weighted sum of
+    its parent's.
+
+    Attributes
+    ----------
+    parent : (m',) int64 array
+    weights : (m', 3, 3) float64 array
+    """
+
+    parent: np.ndarray
+    weights: np.ndarray
+
+    @staticmethod
+    def identity(m: int) -> FaceLineage:
+        """Every face its own parent."""
+        return FaceLineage(np.arange(m, dtype=np.int64),
+                           np.broadcast_to(np.eye(3), (m, 3, 3)).copy())
+
+    def then(self, later: FaceLineage) -> FaceLineage:
+        """The lineage of a second refinement (``later``, of the faces this one made) taken
+        back to this one's input."""
+        return FaceLineage(self.parent[later.parent],
+                           np.einsum("fcj,fjk->fck", later.weights, self.weights[later.parent]))
+
+    @property
+    def unchanged(self) -> bool:
+        """Whether every face is its input face as it was (nothing was split)."""
+        m = len(self.parent)
+        return bool(np.array_equal(self.parent, np.arange(m))
+                    and np.array_equal(self.weights, np.broadcast_to(np.eye(3), (m, 3, 3))))
 
 
 def _angle_below(Ua, Ub, Um, limit):
@@ -108,6 +150,8 @@ def refined_mesh(V, F, U, P, region, deform, stretch=None, bend=None,
     bend = tol.REFINE_BEND_ANGLE if bend is None else bend
     max_rounds = tol.REFINE_MAX_ROUNDS if max_rounds is None else max_rounds
     budget = tol.REFINE_MAX_GROWTH * len(F)
+    parent = np.arange(len(F), dtype=np.int64)
+    W = np.broadcast_to(np.eye(3), (len(F), 3, 3)).copy()
     for rounds in range(1, max_rounds + 1):
         E, slot = unique_edges(F)
         a, b = E[:, 0], E[:, 1]
@@ -165,4 +209,91 @@ def refined_mesh(V, F, U, P, region, deform, stretch=None, bend=None,
         F = F.copy()
         F[f_split] = np.column_stack([p0, m, p2])
         F = np.vstack([F, np.column_stack([m, p1, p2])])
-    return Refinement(V, F, U, P, region, rounds)
+        # where the new corners lie in the input's faces (the midpoint of corners j and j+1)
+        Ws = W[f_split]
+        w0, w1, w2 = Ws[r, j], Ws[r, (j + 1) % 3], Ws[r, (j + 2) % 3]
+        wm = 0.5 * (w0 + w1)
+        W[f_split] = np.stack([w0, wm, w2], axis=1)
+        W = np.concatenate([W, np.stack([wm, w1, w2], axis=1)])
+        parent = np.concatenate([parent, parent[f_split]])
+    return Refinement(V, F, U, P, region, rounds, FaceLineage(parent, W))
+
+
+@dataclass(frozen=True)
+class InputOrigin:
+    """Where a refined result's vertices and faces come from in the input mesh, so that the
+    input's attributes can be carried over (:func:`on_input_vertices`). The result's first
+    ``n_input`` vertices are the input's, in order; vertex ``n_input + k`` is the point of
+    weights ``vertex_weights[k]`` over the input vertices ``vertex_from[k]``; its faces are
+    described by ``lineage`` over the input's faces.
+
+    Attributes
+    ----------
+    n_input : int
+    vertex_from : (k, 3) int64 array
+    vertex_weights : (k, 3) float64 array
+    lineage : FaceLineage
+    """
+
+    n_input: int
+    vertex_from: np.ndarray
+    vertex_weights: np.ndarray
+    lineage: FaceLineage
+
+    def vertex_values(self, A):
+        """A per-vertex attribute of the input ((n_input, ...) array) on the result's
+        vertices: the input's rows as they were, new ones interpolated."""
+        A = np.asarray(A)
+        new = np.einsum("kj,kj...->k...", self.vertex_weights, A[self.vertex_from])
+        return np.concatenate([A, new.astype(A.dtype, copy=False)])
+
+    def face_values(self, A):
+        """A per-face attribute of the input on the result's faces (each its parent's)."""
+        return np.asarray(A)[self.lineage.parent]
+
+    def wedge_values(self, A):
+        """A per-corner attribute of the input ((m, 3, ...): texture coordinates per wedge) on
+        the result's corners, interpolated within each parent face."""
+        A = np.asarray(A)
+        return np.einsum("fcj,fj...->fc...", self.lineage.weights, A[self.lineage.parent])
+
+
+def on_input_vertices(U, F_out, lineage: FaceLineage, F_in, inverse):
+    """A refined result (``U``, ``F_out``, computed on the welded input: ``inverse`` gives
+    each input vertex's welded vertex, ``F_in`` the input's faces on its own vertices) put on
+    the input's vertices again: their count and order kept, every copy of a welded position
+    moved alike, and each new vertex after them. A new vertex on a seam (an edge whose sides'
+    faces use different copies of its ends) gets a copy per side, so that each copy can carry
+    its side's attributes.
+
+    Returns
+    -------
+    U2 : (n + k, 3) float array
+    F2 : (m', 3) int array
+    origin : InputOrigin
+    """
+    F_in = np.asarray(F_in)
+    inverse = np.asarray(inverse)
+    n = len(inverse)
+    W = lineage.weights
+    corners = F_in[lineage.parent]                               # (m', 3) input vertices
+    own = W == 1.0
+    old = own.any(axis=2)
+    F2 = np.empty(F_out.shape, dtype=np.int64)
+    f, c = np.nonzero(old)
+    F2[f, c] = corners[f, np.argmax(own[f, c], axis=1)]
+    f, c = np.nonzero(~old)
+    if len(f) == 0:
+        return np.take(U, inverse, axis=0), F2.astype(F_in.dtype), InputOrigin(
+            n, np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)), lineage)
+    w = W[f, c]                                                  # (q, 3)
+    ids = np.where(w > 0, corners[f], -1)
+    order = np.argsort(ids, axis=1, kind="stable")
+    ids = np.take_along_axis(ids, order, axis=1)
+    w = np.take_along_axis(w, order, axis=1)
+    keys = np.column_stack([F_out[f, c], ids])
+    _, first, which = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    F2[f, c] = n + which.ravel()
+    U2 = np.concatenate([np.take(U, inverse, axis=0), U[F_out[f[first], c[first]]]])
+    origin = InputOrigin(n, np.maximum(ids[first], 0), w[first], lineage)
+    return U2, F2.astype(F_in.dtype), origin

@@ -35,7 +35,7 @@ from .operations import Bend, Operation, Scale, Twist, View
 from .parallel import pinned_blas
 from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
-from .refinement import refined_mesh
+from .refinement import InputOrigin, on_input_vertices, refined_mesh
 from .region_of_interest import REGION, RIGID, Region, region_of_interest
 from .smoothing import drag_basis
 from .spatial import boxes_of
@@ -440,7 +440,6 @@ def _key(key: str, name: str) -> str:
     return f"{key}.{name}" if key else name
 
 
-@pinned_blas
 def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
     """One session operation (``operations.Bend``, ``Twist``, ``Scale`` or ``View``) applied
     to ``V`` (``adjacency``: the mesh's vertex adjacency, if the caller keeps it).
@@ -454,9 +453,16 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
     pre : BendStroke, AxisStroke or None
         Its per-stroke state (region, parameters), for views of it.
     """
+    return _operation(V, F, op, key, adjacency)[:3]
+
+
+@pinned_blas
+def _operation(V, F, op: Operation, key, adjacency):
+    """:func:`apply_operation`, and the ``refinement.FaceLineage`` of a refining bend (None
+    for every other operation: its faces are the input's)."""
     match op:
         case View():
-            return V, F, None
+            return V, F, None, None
         case Bend():
             pre = sketch_bend_precomputation(V, F, op.camera, op.reference,
                                              _key(key, "reference"), adjacency, op.smooth,
@@ -464,18 +470,20 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
             name = _key(key, "target")
             if op.refine:
                 r = pre.refined(F, op.target, op.turning_offset, name)
-                return checked_result(r.U, key), r.F, pre
-            return checked_result(pre.solve(op.target, op.turning_offset, name), key), F, pre
+                return checked_result(r.U, key), r.F, pre, r.lineage
+            return (checked_result(pre.solve(op.target, op.turning_offset, name), key), F,
+                    pre, None)
         case Twist():
             theta = twist_angle(op, key)
             axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               _key(key, "reference"), adjacency, op.smooth)
             return checked_result(axis.twist(theta, op.speed, name=_key(key, "speed")),
-                                  key), F, axis
+                                  key), F, axis, None
         case Scale():
             axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               _key(key, "reference"), adjacency, op.smooth)
-            return checked_result(axis.scale(op.profile, _key(key, "profile")), key), F, axis
+            return (checked_result(axis.scale(op.profile, _key(key, "profile")), key), F,
+                    axis, None)
     raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
                             f"Twist, Scale or View")
 
@@ -497,32 +505,67 @@ def run_operation(V, F, op, key="operation"):
 
 
 def replay(V, F, operations, progress=None, log=None) -> tuple:
-    """(U, F) after every operation, each on the result of the one before, keeping only the
-    current mesh (memory stays flat in the number of operations); ``progress(i, op)``, when
-    given, is called before each.
+    """(U, F) after every operation, each on the result of the one before (the arrays of
+    :func:`replay_mesh`)."""
+    r = replay_mesh(V, F, operations, progress, log)
+    return r.U, r.F
+
+
+@dataclass(frozen=True)
+class Replayed:
+    """A replayed mesh: positions ``U`` and faces ``F`` on the input's vertices (count and
+    order kept, new vertices of a refinement after them), and ``origin``, for a refined
+    result, where its new vertices and faces lie in the input's (``refinement.InputOrigin``:
+    what carries the input's attributes over; None when the faces are the input's)."""
+
+    U: np.ndarray
+    F: np.ndarray
+    origin: InputOrigin | None
+
+
+def replay_mesh(V, F, operations, progress=None, log=None) -> Replayed:
+    """Every operation, each on the result of the one before, keeping only the current mesh
+    (memory stays flat in the number of operations); ``progress(i, op)``, when given, is
+    called before each.
 
     The operations run on the mesh with its coincident vertices welded (a seam or a soup then
     bends like the surface it shows); the result is on the input's vertices again, their
-    count and order kept (``topology.Weld.unwelded``; a refined result stays welded);
-    ``log(message)``, when given, hears how many were welded."""
-    w = weld(np.asarray(V, dtype=np.float64), np.asarray(F))
+    count and order kept (``topology.Weld.unwelded``; a refinement's new vertices after
+    them, ``refinement.on_input_vertices``); ``log(message)``, when given, hears how many
+    were welded."""
+    F_in = np.asarray(F)
+    w = weld(np.asarray(V, dtype=np.float64), F_in)
     if w.merged and log is not None:
         log(f"welded {w.merged} coincident vertices for the computation ({len(V)} -> "
             f"{len(w.V)}); the result keeps all {len(V)}")
-    U, F2 = replay_welded(w.V, w.F, operations, progress)
-    return w.unwelded(U, F2, np.asarray(F))
+    U, F2, lineage = _replay_traced(w.V, w.F, operations, progress)
+    if lineage is None:
+        U, F2 = w.unwelded(U, F2, F_in)
+        return Replayed(U, F2, None)
+    U, F2, origin = on_input_vertices(U, F2, lineage, F_in, w.inverse)
+    return Replayed(U, F2, origin)
 
 
 def replay_welded(V, F, operations, progress=None) -> tuple:
     """:func:`replay` of a mesh whose coincident vertices the caller has welded already (the
     MeshLab filters weld once for every filter): no second weld."""
+    U, F, _ = _replay_traced(V, F, operations, progress)
+    return U, F
+
+
+def _replay_traced(V, F, operations, progress=None) -> tuple:
+    """(U, F, lineage) after every operation: the lineage of the refinements, composed (None
+    where nothing refined)."""
     U, F = np.asarray(V, dtype=np.float64), np.asarray(F)
     cache = AdjacencyCache()
+    lineage = None
     for i, op in enumerate(operations):
         if progress is not None:
             progress(i, op)
-        U, F, _ = apply_operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
-    return U, F
+        U, F, _, step = _operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
+        if step is not None:
+            lineage = step if lineage is None else lineage.then(step)
+    return U, F, lineage
 
 
 def run_operations(V, F, operations, stop=None) -> list:

@@ -244,3 +244,112 @@ def test_one_input_written_twice(tmp_path, cow):
         ms.load_new_mesh(str(tmp_path / name))
         assert np.array_equal(ms.current_mesh().vertex_matrix(), expect)
         assert ms.current_mesh().has_vertex_color()
+
+
+REFINE = STROKES / "cylinder_coarse_refine.strokes.json"
+
+
+@pytest.fixture(scope="module")
+def refined():
+    """The coarse cylinder, and its refined U-bend computed in this process: the rest
+    positions of the new vertices (where they lie on the input's surface) and the result."""
+    from sketchdeform.sketch import sketch_bend_precomputation
+    m = read_mesh("builtin:cylinder_coarse")
+    op = read_session(REFINE).operations[0]
+    pre = sketch_bend_precomputation(m.V, m.F, op.camera, op.reference)
+    r = pre.refined(m.F, op.target)
+    assert len(r.V) > 4 * len(m.V)
+    return m.V, m.F, r
+
+
+def test_a_refined_ply_keeps_its_colours_and_quality(tmp_path, refined):
+    """The input's vertices keep their colour and quality bitwise; a new vertex's are
+    interpolated where it lies on the input's surface: a colour and a quality that are
+    linear in the position come out as that linear function at the new vertex."""
+    V, F, r = refined
+    mesh = tmp_path / "tube.ply"
+    colours, quality = coloured_ply(mesh, V, F)
+    for ext in (".ply", ".off"):
+        out = tmp_path / f"bent{ext}"
+        p = run("apply", REFINE, "--mesh", mesh, "-o", out)
+        assert p.returncode == 0, p.stderr
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(out))
+        m = ms.current_mesh()
+        assert m.vertex_number() == len(r.V) and np.array_equal(m.face_matrix(), r.F)
+        assert np.abs(m.vertex_matrix() - r.U).max() < (1e-300 if ext == ".ply" else 1e-6)
+        C = m.vertex_color_matrix()
+        assert np.array_equal(C[:len(V)], colours)
+        linear = (r.V - V.min(0)) / np.ptp(V, axis=0)
+        assert np.abs(C[len(V):, :3] - linear[len(V):]).max() < 1.5 / 255
+        if ext == ".ply":
+            Q = m.vertex_scalar_array()
+            assert np.array_equal(Q[:len(V)], quality)
+            assert np.abs(Q[len(V):] - r.V[len(V):, 0]).max() < 1e-6
+
+
+def test_a_refined_obj_keeps_its_lines_and_interpolates_its_uvs(tmp_path, refined):
+    """An OBJ refined: every line but the moved ``v`` lines and the split polygons stays as
+    it was, in its place (groups, materials, unsplit quads); the split polygons become their
+    triangles, whose new corners' texture coordinates are the input's interpolated (linear
+    in the position here, so exactly the linear function at the new vertex)."""
+    V, F, r = refined
+    mesh = tmp_path / "tube.obj"
+    before = textured_obj(mesh, V, F)
+    out = tmp_path / "bent.obj"
+    p = run("apply", REFINE, "--mesh", mesh, "-o", out)
+    assert p.returncode == 0, p.stderr
+    after = out.read_text().splitlines()
+    assert after[:4] == before[:4]                              # comment, mtllib, g, usemtl
+    kept_faces = [line for line in before if line.startswith("f ")
+                  and line in set(after)]
+    assert 0 < len(kept_faces) < len([line for line in before if line.startswith("f ")])
+    assert any(len(line.split()) == 5 for line in kept_faces)   # unsplit quads stay quads
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(out))
+    m = ms.current_mesh()
+    assert m.vertex_number() == len(r.V) and m.face_number() == len(r.F)
+    assert np.abs(m.vertex_matrix() - r.U).max() == 0
+    uv_of = (r.V[:, :2] - V[:, :2].min(0)) / np.ptp(V[:, :2], axis=0)
+    corner_uv = m.wedge_tex_coord_matrix().reshape(-1, 3, 2)
+    assert np.abs(corner_uv - uv_of[m.face_matrix()]).max() < 1e-6     # MeshLab's UVs: float
+
+
+def test_a_refined_beast_keeps_its_uvs_across_its_seams(tmp_path):
+    """../shared/meshes/beast.obj (quads, UV seams): an arm bent with refinement keeps the
+    input's vertices first, every polygon the refinement did not split, and the texture
+    coordinates of every corner of the input's polygons; the new corners' lie inside their
+    polygon's UV triangle."""
+    src = SHARED / "meshes" / "beast.obj"
+    if not src.is_file():
+        pytest.skip(f"{src} not present (../shared is only beside a developer's checkout)")
+    session = tmp_path / "beast_arm.strokes.json"
+    cam = {"width": 800, "height": 600, "eye": [0, 125, 684], "target": [0, 125, 0],
+           "up": [0, 1, 0], "fov_y": 40}
+    t = np.linspace(0, 1, 20)[:, None]
+    ref = (1 - t) * np.array([325, 222]) + t * np.array([250, 248])
+    tgt = (1 - t) * np.array([325, 222]) + t * np.array([290, 320])
+    session.write_text(json.dumps({"format": "sketchdeform-strokes", "version": 1,
+                                   "mesh": str(src), "camera": cam, "operations": [
+                                       {"type": "bend", "reference": ref.tolist(),
+                                        "target": tgt.tolist(), "refine": True}]}))
+    a = pymeshlab.MeshSet()
+    a.load_new_mesh(str(src))
+    A = a.current_mesh()
+    out = tmp_path / "beast.obj"
+    p = run("apply", session, "-o", out)
+    assert p.returncode == 0, p.stderr
+    b = pymeshlab.MeshSet()
+    b.load_new_mesh(str(out))
+    B = b.current_mesh()
+    n = A.vertex_number()
+    assert B.vertex_number() > n and B.face_number() > A.face_number()
+    assert np.array_equal(np.isin(B.face_matrix(), np.arange(n)).any(), True)
+    src_lines = src.read_text().splitlines()
+    out_lines = set(out.read_text().splitlines())
+    faces = [line for line in src_lines if line.startswith("f ")]
+    kept = sum(line in out_lines for line in faces)
+    assert len(faces) * 0.5 < kept < len(faces)
+    uv = B.wedge_tex_coord_matrix()
+    assert np.isfinite(uv).all() and uv.min() >= A.wedge_tex_coord_matrix().min() - 1e-12
+    assert uv.max() <= A.wedge_tex_coord_matrix().max() + 1e-12

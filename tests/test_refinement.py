@@ -160,3 +160,71 @@ def test_a_wild_refined_bend_stays_bounded(monkeypatch):
     assert len(F) < len(F2) <= tol.REFINE_MAX_GROWTH * len(F)
     _, slot = unique_edges(F2)
     assert np.all(np.bincount(slot.ravel()) <= 2) and np.isfinite(U).all()
+
+
+def test_lineage_puts_every_corner_where_it_lies_in_its_input_face():
+    """Each refined face's corners, as weights over its parent face's corners, give the rest
+    positions the refinement made (to rounding: the weights are halves of halves, exact)."""
+    V, F = strip()
+    U = roll(V, None)
+    r = refined_mesh(V, F, U, V[:, :1].copy(), V[:, 0] < 0.6, roll)
+    lin = r.lineage
+    assert len(lin.parent) == len(r.F) and lin.weights.shape == (len(r.F), 3, 3)
+    X = np.einsum("fcj,fjk->fck", lin.weights, V[F[lin.parent]])
+    assert np.allclose(X, r.V[r.F], rtol=0, atol=1e-15)
+    assert np.array_equal(lin.weights.sum(axis=2), np.ones((len(r.F), 3)))
+    assert (lin.weights >= 0).all()
+    assert not lin.unchanged
+    flat = refined_mesh(V, F, V, V[:, :1], np.ones(len(V), bool), lambda X, Q: X)
+    assert flat.lineage.unchanged
+
+
+def test_two_refinements_compose_back_to_the_first_input():
+    V, F = strip()
+    def stretch(X, Q):
+        return X * np.array([3.0, 1.0, 1.0])
+    r1 = refined_mesh(V, F, roll(V, None), V[:, :1], V[:, 0] < 0.6, roll)
+    r2 = refined_mesh(r1.V, r1.F, stretch(r1.V, None), r1.V[:, :1], np.ones(len(r1.V), bool),
+                      stretch)
+    lin = r1.lineage.then(r2.lineage)
+    X = np.einsum("fcj,fjk->fck", lin.weights, V[F[lin.parent]])
+    assert np.allclose(X, r2.V[r2.F], rtol=0, atol=1e-15)
+
+
+def test_a_split_seam_gets_a_new_vertex_per_side():
+    """Two triangles whose shared edge is a seam (each side has its own copies of its ends):
+    the midpoint of that edge becomes two vertices, one per side, at the same place; the
+    input's vertices keep their count and order and each face its own side's copies."""
+    from sketchdeform.refinement import on_input_vertices
+    from sketchdeform.topology import weld
+    V_in = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0], [0, 1, 0.0]])
+    F_in = np.array([[0, 1, 2], [3, 5, 4]])          # 4, 5: the seam's copies of 1, 2
+    w = weld(V_in, F_in)
+    assert w.merged == 2
+    def stretch(X, Q):
+        return X * 3.0
+    r = refined_mesh(w.V, w.F, stretch(w.V, None), w.V[:, :1], np.ones(len(w.V), bool),
+                     stretch, max_rounds=1)
+    U2, F2, origin = on_input_vertices(r.U, r.F, r.lineage, F_in, w.inverse)
+    assert len(r.V) == 5                             # one split: the diagonal
+    assert len(U2) == 6 + 2 and np.array_equal(U2[:6], stretch(V_in, None))
+    assert np.array_equal(U2[6], U2[7]) and np.array_equal(U2[6], [1.5, 1.5, 0])
+    side0 = {int(v) for f in np.flatnonzero(origin.lineage.parent == 0) for v in F2[f]}
+    side1 = {int(v) for f in np.flatnonzero(origin.lineage.parent == 1) for v in F2[f]}
+    assert side0 & side1 == set() and {0, 1, 2} <= side0 and {3, 4, 5} <= side1
+    support = sorted(tuple(sorted(int(v) for v, w in zip(vs, ws, strict=True) if w > 0))
+                     for vs, ws in zip(origin.vertex_from, origin.vertex_weights, strict=True))
+    assert support == [(1, 2), (4, 5)]
+    colours = np.arange(6.0)                          # per input vertex
+    assert sorted(origin.vertex_values(colours)[6:].tolist()) == [1.5, 4.5]
+
+
+def test_an_unwelded_refinement_is_its_own_input_numbering():
+    """Without a seam, putting the result back on the input's vertices changes nothing."""
+    from sketchdeform.refinement import on_input_vertices
+    V, F, op = coarse_case()
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    r = pre.refined(F, op.target)
+    U2, F2, origin = on_input_vertices(r.U, r.F, r.lineage, F, np.arange(len(V)))
+    assert np.array_equal(U2, r.U) and np.array_equal(F2, r.F)
+    assert np.allclose(origin.vertex_values(V), r.V, rtol=0, atol=1e-15)
