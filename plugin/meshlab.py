@@ -20,6 +20,7 @@ import ctypes
 import json
 import os
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,7 @@ from .meshlab_worker import WORKER_PROTOCOL, run_external, serve_worker  # noqa:
 
 #: The version of the C interface this package speaks (``SKETCHDEFORM_ABI_VERSION`` of
 #: ``meshlab_cpp/sketchdeform_abi.h``); a plugin built for another is refused on load.
-ABI_VERSION = 1
+ABI_VERSION = 2
 _HANDLER_TYPE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
                                  ctypes.c_void_p)
 _state: dict[str, Any] = {"lib": None, "handler": None, "path": None}
@@ -60,7 +61,12 @@ def loaded_plugin() -> Path | None:
 def load(required: bool = False) -> bool:
     """Load the double-precision plugin into pymeshlab, install the in-process handler and
     bind the filters onto ``pymeshlab.MeshSet`` (idempotent). Without a built plugin the
-    filters are bound as methods that say how to build it (or raise, with ``required``)."""
+    filters are bound as methods that say how to build it (or raise, with ``required``).
+
+    Loaded off the main thread, it also has the process end at exit before pymeshlab's
+    libraries' exit-time destructors, which abort there now and then on a heap the thread's
+    imports left corrupted (README: Troubleshooting); the exit status and the C streams'
+    output are kept."""
     import pymeshlab
     if _state["lib"] is not None:
         return True
@@ -87,6 +93,8 @@ def load(required: bool = False) -> bool:
     handler = _HANDLER_TYPE(_handle)
     lib.sketchdeform_set_handler(handler)
     _state.update(lib=lib, handler=handler, path=path)     # the handler must stay alive
+    if threading.current_thread() is not threading.main_thread():
+        lib.sketchdeform_skip_exit_destructors()
     _bind(pymeshlab)
     return True
 
@@ -106,6 +114,7 @@ def _declare(lib):
     lib.sd_set_error.argtypes = lib.sd_log.argtypes = [vp, cp]
     lib.sd_progress.argtypes = [vp, ctypes.c_int, cp]
     lib.sketchdeform_filter_docs.restype = cp
+    lib.sketchdeform_skip_exit_destructors.argtypes = []
 
 
 def _ptr(a):

@@ -6,8 +6,10 @@ scipy.sparse`` in a thread is enough; ``os._exit`` after it: 0 of 5, so it is in
 destructors). numpy imported on the main thread first makes it rare (1 to 3 of 12 with the
 filters run in the thread), pymeshlab and sketchdeform imported there first removes it (0 of
 24). The README's Troubleshooting says so; Dask batches import both on each worker's main
-thread first (``batch._worker_imports``). These tests hold that pattern and a real ``dask
-worker`` to a clean exit with nothing on stderr."""
+thread first (``batch._worker_imports``). Where the plugin is loaded off the main thread, the
+process now ends at exit before those destructors (``sketchdeform_skip_exit_destructors``).
+These tests hold both patterns and a real ``dask worker`` to a clean exit with nothing on
+stderr."""
 import socket
 import subprocess
 import sys
@@ -48,6 +50,39 @@ def test_filters_in_a_thread_after_numpy_on_the_main_thread_exit_cleanly():
                            timeout=300)
         assert r.returncode == 0, r.stderr[-2000:]
         assert r.stdout.strip() == "2903" and r.stderr == "", r.stderr[-2000:]
+
+
+ONLY_IN_A_THREAD = """
+import ctypes, sys, threading
+
+def work():
+    import pymeshlab, sketchdeform       # nothing imported on the main thread first
+    import scipy.sparse
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh({cow!r})
+    ms.meshing_remove_duplicate_vertices()
+    print(ms.current_mesh().vertex_number(), flush=True)
+    ctypes.CDLL(None).printf(b"C stream ")  # left in the C library's buffer
+
+t = threading.Thread(target=work)
+t.start()
+t.join()
+sys.exit({status})
+"""
+
+
+def test_pymeshlab_and_sketchdeform_imported_only_in_a_thread_exit_cleanly():
+    """Imported only inside a thread, the process used to abort at exit now and then (4 of
+    80 runs here, in MeshLab's plugin manager's destructor); the plugin now ends the process
+    before those destructors, keeping the exit status and what the C library buffered."""
+    from sketchdeform.meshio import sample_mesh_dir
+    for k in range(20):
+        code = ONLY_IN_A_THREAD.format(cow=str(sample_mesh_dir() / "cow.obj"), status=k % 3)
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == k % 3, r.stderr[-2000:]
+        assert r.stderr == "", r.stderr[-2000:]
+        assert sorted(r.stdout.split("\n")) == sorted(["2903", "C stream "]), r.stdout
 
 
 def free_port() -> int:

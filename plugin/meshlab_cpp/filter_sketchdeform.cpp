@@ -7,8 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <unistd.h>
 #include <vector>
 
 #include <QCoreApplication>
@@ -54,6 +57,21 @@ SD_EXPORT const char* sketchdeform_meshlab_version()
 	return v.c_str();
 }
 SD_EXPORT void sketchdeform_set_handler(Handler h) { g_handler = h; }
+SD_EXPORT void sketchdeform_skip_exit_destructors()
+{
+	/* exit() runs its handlers last registered first: this one runs before the destructors
+	 * registered when pymeshlab's libraries were loaded, and ends the process there. */
+	static bool registered = false;
+	if (registered)
+		return;
+	registered = true;
+	on_exit(
+		[](int status, void*) {
+			std::fflush(nullptr);
+			_exit(status);
+		},
+		nullptr);
+}
 SD_EXPORT long long sd_vertex_count(void* c) { return (long long)((Context*)c)->V.size() / 3; }
 SD_EXPORT long long sd_face_count(void* c) { return (long long)((Context*)c)->F.size() / 3; }
 SD_EXPORT void sd_get_mesh(void* c, double* V, int* F)

@@ -7,7 +7,7 @@
 #ifndef SKETCHDEFORM_ABI_H
 #define SKETCHDEFORM_ABI_H
 
-#define SKETCHDEFORM_ABI_VERSION 1
+#define SKETCHDEFORM_ABI_VERSION 2
 
 /* The line protocol between the plugin and `sketchdeform meshlab-worker` (meshlab.py's
  * WORKER_PROTOCOL; the worker's first line names it, and the plugin checks it). */
@@ -31,6 +31,12 @@ SD_EXPORT int sketchdeform_abi_version(void);
 SD_EXPORT const char* sketchdeform_meshlab_version(void);
 SD_EXPORT void sketchdeform_set_handler(sketchdeform_handler h);
 SD_EXPORT const char* sketchdeform_filter_docs(void);
+
+/* From now on, exit() flushes the C streams and ends the process with its status before the
+ * exit-time destructors of the libraries loaded before the plugin (pymeshlab's, MeshLab's,
+ * Qt's) run: the package calls it when pymeshlab was loaded off the main thread, where those
+ * destructors abort on a corrupted heap (README: Troubleshooting). Idempotent. */
+SD_EXPORT void sketchdeform_skip_exit_destructors(void);
 
 /* the context of one call: the input mesh in, the results out */
 SD_EXPORT long long sd_vertex_count(void* ctx);
