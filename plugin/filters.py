@@ -28,6 +28,7 @@ import numpy as np
 
 from .errors import SketchDeformError
 from .meshio import MESH_MAGIC, check_mesh, read_sdmesh, write_sdmesh  # noqa: F401
+from .refinement import FaceLineage, InputOrigin, on_input_vertices
 
 #: Every filter's parameters, in the plugin's order, with their kind: "stroke", "strokes"
 #: (cut lines), "camera", "spline", "frames" (JSON text), "number" (a number as text: exact,
@@ -91,6 +92,10 @@ class FilterResult:
         Layers to add (morph frames), the current mesh unchanged.
     log : list of str
         Lines for MeshLab's log.
+    origin : refinement.InputOrigin or None
+        Where ``mesh`` was refined: its first ``origin.n_input`` vertices are the current
+        mesh's, the new ones and the new faces lie in its faces as ``origin`` says (what
+        carries the mesh's colours, quality and texture coordinates over).
     """
 
     mesh: tuple | None = None
@@ -101,6 +106,7 @@ class FilterResult:
     moved: tuple | None = None
     layers: list = field(default_factory=list)
     log: list = field(default_factory=list)
+    origin: InputOrigin | None = None
 
     def to_bytes(self) -> bytes:
         """The result file the plugin reads after an external run (``SDRES1``: records of a
@@ -124,6 +130,11 @@ class FilterResult:
             rec(b"VMOV", len(idx), n, _i32(idx), _f64(P))
         if self.vertex_colors is not None:
             rec(b"VCOL", len(self.vertex_colors), 0, _u8(self.vertex_colors))
+        if self.origin is not None:
+            o = self.origin
+            rec(b"ORIG", len(o.vertex_from), len(o.lineage.parent), struct.pack("<q", o.n_input),
+                _i32(o.vertex_from), _f64(o.vertex_weights), _i32(o.lineage.parent),
+                _f64(o.lineage.weights))
         for layer in self.layers:
             name = layer.name.encode("utf-8")
             rec(b"LAYR", len(layer.V), len(layer.F), struct.pack("<q", len(name)), name,
@@ -166,6 +177,13 @@ class FilterResult:
                 out.moved = (idx, arr("<f8", a, 3).astype(np.float64), int(b))
             elif tag == b"VCOL":
                 out.vertex_colors = arr(np.uint8, a, 4).copy()
+            elif tag == b"ORIG":
+                (n,) = struct.unpack("<q", take(8))
+                vf = arr("<i4", a, 3).astype(np.int64)
+                vw = arr("<f8", a, 3).astype(np.float64)
+                parent = arr("<i4", b).astype(np.int64)
+                cw = arr("<f8", b, 9).astype(np.float64).reshape(b, 3, 3)
+                out.origin = InputOrigin(int(n), vf, vw, FaceLineage(parent, cw))
             elif tag == b"LAYR":
                 (n,) = struct.unpack("<q", take(8))
                 name = take(n).decode("utf-8")
@@ -358,33 +376,49 @@ def run_filter(name: str, params: dict, V, F) -> FilterResult:
 
 def _unwelded(r: FilterResult, w, F) -> FilterResult:
     """A result computed on the welded mesh, on the caller's vertices again (every copy of a
-    position moves alike); a refined mesh stays welded."""
+    position moves alike; a refined mesh's new vertices after them, a copy per side of a
+    seam)."""
     inv = w.inverse
-    mesh = None if r.mesh is None else w.unwelded(*r.mesh, F)
+    origin = None
+    mesh: tuple | None = None
+    if r.mesh is not None and r.origin is not None:
+        U, F2, origin = on_input_vertices(r.mesh[0], r.mesh[1], r.origin.lineage, F, inv)
+        mesh = (U, F2)
+    elif r.mesh is not None:
+        mesh = w.unwelded(*r.mesh, F)
     vsel = None if r.vertex_selection is None else r.vertex_selection[inv]
     return FilterResult(
         mesh=mesh, quality=None if r.quality is None else r.quality[inv],
         vertex_selection=vsel, face_selection=None if vsel is None else vsel[F].all(axis=1),
         layers=[Layer(layer.name, layer.V[inv], F) for layer in r.layers],
         log=[f"sketchdeform: welded {w.merged} coincident vertices for the computation"] +
-            r.log)
+            r.log, origin=origin)
+
+
+def _replayed(V, F, operations, key=None, log=()) -> FilterResult:
+    """The operations replayed on the mesh as the filter has it, with the refinements' origin
+    over its vertices and faces."""
+    from .sketch import replay_traced
+    U, F2, lineage = replay_traced(V, F, operations, key=key)
+    origin = None
+    if lineage is not None:
+        U, F2, origin = on_input_vertices(U, F2, lineage, F, np.arange(len(V)))
+    return FilterResult(mesh=(U, F2), origin=origin, log=list(log))
 
 
 def _run(name, params, V, F) -> FilterResult:
-    from .sketch import replay_welded, run_operation
     if name in ("apply_coord_sketch_bend", "apply_coord_sketch_twist",
                 "apply_coord_sketch_scale"):
-        op = operation(name, params)
-        return FilterResult(mesh=run_operation(V, F, op, ""))
+        return _replayed(V, F, [operation(name, params)], key="")
     if name == "compute_selection_sketch_region":
         return _region(V, F, params)
     if name == "apply_sketch_session":
         from .session import read_session
         path = _session_path(params)
         session = read_session(path)
-        return FilterResult(mesh=replay_welded(V, F, session.operations),
-                            log=[f"sketchdeform: replayed {len(session.operations)} "
-                                 f"operation(s) of {path.name}"])
+        return _replayed(V, F, session.operations,
+                         log=[f"sketchdeform: replayed {len(session.operations)} "
+                              f"operation(s) of {path.name}"])
     if name == "generate_sketch_morph_frames":
         return _morph(V, F, params)
     if name == "apply_sketch_live_window":
@@ -415,7 +449,6 @@ def _live_window(V, F, params):
     """Open ``sketchdeform live`` on the mesh (unless the session exists and ``edit`` is off),
     then replay the session it saved."""
     from .session import read_session
-    from .sketch import replay_welded
     path = _session_path(params, must_exist=False)
     camera = _camera(params) if params.get("camera") not in ("", None) else None
     log = []
@@ -442,6 +475,6 @@ def _live_window(V, F, params):
             raise SketchDeformError(f"session: the window closed without saving {path}; "
                                     f"draw an operation and quit with q")
     session = read_session(path)
-    return FilterResult(mesh=replay_welded(V, F, session.operations),
-                        log=log + [f"sketchdeform: applied {len(session.operations)} "
-                                   f"operation(s) of {path}"])
+    return _replayed(V, F, session.operations,
+                     log=log + [f"sketchdeform: applied {len(session.operations)} "
+                                f"operation(s) of {path}"])

@@ -108,6 +108,7 @@ def _declare(lib):
     lib.sd_vertex_count.restype = lib.sd_face_count.restype = i64
     lib.sd_get_mesh.argtypes = [vp, dp, ip]
     lib.sd_set_mesh.argtypes = [vp, dp, i64, ip, i64]
+    lib.sd_set_origin.argtypes = [vp, i64, ip, dp, i64, ip, dp, i64]
     lib.sd_set_quality.argtypes = [vp, dp, i64]
     lib.sd_set_selection.argtypes = [vp, dp, i64, dp, i64]
     lib.sd_add_layer.argtypes = [vp, cp, dp, i64, ip, i64]
@@ -136,6 +137,14 @@ def _handle(name, params, ctx) -> int:
             U = np.ascontiguousarray(r.mesh[0], dtype=np.float64)
             F2 = np.ascontiguousarray(r.mesh[1], dtype=np.int32)
             lib.sd_set_mesh(ctx, _ptr(U), len(U), _ptr(F2), len(F2))
+        if r.origin is not None:
+            o = r.origin
+            vf = np.ascontiguousarray(o.vertex_from, dtype=np.int32)
+            vw = np.ascontiguousarray(o.vertex_weights, dtype=np.float64)
+            fp = np.ascontiguousarray(o.lineage.parent, dtype=np.int32)
+            cw = np.ascontiguousarray(o.lineage.weights, dtype=np.float64)
+            lib.sd_set_origin(ctx, o.n_input, _ptr(vf), _ptr(vw), len(vf), _ptr(fp), _ptr(cw),
+                              len(fp))
         if r.quality is not None:
             q = np.ascontiguousarray(r.quality, dtype=np.float64)
             lib.sd_set_quality(ctx, _ptr(q), len(q))

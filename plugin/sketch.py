@@ -538,7 +538,7 @@ def replay_mesh(V, F, operations, progress=None, log=None) -> Replayed:
     if w.merged and log is not None:
         log(f"welded {w.merged} coincident vertices for the computation ({len(V)} -> "
             f"{len(w.V)}); the result keeps all {len(V)}")
-    U, F2, lineage = _replay_traced(w.V, w.F, operations, progress)
+    U, F2, lineage = replay_traced(w.V, w.F, operations, progress)
     if lineage is None:
         U, F2 = w.unwelded(U, F2, F_in)
         return Replayed(U, F2, None)
@@ -549,20 +549,22 @@ def replay_mesh(V, F, operations, progress=None, log=None) -> Replayed:
 def replay_welded(V, F, operations, progress=None) -> tuple:
     """:func:`replay` of a mesh whose coincident vertices the caller has welded already (the
     MeshLab filters weld once for every filter): no second weld."""
-    U, F, _ = _replay_traced(V, F, operations, progress)
+    U, F, _ = replay_traced(V, F, operations, progress)
     return U, F
 
 
-def _replay_traced(V, F, operations, progress=None) -> tuple:
-    """(U, F, lineage) after every operation: the lineage of the refinements, composed (None
-    where nothing refined)."""
+def replay_traced(V, F, operations, progress=None, key=None) -> tuple:
+    """(U, F, lineage) after every operation, on the mesh as given (no weld): the
+    ``refinement.FaceLineage`` of the refinements, composed (None where nothing refined).
+    ``key``: the name messages give every operation (``operations[i]`` by default)."""
     U, F = np.asarray(V, dtype=np.float64), np.asarray(F)
     cache = AdjacencyCache()
     lineage = None
     for i, op in enumerate(operations):
         if progress is not None:
             progress(i, op)
-        U, F, _, step = _operation(U, F, op, f"operations[{i}]", cache.of(F, len(U)))
+        name = f"operations[{i}]" if key is None else key
+        U, F, _, step = _operation(U, F, op, name, cache.of(F, len(U)))
         if step is not None:
             lineage = step if lineage is None else lineage.then(step)
     return U, F, lineage

@@ -477,8 +477,9 @@ class Weld:
     def unwelded(self, U, F_out, F_in):
         """A result (``U``, ``F_out``) computed on the welded mesh, on the input's vertices
         again: every copy of a position moves alike, the input's faces ``F_in`` stay. A
-        refined result (``F_out`` not the welded faces) stays welded: its new vertices belong
-        to no input vertex."""
+        refined result (``F_out`` not the welded faces) stays welded here: its new vertices
+        belong to no input vertex (``refinement.on_input_vertices`` puts it on the input's
+        vertices, given the refinement's lineage)."""
         if self.merged == 0:
             return U, (F_in if F_out is self.F else F_out)
         if F_out is not self.F:

@@ -154,9 +154,12 @@ def test_the_result_file_reads_back_what_was_written():
     """``FilterResult.from_bytes`` reads every record ``to_bytes`` writes (the plugin's reader
     reads the same records; the real-GUI tests read them there)."""
     from sketchdeform.filters import Layer
+    from sketchdeform.refinement import FaceLineage, InputOrigin
     rng = np.random.default_rng(0)
     V, F = rng.random((5, 3)), np.array([[0, 1, 2], [2, 3, 4]], np.int32)
-    r = FilterResult(mesh=(V, F), quality=rng.random(5),
+    origin = InputOrigin(4, np.array([[0, 1, 2]]), np.array([[0.5, 0.5, 0]]),
+                         FaceLineage(np.array([0, 0]), rng.random((2, 3, 3))))
+    r = FilterResult(mesh=(V, F), quality=rng.random(5), origin=origin,
                      vertex_selection=np.array([1, 0, 1, 0, 1], bool),
                      face_selection=np.array([0, 1], bool),
                      vertex_colors=rng.integers(0, 256, (5, 4)).astype(np.uint8),
@@ -172,6 +175,10 @@ def test_the_result_file_reads_back_what_was_written():
     assert b.moved[2] == 5
     assert b.layers[0].name == "morph_0.500" and np.array_equal(b.layers[0].V, V + 1)
     assert b.log == r.log
+    assert b.origin.n_input == 4 and np.array_equal(b.origin.vertex_from, [[0, 1, 2]])
+    assert np.array_equal(b.origin.vertex_weights, origin.vertex_weights)
+    assert np.array_equal(b.origin.lineage.parent, [0, 0])
+    assert np.array_equal(b.origin.lineage.weights, origin.lineage.weights)
     with pytest.raises(Exception, match="cut short"):
         FilterResult.from_bytes(r.to_bytes()[:-3])
 

@@ -154,6 +154,58 @@ def test_refine_keeps_the_input_vertices_colours_and_quality():
     assert q[n:].min() >= q0.min() and q[n:].max() <= q0.max()
 
 
+def test_a_refined_soup_keeps_its_attributes_the_same_in_the_filters_and_on_the_command_line(
+        tmp_path):
+    """A triangle soup (every face its own three vertices: every edge a seam) with colours,
+    quality and texture coordinates per wedge, refined: the filter and ``sketchdeform apply``
+    give the same mesh (the input's vertices first, a copy of each new vertex per side of
+    its edge) with the same attributes; the input's stay bitwise, and the new vertices'
+    quality and their wedges' UVs are the same interpolation (quality = x, u = x scaled)."""
+    s = read_session(STROKES / "cylinder_coarse_refine.strokes.json")
+    V, F = load_mesh(s.mesh)
+    Vs = V[F].reshape(-1, 3)
+    Fs = np.arange(len(Vs), dtype=np.int32).reshape(-1, 3)
+    lo, span = Vs.min(0), np.ptp(Vs, axis=0)
+    rgba = np.column_stack([(Vs - lo) / span, np.ones(len(Vs))])
+    uv = ((Vs[:, :2] - lo[:2]) / span[:2])[Fs].reshape(-1, 2)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=Vs, face_matrix=Fs, v_color_matrix=rgba,
+                               v_scalar_array=Vs[:, 0].copy(), w_tex_coords_matrix=uv))
+    soup = tmp_path / "soup.ply"
+    ms.save_current_mesh(str(soup), save_vertex_color=True, save_vertex_quality=True,
+                         save_wedge_texcoord=True)
+    a = pymeshlab.MeshSet()
+    a.load_new_mesh(str(soup))
+    c0, q0 = a.current_mesh().vertex_color_matrix(), a.current_mesh().vertex_scalar_array()
+    a.apply_sketch_session(session=str(STROKES / "cylinder_coarse_refine.strokes.json"))
+    A = a.current_mesh()
+    out = tmp_path / "bent.ply"
+    r = subprocess.run([sys.executable, "-m", "sketchdeform", "apply",
+                        str(STROKES / "cylinder_coarse_refine.strokes.json"), "--mesh",
+                        str(soup), "-o", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    b = pymeshlab.MeshSet()
+    b.load_new_mesh(str(out))
+    B = b.current_mesh()
+    n = len(Vs)
+    assert A.vertex_number() == B.vertex_number() > n + 200
+    assert np.array_equal(A.face_matrix(), B.face_matrix())
+    assert np.array_equal(A.vertex_matrix(), B.vertex_matrix())
+    assert np.array_equal(A.vertex_color_matrix(), B.vertex_color_matrix())
+    assert np.abs(A.vertex_scalar_array() - B.vertex_scalar_array()).max() < 1e-6
+    assert np.abs(A.wedge_tex_coord_matrix() - B.wedge_tex_coord_matrix()).max() < 1e-6
+    assert np.array_equal(A.vertex_color_matrix()[:n], c0)
+    assert np.array_equal(A.vertex_scalar_array()[:n], q0)
+    q = A.vertex_scalar_array()[A.face_matrix()].reshape(-1)
+    u = A.wedge_tex_coord_matrix()[:, 0]
+    assert np.abs(u - (q - lo[0]) / span[0]).max() < 1e-6
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+    FA = A.face_matrix()                                  # still a soup: one piece per face
+    inc = sp.coo_matrix((np.ones(FA.size), (np.repeat(np.arange(len(FA)), 3), FA.ravel())))
+    assert connected_components(inc @ inc.T, directed=False)[0] == len(Fs)
+
+
 def test_region_selection_quality_and_morph_layers():
     op = bend_op()
     ms = cow_set()

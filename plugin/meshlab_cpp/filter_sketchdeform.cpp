@@ -87,6 +87,17 @@ SD_EXPORT void sd_set_mesh(void* c, const double* V, long long nv, const int* F,
 	x->outV.assign(V, V + 3 * nv);
 	x->outF.assign(F, F + 3 * nf);
 }
+SD_EXPORT void sd_set_origin(void* c, long long n_input, const int* vf, const double* vw,
+                             long long k, const int* fp, const double* cw, long long nf)
+{
+	Context* x = (Context*)c;
+	x->hasOrigin = true;
+	x->originInputs = n_input;
+	x->originFrom.assign(vf, vf + 3 * k);
+	x->originVW.assign(vw, vw + 3 * k);
+	x->originParent.assign(fp, fp + nf);
+	x->originCW.assign(cw, cw + 9 * nf);
+}
 SD_EXPORT void sd_set_quality(void* c, const double* q, long long n)
 {
 	Context* x = (Context*)c;
@@ -652,7 +663,7 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 			postConditionMask = MeshModel::MM_VERTCOORD | MeshModel::MM_VERTNORMAL | MeshModel::MM_FACENORMAL;
 		}
 		else {   /* refined: the same mesh (layer, id, name) with the new vertices and faces */
-			sdbridge::refineMesh(m, x.outV, x.outF);
+			sdbridge::refineMesh(m, x.outV, x.outF, &x);
 			postConditionMask = MeshModel::MM_ALL;
 		}
 		vcg::tri::UpdateBounding<CMeshO>::Box(m);

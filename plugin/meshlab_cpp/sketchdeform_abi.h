@@ -43,6 +43,12 @@ SD_EXPORT long long sd_vertex_count(void* ctx);
 SD_EXPORT long long sd_face_count(void* ctx);
 SD_EXPORT void sd_get_mesh(void* ctx, double* V, int* F);
 SD_EXPORT void sd_set_mesh(void* ctx, const double* V, long long nv, const int* F, long long nf);
+/* where a refined mesh (sd_set_mesh) lies in the input: its first n_input vertices are the
+ * input's; new vertex k is the point of weights vw[3k..3k+2] over the input vertices
+ * vf[3k..3k+2]; face f lies in input face fp[f], its corner c at the weights
+ * cw[9f+3c..9f+3c+2] over that face's corners (refinement.InputOrigin) */
+SD_EXPORT void sd_set_origin(void* ctx, long long n_input, const int* vf, const double* vw,
+                             long long k, const int* fp, const double* cw, long long nf);
 SD_EXPORT void sd_set_quality(void* ctx, const double* q, long long n);
 SD_EXPORT void sd_set_selection(void* ctx, const unsigned char* v, long long nv,
                                 const unsigned char* f, long long nf);

@@ -97,6 +97,22 @@ bool readResultFile(const QString& path, Result& x)
 			if (!take(x.movedIndex.data(), a * sizeof(int)) || !take(x.movedV.data(), 3 * a * sizeof(double)))
 				return false;
 		}
+		else if (t == "ORIG") {
+			int64_t n;
+			if (!take(&n, 8) || n < 0)
+				return false;
+			x.hasOrigin = true;
+			x.originInputs = n;
+			x.originFrom.resize(3 * a);
+			x.originVW.resize(3 * a);
+			x.originParent.resize(b);
+			x.originCW.resize(9 * b);
+			if (!take(x.originFrom.data(), 3 * a * sizeof(int)) ||
+			    !take(x.originVW.data(), 3 * a * sizeof(double)) ||
+			    !take(x.originParent.data(), b * sizeof(int)) ||
+			    !take(x.originCW.data(), 9 * b * sizeof(double)))
+				return false;
+		}
 		else if (t == "VCOL") {
 			x.hasColours = true;
 			x.colours.resize(4 * a);
@@ -167,10 +183,102 @@ void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F
  * appended, and each new vertex takes the attributes of its neighbours made before it (its
  * edge's ends) - colour and quality their mean -, each new face those of the earlier face
  * it shares an edge with. */
-void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F)
+namespace {
+
+/* Whether ``o`` describes the refinement of an nv0-vertex, nf0-face mesh into nv, nf. */
+bool originFits(const Result* o, size_t nv0, size_t nf0, size_t nv, size_t nf)
+{
+	if (o == nullptr || !o->hasOrigin || (size_t)o->originInputs != nv0 || nv < nv0 ||
+	    o->originFrom.size() != 3 * (nv - nv0) || o->originParent.size() != nf ||
+	    o->originCW.size() != 9 * nf)
+		return false;
+	for (int v : o->originFrom)
+		if (v < 0 || (size_t)v >= nv0)
+			return false;
+	for (int f : o->originParent)
+		if (f < 0 || (size_t)f >= nf0)
+			return false;
+	return true;
+}
+
+/* The new vertices' and faces' attributes where the origin says they lie: a new vertex's
+ * colour, quality and texture coordinate are its input vertices' weighted; a face takes
+ * its parent's attributes, and its wedges' texture coordinates are the parent's weighted. */
+void interpolateOrigin(CMeshO& m, const Result& o, size_t nv0, size_t nf0,
+                       const std::vector<CFaceO::TexCoordType>& wedges)
+{
+	size_t nv = m.vert.size(), nf = m.face.size();
+	bool col = vcg::tri::HasPerVertexColor(m), qual = vcg::tri::HasPerVertexQuality(m);
+	bool vtex = vcg::tri::HasPerVertexTexCoord(m);
+	for (size_t a = nv0; a < nv; ++a) {
+		const int* from = &o.originFrom[3 * (a - nv0)];
+		const double* w = &o.originVW[3 * (a - nv0)];
+		int first = from[w[0] > 0 ? 0 : (w[1] > 0 ? 1 : 2)];
+		Point3m p = m.vert[a].P();
+		m.vert[a].ImportData(m.vert[first]);
+		m.vert[a].P() = p;
+		if (col)
+			for (int k = 0; k < 4; ++k) {
+				double c = 0;
+				for (int j = 0; j < 3; ++j)
+					c += w[j] * m.vert[from[j]].C()[k];
+				m.vert[a].C()[k] = (unsigned char)std::lround(std::min(255.0, std::max(0.0, c)));
+			}
+		if (qual) {
+			double q = 0;
+			for (int j = 0; j < 3; ++j)
+				q += w[j] * m.vert[from[j]].Q();
+			m.vert[a].Q() = (Scalarm)q;
+		}
+		if (vtex) {
+			double u = 0, v = 0;
+			for (int j = 0; j < 3; ++j) {
+				u += w[j] * m.vert[from[j]].T().U();
+				v += w[j] * m.vert[from[j]].T().V();
+			}
+			m.vert[a].T().U() = u;
+			m.vert[a].T().V() = v;
+		}
+	}
+	for (size_t f = nf0; f < nf; ++f) {
+		CVertexO* corner[3] = {m.face[f].V(0), m.face[f].V(1), m.face[f].V(2)};
+		m.face[f].ImportData(m.face[o.originParent[f]]);
+		for (int c = 0; c < 3; ++c)
+			m.face[f].V(c) = corner[c];
+	}
+	if (wedges.empty())
+		return;
+	for (size_t f = 0; f < nf; ++f) {
+		size_t p = (size_t)o.originParent[f];
+		for (int c = 0; c < 3; ++c) {
+			const double* w = &o.originCW[9 * f + 3 * c];
+			double u = 0, v = 0;
+			for (int j = 0; j < 3; ++j) {
+				u += w[j] * wedges[3 * p + j].U();
+				v += w[j] * wedges[3 * p + j].V();
+			}
+			m.face[f].WT(c).U() = u;
+			m.face[f].WT(c).V() = v;
+			m.face[f].WT(c).N() = wedges[3 * p].N();
+		}
+	}
+}
+
+}  // namespace
+
+void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F,
+                const Result* origin)
 {
 	size_t nv0 = m.vert.size(), nf0 = m.face.size();
 	size_t nv = V.size() / 3, nf = F.size() / 3;
+	bool exact = originFits(origin, nv0, nf0, nv, nf);
+	std::vector<CFaceO::TexCoordType> wedges;       /* the input's, before faces change */
+	if (exact && vcg::tri::HasPerWedgeTexCoord(m)) {
+		wedges.resize(3 * nf0);
+		for (size_t i = 0; i < nf0; ++i)
+			for (int k = 0; k < 3; ++k)
+				wedges[3 * i + k] = m.face[i].WT(k);
+	}
 	if (nv < nv0 || nf < nf0) {          /* not a refinement of this mesh: a new mesh */
 		m.Clear();
 		nv0 = nf0 = 0;
@@ -186,6 +294,10 @@ void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>&
 			m.face[i].V(k) = &m.vert[F[3 * i + k]];
 	if (nv0 == 0)
 		return;
+	if (exact) {
+		interpolateOrigin(m, *origin, nv0, nf0, wedges);
+		return;
+	}
 	/* new vertices: from their neighbours made before them (by induction all set), else,
 	 * where later splits took those away, from any neighbour set already */
 	std::vector<std::vector<int>> nbr(nv - nv0);

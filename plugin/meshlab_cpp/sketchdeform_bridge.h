@@ -38,6 +38,12 @@ struct Result {
 	std::vector<int> movedIndex;    // (k,)
 	std::vector<double> movedV;     // (k, 3)
 	long long movedOf = 0;          // the mesh's vertex count
+	bool hasOrigin = false;         // where a refined mesh lies in the input (ORIG)
+	long long originInputs = 0;     // its first originInputs vertices are the input's
+	std::vector<int> originFrom;    // (k, 3): input vertices of each new vertex
+	std::vector<double> originVW;   // (k, 3): and their weights
+	std::vector<int> originParent;  // (m',): the input face each face lies in
+	std::vector<double> originCW;   // (m', 3, 3): its corners' weights over the parent's
 	std::vector<OutLayer> layers;
 	QStringList log;
 };
@@ -55,8 +61,10 @@ QProcessEnvironment workerEnvironment();
 void meshToArrays(CMeshO& m, std::vector<double>& V, std::vector<int>& F);
 /* The mesh made anew from positions and faces. */
 void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F);
-/* A refined result on the same mesh, its attributes kept (see the definition). */
-void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F);
+/* A refined result on the same mesh, its attributes kept (see the definition); with the
+ * result's origin (``origin`` having hasOrigin), interpolated exactly where it lies. */
+void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F,
+                const Result* origin = nullptr);
 /* Every index of F below nv. */
 bool validIndices(const std::vector<int>& F, size_t nv);
 
