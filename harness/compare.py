@@ -154,30 +154,23 @@ def load_png(path):
 
 
 def save_png(img, path, optimize=False):
-    """Write a PNG atomically (a uniquely named temporary file beside it, then a rename), so a
-    reference being updated is never seen half written."""
-    import tempfile
-
+    """Write a PNG atomically (``sketchdeform.files.atomic_write``), so a reference being
+    updated is never seen half written and gets the umask's permissions."""
     from PIL import Image
+
+    from sketchdeform.files import atomic_write
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            Image.fromarray(np.asarray(img)).save(f, format="PNG", optimize=optimize)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    image = Image.fromarray(np.asarray(img))
+    atomic_write(path, lambda tmp: image.save(tmp, format="PNG", optimize=optimize))
 
 
 def write_atomic(path: Path, data: bytes):
-    """Write ``data`` to ``path`` atomically (temporary file beside it, then a rename)."""
+    """Write ``data`` to ``path`` atomically (``sketchdeform.files.write_bytes``)."""
+    from sketchdeform.files import write_bytes
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
+    write_bytes(path, data)
 
 
 def compare_frame(img, backend, case, frame, refs: References = REPO_REFERENCES,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from . import tolerances as tol
 from .errors import SketchDeformError
+from .files import write_text
 
 
 @dataclass(frozen=True)
@@ -328,10 +329,7 @@ def write_summary(path, results, seconds, how):
     data = {"how": how, "seconds": seconds, "ok": sum(r.status == "ok" for r in results),
             "failed": sum(r.status != "ok" for r in results),
             "sessions": [asdict(r) for r in results]}
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    tmp.replace(path)
+    write_text(path, json.dumps(data, indent=1) + "\n")
 
 
 def default_jobs() -> int:

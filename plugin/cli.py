@@ -616,13 +616,10 @@ def main(argv=None) -> int:
               "written (a pipe whose reader stopped)", file=sys.stderr)
         return 2
     except OSError as e:
-        where = f" {e.filename}" if getattr(e, "filename", None) else ""
-        hint = {28: "the disk is full; free some space", 13: "permission denied; check its "
-                "permissions", 30: "the file system is read-only; write elsewhere",
-                20: "a part of the path is a file, not a folder; check the path",
-                2: "no such file or folder; check the path"}.get(
-            e.errno or 0, "check the path and its permissions")
-        print(f"sketchdeform: error:{where}: {e.strerror or e}; {hint}", file=sys.stderr)
+        from .errors import os_error_hint
+        where = f" {e.filename}:" if getattr(e, "filename", None) else ""
+        print(f"sketchdeform: error:{where} {e.strerror or e}; {os_error_hint(e.errno)}",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
         what = e.args[0] if isinstance(e, _Interrupted) and e.args else "nothing was written"

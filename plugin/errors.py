@@ -35,3 +35,17 @@ class RegionError(SketchDeformError):
 
 class MeshError(SketchDeformError):
     """The mesh cannot be used (empty, not triangles, unreadable file, ...)."""
+
+
+#: What to do about a failed file operation, by its errno (ENOSPC, EACCES, EROFS, ENOTDIR,
+#: ENOENT, EFBIG); anything else gets the general hint.
+_OS_HINTS = {28: "the disk is full; free some space", 13: "permission denied; check its "
+             "permissions", 30: "the file system is read-only; write elsewhere",
+             20: "a part of the path is a file, not a folder; check the path",
+             2: "no such file or folder; check the path",
+             27: "the file is larger than a file size limit allows; raise the limit"}
+
+
+def os_error_hint(errno: int | None) -> str:
+    """The fix for a failed file operation of error number ``errno``."""
+    return _OS_HINTS.get(errno or 0, "check the path and its permissions")

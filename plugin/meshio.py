@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import files
 from .builtin_meshes import GENERATED, IMPLICIT, SAMPLES
 from .errors import MeshError
 
@@ -540,41 +541,13 @@ def save_mesh(path, V, F):
     return atomic_write(path, lambda tmp: _write(tmp, path.suffix.lower(), V, F))
 
 
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def atomic_write(path, write) -> Path:
-    """Write ``path`` through ``write(tmp)`` into a uniquely named temporary file in the same
-    folder, renamed over ``path`` only once complete and flushed to disk, so whatever was at
-    ``path`` survives every failure (a full disk, an unwritable folder, the process killed).
-    The new file gets the permissions an ordinary ``open()`` gives (0666 less the umask), not
-    the temporary file's 0600. The folder must exist."""
-    import tempfile
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise MeshError(f"{path}: the folder {str(folder)!r} does not exist; create it first "
-                        f"or write somewhere else")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
-    os.close(fd)
-    try:
-        try:
-            write(tmp)
-            _check_complete(tmp, path)
-        except MeshError as e:             # the user's file is named, not the temporary one
-            raise MeshError(str(e).replace(tmp, str(path))) from None
-        os.chmod(tmp, 0o666 & ~_umask())
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        Path(tmp + ".mtl").unlink(missing_ok=True)     # pymeshlab's OBJ writes one beside
-        raise
-    return path
+    """Write the mesh file ``path`` through ``write(tmp)`` atomically (``files.atomic_write``:
+    whatever was at ``path`` survives every failure, the new file gets the umask's
+    permissions, the folder must exist); a format whose writer does not report a full disk
+    must end complete (:func:`_check_complete`)."""
+    return files.atomic_write(path, write, check=_check_complete, error=MeshError,
+                              leftovers=(".mtl",))     # pymeshlab's OBJ writes one beside
 
 
 #: How the formats whose writers do not report a failed write end (pymeshlab's COLLADA and
@@ -631,12 +604,8 @@ def save_result(path, source: MeshFile, U, F, origin=None) -> Path:
 
 
 def _write_lines(tmp, lines):
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            f.writelines(lines)
-    except OSError as e:
-        raise MeshError(f"{tmp}: cannot write the mesh ({e.strerror or e}); check the folder "
-                        f"and free space") from None
+    with open(tmp, "w", encoding="utf-8", newline="\n") as f:    # errors: files.atomic_write
+        f.writelines(lines)
 
 
 def _obj_like(src: Path, V, U, F, normals=None):
@@ -812,7 +781,9 @@ def _write_refined(tmp, ext, source: MeshFile, U, F, origin):
     m = source.meshset.current_mesh()
     extra = {}
     if m.has_vertex_color():
-        extra["v_color_matrix"] = np.clip(origin.vertex_values(m.vertex_color_matrix()), 0, 1)
+        # in MeshLab's 8-bit steps, rounded half up as the plugin rounds (pymeshlab truncates)
+        c = origin.vertex_values(np.round(m.vertex_color_matrix() * 255))
+        extra["v_color_matrix"] = np.clip(np.floor(c + 0.5), 0, 255) / 255
     if m.has_vertex_scalar():
         extra["v_scalar_array"] = origin.vertex_values(m.vertex_scalar_array())
     if m.has_vertex_tex_coord():
@@ -915,18 +886,15 @@ def _write_ply(tmp, V, F):
             f"property double z\nelement face {len(F)}\n"
             f"property list uchar int vertex_indices\nend_header\n")
     face = np.dtype([("n", "u1"), ("v", "<i4", (3,))])          # 13 bytes, packed
-    try:
-        with open(tmp, "wb") as f:
-            f.write(head.encode("ascii"))
-            f.write(np.ascontiguousarray(V).tobytes())
-            for i in range(0, len(F), _PLY_CHUNK):
-                part = np.empty(min(_PLY_CHUNK, len(F) - i), dtype=face)
-                part["n"] = 3
-                part["v"] = F[i:i + _PLY_CHUNK]
-                f.write(part.tobytes())
-    except OSError as e:
-        raise MeshError(f"{tmp}: cannot write the mesh ({e.strerror or e}); check the folder "
-                        f"and free space") from None
+    with open(tmp, "wb") as f:          # errors: files.atomic_write
+        f.write(head.encode("ascii"))
+        f.write(np.ascontiguousarray(V).tobytes())
+        for i in range(0, len(F), _PLY_CHUNK):
+            part = np.empty(min(_PLY_CHUNK, len(F) - i), dtype=face)
+            part["n"] = 3
+            part["v"] = F[i:i + _PLY_CHUNK]
+            f.write(part.tobytes())
+
 
 
 def _write(tmp, ext, V, F):

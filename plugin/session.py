@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +16,7 @@ import numpy as np
 
 from .camera import Camera
 from .errors import SessionError
+from .files import write_text
 from .operations import (  # noqa: F401
     OPERATION_TYPES,
     Bend,
@@ -241,16 +240,7 @@ def _check_finite(v, key):
 # -- writing ---------------------------------------------------------------------------------
 
 def write_session(session: Session, path) -> Path:
-    """Write ``session`` as JSON to ``path`` (atomically: a uniquely named temporary file in
-    the same folder, then a rename, so a reader sees the old file or the new one)."""
-    path = Path(path)
-    text = json.dumps(session.to_dict(), indent=1) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:                                   # a unique name: concurrent writers never collide
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``session`` as JSON to ``path`` (atomically, with the umask's permissions:
+    ``files.atomic_write``; a reader sees the old file or the new one, and concurrent
+    writers never collide)."""
+    return write_text(path, json.dumps(session.to_dict(), indent=1) + "\n")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .colours import BASE, RIGID, STROKE_RGB8, s_colors
+from .files import atomic_write
 from .region_of_interest import RIGID as RIGID_LABEL
 from .render import render
 
@@ -43,7 +44,10 @@ def _pil(name):
 
 
 def save_png(img, path):
-    _pil("Image").fromarray(np.asarray(img)).save(str(path))
+    """Write ``img`` as a PNG, atomically (``files.atomic_write``: a full disk leaves no
+    part of a picture, and whatever was at ``path`` stays)."""
+    image = _pil("Image").fromarray(np.asarray(img))
+    atomic_write(path, lambda tmp: image.save(str(tmp), format="PNG"))
     return path
 
 
@@ -52,8 +56,9 @@ def save_gif(frames, path, duration=120):
     Image = _pil("Image")
     ims = [Image.fromarray(np.asarray(m)).convert("RGB") for m in frames]
     ims = ims + ims[-2:0:-1]
-    ims[0].save(str(path), save_all=True, append_images=ims[1:], duration=duration, loop=0,
-                optimize=True)
+    atomic_write(path, lambda tmp: ims[0].save(str(tmp), format="GIF", save_all=True,
+                                               append_images=ims[1:], duration=duration,
+                                               loop=0, optimize=True))
     return path
 
 

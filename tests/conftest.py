@@ -30,7 +30,7 @@ SLOW_FILES = {"test_meshlab_gui.py", "test_meshlab_plugin.py", "test_live_window
               "test_robustness.py", "test_properties.py", "test_readme.py",
               "test_minimal_install.py", "test_outputs.py", "test_controller.py",
               "test_parallel.py", "test_corpus.py", "test_reliability.py",
-              "test_threads.py"}
+              "test_threads.py", "test_faults.py"}
 
 
 def pytest_collection_modifyitems(config, items):

@@ -98,6 +98,7 @@ def test_a_display_with_no_server_and_a_huge_size_are_one_line(tmp_path):
     assert r.returncode == 2 and "--size" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.faults
 @pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])     # a kill; its terminal closed
 def test_a_signal_saves_the_session(display, tmp_path, signame):
     import signal
@@ -112,6 +113,7 @@ def test_a_signal_saves_the_session(display, tmp_path, signame):
     assert [o.type for o in s.operations][-1] == "bend"
 
 
+@pytest.mark.faults
 def test_the_display_going_away_saves_the_session(tmp_path):
     """The X server ends under the window (it crashed, the desktop session ended): Xlib
     would end the process at once; the window saves the session first."""

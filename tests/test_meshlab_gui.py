@@ -136,6 +136,7 @@ def test_apply_sketch_session_from_its_dialog(gui, tmp_path):
         lambda ms: ms.apply_sketch_session(session=str(SESSION))))
 
 
+@pytest.mark.faults
 def test_a_failing_filter_says_why_and_leaves_the_mesh(gui, tmp_path):
     reference, target, _ = session_parts()
     w = gui.open_filter("Sketch Bend")
@@ -149,6 +150,7 @@ def test_a_failing_filter_says_why_and_leaves_the_mesh(gui, tmp_path):
     assert_same_to_float(exported(out), in_process(lambda ms: None))
 
 
+@pytest.mark.faults
 def test_a_recorded_mlx_script_from_filters_filter_script(gui, tmp_path):
     """A pipeline recorded in pymeshlab (save_filter_script) run from Filters > Show current
     filter script > Open Script > Apply Script."""

@@ -179,14 +179,29 @@ def test_beast_keeps_its_quads_and_uvs(tmp_path):
 
 
 def test_new_files_get_the_umask_permissions(tmp_path):
+    """Every kind of file the package writes (a mesh, a batch's table, a session, pictures,
+    a GIF) gets 0666 less the umask, as an ordinary open() gives; sessions and pictures used
+    to be 0600 (the temporary file's)."""
+    from sketchdeform.session import read_session, write_session
     out = tmp_path / "bent.ply"
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    (corpus / "cow_leg.strokes.json").write_bytes(SESSION.read_bytes())
+    (tmp_path / "batch").mkdir()
     old = os.umask(0o027)
     try:
         r = run("apply", SESSION, "-o", out)
+        b = run("apply", corpus, "-o", tmp_path / "batch")
+        f = run("render", STROKES / "cow_leg.strokes.json", "-o", tmp_path / "frames")
+        write_session(read_session(SESSION), tmp_path / "my.strokes.json")
     finally:
         os.umask(old)
-    assert r.returncode == 0, r.stderr
-    assert (out.stat().st_mode & 0o777) == 0o640
+    assert r.returncode == b.returncode == f.returncode == 0, r.stderr + b.stderr + f.stderr
+    made = [out, tmp_path / "batch" / "batch.json", tmp_path / "my.strokes.json",
+            *(tmp_path / "frames").glob("*.png")]
+    assert len(made) > 4
+    for p in made:
+        assert (p.stat().st_mode & 0o777) == 0o640, p
 
 
 def test_an_output_folder_that_does_not_exist_is_an_error(tmp_path):

@@ -3,6 +3,7 @@ faces, far-off origins, extreme scales). For every input the replay either gives
 mesh whose static part is bitwise unchanged, or one SketchDeformError of one line; never
 another exception, a crash or a non-finite vertex."""
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -145,6 +146,7 @@ def hostile_sessions(draw):
     return d
 
 
+@pytest.mark.faults
 @settings(max_examples=40, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(hostile_sessions())

@@ -33,6 +33,7 @@ def one_line_exit_2(r, *words):
         assert w in lines[0], lines[0]
 
 
+@pytest.mark.faults
 def test_a_fifo_or_a_device_as_a_session_is_refused_not_waited_on(tmp_path):
     fifo = tmp_path / "x.strokes.json"
     os.mkfifo(fifo)
@@ -42,6 +43,7 @@ def test_a_fifo_or_a_device_as_a_session_is_refused_not_waited_on(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.strokes.json"]
 
 
+@pytest.mark.faults
 def test_a_fifo_in_a_batch_folder_is_its_row_the_others_are_written(tmp_path):
     corpus = tmp_path / "corpus"
     corpus.mkdir()
@@ -53,6 +55,7 @@ def test_a_fifo_in_a_batch_folder_is_its_row_the_others_are_written(tmp_path):
     assert "x " in r.stdout and "not a regular file" in r.stdout
 
 
+@pytest.mark.faults
 def test_endless_standard_input_is_cut_off_with_a_line(tmp_path):
     with open("/dev/zero", "rb") as zero:
         r = run("apply", "-", "-o", tmp_path / "a.ply", stdin=zero, cwd=tmp_path, timeout=120)
@@ -79,6 +82,7 @@ def leg(tmp_path):
     return tmp_path
 
 
+@pytest.mark.faults
 def test_a_batch_never_writes_over_a_sessions_mesh(leg):
     before = {p.name: digest(p) for p in leg.iterdir()}
     r = run("apply", leg, "-o", leg, "--format", "obj")
@@ -136,6 +140,7 @@ def test_a_single_triangle_is_one_clear_error_not_a_traceback():
                  ref, ref + [40, 0])
 
 
+@pytest.mark.faults
 def test_ctrl_c_in_a_batch_says_how_many_were_written(tmp_path):
     """Ctrl-C in a --jobs batch said "nothing was written" after 6 of 8 outputs were: it says
     how many were, and that many are there."""
@@ -161,6 +166,7 @@ def test_ctrl_c_in_a_batch_says_how_many_were_written(tmp_path):
     assert int(m.group(1)) == len(list(out.glob("*.ply"))) >= 1
 
 
+@pytest.mark.faults
 def test_a_session_whose_name_leaves_the_output_folder_is_refused(tmp_path):
     corpus = tmp_path / "corpus"
     corpus.mkdir()
@@ -212,6 +218,7 @@ def _faces(*rows, count="B"):
                   b"y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices"
                   b"\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n", ["Bad vertex index in face"]),
 ])
+@pytest.mark.faults
 def test_a_damaged_mesh_file_is_one_line_not_a_crash(tmp_path, name, data, words):
     mesh = tmp_path / name
     mesh.write_bytes(data)
@@ -236,6 +243,7 @@ def _file_size_limit(nbytes):
     return limit
 
 
+@pytest.mark.faults
 @pytest.mark.parametrize("ext", [".dae", ".x3d", ".ply", ".off", ".wrl", ".3ds"])
 def test_a_write_cut_short_keeps_the_old_file(tmp_path, ext):
     """A disk that fills up (here a file size limit) while a mesh is written: one line, exit
@@ -252,6 +260,7 @@ def test_a_write_cut_short_keeps_the_old_file(tmp_path, ext):
     assert [p.name for p in tmp_path.iterdir()] == [out.name]
 
 
+@pytest.mark.faults
 def test_a_dask_address_that_never_answers_is_a_line_not_a_wait(tmp_path):
     """A port that accepts and says nothing (no Dask scheduler: Dask's client waited there
     forever, whatever its timeout) and a port nobody listens on: one line each, within the
@@ -281,6 +290,7 @@ def test_a_dask_address_that_never_answers_is_a_line_not_a_wait(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.faults
 @pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP"])
 def test_a_signal_during_a_save_leaves_the_old_file_and_no_temporary(tmp_path, sig):
     """SIGTERM or SIGHUP (a closed terminal) while the result is being written: the file

@@ -56,6 +56,7 @@ def test_output_equal_to_an_input_is_refused(tmp_path):
     assert mesh.read_bytes() == before
 
 
+@pytest.mark.faults
 def test_kill_during_the_save_leaves_the_old_output(tmp_path):
     """kill -9 while a large mesh is being written: OUT is the old file, not a truncated one
     (the write goes to a temporary file that is renamed over OUT only once complete)."""
@@ -180,6 +181,7 @@ def test_bad_numbers_are_refused_by_name(tmp_path, case, fn, words):
     ("[" * 100000 + "]" * 100000, ["nested too deeply"]),
     ('{"format": "sketchdeform-strokes", "version": 1' + "0" * 5000 + "}", ["not a stroke"]),
 ])
+@pytest.mark.faults
 def test_hostile_json_is_one_line(tmp_path, text, words):
     one_line_error(run("apply", mutated(tmp_path, lambda d: None, text), "-o",
                        tmp_path / "o.ply"), *words)
@@ -212,6 +214,7 @@ TETRA_F = "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n"
                  "property list uchar int vertex_indices\nend_header\n0 0 0\n3 0 0 0\n",
      ["claims 1000000000 vertex"]),
 ])
+@pytest.mark.faults
 def test_untrusted_mesh_files_are_checked_before_the_importer(tmp_path, name, text, words):
     mesh = tmp_path / name
     mesh.write_text(text)
