@@ -140,10 +140,8 @@ EDITS = (
     Edit("horse_front_leg_lift", "horse.ply", HORSE, ((492, 345), (492, 425), (505, 500)),
          ((492, 345), (530, 410), (580, 430)),
          stay=((350, 260), (200, 450), (590, 150), (440, 505)), move=((500, 470),),
-         what="a front leg lifted forwards", classes=(1, 3),
-         known="the stroke lies over the far front leg, its curve at the depth of the near "
-               "side of the body where it starts: the near leg is cut and moves, the far "
-               "one stays"),
+         what="a front leg lifted forwards (the far one: the stroke starts on the body)",
+         classes=(1, 3)),
     Edit("horse_neck_raise", "horse.ply", HORSE, ((480, 230), (545, 170), (600, 130)),
          ((480, 230), (520, 150), (540, 80)),
          stay=((350, 260), (200, 450), (498, 458)), move=((600, 135),),
@@ -151,9 +149,8 @@ EDITS = (
     Edit("horse_hind_leg_back", "horse.ply", HORSE, ((210, 345), (200, 430), (205, 512)),
          ((210, 345), (165, 415), (115, 450)),
          stay=((350, 260), (498, 458), (590, 150)), move=((202, 430),),
-         what="a hind leg swung back", classes=(1, 3),
-         known="as the front leg: the stroke lies over the far hind leg and the near one "
-               "moves"),
+         what="a hind leg swung back (the far one: the stroke starts on the body)",
+         classes=(1, 3)),
     Edit("cow_front_leg", "builtin:cow", COW, ((325, 418), (323, 470), (320, 516)),
          ((325, 418), (300, 470), (260, 490)),
          stay=((450, 300), (660, 474), (150, 200)), move=((318, 510),),

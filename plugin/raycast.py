@@ -199,6 +199,51 @@ def first_hit_point(V, F, camera: Camera, Q, boxes=None):
     return -1, None
 
 
+def drawn_over_point(V, F, camera: Camera, Q, boxes=None):
+    """Where the sketch plane passes (paper 4.1, beyond it where a stroke crosses a depth
+    jump): the stroke, sampled every ``tolerances.DEPTH_JUMP_STEP_PX`` pixels, splits into
+    runs of hits without a jump in depth (``tolerances.DEPTH_JUMP_SLOPE``) or a miss. Where
+    the longest run (in pixels) is not the first, its first hit; else the paper's first hit
+    (:func:`first_hit_point`, the same point bitwise).
+
+    Returns
+    -------
+    X : (3,) float array or None
+        None where no ray hits.
+    """
+    Q = np.asarray(Q, dtype=np.float64)
+    i, X = first_hit_point(V, F, camera, Q, boxes)
+    if i < 0 or len(Q) < 2:
+        return X
+    step = float(tol.DEPTH_JUMP_STEP_PX)
+    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    a = np.arange(0.0, s[-1] + 1e-9, step)
+    S = np.column_stack([np.interp(a, s, Q[:, 0]), np.interp(a, s, Q[:, 1])])
+    t, face = first_hits(V, F, camera, S, boxes)
+    hit = face >= 0
+    if hit.sum() < 2:
+        return X
+    O, D = camera.rays(S)
+    depth = np.where(hit, t * (D @ camera.forward), np.inf)
+    px = depth / float(camera.K[1, 1])                        # a pixel's length at that depth
+    both = hit[1:] & hit[:-1]
+    with np.errstate(invalid="ignore"):
+        smooth = both & (np.abs(np.diff(depth)) <= tol.DEPTH_JUMP_SLOPE * step *
+                         np.minimum(px[1:], px[:-1]))
+    start = hit & ~np.concatenate([[False], smooth])          # a run starts here
+    run = np.cumsum(start) - 1
+    ids = np.flatnonzero(hit)
+    length = np.bincount(run[ids], minlength=int(run[ids].max()) + 1)
+    best = int(np.argmax(length))
+    if best == 0 or length[best] == length[0]:
+        return X
+    k = int(np.flatnonzero(start)[best])
+    O1, D1 = O[k:k + 1], D[k:k + 1]
+    tk, _ = _plane_hits(V, F, face[k:k + 1], O1, D1, t[k:k + 1])
+    return O1[0] + tk[0] * D1[0]
+
+
 def all_hits(V, F, camera: Camera, P, boxes=None):
     """Every hit of the ray through each screen point, sorted by distance, duplicates (a ray
     through a shared edge) merged.

@@ -1,7 +1,10 @@
 """The reference curve (paper 4.1): a filtered stroke lifted onto the sketch plane.
 
 The sketch plane passes through the first point where the stroke's rays hit the model and is
-parallel to the image plane; the filtered stroke is projected onto it.
+parallel to the image plane; the filtered stroke is projected onto it. Beyond the paper, where
+the stroke crosses a jump in depth and lies longer over the part beyond it (a stroke started
+on the body and drawn down the far leg), the plane passes through that part's first hit
+(``raycast.drawn_over_point``).
 """
 from __future__ import annotations
 

@@ -214,8 +214,8 @@ def lift_reference(V, F, camera: Camera, reference, name="reference", boxes=None
     plane : SketchPlane
     """
     Q = filtered_stroke(reference, name=name)
-    i, hit = raycast.first_hit_point(V, F, camera, Q, boxes)
-    if i < 0:
+    hit = raycast.drawn_over_point(V, F, camera, Q, boxes)
+    if hit is None:
         raise StrokeError(f"{name}: no point of the stroke hits the model; draw the stroke "
                           f"over the mesh as the camera sees it")
     return Q, reference_curve(Q, camera, hit), sketch_plane(camera, hit)

@@ -158,6 +158,14 @@ ATTACH_TOUCH_NEIGHBOURS = 16
 #: angles there (docs/QUALITY.md measures the choice).
 ATTACH_SKIN_NEIGHBOURS = 4
 
+#: The sketch plane (paper 4.1) passes through the first hit of the stroke's rays, unless the
+#: stroke crosses a depth jump (an occlusion boundary: from a body onto a leg behind it) and
+#: lies over the part beyond the jump for longer: then it passes through that part's first
+#: hit. A jump is a change of depth steeper than this many pixels of depth per pixel along
+#: the stroke, sampled every ``DEPTH_JUMP_STEP_PX`` pixels.
+DEPTH_JUMP_SLOPE = 8.0
+DEPTH_JUMP_STEP_PX = 2.0
+
 #: The cuts are the loops of the component(s) a stroke is drawn over (``sketch.stroke_body``):
 #: the component its rays hit most, and any other hit at least this share as often. An eye,
 #: a lip or a loincloth the stroke crosses briefly is not the part it bends.

@@ -142,3 +142,35 @@ def test_an_end_plane_that_meets_only_a_far_part_cuts_nothing():
     arm = (V0[:, 0] < -0.3) & (np.abs(V0[:, 1] - 0.38) < 0.07)
     assert moved.sum() > 100 and np.all(arm[moved])
     assert len(pre.region.end_faces) == 0 and len(pre.region.rigid) == 0
+
+
+def test_a_stroke_from_the_body_down_the_far_leg_bends_the_far_leg():
+    """Seen from the side, a stroke that starts on the near side of the body and runs down
+    the far leg (below the body nothing hides it) bends the far leg alone. Its first hit is
+    on the body's near side: the paper's sketch plane through it put the curve at the near
+    legs' depth, and a near leg moved instead. The plane now passes through the far leg,
+    which the stroke lies over for longer, past the jump in depth."""
+    from sketchdeform import api
+    from sketchdeform import tolerances as tol
+    from sketchdeform.camera import Camera
+    from sketchdeform.meshio import load_mesh
+    V, F = load_mesh("builtin:quadruped")
+    cam = Camera.look_at(800, 600, [0, -0.3, 4.0], [0, -0.3, 0], [0, 1, 0], 40)
+    uv, _ = cam.project(np.array([[0.3, -0.12, 0.3], [0.3, -0.5, 0.0], [0.3, -0.85, 0.0]]))
+    ref = uv.round().tolist()
+    tgt = [ref[0], [ref[1][0] + 40, ref[1][1] - 10], [ref[2][0] + 110, ref[2][1] - 40]]
+    far = (np.abs(V[:, 0] - 0.3) < 0.1) & (V[:, 2] < -0.05) & (V[:, 1] < -0.4)
+    near = (V[:, 2] > 0.05) & (V[:, 1] < -0.35)
+    other_far = (np.abs(V[:, 0] + 0.3) < 0.1) & (V[:, 2] < -0.05) & (V[:, 1] < -0.4)
+    U = api.bend(V, F, cam, ref, tgt)
+    moved = np.any(U != V, axis=1)
+    assert moved[far].all()
+    assert not moved[near].any() and not moved[other_far].any()
+    # the paper's plane (no depth jump taken) bends a near leg: what this guards against
+    old = tol.DEPTH_JUMP_SLOPE
+    tol.DEPTH_JUMP_SLOPE = float("inf")
+    try:
+        P = api.bend(V, F, cam, ref, tgt)
+    finally:
+        tol.DEPTH_JUMP_SLOPE = old
+    assert np.any(P[near] != V[near]) and np.all(P[far] == V[far])
