@@ -41,9 +41,14 @@ from .errors import SketchDeformError
 from .keys import KEY_BINDINGS, KEY_MAP, key_map  # noqa: F401 (re-exported)
 from .operations import Bend, Scale, Twist, View
 from .parallel import blas_threads
+from .refinement import then
 from .region_of_interest import REGION, RIGID
 from .session import Session, write_session
-from .sketch import apply_operation, sketch_axis_precomputation, sketch_bend_precomputation
+from .sketch import (
+    apply_operation_traced,
+    sketch_axis_precomputation,
+    sketch_bend_precomputation,
+)
 from .spline_strip import SPLINE_S, SPLINES, SplineEditor
 from .topology import AdjacencyCache
 
@@ -67,6 +72,7 @@ class Step:
     F: np.ndarray
     pre: Any = None                 # the stroke's precomputation (BendStroke or AxisStroke)
     replaced: "Step | None" = None
+    lineage: Any = None             # refinement.FaceLineage of F over the input's faces
 
 
 @dataclass
@@ -468,12 +474,12 @@ class LiveController:
     # -- operations, undo, redo ---------------------------------------------------------
     def _apply(self, op):
         key = f"operations[{len(self.session_operations())}]"
-        U, F, pre = apply_operation(self.U, self.F, op, key, self._adj())
+        U, F, pre, step = apply_operation_traced(self.U, self.F, op, key, self._adj())
         ops = []
         if not _same_camera(op.camera, self._last_view):
             ops.append(View(op.camera))
         ops.append(op)
-        self._push(Step(ops, U, F, pre))
+        self._push(Step(ops, U, F, pre, lineage=then(self.lineage, step)))
         self.redo_steps.clear()
         self._last_view = op.camera
         self._show(U, F)
@@ -519,13 +525,16 @@ class LiveController:
         V, F = (before.U, before.F) if before is not None else (self.V0, self.F0)
         key = f"operations[{len(self.session_operations()) - 1}]"
         try:
-            U, F2, pre = apply_operation(V, F, op, key, self._adjacency.of(F, len(V)))
+            U, F2, pre, step = apply_operation_traced(V, F, op, key,
+                                                      self._adjacency.of(F, len(V)))
         except SketchDeformError as e:
             self._sync_spline()
             self.version += 1
             self.error(f"{e} (the spline was not changed)")
             return
-        self.steps[-1] = Step(st.ops[:-1] + [op], U, F2, pre, replaced=st)
+        self.steps[-1] = Step(st.ops[:-1] + [op], U, F2, pre, replaced=st,
+                              lineage=then(before.lineage if before is not None else None,
+                                           step))
         self.redo_steps.clear()
         self._show(U, F2)
         self._sync_spline()
@@ -559,6 +568,12 @@ class LiveController:
         self.version += 1
         return True
 
+    @property
+    def lineage(self):
+        """Where the faces shown lie in the input's (``refinement.FaceLineage``; None while
+        they are the input's)."""
+        return self.steps[-1].lineage if self.steps else None
+
     def _show(self, U, F):
         self.U, self.F = U, F
         self.version += 1
@@ -567,7 +582,7 @@ class LiveController:
         """Apply a session operation (as read from a file) as one undoable step."""
         if isinstance(op, View):
             self._last_view = op.camera
-            self._push(Step([op], self.U, self.F))
+            self._push(Step([op], self.U, self.F, lineage=self.lineage))
             self._set_view_from(op.camera)
             return
         self._apply(op)

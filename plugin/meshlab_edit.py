@@ -40,6 +40,7 @@ import numpy as np
 
 from .colours import STROKE_RGB8, region_colours
 from .errors import SketchDeformError
+from .refinement import FaceLineage, on_input_vertices
 
 #: The line protocol with the edit tool: ``SKETCHDEFORM_EDIT_PROTOCOL`` of sketchdeform_abi.h.
 EDIT_PROTOCOL = 1
@@ -85,6 +86,7 @@ class EditSession:
         # positions MeshLab holds (a drag sends the rows that differ)
         self._shown = (self.ctl.shown_positions(), self.ctl.F)
         self._held = np.asarray(V, dtype=np.float64)
+        self._refined: tuple = (None, None, None)   # the faces, their MeshLab form, origin
         self._coloured = None
         self._drag: tuple | None = None  # (previews, time, second stroke) at the last press
         if self.weld.merged:
@@ -151,20 +153,33 @@ class EditSession:
         values = ctl.colours()
         recolour = values is not self._coloured
         out = FilterResult()
-        on_input = ctl.F is self.weld.F          # not refined: MeshLab's vertices
+        lineage = ctl.lineage                     # None: not refined, MeshLab's vertices
+        shows = self.weld.inverse                 # the controller's vertex of each of MeshLab's
+        if lineage is not None:
+            # refined: on MeshLab's vertices too, the new ones after them, with where they
+            # lie in the mesh the tool started on (MeshLab carries the attributes over);
+            # kept while the faces stay (a drag moves only the positions)
+            if self._refined[0] is not ctl.F:
+                _, F2, got = on_input_vertices(U, ctl.F, lineage, self.F_in, self.weld.inverse)
+                self._refined = (ctl.F, F2, got)
+            _, F, origin = self._refined
+            W = U[origin.computed]
+            shows = origin.computed
         if mesh:
-            W, F = self.weld.unwelded(U, ctl.F, self.F_in)
-            if on_input and len(W) == len(self._held):
+            if lineage is None:
+                W, F = self.weld.unwelded(U, ctl.F, self.F_in)
+            if lineage is None and len(W) == len(self._held):
                 rows = np.flatnonzero(np.any(W != self._held, axis=1))
                 out.moved = (rows, W[rows], len(W))
             else:
                 out.mesh = (W, F)
+                out.origin = origin if lineage is not None else on_input_vertices(
+                    W, F, FaceLineage.identity(len(F)), self.F_in, np.arange(len(W)))[2]
             self._held = W
         if recolour:
             colours = region_rgba(values)
-            n = len(self.weld.inverse) if on_input else len(U)
-            out.vertex_colors = np.zeros((n, 4), np.uint8) if colours is None else \
-                colours[self.weld.inverse] if on_input else colours
+            out.vertex_colors = np.zeros((len(shows), 4), np.uint8) if colours is None \
+                else colours[shows]
         if mesh or recolour:
             Path(result).write_bytes(out.to_bytes())
         self._shown, self._coloured = (U, ctl.F), values

@@ -219,6 +219,13 @@ def refined_mesh(V, F, U, P, region, deform, stretch=None, bend=None,
     return Refinement(V, F, U, P, region, rounds, FaceLineage(parent, W))
 
 
+def then(first: FaceLineage | None, later: FaceLineage | None) -> FaceLineage | None:
+    """Two lineages one after the other (None: the faces are the ones before)."""
+    if later is None:
+        return first
+    return later if first is None else first.then(later)
+
+
 @dataclass(frozen=True)
 class InputOrigin:
     """Where a refined result's vertices and faces come from in the input mesh, so that the
@@ -233,12 +240,16 @@ class InputOrigin:
     vertex_from : (k, 3) int64 array
     vertex_weights : (k, 3) float64 array
     lineage : FaceLineage
+    computed : (n_input + k,) int64 array or None
+        The vertex of the computation's mesh (welded, refined) each result vertex shows:
+        what carries per-vertex values of the computation (a region's colours) over.
     """
 
     n_input: int
     vertex_from: np.ndarray
     vertex_weights: np.ndarray
     lineage: FaceLineage
+    computed: np.ndarray | None = None
 
     def vertex_values(self, A):
         """A per-vertex attribute of the input ((n_input, ...) array) on the result's
@@ -285,7 +296,8 @@ def on_input_vertices(U, F_out, lineage: FaceLineage, F_in, inverse):
     f, c = np.nonzero(~old)
     if len(f) == 0:
         return np.take(U, inverse, axis=0), F2.astype(F_in.dtype), InputOrigin(
-            n, np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)), lineage)
+            n, np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)), lineage,
+            np.asarray(inverse, dtype=np.int64))
     w = W[f, c]                                                  # (q, 3)
     ids = np.where(w > 0, corners[f], -1)
     order = np.argsort(ids, axis=1, kind="stable")
@@ -294,6 +306,7 @@ def on_input_vertices(U, F_out, lineage: FaceLineage, F_in, inverse):
     keys = np.column_stack([F_out[f, c], ids])
     _, first, which = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     F2[f, c] = n + which.ravel()
-    U2 = np.concatenate([np.take(U, inverse, axis=0), U[F_out[f[first], c[first]]]])
-    origin = InputOrigin(n, np.maximum(ids[first], 0), w[first], lineage)
+    computed = np.concatenate([inverse, F_out[f[first], c[first]]]).astype(np.int64)
+    U2 = U[computed]
+    origin = InputOrigin(n, np.maximum(ids[first], 0), w[first], lineage, computed)
     return U2, F2.astype(F_in.dtype), origin

@@ -35,7 +35,7 @@ from .operations import Bend, Operation, Scale, Twist, View
 from .parallel import pinned_blas
 from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
-from .refinement import InputOrigin, on_input_vertices, refined_mesh
+from .refinement import InputOrigin, on_input_vertices, refined_mesh, then
 from .region_of_interest import REGION, RIGID, Region, region_of_interest
 from .smoothing import drag_basis
 from .spatial import boxes_of
@@ -453,13 +453,14 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
     pre : BendStroke, AxisStroke or None
         Its per-stroke state (region, parameters), for views of it.
     """
-    return _operation(V, F, op, key, adjacency)[:3]
+    U, F2, pre, _ = apply_operation_traced(V, F, op, key, adjacency)
+    return U, F2, pre
 
 
 @pinned_blas
-def _operation(V, F, op: Operation, key, adjacency):
-    """:func:`apply_operation`, and the ``refinement.FaceLineage`` of a refining bend (None
-    for every other operation: its faces are the input's)."""
+def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None):
+    """:func:`apply_operation`, and as a fourth result the ``refinement.FaceLineage`` of a
+    refining bend over ``F`` (None for every other operation: its faces are ``F``)."""
     match op:
         case View():
             return V, F, None, None
@@ -564,9 +565,8 @@ def replay_traced(V, F, operations, progress=None, key=None) -> tuple:
         if progress is not None:
             progress(i, op)
         name = f"operations[{i}]" if key is None else key
-        U, F, _, step = _operation(U, F, op, name, cache.of(F, len(U)))
-        if step is not None:
-            lineage = step if lineage is None else lineage.then(step)
+        U, F, _, step = apply_operation_traced(U, F, op, name, cache.of(F, len(U)))
+        lineage = then(lineage, step)
     return U, F, lineage
 
 

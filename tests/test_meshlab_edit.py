@@ -197,3 +197,36 @@ def test_the_morph_plays_a_frame_an_answer_and_ends_on_the_bend(cow, leg, tmp_pa
     assert playing[0] and not playing[-1]
     assert sum(playing) >= 20 and all(a["mesh"] for a in r[3:3 + sum(playing)])
     assert np.array_equal(w.shown, bent)
+
+
+def test_a_refined_bend_comes_back_on_meshlab_s_vertices_with_its_origin(leg, tmp_path):
+    """The cow as MeshLab holds it (2904 vertices: one pinched seam the worker welds), a bend
+    refined (f): the answer is on MeshLab's vertices, the new ones after them, equal to what
+    ``sketchdeform apply`` writes, and says where they lie (what MeshLab carries the colours
+    and texture coordinates over with); undone, the mesh is MeshLab's vertices again. The
+    answer used to stay welded, so MeshLab's attributes after the seam moved onto the wrong
+    vertices."""
+    from sketchdeform.meshio import read_mesh
+    from sketchdeform.sketch import replay_mesh
+    m = read_mesh("builtin:cow")
+    V, F = m.V, m.F
+    assert len(V) == 2904
+    w = Worker(tmp_path, V)
+    start = w.start(F, leg.camera.to_dict())
+    refine = w.ev([["key", "f"]])
+    bend = [w.ev(stroke_events(leg.reference)), w.ev(stroke_events(leg.target))]
+    a = w.ask(start, refine, *bend)
+    assert a[-1]["mesh"]
+    r = w.read()
+    op = Bend(leg.camera, leg.reference, leg.target, refine=True)
+    expect = replay_mesh(V, F, [op])
+    assert len(r.mesh[0]) > len(V) and np.array_equal(r.mesh[1], expect.F)
+    assert np.array_equal(r.mesh[0], expect.U)
+    assert r.origin is not None and r.origin.n_input == len(V)
+    assert np.array_equal(r.origin.vertex_from, expect.origin.vertex_from)
+    undo = w.ev([["key", "u"]])
+    b = w.ask(start, refine, *bend, undo)
+    assert b[-1]["mesh"]
+    u = w.read()
+    assert np.array_equal(u.mesh[0], V) and np.array_equal(u.mesh[1], F)
+    assert u.origin is not None and u.origin.n_input == len(V) and len(u.origin.vertex_from) == 0

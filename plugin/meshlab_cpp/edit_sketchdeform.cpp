@@ -90,6 +90,11 @@ public:
 		std::vector<double> V;
 		std::vector<int> F;
 		sdbridge::meshToArrays(m.cm, V, F);
+		inputWedges.clear();                 /* what a refinement's wedges are made from */
+		if (vcg::tri::HasPerWedgeTexCoord(m.cm))
+			for (size_t i = 0; i < m.cm.face.size(); ++i)
+				for (int k = 0; k < 3; ++k)
+					inputWedges.push_back(m.cm.face[i].WT(k));
 		if (!dir->isValid() || !sdbridge::writeMeshFile(dir->filePath("mesh.sdmesh"), V, F)) {
 			log("sketchdeform: cannot write the mesh to a temporary folder; check TMPDIR and free space");
 			finish();
@@ -267,6 +272,7 @@ private:
 	QJsonObject camera;           // the view at the last paint, as a session camera
 	QJsonArray strokes;           // what the worker says to draw: [kind, [[x, y], ...]]
 	std::vector<unsigned char> colours;   // RGBA per vertex: the region, alpha 0 elsewhere
+	std::vector<CFaceO::TexCoordType> inputWedges;   // the mesh's wedge UVs when the tool began
 	std::vector<unsigned int> regionFaces;
 	std::vector<unsigned int> vertexFaceStart, vertexFaces;   // faces of each vertex (CSR)
 	QString status;
@@ -363,7 +369,7 @@ private:
 				for (size_t i = 0; i < nv; ++i)
 					m.vert[i].P() = Point3m(r.outV[3 * i], r.outV[3 * i + 1], r.outV[3 * i + 2]);
 			else
-				sdbridge::refineMesh(m, r.outV, r.outF);
+				sdbridge::refineMesh(m, r.outV, r.outF, &r, &inputWedges);
 			vcg::tri::UpdateBounding<CMeshO>::Box(m);
 			vcg::tri::UpdateNormal<CMeshO>::PerVertexNormalizedPerFaceNormalized(m);
 			if (!same)

@@ -185,18 +185,21 @@ void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F
  * it shares an edge with. */
 namespace {
 
-/* Whether ``o`` describes the refinement of an nv0-vertex, nf0-face mesh into nv, nf. */
+/* Whether ``o`` describes a refinement into nv, nf of an input the mesh (nv0 vertices, nf0
+ * faces) begins with: the input's vertices are the mesh's first originInputs, its faces
+ * among the first nf0 (the mesh may hold an earlier refinement of that input). */
 bool originFits(const Result* o, size_t nv0, size_t nf0, size_t nv, size_t nf)
 {
-	if (o == nullptr || !o->hasOrigin || (size_t)o->originInputs != nv0 || nv < nv0 ||
-	    o->originFrom.size() != 3 * (nv - nv0) || o->originParent.size() != nf ||
-	    o->originCW.size() != 9 * nf)
+	if (o == nullptr || !o->hasOrigin || o->originInputs <= 0 || (size_t)o->originInputs > nv0 ||
+	    nv < (size_t)o->originInputs || o->originFrom.size() != 3 * (nv - o->originInputs) ||
+	    o->originParent.size() != nf || o->originCW.size() != 9 * nf)
 		return false;
 	for (int v : o->originFrom)
-		if (v < 0 || (size_t)v >= nv0)
+		if (v < 0 || (long long)v >= o->originInputs)
 			return false;
-	for (int f : o->originParent)
-		if (f < 0 || (size_t)f >= nf0)
+	for (size_t f = 0; f < nf; ++f)
+		if (o->originParent[f] < 0 || (size_t)o->originParent[f] >= std::min(nf0, nf) ||
+		    (o->originParent[f] != (int)f && (size_t)o->originParent[f] >= f))
 			return false;
 	return true;
 }
@@ -204,10 +207,9 @@ bool originFits(const Result* o, size_t nv0, size_t nf0, size_t nv, size_t nf)
 /* The new vertices' and faces' attributes where the origin says they lie: a new vertex's
  * colour, quality and texture coordinate are its input vertices' weighted; a face takes
  * its parent's attributes, and its wedges' texture coordinates are the parent's weighted. */
-void interpolateOrigin(CMeshO& m, const Result& o, size_t nv0, size_t nf0,
-                       const std::vector<CFaceO::TexCoordType>& wedges)
+void interpolateOrigin(CMeshO& m, const Result& o, const std::vector<CFaceO::TexCoordType>& wedges)
 {
-	size_t nv = m.vert.size(), nf = m.face.size();
+	size_t nv = m.vert.size(), nf = m.face.size(), nv0 = (size_t)o.originInputs;
 	bool col = vcg::tri::HasPerVertexColor(m), qual = vcg::tri::HasPerVertexQuality(m);
 	bool vtex = vcg::tri::HasPerVertexTexCoord(m);
 	for (size_t a = nv0; a < nv; ++a) {
@@ -240,7 +242,9 @@ void interpolateOrigin(CMeshO& m, const Result& o, size_t nv0, size_t nf0,
 			m.vert[a].T().V() = v;
 		}
 	}
-	for (size_t f = nf0; f < nf; ++f) {
+	for (size_t f = 0; f < nf; ++f) {
+		if (o.originParent[f] == (int)f)
+			continue;
 		CVertexO* corner[3] = {m.face[f].V(0), m.face[f].V(1), m.face[f].V(2)};
 		m.face[f].ImportData(m.face[o.originParent[f]]);
 		for (int c = 0; c < 3; ++c)
@@ -250,6 +254,8 @@ void interpolateOrigin(CMeshO& m, const Result& o, size_t nv0, size_t nf0,
 		return;
 	for (size_t f = 0; f < nf; ++f) {
 		size_t p = (size_t)o.originParent[f];
+		if (3 * p + 2 >= wedges.size())
+			continue;
 		for (int c = 0; c < 3; ++c) {
 			const double* w = &o.originCW[9 * f + 3 * c];
 			double u = 0, v = 0;
@@ -267,19 +273,37 @@ void interpolateOrigin(CMeshO& m, const Result& o, size_t nv0, size_t nf0,
 }  // namespace
 
 void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F,
-                const Result* origin)
+                const Result* origin, const std::vector<CFaceO::TexCoordType>* inputWedges)
 {
 	size_t nv0 = m.vert.size(), nf0 = m.face.size();
 	size_t nv = V.size() / 3, nf = F.size() / 3;
 	bool exact = originFits(origin, nv0, nf0, nv, nf);
 	std::vector<CFaceO::TexCoordType> wedges;       /* the input's, before faces change */
 	if (exact && vcg::tri::HasPerWedgeTexCoord(m)) {
-		wedges.resize(3 * nf0);
+		if (inputWedges != nullptr && !inputWedges->empty())
+			wedges = *inputWedges;
+		else {
+			wedges.resize(3 * nf0);
+			for (size_t i = 0; i < nf0; ++i)
+				for (int k = 0; k < 3; ++k)
+					wedges[3 * i + k] = m.face[i].WT(k);
+		}
+	}
+	if (exact && (nv < nv0 || nf < nf0)) {
+		/* fewer than the mesh holds (an undone refinement): the mesh's first nv vertices and
+		 * nf faces stay, with their attributes; the rest go */
 		for (size_t i = 0; i < nf0; ++i)
 			for (int k = 0; k < 3; ++k)
-				wedges[3 * i + k] = m.face[i].WT(k);
+				m.face[i].V(k) = &m.vert[0];
+		for (size_t i = nf; i < nf0; ++i)
+			vcg::tri::Allocator<CMeshO>::DeleteFace(m, m.face[i]);
+		for (size_t i = nv; i < nv0; ++i)
+			vcg::tri::Allocator<CMeshO>::DeleteVertex(m, m.vert[i]);
+		vcg::tri::Allocator<CMeshO>::CompactEveryVector(m);
+		nv0 = m.vert.size();
+		nf0 = m.face.size();
 	}
-	if (nv < nv0 || nf < nf0) {          /* not a refinement of this mesh: a new mesh */
+	else if (nv < nv0 || nf < nf0) {     /* not a refinement of this mesh: a new mesh */
 		m.Clear();
 		nv0 = nf0 = 0;
 	}
@@ -292,12 +316,12 @@ void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>&
 	for (size_t i = 0; i < nf; ++i)
 		for (int k = 0; k < 3; ++k)
 			m.face[i].V(k) = &m.vert[F[3 * i + k]];
-	if (nv0 == 0)
-		return;
 	if (exact) {
-		interpolateOrigin(m, *origin, nv0, nf0, wedges);
+		interpolateOrigin(m, *origin, wedges);
 		return;
 	}
+	if (nv0 == 0)
+		return;
 	/* new vertices: from their neighbours made before them (by induction all set), else,
 	 * where later splits took those away, from any neighbour set already */
 	std::vector<std::vector<int>> nbr(nv - nv0);

@@ -62,9 +62,11 @@ void meshToArrays(CMeshO& m, std::vector<double>& V, std::vector<int>& F);
 /* The mesh made anew from positions and faces. */
 void fillMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F);
 /* A refined result on the same mesh, its attributes kept (see the definition); with the
- * result's origin (``origin`` having hasOrigin), interpolated exactly where it lies. */
+ * result's origin (``origin`` having hasOrigin), interpolated exactly where it lies, the
+ * texture coordinates per wedge from ``inputWedges`` (the input's, 3 a face) where given. */
 void refineMesh(CMeshO& m, const std::vector<double>& V, const std::vector<int>& F,
-                const Result* origin = nullptr);
+                const Result* origin = nullptr,
+                const std::vector<CFaceO::TexCoordType>* inputWedges = nullptr);
 /* Every index of F below nv. */
 bool validIndices(const std::vector<int>& F, size_t nv);
 
