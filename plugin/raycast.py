@@ -201,10 +201,16 @@ def first_hit_point(V, F, camera: Camera, Q, boxes=None):
 
 def drawn_over_point(V, F, camera: Camera, Q, boxes=None):
     """Where the sketch plane passes (paper 4.1, beyond it where a stroke crosses a depth
-    jump): the stroke, sampled every ``tolerances.DEPTH_JUMP_STEP_PX`` pixels, splits into
-    runs of hits without a jump in depth (``tolerances.DEPTH_JUMP_SLOPE``) or a miss. Where
-    the longest run (in pixels) is not the first, its first hit; else the paper's first hit
-    (:func:`first_hit_point`, the same point bitwise).
+    jump): the stroke splits into runs of hits without a jump in depth (steeper than
+    ``tolerances.DEPTH_JUMP_SLOPE`` pixels of depth a pixel, at a spacing of
+    ``tolerances.DEPTH_JUMP_STEP_PX``) or a miss. Where the longest run (in pixels) is not
+    the first, its first hit; else the paper's first hit (:func:`first_hit_point`, the same
+    point bitwise).
+
+    The stroke is sampled adaptively: the middle and the end of the stroke after its first hit
+    (two rays more than the paper's); where either lies deeper or nearer than the smallest
+    jump, the middle of every interval whose ends differ in hitting or change depth
+    faster than ``tolerances.DEPTH_JUMP_SEARCH_SLOPE``, down to the spacing.
 
     Returns
     -------
@@ -212,34 +218,63 @@ def drawn_over_point(V, F, camera: Camera, Q, boxes=None):
         None where no ray hits.
     """
     Q = np.asarray(Q, dtype=np.float64)
-    i, X = first_hit_point(V, F, camera, Q, boxes)
-    if i < 0 or len(Q) < 2:
-        return X
+    if len(Q) < 2:
+        return first_hit_point(V, F, camera, Q, boxes)[1]
     step = float(tol.DEPTH_JUMP_STEP_PX)
-    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    a = np.arange(0.0, s[-1] + 1e-9, step)
-    S = np.column_stack([np.interp(a, s, Q[:, 0]), np.interp(a, s, Q[:, 1])])
-    t, face = first_hits(V, F, camera, S, boxes)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
+    K = float(camera.K[1, 1])
+
+    def cast(a):
+        # one point a cast: the faces a cast looks at are those near all its rays, so rays
+        # far apart on the screen cost less apart (3 ms each on the 100k cylinder, 17 ms
+        # together)
+        S = np.column_stack([np.interp(a, s, Q[:, 0]), np.interp(a, s, Q[:, 1])])
+        got = [first_hits(V, F, camera, S[j:j + 1], boxes) for j in range(len(S))]
+        t = np.concatenate([g[0] for g in got])
+        face = np.concatenate([g[1] for g in got])
+        _, D = camera.rays(S)
+        return np.where(face >= 0, t * (D @ camera.forward), np.inf), t, face
+
+    # the paper's first hit, then the middle and the end of the stroke
+    i, X = first_hit_point(V, F, camera, Q, boxes)
+    if i < 0:
+        return None
+    a = np.array([s[i], 0.5 * (s[i] + s[-1]), s[-1]])
+    depth, t, face = cast(a)
+    far = np.abs(depth[1:] - depth[0]) > tol.DEPTH_JUMP_SLOPE * step * depth[0] / K
+    if s[-1] - a[0] <= step or not np.any(far & (face[1:] >= 0)):
+        return X                          # no jump as deep as the smallest one: the paper's
+    for _ in range(64):                            # each round halves the intervals it splits
+        hit = face >= 0
+        da = np.diff(a)
+        with np.errstate(invalid="ignore"):
+            fast = np.abs(np.diff(depth)) > tol.DEPTH_JUMP_SEARCH_SLOPE * da * \
+                np.minimum(depth[1:], depth[:-1]) / K
+        split = (da > step) & ((hit[1:] != hit[:-1]) | (hit[1:] & hit[:-1] & fast))
+        if not split.any():
+            break
+        mid = 0.5 * (a[:-1] + a[1:])[split]
+        d2, t2, f2 = cast(mid)
+        order = np.argsort(np.concatenate([a, mid]), kind="stable")
+        a = np.concatenate([a, mid])[order]
+        depth = np.concatenate([depth, d2])[order]
+        t = np.concatenate([t, t2])[order]
+        face = np.concatenate([face, f2])[order]
     hit = face >= 0
-    if hit.sum() < 2:
-        return X
-    O, D = camera.rays(S)
-    depth = np.where(hit, t * (D @ camera.forward), np.inf)
-    px = depth / float(camera.K[1, 1])                        # a pixel's length at that depth
-    both = hit[1:] & hit[:-1]
+    da = np.diff(a)
     with np.errstate(invalid="ignore"):
-        smooth = both & (np.abs(np.diff(depth)) <= tol.DEPTH_JUMP_SLOPE * step *
-                         np.minimum(px[1:], px[:-1]))
-    start = hit & ~np.concatenate([[False], smooth])          # a run starts here
+        jump = np.abs(np.diff(depth)) > tol.DEPTH_JUMP_SLOPE * np.maximum(da, step) * \
+            np.minimum(depth[1:], depth[:-1]) / K
+    joined = hit[1:] & hit[:-1] & ~jump           # the interval lies on one part
+    start = hit & ~np.concatenate([[False], joined])
     run = np.cumsum(start) - 1
-    ids = np.flatnonzero(hit)
-    length = np.bincount(run[ids], minlength=int(run[ids].max()) + 1)
+    length = np.bincount(run[1:][joined], weights=da[joined], minlength=int(run.max()) + 1)
     best = int(np.argmax(length))
-    if best == 0 or length[best] == length[0]:
+    if best == 0 or length[best] <= length[0]:
         return X
     k = int(np.flatnonzero(start)[best])
-    O1, D1 = O[k:k + 1], D[k:k + 1]
+    O1, D1 = camera.rays(np.column_stack([np.interp(a[k:k + 1], s, Q[:, 0]),
+                                          np.interp(a[k:k + 1], s, Q[:, 1])]))
     tk, _ = _plane_hits(V, F, face[k:k + 1], O1, D1, t[k:k + 1])
     return O1[0] + tk[0] * D1[0]
 

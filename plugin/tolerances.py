@@ -165,6 +165,9 @@ ATTACH_SKIN_NEIGHBOURS = 4
 #: the stroke, sampled every ``DEPTH_JUMP_STEP_PX`` pixels.
 DEPTH_JUMP_SLOPE = 8.0
 DEPTH_JUMP_STEP_PX = 2.0
+#: ... searched for by halving the intervals of the stroke whose ends change depth faster than
+#: this many pixels of depth a pixel (a jump is slower than that over a long interval).
+DEPTH_JUMP_SEARCH_SLOPE = 0.25
 
 #: The cuts are the loops of the component(s) a stroke is drawn over (``sketch.stroke_body``):
 #: the component its rays hit most, and any other hit at least this share as often. An eye,
