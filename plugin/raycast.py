@@ -99,6 +99,79 @@ def _outcodes(X, z, lo, hi) -> np.ndarray:
     return code
 
 
+def ray_face_pairs(V, F, camera: Camera, faces, P, pad: float = 1.0):
+    """The (ray, candidate) pairs worth a ray-triangle test: candidate ``faces[c]`` for the
+    ray through ``P[r]`` where the face's projected box (padded by ``pad`` pixels) holds that
+    point, or where the face reaches behind the camera. A long stroke's candidates are the
+    faces near any of its points; each ray then tests only those near its own (the same hits,
+    in the same order, as testing every pair).
+
+    Returns
+    -------
+    ray, cand : (p,) int arrays
+        Sorted by ray, then by candidate.
+    """
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
+    faces = np.asarray(faces, dtype=np.int64)
+    rays, cands = [], []
+    block = max(1, PAIRS_PER_BLOCK // max(len(P), 1))
+    for c0 in range(0, len(faces), block):
+        Fc = np.take(F, faces[c0:c0 + block], axis=0)
+        X, z = camera.project(np.take(V, Fc.ravel(), axis=0))
+        X, z = X.reshape(-1, 3, 2), z.reshape(-1, 3)
+        with np.errstate(invalid="ignore"):
+            lo, hi = X.min(axis=1) - pad, X.max(axis=1) + pad
+        behind = np.asarray(~(z > 0).all(axis=1))
+        with np.errstate(invalid="ignore"):
+            inside = ((P[:, None, 0] >= lo[None, :, 0]) & (P[:, None, 0] <= hi[None, :, 0]) &
+                      (P[:, None, 1] >= lo[None, :, 1]) & (P[:, None, 1] <= hi[None, :, 1]))
+        inside |= behind[None, :]
+        r, c = np.nonzero(inside)
+        rays.append(r)
+        cands.append(c + c0)
+    ray, cand = np.concatenate(rays), np.concatenate(cands)
+    o = np.lexsort((cand, ray))
+    return ray[o], cand[o]
+
+
+def pair_intersections(V, F, faces, O, D, ray, cand):
+    """:func:`intersections` of the given (ray, candidate) pairs only (``ray_face_pairs``):
+    the same arithmetic per pair, so the same hits and distances."""
+    faces = np.asarray(faces, dtype=np.int64)
+    rays, hit_faces, ts = [], [], []
+    for k0 in range(0, len(ray), PAIRS_PER_BLOCK):
+        r, c = ray[k0:k0 + PAIRS_PER_BLOCK], cand[k0:k0 + PAIRS_PER_BLOCK]
+        Fc = np.take(F, faces[c], axis=0)
+        A = np.take(V, Fc[:, 0], axis=0)
+        E1 = np.take(V, Fc[:, 1], axis=0) - A
+        E2 = np.take(V, Fc[:, 2], axis=0) - A
+        o, d = O[r], D[r]
+        p = np.cross(d, E2)
+        det = np.einsum("pj,pj->p", p, E1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            s = o - A
+            u = np.einsum("pj,pj->p", s, p) * inv
+            q = np.cross(s, E1)
+            v = np.einsum("pj,pj->p", d, q) * inv
+            t = np.einsum("pj,pj->p", q, E2) * inv
+            ok = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & np.isfinite(t)
+        rays.append(r[ok])
+        hit_faces.append(faces[c[ok]])
+        ts.append(t[ok])
+    if not rays:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    return np.concatenate(rays), np.concatenate(hit_faces), np.concatenate(ts)
+
+
+def _cast(V, F, camera: Camera, f, P, O, D):
+    """The hits of the rays through ``P`` among the candidates ``f``: every pair for one ray,
+    the pairs near each ray's point for several."""
+    if len(P) == 1:
+        return intersections(V, F, f, O, D)
+    return pair_intersections(V, F, f, O, D, *ray_face_pairs(V, F, camera, f, P))
+
+
 def intersections(V, F, faces, O, D):
     """Every hit of the rays (``O``, ``D``) with the triangles ``F[faces]`` (Moller-Trumbore
     in float64, edges included, both facings, ahead of the origin).
@@ -167,7 +240,7 @@ def first_hits(V, F, camera: Camera, P, boxes=None) -> tuple[np.ndarray, np.ndar
     if len(f) == 0:
         return t_out, face_out
     O, D = camera.rays(P)
-    ray, face, t = intersections(V, F, f, O, D)
+    ray, face, t = _cast(V, F, camera, f, P, O, D)
     o = np.lexsort((face, t, ray))                   # per ray: nearest, then lowest face
     ray, face, t = ray[o], face[o], t[o]
     first = np.ones(len(ray), bool)
@@ -295,7 +368,7 @@ def all_hits(V, F, camera: Camera, P, boxes=None):
     if len(f) == 0:
         return [(np.zeros(0), np.zeros(0, int), np.zeros(0, bool)) for _ in range(len(P))]
     O, D = camera.rays(P)
-    rid, pid, T = intersections(V, F, f, O, D)
+    rid, pid, T = _cast(V, F, camera, f, P, O, D)
     split = np.searchsorted(rid, np.arange(len(P) + 1))
     T, den = _plane_hits(V, F, pid, O[rid], D[rid], T)
     front = den < 0

@@ -1,5 +1,8 @@
 import numpy as np
+import pytest
 
+from helpers import STROKES
+from sketchdeform import raycast
 from sketchdeform.builtin_meshes import cylinder
 from sketchdeform.camera import Camera
 from sketchdeform.raycast import all_hits, candidate_faces, first_hit_point
@@ -52,3 +55,27 @@ def test_matches_brute_force_and_works_far_from_the_origin():
     i, X = first_hit_point(V + shift, F, cam2, P[:5])
     i0, X0 = first_hit_point(V, F, cam, P[:5])
     assert i == i0 and np.abs(X - shift - X0).max() < 1e-6
+
+
+@pytest.mark.parametrize("spec,session", [("builtin:cow", "cow_leg"),
+                                          ("builtin:figure", "figure_repose"),
+                                          ("builtin:hand", "hand_wrist")])
+def test_each_ray_testing_only_the_faces_near_it_finds_the_same_hits(spec, session):
+    """Several rays in one cast test each only the candidates whose box holds its own point
+    (``ray_face_pairs``): the same hits, in the same order, with the same distances bitwise
+    as testing every ray against every candidate."""
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.session import read_session
+    from sketchdeform.stroke import filtered_stroke
+    V, F = load_mesh(spec)
+    op = [o for o in read_session(STROKES / f"{session}.strokes.json").operations
+          if hasattr(o, "reference")][0]
+    Q = filtered_stroke(op.reference)
+    f = raycast.candidate_faces(V, F, op.camera, Q)
+    O, D = op.camera.rays(Q)
+    every = raycast.intersections(V, F, f, O, D)
+    near = raycast.pair_intersections(V, F, f, O, D, *raycast.ray_face_pairs(V, F, op.camera,
+                                                                              f, Q))
+    assert len(every[0]) > 10
+    for a, b in zip(every, near, strict=True):
+        assert np.array_equal(a, b)
