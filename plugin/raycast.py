@@ -280,10 +280,10 @@ def drawn_over_point(V, F, camera: Camera, Q, boxes=None):
     the first, its first hit; else the paper's first hit (:func:`first_hit_point`, the same
     point bitwise).
 
-    The stroke is sampled adaptively: the middle and the end of the stroke after its first hit
-    (two rays more than the paper's); where either lies deeper or nearer than the smallest
-    jump, the middle of every interval whose ends differ in hitting or change depth
-    faster than ``tolerances.DEPTH_JUMP_SEARCH_SLOPE``, down to the spacing.
+    The stroke is sampled adaptively: its end after its first hit (one ray more than the
+    paper's; its middle too where the end is off the model); where that lies deeper or
+    nearer than the smallest jump, the middle of every interval whose ends differ in hitting
+    or change depth faster than ``tolerances.DEPTH_JUMP_SEARCH_SLOPE``, down to the spacing.
 
     Returns
     -------
@@ -312,10 +312,16 @@ def drawn_over_point(V, F, camera: Camera, Q, boxes=None):
     i, X = first_hit_point(V, F, camera, Q, boxes)
     if i < 0:
         return None
-    a = np.array([s[i], 0.5 * (s[i] + s[-1]), s[-1]])
+    if s[-1] - s[i] <= step:
+        return X
+    a = np.array([s[i], s[-1]])
     depth, t, face = cast(a)
+    if face[1] < 0:                       # the end is off the model: the middle tells
+        a = np.array([s[i], 0.5 * (s[i] + s[-1]), s[-1]])
+        d2, t2, f2 = cast(a[1:2])
+        depth, t, face = (np.insert(depth, 1, d2), np.insert(t, 1, t2), np.insert(face, 1, f2))
     far = np.abs(depth[1:] - depth[0]) > tol.DEPTH_JUMP_SLOPE * step * depth[0] / K
-    if s[-1] - a[0] <= step or not np.any(far & (face[1:] >= 0)):
+    if not np.any(far & (face[1:] >= 0)):
         return X                          # no jump as deep as the smallest one: the paper's
     for _ in range(64):                            # each round halves the intervals it splits
         hit = face >= 0

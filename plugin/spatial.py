@@ -14,7 +14,7 @@ chunks compact: deformations are continuous); it never changes a result.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -222,6 +222,9 @@ class MeshBoxes:
     groups: FaceGroups
     lo: np.ndarray
     hi: np.ndarray
+    #: The chunks' projected extents in the last camera asked (its key, then the corners'
+    #: x and y ranges and the chunks reaching behind it): a stroke's casts share one view.
+    _view: tuple | None = field(default=None, repr=False, compare=False)
 
     def _faces(self, out, on) -> np.ndarray:
         """Faces of the groups not wholly on one side: ``out`` (g,) int per chunk, a side
@@ -260,6 +263,23 @@ class MeshBoxes:
         screen point is the centre's plus or minus the three half-extents' images, so the
         corners cost a few broadcast adds, not a projection each (measured:
         docs/SETTINGS.md)."""
+        xlo, xhi, ylo, yhi, behind = self._projected(camera)
+        # a little slack: a corner computed this way may round apart from a vertex's own
+        # projection; a chunk is out only when it is clearly beyond the (padded) window
+        lo = np.asarray(lo, dtype=np.float64)
+        hi = np.asarray(hi, dtype=np.float64)
+        eps = 1e-6 * (1.0 + float(np.abs(lo).max()) + float(np.abs(hi).max()))
+        with np.errstate(invalid="ignore"):        # every corner beyond a side: its extreme
+            code = ((xhi < lo[0] - eps).astype(np.uint8) | ((xlo > hi[0] + eps) << 1)
+                    | ((yhi < lo[1] - eps) << 2) | ((ylo > hi[1] + eps) << 3)).astype(np.uint8)
+        return self._faces(np.where(behind, 0, code).astype(np.uint8), behind)
+
+    def _projected(self, camera):
+        """Per chunk, the x and y ranges of its box's 8 projected corners in ``camera`` and
+        whether it reaches to or behind the camera plane; kept for the last camera."""
+        key = (camera.K.tobytes(), camera.E.tobytes())
+        if self._view is not None and self._view[0] == key:
+            return self._view[1]
         c = 0.5 * (self.lo + self.hi)
         h = 0.5 * (self.hi - self.lo)
         R, t = camera.R, camera.E[:3, 3]
@@ -275,18 +295,15 @@ class MeshBoxes:
             return out
         w, z = corners(2), corners(3)
         behind = ~((z > 0) & (w > 0)).all(axis=1)
-        # a little slack: a corner computed this way may round apart from a vertex's own
-        # projection; a chunk is out only when it is clearly beyond the (padded) window
-        lo = np.asarray(lo, dtype=np.float64)
-        hi = np.asarray(hi, dtype=np.float64)
-        eps = 1e-6 * (1.0 + float(np.abs(lo).max()) + float(np.abs(hi).max()))
         with np.errstate(divide="ignore", invalid="ignore"):
             x = corners(0) / w
             y = corners(1) / w
-            code = ((x < lo[0] - eps).astype(np.uint8) | ((x > hi[0] + eps) << 1)
-                    | ((y < lo[1] - eps) << 2) | ((y > hi[1] + eps) << 3)).astype(np.uint8)
-        code = np.bitwise_and.reduce(code, axis=1)
-        return self._faces(np.where(behind, 0, code).astype(np.uint8), behind)
+            # NaN anywhere keeps the chunk (as a corner's failed comparison did)
+            xlo, xhi = x.min(axis=1), x.max(axis=1)
+            ylo, yhi = y.min(axis=1), y.max(axis=1)
+        out = (xlo, xhi, ylo, yhi, behind)
+        self._view = (key, out)
+        return out
 
 
 def mesh_boxes(V, groups: FaceGroups) -> MeshBoxes:
