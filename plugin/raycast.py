@@ -135,8 +135,10 @@ def ray_face_pairs(V, F, camera: Camera, faces, P, pad: float = 1.0):
 
 
 def pair_intersections(V, F, faces, O, D, ray, cand):
-    """:func:`intersections` of the given (ray, candidate) pairs only (``ray_face_pairs``):
-    the same arithmetic per pair, so the same hits and distances."""
+    """The hits of the given (ray, candidate) pairs only (``ray_face_pairs``), as
+    :func:`intersections` returns them (Moller-Trumbore in float64, edges included, both
+    facings, ahead of the origin): a pair's arithmetic does not depend on the others, so a
+    subset of pairs finds the same hits with the same distances."""
     faces = np.asarray(faces, dtype=np.int64)
     rays, hit_faces, ts = [], [], []
     for k0 in range(0, len(ray), PAIRS_PER_BLOCK):
@@ -195,31 +197,9 @@ def intersections(V, F, faces, O, D):
         Distance along the ray.
     """
     faces = np.asarray(faces, dtype=np.int64)
-    Fc = np.take(F, faces, axis=0)
-    A = np.take(V, Fc[:, 0], axis=0)
-    E1 = np.take(V, Fc[:, 1], axis=0) - A
-    E2 = np.take(V, Fc[:, 2], axis=0) - A
-    step = max(1, PAIRS_PER_BLOCK // max(len(faces), 1))
-    rays, hit_faces, ts = [], [], []
-    for r0 in range(0, len(O), step):
-        o, d = O[r0:r0 + step, None, :], D[r0:r0 + step, None, :]
-        p = np.cross(d, E2)                                    # (b, c, 3)
-        det = np.einsum("bcj,cj->bc", p, E1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / det
-            s = o - A
-            u = np.einsum("bcj,bcj->bc", s, p) * inv
-            q = np.cross(s, E1)
-            v = np.einsum("bcj,bcj->bc", d, q) * inv
-            t = np.einsum("bcj,cj->bc", q, E2) * inv
-            ok = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & np.isfinite(t)
-        b, c = np.nonzero(ok)
-        rays.append(b + r0)
-        hit_faces.append(faces[c])
-        ts.append(t[b, c])
-    if not rays:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-    return np.concatenate(rays), np.concatenate(hit_faces), np.concatenate(ts)
+    k, c = len(O), len(faces)
+    return pair_intersections(V, F, faces, O, D, np.repeat(np.arange(k), c),
+                              np.tile(np.arange(c), k))
 
 
 def first_hits(V, F, camera: Camera, P, boxes=None) -> tuple[np.ndarray, np.ndarray]:

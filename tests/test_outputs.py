@@ -143,9 +143,9 @@ def test_obj_to_ply_keeps_wedge_texture_coordinates(tmp_path, cow):
     assert np.array_equal(b.current_mesh().vertex_matrix(), U)
 
 
-def test_beast_keeps_its_quads_and_uvs(tmp_path):
-    """../shared/meshes/beast.obj (quads, texture coordinates): an arm bent keeps every
-    polygon and UV, as OBJ and as PLY."""
+def beast_arm_session(tmp_path, end, refine=False):
+    """``../shared/meshes/beast.obj`` (skips without it) and a session bending its arm, the
+    target ending at the pixel ``end``."""
     src = SHARED / "meshes" / "beast.obj"
     if not src.is_file():
         pytest.skip(f"{src} not present (../shared is only beside a developer's checkout)")
@@ -154,11 +154,19 @@ def test_beast_keeps_its_quads_and_uvs(tmp_path):
            "up": [0, 1, 0], "fov_y": 40}
     t = np.linspace(0, 1, 20)[:, None]
     ref = (1 - t) * np.array([325, 222]) + t * np.array([250, 248])
-    tgt = (1 - t) * np.array([325, 222]) + t * np.array([305, 300])
+    tgt = (1 - t) * np.array([325, 222]) + t * np.array(end)
+    bend = {"type": "bend", "reference": ref.tolist(), "target": tgt.tolist()}
+    if refine:
+        bend["refine"] = True
     session.write_text(json.dumps({"format": "sketchdeform-strokes", "version": 1,
-                                   "mesh": str(src), "camera": cam, "operations": [
-                                       {"type": "bend", "reference": ref.tolist(),
-                                        "target": tgt.tolist()}]}))
+                                   "mesh": str(src), "camera": cam, "operations": [bend]}))
+    return src, session
+
+
+def test_beast_keeps_its_quads_and_uvs(tmp_path):
+    """../shared/meshes/beast.obj (quads, texture coordinates): an arm bent keeps every
+    polygon and UV, as OBJ and as PLY."""
+    src, session = beast_arm_session(tmp_path, (305, 300))
     a = pymeshlab.MeshSet()
     a.load_new_mesh(str(src))
     A = a.current_mesh()
@@ -335,19 +343,7 @@ def test_a_refined_beast_keeps_its_uvs_across_its_seams(tmp_path):
     input's vertices first, every polygon the refinement did not split, and the texture
     coordinates of every corner of the input's polygons; the new corners' lie inside their
     polygon's UV triangle."""
-    src = SHARED / "meshes" / "beast.obj"
-    if not src.is_file():
-        pytest.skip(f"{src} not present (../shared is only beside a developer's checkout)")
-    session = tmp_path / "beast_arm.strokes.json"
-    cam = {"width": 800, "height": 600, "eye": [0, 125, 684], "target": [0, 125, 0],
-           "up": [0, 1, 0], "fov_y": 40}
-    t = np.linspace(0, 1, 20)[:, None]
-    ref = (1 - t) * np.array([325, 222]) + t * np.array([250, 248])
-    tgt = (1 - t) * np.array([325, 222]) + t * np.array([290, 320])
-    session.write_text(json.dumps({"format": "sketchdeform-strokes", "version": 1,
-                                   "mesh": str(src), "camera": cam, "operations": [
-                                       {"type": "bend", "reference": ref.tolist(),
-                                        "target": tgt.tolist(), "refine": True}]}))
+    src, session = beast_arm_session(tmp_path, (290, 320), refine=True)
     a = pymeshlab.MeshSet()
     a.load_new_mesh(str(src))
     A = a.current_mesh()
