@@ -573,21 +573,30 @@ _SIGNAL: int | None = None
 
 def _signals_raise(command: str) -> dict:
     """SIGTERM and SIGHUP raise :class:`_Signalled` in the commands that write files (the live
-    window saves on them itself; the MeshLab workers end with MeshLab). A handler set by
-    whoever embeds ``main`` is kept. Returns the handlers replaced, for ``main`` to put back."""
+    window saves on them itself; the MeshLab workers end with MeshLab), and Ctrl-C its
+    KeyboardInterrupt, each where the process is or, inside ``files.held_interrupts``, when
+    that section ends. A handler set by whoever embeds ``main`` is kept. Returns the handlers
+    replaced, for ``main`` to put back."""
     import signal
     if command in ("live", "meshlab-worker", "meshlab-edit-worker"):
         return {}
 
+    from .files import interrupt
+
     def stop(signum, frame):
         global _SIGNAL
         _SIGNAL = signum
-        raise _Signalled(signal.Signals(signum).name)
+        interrupt(_Signalled(signal.Signals(signum).name))
+
+    def ctrl_c(signum, frame):
+        interrupt(KeyboardInterrupt())
     replaced = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
+    for sig, handler, default in ((signal.SIGTERM, stop, signal.SIG_DFL),
+                                  (signal.SIGHUP, stop, signal.SIG_DFL),
+                                  (signal.SIGINT, ctrl_c, signal.default_int_handler)):
         try:
-            if signal.getsignal(sig) is signal.SIG_DFL:
-                replaced[sig] = signal.signal(sig, stop)
+            if signal.getsignal(sig) is default:
+                replaced[sig] = signal.signal(sig, handler)
         except ValueError:                        # not the main thread: nothing to set
             break
     return replaced

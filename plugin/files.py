@@ -10,6 +10,7 @@ the temporary one) and the fix.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -50,7 +51,9 @@ def atomic_write(path, write, check=None, error=SketchDeformError, leftovers=())
     tmp = None
     try:
         try:
-            fd, tmp = _temporary(folder, path)
+            with held_interrupts():       # none may land between the file and its name
+                fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix,
+                                           dir=folder)
             os.close(fd)
             write(tmp)
             if check is not None:
@@ -73,20 +76,35 @@ def atomic_write(path, write, check=None, error=SketchDeformError, leftovers=())
     return path
 
 
-def _temporary(folder, path):
-    """``mkstemp`` beside ``path`` with the signals that end a command (Ctrl-C, SIGTERM,
-    SIGHUP: the CLI turns them into exceptions) held back until it has returned, so that
-    none lands between the file's creation and the caller knowing its name."""
-    import signal
-    import threading
-    if threading.current_thread() is not threading.main_thread():
-        return tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
-    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+#: Depth of the sections in which an interrupt waits, and the interrupts that wait.
+_holding = [0]
+_waiting: list = []
+
+
+@contextlib.contextmanager
+def held_interrupts():
+    """A section no interrupt may land in: one raised by :func:`interrupt` meanwhile (the
+    CLI's handlers of Ctrl-C, SIGTERM and SIGHUP) is raised when it ends. A temporary file is
+    made in one, so that it has its name in the caller's variable before any interrupt: the
+    caller's cleanup sees it. (Masking the signals would not do: the process's other
+    threads, BLAS's, may take them.)"""
+    _holding[0] += 1
     try:
-        return tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
+        yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _holding[0] -= 1
+        if _holding[0] == 0 and _waiting:
+            e = _waiting[0]
+            _waiting.clear()
+            raise e
+
+
+def interrupt(exc: BaseException):
+    """For a signal handler: raise ``exc`` now, or when the held section it lands in ends."""
+    if _holding[0]:
+        _waiting.append(exc)
+        return
+    raise exc
 
 
 def write_text(path, text: str, error=SketchDeformError) -> Path:

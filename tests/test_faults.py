@@ -142,3 +142,28 @@ def test_a_session_saved_onto_a_full_disk_keeps_the_old_one(full_disk, tmp_path)
     assert "my.strokes.json" in str(e.value)
     assert digest(disk / "my.strokes.json") == before["my.strokes.json"]
     assert listing(disk) == ["filler", "my.strokes.json"]
+
+
+def test_an_interrupt_while_the_temporary_file_is_made_leaves_none(tmp_path, monkeypatch):
+    """The race the signal tests hit now and then, made certain: SIGTERM's handler runs the
+    moment ``mkstemp`` has made the file, before the writer knows its name (the signal may
+    be taken by any thread, so masking it on the main one did not do). The interrupt waits
+    for the end of the held section, and the cleanup removes the file; the old file stays."""
+    import tempfile
+
+    from sketchdeform import files
+    old = tmp_path / "out.ply"
+    old.write_bytes(OLD)
+    real = tempfile.mkstemp
+
+    def mkstemp_then_signal(*a, **k):
+        made = real(*a, **k)
+        files.interrupt(KeyboardInterrupt("SIGTERM"))    # what the CLI's handler calls
+        return made
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp_then_signal)
+    with pytest.raises(KeyboardInterrupt):
+        files.write_bytes(old, b"new")
+    assert old.read_bytes() == OLD
+    assert [p.name for p in tmp_path.iterdir()] == ["out.ply"]
+    with pytest.raises(KeyboardInterrupt):                # outside a held section: at once
+        files.interrupt(KeyboardInterrupt())
