@@ -547,13 +547,6 @@ def replay_mesh(V, F, operations, progress=None, log=None) -> Replayed:
     return Replayed(U, F2, origin)
 
 
-def replay_welded(V, F, operations, progress=None) -> tuple:
-    """:func:`replay` of a mesh whose coincident vertices the caller has welded already (the
-    MeshLab filters weld once for every filter): no second weld."""
-    U, F, _ = replay_traced(V, F, operations, progress)
-    return U, F
-
-
 def replay_traced(V, F, operations, progress=None, key=None) -> tuple:
     """(U, F, lineage) after every operation, on the mesh as given (no weld): the
     ``refinement.FaceLineage`` of the refinements, composed (None where nothing refined).
