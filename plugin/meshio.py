@@ -496,12 +496,14 @@ MAX_OFFSET_RATIO = 1e9
 def _check_magnitudes(V, name):
     """Refuse coordinates that double precision cannot bend: beyond ``MAX_COORDINATE``, or a
     mesh farther from the origin than ``MAX_OFFSET_RATIO`` times its size."""
-    big = float(np.abs(V).max())
+    from .spatial import bounds
+    lo, hi = bounds(V)
+    big = float(max(np.abs(lo).max(), np.abs(hi).max()))
     if big > MAX_COORDINATE:
         raise MeshError(f"{name}: coordinates up to {big:.3g}, more than {MAX_COORDINATE:.0e}; "
                         f"scale the mesh down (in MeshLab: Transform: Scale) before deforming it")
-    size = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
-    centre = float(np.abs(0.5 * (V.max(axis=0) + V.min(axis=0))).max())
+    size = float(np.linalg.norm(hi - lo))
+    centre = float(np.abs(0.5 * (hi + lo)).max())
     if centre > MAX_OFFSET_RATIO * size:
         raise MeshError(f"{name}: the mesh lies {centre:.3g} from the origin, more than "
                         f"{MAX_OFFSET_RATIO:.0e} times its size ({size:.3g}): double precision "
@@ -833,24 +835,41 @@ def _declares_normals(path) -> bool:
     return False
 
 
-_SERIAL = [0]
-
-
 def _write_meshset(tmp, ext, source: MeshFile, U):
-    """pymeshlab writes the input's MeshSet with the positions ``U`` (set exactly through
-    custom attributes: the filter copies doubles) and its normals recomputed, saving what the
-    input had and nothing it did not."""
+    """pymeshlab writes the input's MeshSet with the positions ``U`` (set exactly:
+    :func:`_set_positions`) and its normals recomputed, saving what the input had and nothing
+    it did not."""
     ms = source.meshset
-    m = ms.current_mesh()
-    _SERIAL[0] += 1                      # a MeshSet refuses a name it has: one per write
-    names = [f"sketchdeform_{c}{_SERIAL[0]}" for c in "xyz"]
-    for k, name in enumerate(names):
-        m.add_vertex_custom_scalar_attribute(np.ascontiguousarray(U[:, k], dtype=np.float64),
-                                             name)
-    ms.compute_coord_by_function(x=names[0], y=names[1], z=names[2])
+    _set_positions(ms, U)
     ms.compute_normal_per_face()
     ms.compute_normal_per_vertex()
     _save_current(ms, tmp, _keeping(ms.current_mesh(), source, polygonal=True))
+
+
+#: x' = 0, w' = 1: the transform that puts every vertex at the origin.
+_TO_ORIGIN = np.diag([0.0, 0.0, 0.0, 1.0])
+
+
+def _set_positions(ms, U) -> None:
+    """The current mesh of ``ms`` with its vertices at ``U`` (n, 3), bitwise, every other
+    attribute as it was. pymeshlab has no setter: ``U`` goes in as a point cloud layer, the
+    mesh's vertices to the origin (a frozen transform), then MeshLab's linear morph to the
+    layer at 100 %, ``0 + (u - 0) * 1 == u`` exactly; the layer is removed. (The expression
+    filter it replaces, ``compute_coord_by_function``, parsed three expressions per vertex:
+    1.5 s at 1M vertices against 0.5 s.)"""
+    import pymeshlab
+    mid = ms.current_mesh_id()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.ascontiguousarray(U, dtype=np.float64)),
+                "sketchdeform positions")
+    tid = ms.current_mesh_id()
+    try:
+        ms.set_current_mesh(mid)
+        ms.set_matrix(transformmatrix=_TO_ORIGIN, freeze=True)
+        ms.compute_coord_linear_morphing(targetmesh=tid, percentmorph=100)
+    finally:
+        ms.set_current_mesh(tid)
+        ms.delete_current_mesh()
+        ms.set_current_mesh(mid)
 
 
 def _save_current(ms, tmp, flags: dict):
