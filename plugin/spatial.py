@@ -171,7 +171,7 @@ def face_groups(V, F, chunk: int | None = None) -> FaceGroups:
     key += mid
     key *= g
     key += hi
-    faces = np.argsort(key, kind="stable").astype(it)
+    faces = np.argsort(key, kind="stable").astype(it)   # (runs: numpy's timsort beats a radix)
     ks = key[faces]
     del key
     first = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]])) if len(ks) else \

@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import compiled
 from . import tolerances as tol
 from .spatial import bounds, face_groups
 
@@ -131,13 +132,23 @@ class VertexAdjacency:
 
 
 def vertex_adjacency(F, n: int) -> VertexAdjacency:
-    """The vertex adjacency of faces ``F`` (m, 3) over ``n`` vertices (once per mesh).
+    """The vertex adjacency of faces ``F`` (m, 3) over ``n`` vertices (once per mesh): the
+    compiled kernel (``compiled.vertex_adjacency_arrays``: a counting sort of the sides and a
+    sort of each short row), else :func:`vertex_adjacency_numpy`, the same arrays.
 
     The directed sides, both ways, as int8 ones in a sparse matrix that scipy turns into CSR
     by a counting sort over the rows (each row's few entries then sorted, duplicates summed):
     no sort of the whole key array. Rows and columns are int32 below 2**31 vertices; only the
     CSR arrays are kept (the same arrays as the sorted keys gave, faster and smaller:
     docs/SETTINGS.md)."""
+    arrays = compiled.vertex_adjacency_arrays(F, n)
+    if arrays is not None:
+        return VertexAdjacency(n, *arrays)
+    return vertex_adjacency_numpy(F, n)
+
+
+def vertex_adjacency_numpy(F, n: int) -> VertexAdjacency:
+    """:func:`vertex_adjacency` in numpy and scipy: the compiled kernel's reference."""
     F = np.asarray(F)
     idt = np.int32 if n < 2**31 - 1 else np.int64
     a = F.ravel().astype(idt)
@@ -487,10 +498,55 @@ class Weld:
         return np.take(U, self.inverse, axis=0), F_in
 
 
+#: The odd multipliers of :func:`weld`'s key (of x, y and z's bits, xor-ed).
+WELD_HASH = (0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9)
+
+
 def weld(V, F) -> Weld:
     """Merge vertices at exactly the same position (a triangle soup, an unwelded seam from a
     scanner or an exporter), so that a cut and a flood fill see one connected surface. The
-    first occurrence of each position is kept, in input order."""
+    first occurrence of each position is kept, in input order.
+
+    The positions are hashed to one 64-bit key each (their bits: -0.0 as 0.0); only vertices
+    whose key another vertex shares are compared in full, so a mesh with nothing to weld costs
+    one sort of n integers (:func:`weld_exact` is the reference: the same result)."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    n = len(V)
+    if n == 0:
+        return Weld(V, F, np.zeros(0, dtype=np.int64), 0)
+    bits = np.ascontiguousarray(V + 0.0).view(np.uint64)          # -0.0 == 0.0
+    a, b, c = (np.uint64(m) for m in WELD_HASH)
+    key = bits[:, 0] * a
+    key ^= bits[:, 1] * b
+    key ^= bits[:, 2] * c
+    order = compiled.stable_argsort(key)
+    sk = key[order]
+    tied = sk[1:] == sk[:-1]
+    if not tied.any():
+        return Weld(V, F, np.arange(n), 0)
+    shared = np.zeros(n, dtype=bool)
+    shared[1:] = tied
+    shared[:-1] |= tied
+    if np.count_nonzero(shared) > n // 2:           # mostly repeats (a soup): sort the rows
+        return weld_exact(V, F)
+    cand = np.sort(order[shared])                   # ascending: a group's first is its least
+    rows = np.ascontiguousarray(bits[cand]).view(np.dtype((np.void, 24))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    rep = np.arange(n)
+    rep[cand] = cand[first[inverse.ravel()]]
+    keep = rep == np.arange(n)
+    merged = n - int(np.count_nonzero(keep))
+    if merged == 0:                                 # keys alike, positions not
+        return Weld(V, F, np.arange(n), 0)
+    ids = np.cumsum(keep) - 1                       # welded ids in order of first appearance
+    inverse = ids[rep]
+    return Weld(V[keep], inverse[F].astype(F.dtype), inverse, merged)
+
+
+def weld_exact(V, F) -> Weld:
+    """:func:`weld` by a sort of the whole rows: the reference the hashed one is tested
+    against."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     if len(V) == 0:

@@ -1,9 +1,16 @@
 import numpy as np
 
 from sketchdeform import tolerances as tol
+from sketchdeform import topology
 from sketchdeform.builtin_meshes import cylinder
 from sketchdeform.spatial import morton_order
-from sketchdeform.topology import components_without_edges, vertex_adjacency, vertex_patches
+from sketchdeform.topology import (
+    components_without_edges,
+    vertex_adjacency,
+    vertex_patches,
+    weld,
+    weld_exact,
+)
 
 
 def test_adjacency_is_the_edge_set():
@@ -186,3 +193,33 @@ def test_bounds_are_the_per_coordinate_extremes():
             lo, hi = bounds(V)
             assert np.array_equal(lo, [V[:, k].min() for k in range(V.shape[1])])
             assert np.array_equal(hi, [V[:, k].max() for k in range(V.shape[1])])
+
+
+def _same_weld(a, b):
+    return (a.merged == b.merged and np.array_equal(a.V, b.V) and np.array_equal(a.F, b.F)
+            and a.F.dtype == b.F.dtype and np.array_equal(a.inverse, b.inverse))
+
+
+def test_the_hashed_weld_is_the_sort_of_whole_rows(monkeypatch):
+    """Random small grids of repeated positions (signed zeros among them), a seam on a real
+    cylinder, a triangle soup, nothing to weld: the hashed weld gives the reference's result
+    exactly; so it does when its keys collide for positions that differ (keys of x alone)."""
+    rng = np.random.default_rng(7)
+    cases = []
+    for _ in range(150):
+        n = int(rng.integers(1, 60))
+        P = rng.integers(0, 4, (n, 3)).astype(np.float64) * rng.choice([1.0, -1.0], (n, 3))
+        cases.append((P, rng.integers(0, n, (max(1, n // 2), 3)).astype(np.int32)))
+    V, F = cylinder(0.1, 1.0, 16, 9)
+    cases.append((V, F))                                        # nothing to weld
+    cases.append((V[F].reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3)))   # a soup
+    seam = np.concatenate([V, V[:16]])                         # the bottom ring twice
+    cases.append((seam, np.where(F < 16, F + len(V), F)[: len(F) // 2]))
+    line = np.column_stack([np.arange(40.0), np.zeros(40), np.zeros(40)])
+    tied = np.concatenate([line, line[[3, 9, 9]] + [0, 1, 0], line[[5, 30, 5]]])  # x shared
+    cases.append((tied, rng.integers(0, len(tied), (30, 3))))
+    for hashing in (topology.WELD_HASH, (1, 0, 0)):
+        monkeypatch.setattr(topology, "WELD_HASH", hashing)
+        for P, Fp in cases:
+            assert _same_weld(weld(P, Fp), weld_exact(P, Fp))
+    assert weld(seam, F).merged == 16

@@ -57,3 +57,9 @@ foreach(target filter_sketchdeform edit_sketchdeform)
     LINK_FLAGS "-Wl,--no-undefined")
 endforeach()
 target_link_libraries(edit_sketchdeform PRIVATE OpenGL::GL)
+
+# the compiled kernels (sketchdeform/compiled.py): plain C++17, no MeshLab, no Qt
+add_library(sketchdeform_kernels MODULE kernels.cpp)
+set_target_properties(sketchdeform_kernels PROPERTIES CXX_STANDARD 17 CXX_VISIBILITY_PRESET hidden
+  LINK_FLAGS "-Wl,--no-undefined")
+target_compile_options(sketchdeform_kernels PRIVATE -O3 -Wall -Wextra)

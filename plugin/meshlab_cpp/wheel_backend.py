@@ -36,6 +36,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 PLUGIN = "libfilter_sketchdeform.so"
 EDIT_PLUGIN = "libedit_sketchdeform.so"       # MeshLab's Sketch Deform edit tool (the GUI)
+KERNELS = "libsketchdeform_kernels.so"        # the compiled kernels (sketchdeform.compiled)
 OUT = ROOT / "plugin" / "_plugin"
 
 BUILD_PACKAGES = "g++ cmake make qtbase5-dev libqt5opengl5-dev libeigen3-dev libglew-dev"
@@ -81,7 +82,7 @@ def build_plugin() -> Path:
                 print("\n".join(r.stdout.splitlines()[-25:]), file=sys.stderr)
                 _fail(f"{' '.join(cmd[:2])} failed (the build needs {BUILD_PACKAGES})")
         OUT.mkdir(exist_ok=True)
-        for name in (PLUGIN, EDIT_PLUGIN):        # the filters, and the GUI's edit tool
+        for name in (PLUGIN, EDIT_PLUGIN, KERNELS):   # the filters, the GUI's edit tool, kernels
             tmp = OUT / f".{name}.tmp"
             shutil.copy(Path(build) / name, tmp)
             os.replace(tmp, OUT / name)

@@ -1,0 +1,117 @@
+"""The compiled kernels: ``libsketchdeform_kernels.so`` (``meshlab_cpp/kernels.cpp``, built
+with the MeshLab plugin by the wheel's build, ``pip install``, or ``sketchdeform
+build-plugin``), loaded with ctypes on first use.
+
+Each kernel stands in for a numpy phase that is bound by passes over memory, with the same
+result; the numpy code stays beside it as the reference, and the tests hold the two equal
+(bitwise). Where the library is missing or was built for another version of this interface,
+the numpy code runs and one warning says how to build it. ``SKETCHDEFORM_KERNELS=numpy``
+turns the kernels off (the reference everywhere), read at call time; a path there names the
+library to load. Timings: docs/SPEED.md.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
+VERSION = 1
+LIBRARY = "libsketchdeform_kernels.so"
+_HERE = Path(__file__).resolve().parent
+#: Where the library is looked for: the package's (a wheel's, or an editable install's in a
+#: checkout), then what ``sketchdeform build-plugin`` built in a checkout.
+PLACES = (_HERE / "_plugin" / LIBRARY, _HERE / "meshlab_cpp" / "build-double" / LIBRARY)
+
+_state: dict[str, Any] = {"lib": None, "tried": None}
+
+_i64p = ctypes.POINTER(ctypes.c_int64)
+_i32p = ctypes.POINTER(ctypes.c_int32)
+_u64p = ctypes.POINTER(ctypes.c_uint64)
+
+
+def _declare(lib) -> None:
+    lib.sd_kernels_version.restype = ctypes.c_int
+    lib.sd_stable_argsort_u64.argtypes = [_u64p, ctypes.c_int64, _i64p]
+    lib.sd_stable_argsort_u64.restype = ctypes.c_int
+    lib.sd_vertex_adjacency.argtypes = [_i32p, ctypes.c_int64, ctypes.c_int64, _i64p, _i32p]
+    lib.sd_vertex_adjacency.restype = ctypes.c_int64
+
+
+def library():
+    """The loaded kernels (a ``ctypes.CDLL``), or None: turned off, or missing or stale (then
+    one warning, once per process, names the fix)."""
+    choice = os.environ.get("SKETCHDEFORM_KERNELS", "")
+    if choice == "numpy":
+        return None
+    if _state["tried"] == choice:
+        return _state["lib"]
+    _state["tried"], _state["lib"] = choice, None
+    places = (Path(choice),) if choice else PLACES
+    path = next((p for p in places if p.is_file()), None)
+    why = None
+    if path is None:
+        why = f"no {LIBRARY} in {', '.join(str(p.parent) for p in places)}"
+    else:
+        try:
+            lib = ctypes.CDLL(str(path))
+            version = lib.sd_kernels_version()
+        except (OSError, AttributeError) as e:
+            why = f"{path} cannot be loaded ({e})"
+        else:
+            if version != VERSION:
+                why = f"{path} is version {version} of the kernels, this package needs {VERSION}"
+            else:
+                _declare(lib)
+                _state["lib"] = lib
+    if why is not None:
+        warnings.warn(f"sketchdeform: the compiled kernels are not used ({why}); numpy runs "
+                      f"instead, slower on big meshes: reinstall the package, or run "
+                      f"sketchdeform build-plugin in a checkout", RuntimeWarning, stacklevel=3)
+    return _state["lib"]
+
+
+def _ptr(a: np.ndarray, kind):
+    return a.ctypes.data_as(kind)
+
+
+def stable_argsort(keys) -> np.ndarray:
+    """``np.argsort(keys, kind="stable")`` of the integer ``keys`` (n,), as int64: the kernels'
+    radix sort where they are loaded and the keys are non-negative, else numpy's (the
+    reference; a stable sort's order is unique, so both give the same)."""
+    k = np.asarray(keys)
+    lib = library() if k.ndim == 1 and k.dtype.kind in "iu" and len(k) > 1 else None
+    if lib is None or (k.dtype.kind == "i" and int(k.min()) < 0):
+        return np.argsort(k, kind="stable").astype(np.int64, copy=False)
+    k = np.ascontiguousarray(k, dtype=np.uint64)
+    out = np.empty(len(k), dtype=np.int64)
+    if lib.sd_stable_argsort_u64(_ptr(k, _u64p), len(k), _ptr(out, _i64p)) != 0:
+        raise MemoryError("sketchdeform: no memory for the stable sort")
+    return out
+
+
+def vertex_adjacency_arrays(F, n: int) -> tuple | None:
+    """(indptr (n + 1,) int64, indices int32): the CSR rows of the vertex adjacency of the
+    triangles ``F`` (``topology.vertex_adjacency``'s), by the kernels; None without them, at
+    2**31 vertices or more, or with a face index out of range (the caller's numpy path then
+    runs, and reports it)."""
+    lib = library()
+    if lib is None or n >= 2**31 - 1:
+        return None
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3 or F.dtype.kind not in "iu":
+        return None
+    if F.dtype.itemsize > 4 and F.size and (F.min() < 0 or F.max() >= n):
+        return None                                # (int32 would wrap them into range)
+    F32 = np.ascontiguousarray(F, dtype=np.int32)
+    indptr = np.empty(n + 1, dtype=np.int64)
+    room = np.empty(6 * len(F32), dtype=np.int32)
+    count = lib.sd_vertex_adjacency(_ptr(F32, _i32p), len(F32), n, _ptr(indptr, _i64p),
+                                    _ptr(room, _i32p))
+    if count < 0:
+        return None
+    return indptr, room[:count].copy()            # a copy: no view of the longer room

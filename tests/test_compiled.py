@@ -1,0 +1,90 @@
+"""The compiled kernels (``sketchdeform.compiled``) against their numpy references, bitwise,
+and the fallback where the library is missing."""
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from sketchdeform import compiled, topology
+from sketchdeform.builtin_meshes import cylinder_with
+
+LOADED = compiled.library() is not None
+needs_kernels = pytest.mark.skipif(not LOADED and os.environ.get("CI") != "true",
+                                   reason="the compiled kernels are not built here")
+
+
+def _same_adjacency(a, b):
+    return (a.n == b.n and np.array_equal(a.indptr, b.indptr) and a.indptr.dtype == b.indptr.dtype
+            and np.array_equal(a.indices, b.indices) and a.indices.dtype == b.indices.dtype)
+
+
+@needs_kernels
+def test_the_kernels_are_built_with_the_package():
+    """Where the package was built (CI: always), the kernels load and are this version."""
+    lib = compiled.library()
+    assert lib is not None and lib.sd_kernels_version() == compiled.VERSION
+
+
+@needs_kernels
+def test_the_adjacency_kernel_gives_the_numpy_arrays():
+    """A generated mesh, random faces with repeats, flips and degenerate sides, unused
+    vertices, int64 faces: the same CSR arrays, dtypes too."""
+    rng = np.random.default_rng(5)
+    V, F = cylinder_with(20_000)
+    cases = [(F, len(V))]
+    for n in (3, 10, 200):
+        R = rng.integers(0, n, (3 * n, 3))
+        cases += [(R, n + 4), (R.astype(np.int32), n)]
+    cases.append((np.array([[0, 0, 1], [2, 3, 3], [1, 1, 1]]), 5))
+    for faces, n in cases:
+        assert compiled.vertex_adjacency_arrays(faces, n) is not None
+        assert _same_adjacency(topology.vertex_adjacency(faces, n),
+                               topology.vertex_adjacency_numpy(faces, n))
+
+
+@needs_kernels
+def test_a_face_index_out_of_range_is_left_to_the_numpy_path():
+    """The kernel writes nothing out of bounds and hands the faces back (None): numpy's path
+    then fails as it always did, an int64 index past int32 included (no wrap into range)."""
+    for bad in ([[0, 1, 7]], [[0, 1, -1]], [[0, 1, 2**32 + 1]]):
+        assert compiled.vertex_adjacency_arrays(np.array(bad, dtype=np.int64), 4) is None
+    with pytest.raises(ValueError):
+        topology.vertex_adjacency(np.array([[0, 1, 7]]), 4)
+
+
+@needs_kernels
+def test_the_radix_sort_is_numpys_stable_argsort():
+    """Random keys of every width, many ties, sorted and reversed runs: the same order."""
+    rng = np.random.default_rng(9)
+    for n in (2, 3, 17, 1000, 70_000):
+        for hi in (2, 256, 2**20, 2**40, 2**63 - 1):
+            k = rng.integers(0, hi, n, dtype=np.int64)
+            for keys in (k, np.sort(k), np.sort(k)[::-1], k.astype(np.uint64)):
+                assert np.array_equal(compiled.stable_argsort(keys),
+                                      np.argsort(keys, kind="stable"))
+    small = rng.integers(0, 50, 5000).astype(np.int32)
+    assert np.array_equal(compiled.stable_argsort(small), np.argsort(small, kind="stable"))
+    negative = np.array([3, -1, 2, -1, 0])                   # numpy's own
+    assert np.array_equal(compiled.stable_argsort(negative),
+                          np.argsort(negative, kind="stable"))
+
+
+def test_without_the_library_numpy_runs_and_one_warning_says_so(monkeypatch, tmp_path):
+    """A library that is not there: one RuntimeWarning naming the fix, then numpy's results
+    (the same as the kernels'), and no further warning; ``numpy`` turns them off quietly."""
+    V, F = cylinder_with(3000)
+    want = topology.vertex_adjacency_numpy(F, len(V))
+    monkeypatch.setenv("SKETCHDEFORM_KERNELS", str(tmp_path / "missing.so"))
+    with pytest.warns(RuntimeWarning, match="build-plugin"):
+        got = topology.vertex_adjacency(F, len(V))
+    assert _same_adjacency(got, want)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        topology.vertex_adjacency(F, len(V))
+        assert topology.weld(V, F).merged == 0
+        monkeypatch.setenv("SKETCHDEFORM_KERNELS", "numpy")
+        assert compiled.library() is None
+        assert _same_adjacency(topology.vertex_adjacency(F, len(V)), want)
+    monkeypatch.delenv("SKETCHDEFORM_KERNELS")
+    assert (compiled.library() is not None) == LOADED
