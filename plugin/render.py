@@ -18,6 +18,9 @@ _CTX = None
 _PROG = None
 
 BACKGROUND = (1.0, 1.0, 1.0, 1.0)
+#: Faces a render draws at a time (bounds its temporaries and the driver's buffers: 2M faces
+#: at 1M vertices peaked at 1.07 GB traced and 1.68 GB resident in one piece).
+RENDER_FACES = 1 << 17
 from .colours import BASE as BASE_COLOR  # noqa: E402,F401  (render.s_colors stays)
 
 _VS = """
@@ -122,29 +125,18 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     """
     ctx = context()
     V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
+    F = np.asarray(F)
+    if F.dtype.kind not in "iu":
+        F = F.astype(np.int64)
     eye = camera.eye
-    corners = tuple(V[F[:, k]] for k in range(3))
-    N = face_normals(V, F, corners)
-    cen = corners[0] + corners[1]
-    cen += corners[2]
-    cen /= 3.0
-    to_eye = eye - cen
-    to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-300)
-    shade = 0.18 + 0.82 * np.abs(np.einsum("ij,ij->i", N, to_eye))     # two-sided head-light
-    if vertex_colors is not None:
-        col = np.asarray(vertex_colors, np.float64)[F] * shade[:, None, None]
-    else:
-        fc = BASE_COLOR[None] if face_colors is None else np.asarray(face_colors, np.float64)
-        col = np.broadcast_to((fc * shade[:, None])[:, None, :], (len(F), 3, 3))
     depth = (V - eye) @ camera.forward
     span = float(np.ptp(depth)) if len(depth) else 1.0
     far = float(depth.max()) + 0.05 * span + 1e-6
     near = max(float(depth.min()) - 0.05 * span, far * 1e-4)
-    # Non-indexed: three corners a face, positions and colours in two buffers.
-    pos = clip_coordinates(V, camera, near, far).astype(np.float32)[F.ravel()]
-    colors = np.empty((len(F), 3, 3), dtype=np.float32)
-    colors[:] = col
+    del depth
+    clip = clip_coordinates(V, camera, near, far).astype(np.float32)
+    vc = None if vertex_colors is None else np.asarray(vertex_colors, np.float64)
+    fc = BASE_COLOR[None] if face_colors is None else np.asarray(face_colors, np.float64)
     w, h = camera.width, camera.height
     limit = int(ctx.info.get("GL_MAX_RENDERBUFFER_SIZE", 16384))
     if max(w, h) > limit:
@@ -160,15 +152,39 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     ctx.disable(ctx.BLEND)
     ctx.disable(ctx.CULL_FACE)
     fbo.clear(*background, depth=1.0)
-    vbo = ctx.buffer(pos)
-    cbo = ctx.buffer(colors)
-    vao = ctx.vertex_array(_PROG, [(vbo, "4f", "in_clip"), (cbo, "3f", "in_color")])
-    vao.render()
+    # Non-indexed: three corners a face, positions and colours in two buffers, drawn
+    # RENDER_FACES faces at a time: the float64 temporaries and the driver's buffers are a
+    # chunk's, not the mesh's, and draws in order rasterize as one draw does (ties in depth
+    # go to the earlier face either way: the same image).
+    for a in range(0, len(F), RENDER_FACES):
+        f = F[a:a + RENDER_FACES]
+        corners = tuple(V[f[:, k]] for k in range(3))
+        N = face_normals(V, f, corners)
+        cen = corners[0] + corners[1]
+        cen += corners[2]
+        cen /= 3.0
+        del corners
+        to_eye = eye - cen
+        to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-300)
+        shade = 0.18 + 0.82 * np.abs(np.einsum("ij,ij->i", N, to_eye))   # two-sided head-light
+        del N, cen, to_eye
+        colors = np.empty((len(f), 3, 3), dtype=np.float32)
+        if vc is not None:
+            colors[:] = vc[f] * shade[:, None, None]
+        else:
+            part = fc if len(fc) == 1 else fc[a:a + RENDER_FACES]
+            colors[:] = (part * shade[:, None])[:, None, :]
+        vbo = ctx.buffer(np.ascontiguousarray(clip[f.ravel()]))
+        cbo = ctx.buffer(colors)
+        vao = ctx.vertex_array(_PROG, [(vbo, "4f", "in_clip"), (cbo, "3f", "in_color")])
+        try:
+            vao.render()
+        finally:
+            vao.release()
+            vbo.release()
+            cbo.release()
     ctx.finish()
     img = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(h, w, 4)
     img = img[::-1].copy()
-    vao.release()
-    vbo.release()
-    cbo.release()
     fbo.release()
     return img

@@ -308,3 +308,25 @@ def test_without_open3d_the_report_says_so_and_keeps_the_tip(monkeypatch):
     frames = session_frames(STROKES / "cylinder_letter_l.strokes.json")
     assert frames.numbers["tip"].startswith("0.0 %")
     assert "not installed" in frames.numbers["ARAP (same fixed part and tip)"]
+
+
+def test_a_render_in_chunks_is_the_render_in_one(monkeypatch):
+    """The faces drawn a few at a time (ties in depth included: the cow's mesh twice, the
+    copy later) give the image of one draw, with grey, face and vertex colours."""
+    from sketchdeform import render as r
+    from sketchdeform.camera import framing_camera
+    from sketchdeform.meshio import load_mesh
+    V, F = load_mesh("builtin:cow")
+    F2 = np.concatenate([F, F[::-1]])                  # every face twice: depth ties
+    cam = framing_camera(V, 160, 120)
+    rng = np.random.default_rng(2)
+    fc, vc = rng.random((len(F2), 3)), rng.random((len(V), 3))
+    shots = {}
+    for chunk in (1 << 30, 1000, 7):
+        monkeypatch.setattr(r, "RENDER_FACES", chunk)
+        shots[chunk] = [r.render(V, F2, cam), r.render(V, F2, cam, face_colors=fc),
+                        r.render(V, F2, cam, vertex_colors=vc)]
+    for chunk in (1000, 7):
+        for one, parts in zip(shots[1 << 30], shots[chunk], strict=True):
+            assert np.array_equal(one, parts)
+    assert len({img.tobytes() for img in shots[7]}) == 3      # three different pictures
