@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 1
+VERSION = 2
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -40,6 +40,12 @@ def _declare(lib) -> None:
     lib.sd_stable_argsort_u64.restype = ctypes.c_int
     lib.sd_vertex_adjacency.argtypes = [_i32p, ctypes.c_int64, ctypes.c_int64, _i64p, _i32p]
     lib.sd_vertex_adjacency.restype = ctypes.c_int64
+    f64p = ctypes.POINTER(ctypes.c_double)
+    lib.sd_smoothing_rows.argtypes = [f64p, f64p, f64p, _i64p, _i32p, _i64p, _i32p,
+                                      ctypes.c_int64, ctypes.c_int64, ctypes.c_double,
+                                      ctypes.c_double, _i64p, f64p, _i32p, f64p, f64p, _i64p,
+                                      _i32p, f64p]
+    lib.sd_smoothing_rows.restype = ctypes.c_int64
 
 
 def library():
@@ -115,3 +121,35 @@ def vertex_adjacency_arrays(F, n: int) -> tuple | None:
     if count < 0:
         return None
     return indptr, room[:count].copy()            # a copy: no view of the longer room
+
+
+def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: float,
+                   ratio: float) -> dict | None:
+    """Rows ``lo:hi`` of the smoothing system (``smoothing._system_block``'s dict, the same
+    arrays) by the kernels; None without them or where an index array is not int32 (the
+    caller's numpy code then runs)."""
+    lib = library()
+    if lib is None or indices.dtype != np.int32 or local.dtype != np.int32:
+        return None
+    f64p = ctypes.POINTER(ctypes.c_double)
+    m = hi - lo
+    rows = free[lo:hi]
+    room = int((indptr[rows + 1] - indptr[rows]).sum())
+    count = np.empty(m, dtype=np.int64)
+    data = np.empty(room + m)
+    idx = np.empty(room + m, dtype=np.int32)
+    d, wc = np.empty(m), np.empty(m)
+    ring_rows = np.empty(room, dtype=np.int64)
+    ring_cols = np.empty(room, dtype=np.int32)
+    ring_w = np.empty(room)
+    free = np.ascontiguousarray(free, dtype=np.int64)
+    x, y, z = (np.ascontiguousarray(c, dtype=np.float64) for c in X)
+    nr = lib.sd_smoothing_rows(_ptr(x, f64p), _ptr(y, f64p), _ptr(z, f64p),
+                               _ptr(indptr, _i64p), _ptr(indices, _i32p), _ptr(free, _i64p),
+                               _ptr(local, _i32p), lo, hi, floor, ratio, _ptr(count, _i64p),
+                               _ptr(data, f64p), _ptr(idx, _i32p), _ptr(d, f64p),
+                               _ptr(wc, f64p), _ptr(ring_rows, _i64p), _ptr(ring_cols, _i32p),
+                               _ptr(ring_w, f64p))
+    n_in = room - nr
+    return {"count": count, "data": data[:n_in + m], "idx": idx[:n_in + m], "d": d, "wc": wc,
+            "ring_rows": ring_rows[:nr], "ring_cols": ring_cols[:nr], "ring_w": ring_w[:nr]}

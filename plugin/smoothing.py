@@ -27,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import parallel
+from . import compiled, parallel
 from . import tolerances as tol
 from .region_of_interest import RIGID
 from .topology import VertexAdjacency, bbox_diagonal
@@ -163,7 +163,18 @@ def _system_block(X, adjacency: VertexAdjacency, free, local, lo: int, hi: int, 
                   ratio: float) -> dict:
     """Rows ``lo:hi`` of the smoothing system: A's entries in CSR order (``count`` per row,
     ``data``, ``idx``), the diagonal's parts ``d`` and ``wc``, and the entries coupling to
-    the fixed ring (``ring_rows`` (global), ``ring_cols`` (vertices), ``ring_w``)."""
+    the fixed ring (``ring_rows`` (global), ``ring_cols`` (vertices), ``ring_w``): the
+    compiled kernel's (``compiled.smoothing_rows``), else :func:`_system_block_numpy`'s, the
+    same arrays."""
+    got = compiled.smoothing_rows(X, adjacency.indptr, adjacency.indices, free, local, lo, hi,
+                                  floor, ratio)
+    return got if got is not None else \
+        _system_block_numpy(X, adjacency, free, local, lo, hi, floor, ratio)
+
+
+def _system_block_numpy(X, adjacency: VertexAdjacency, free, local, lo: int, hi: int,
+                        floor: float, ratio: float) -> dict:
+    """:func:`_system_block` in numpy: the kernel's reference."""
     m = hi - lo
     rows, cols = _rows_of(adjacency, free[lo:hi])
     rows_p, cols_p = rows.astype(np.intp), cols.astype(np.intp)  # numpy gathers by intp

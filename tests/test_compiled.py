@@ -88,3 +88,31 @@ def test_without_the_library_numpy_runs_and_one_warning_says_so(monkeypatch, tmp
         assert _same_adjacency(topology.vertex_adjacency(F, len(V)), want)
     monkeypatch.delenv("SKETCHDEFORM_KERNELS")
     assert (compiled.library() is not None) == LOADED
+
+
+@needs_kernels
+def test_the_smoothing_rows_kernel_gives_numpys_system(monkeypatch):
+    """A band of a cylinder, a region of scattered vertices (rings everywhere), one vertex, a
+    tiny edge under the floor: the system's A, B, ring and weights bitwise numpy's."""
+    from sketchdeform.smoothing import smoothing_precomputation
+    V, F = cylinder_with(30_000)
+    V = V.copy()
+    V[1] = V[0] + 1e-12                                          # under the edge floor
+    adj = topology.vertex_adjacency(F, len(V))
+    rng = np.random.default_rng(4)
+    band = np.flatnonzero((V[:, 1] > 0.2) & (V[:, 1] < 0.7))
+    scattered = np.unique(rng.integers(0, len(V), 4000))
+    for free in (band, scattered, np.array([0]), np.arange(len(V))):
+        for method in ("cg", "lu"):
+            if method == "lu" and len(free) > 5000:
+                continue
+            got = smoothing_precomputation(V, adj, free, method=method)
+            monkeypatch.setenv("SKETCHDEFORM_KERNELS", "numpy")
+            want = smoothing_precomputation(V, adj, free, method=method)
+            monkeypatch.delenv("SKETCHDEFORM_KERNELS")
+            for M, W in ((got.A, want.A), (got.B, want.B)):
+                assert M.shape == W.shape
+                for k in ("data", "indices", "indptr"):
+                    assert np.array_equal(getattr(M, k), getattr(W, k))
+                    assert getattr(M, k).dtype == getattr(W, k).dtype
+            assert np.array_equal(got.wc, want.wc) and np.array_equal(got.ring, want.ring)

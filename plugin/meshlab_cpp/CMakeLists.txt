@@ -62,4 +62,5 @@ target_link_libraries(edit_sketchdeform PRIVATE OpenGL::GL)
 add_library(sketchdeform_kernels MODULE kernels.cpp)
 set_target_properties(sketchdeform_kernels PROPERTIES CXX_STANDARD 17 CXX_VISIBILITY_PRESET hidden
   LINK_FLAGS "-Wl,--no-undefined")
-target_compile_options(sketchdeform_kernels PRIVATE -O3 -Wall -Wextra)
+# no fused multiply-adds: the kernels' sums are numpy's, rounded the same
+target_compile_options(sketchdeform_kernels PRIVATE -O3 -ffp-contract=off -Wall -Wextra)

@@ -6,12 +6,13 @@
  * compiled.VERSION with it).
  * SPDX-License-Identifier: GPL-3.0-or-later */
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 1
+#define SD_KERNELS_VERSION 2
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -107,4 +108,75 @@ SD_KERNEL int64_t sd_vertex_adjacency(const int32_t* F, int64_t m, int64_t n, in
 	}
 	indptr[n] = w;
 	return w;
+}
+
+/* Rows lo..hi-1 of the smoothing system of the sorted vertices `free` (smoothing.
+ * _system_block's arrays, the same arithmetic in the same order): for each row i, vertex
+ * v = free[i], its neighbours c in the adjacency (indptr, indices) in order, the weight
+ * w = 1 / max(|X_v - X_c|, floor) (the squared length summed x, y, z), d = the sum of the
+ * row's w in order, wc = d / ratio. A's row: -w at the local column local[c] of each free
+ * neighbour, d + wc at the row's own column lo + i in its sorted place; the others go to the
+ * ring (row lo + i, vertex c, w). Sized by the caller: count, d, wc m; data, idx (the row's
+ * entries plus one) and the ring arrays the block's adjacency entries plus m. Returns the
+ * number of ring entries. */
+SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const double* z,
+                                    const int64_t* indptr, const int32_t* indices,
+                                    const int64_t* free, const int32_t* local, int64_t lo,
+                                    int64_t hi, double floor, double ratio, int64_t* count,
+                                    double* data, int32_t* idx, double* d, double* wc,
+                                    int64_t* ring_rows, int32_t* ring_cols, double* ring_w)
+{
+	int64_t at = 0, ring = 0;
+	std::vector<double> w;
+	for (int64_t i = 0; i < hi - lo; ++i) {
+		const int64_t v = free[lo + i];
+		const int64_t a = indptr[v], b = indptr[v + 1];
+		w.resize(static_cast<size_t>(b - a));
+		double sum = 0.0;
+		for (int64_t j = a; j < b; ++j) {
+			const int32_t c = indices[j];
+			double L2 = 0.0, t;
+			t = x[v] - x[c];
+			L2 += t * t;
+			t = y[v] - y[c];
+			L2 += t * t;
+			t = z[v] - z[c];
+			L2 += t * t;
+			double len = std::sqrt(L2);
+			if (!(len >= floor)) len = floor;      // np.maximum (no NaN reaches here)
+			const double wj = 1.0 / len;
+			w[static_cast<size_t>(j - a)] = wj;
+			sum += wj;
+		}
+		d[i] = sum;
+		wc[i] = sum / ratio;
+		const int64_t row = lo + i;
+		const int64_t first = at;
+		bool diagonal = false;
+		for (int64_t j = a; j < b; ++j) {
+			const int32_t c = indices[j];
+			const int32_t lc = local[c];
+			const double wj = w[static_cast<size_t>(j - a)];
+			if (lc >= 0) {
+				if (!diagonal && lc > row) {
+					data[at] = sum + wc[i];
+					idx[at++] = static_cast<int32_t>(row);
+					diagonal = true;
+				}
+				data[at] = -wj;
+				idx[at++] = lc;
+			}
+			else {
+				ring_rows[ring] = row;
+				ring_cols[ring] = c;
+				ring_w[ring++] = wj;
+			}
+		}
+		if (!diagonal) {
+			data[at] = sum + wc[i];
+			idx[at++] = static_cast<int32_t>(row);
+		}
+		count[i] = at - first;
+	}
+	return ring;
 }
