@@ -1,0 +1,80 @@
+"""The compiled kernels beside their numpy references, phase by phase, in one run.
+
+    python bench/bench_kernels.py [--sizes 100000 1000000] [--repeat 5]
+
+Per size (the generated cylinder, the bench's long stroke's band for the smoothing system):
+the vertex adjacency, the weld of a mesh with nothing to weld (hashed against the sort of
+whole rows), the smoothing system's rows, and a stable sort of random keys; min and median
+of ``--repeat`` runs each, the kernel's and numpy's alternating. Nothing here gates a test.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+
+def times(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return float(np.min(ts)), float(np.median(ts))
+
+
+def ms(v):
+    return f"{v[0] * 1e3:.1f} / {v[1] * 1e3:.1f} ms"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[100_000, 1_000_000])
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args()
+    from sketchdeform import compiled, topology
+    from sketchdeform.builtin_meshes import cylinder_with
+    from sketchdeform.smoothing import smoothing_precomputation
+    if compiled.library() is None:
+        raise SystemExit("the compiled kernels are not built: pip install -e . or "
+                         "sketchdeform build-plugin")
+    print(f"{os.cpu_count()} cores; min / median of {a.repeat} runs\n")
+    print("| mesh | phase | compiled | numpy | numpy / compiled |")
+    print("|---|---|---|---|---|")
+    rng = np.random.default_rng(0)
+    for n in a.sizes:
+        V, F = cylinder_with(n)
+        adj = topology.vertex_adjacency(F, len(V))
+        band = np.flatnonzero((V[:, 1] > 0.1) & (V[:, 1] < 0.8))
+        keys = rng.integers(0, 2**40, 2 * n)
+
+        def numpy(fn):
+            def run():
+                os.environ["SKETCHDEFORM_KERNELS"] = "numpy"
+                try:
+                    fn()
+                finally:
+                    del os.environ["SKETCHDEFORM_KERNELS"]
+            return run
+        cases = [
+            ("vertex adjacency", lambda: topology.vertex_adjacency(F, len(V)),
+             lambda: topology.vertex_adjacency_numpy(F, len(V))),
+            ("weld (nothing to weld)", lambda: topology.weld(V, F),
+             lambda: topology.weld_exact(V, F)),
+            (f"smoothing system ({len(band) // 1000}k rows)",
+             lambda: smoothing_precomputation(V, adj, band),
+             numpy(lambda: smoothing_precomputation(V, adj, band))),
+            (f"stable sort of {2 * n // 1000}k random keys", lambda: compiled.stable_argsort(keys),
+             lambda: np.argsort(keys, kind="stable")),
+        ]
+        for name, fast, ref in cases:
+            fast(), ref()                                   # warm
+            tf, tr = times(fast, a.repeat), times(ref, a.repeat)
+            print(f"| cylinder {len(V) // 1000}k | {name} | {ms(tf)} | {ms(tr)} | "
+                  f"{tr[0] / tf[0]:.1f}x |")
+
+
+if __name__ == "__main__":
+    main()
