@@ -30,36 +30,50 @@ from .errors import SketchDeformError
 from .meshio import MESH_MAGIC, check_mesh, read_sdmesh, write_sdmesh  # noqa: F401
 from .refinement import FaceLineage, InputOrigin, on_input_vertices
 
-#: Every filter's parameters, in the plugin's order, with their kind: "stroke", "strokes"
-#: (cut lines), "camera", "spline", "frames" (JSON text), "number" (a number as text: exact,
-#: where pymeshlab would pass a MeshLab float in single precision), "bool", "file". The plugin
-#: (filter_sketchdeform.cpp) declares the same; a test checks that they agree.
-FILTERS = {
-    "apply_coord_sketch_bend": {"reference": "stroke", "target": "stroke", "camera": "camera",
-                                "turning_offset": "spline", "partition": "strokes",
-                                "smooth": "bool", "refine": "bool"},
-    "apply_coord_sketch_twist": {"reference": "stroke", "camera": "camera", "angle": "number",
-                                 "amount": "stroke?", "speed": "spline", "smooth": "bool"},
-    "apply_coord_sketch_scale": {"reference": "stroke", "camera": "camera",
-                                 "profile": "spline", "smooth": "bool"},
-    "compute_selection_sketch_region": {"reference": "stroke", "camera": "camera"},
-    "apply_sketch_session": {"session": "file"},
-    "generate_sketch_morph_frames": {"reference": "stroke", "target": "stroke",
-                                     "camera": "camera", "frames": "frames"},
-    "apply_sketch_live_window": {"session": "file", "edit": "bool", "camera": "camera?"},
-}
+#: The plugin's filter table: every filter's Python and MeshLab names, help and parameters
+#: (name, label, help, type, default, hidden; ``gui_only`` for MeshLab's view, a shot that
+#: pymeshlab cannot pass), as ``filter_sketchdeform.cpp`` declares them. The C++ is the
+#: source: the compiled plugin exports the table and ``python docs/make_reference.py`` writes
+#: it to ``filter_table.json`` (a test keeps the file equal to the built plugin's export);
+#: everything below is derived from it.
+TABLE: list[dict] = json.loads((Path(__file__).with_name("filter_table.json"))
+                               .read_text(encoding="utf-8"))
+
+#: What each parameter is, by its name: "stroke", "stroke?" (optional), "strokes" (cut
+#: lines), "camera", "spline", "frames" (JSON text), "number" (a number as text: exact, where
+#: pymeshlab would pass a MeshLab float in single precision), "bool", "file". A new
+#: parameter's name needs its kind here (a test says so).
+KINDS = {"reference": "stroke", "target": "stroke", "amount": "stroke?", "partition": "strokes",
+         "camera": "camera", "turning_offset": "spline", "speed": "spline",
+         "profile": "spline", "frames": "frames", "angle": "number", "smooth": "bool",
+         "refine": "bool", "edit": "bool", "session": "file"}
+#: Where one filter's parameter is of another kind than its name's.
+KIND_OF = {("apply_sketch_live_window", "camera"): "camera?"}
+
+
+def _kind(filter_name: str, parameter: str) -> str:
+    kind = KIND_OF.get((filter_name, parameter)) or KINDS.get(parameter)
+    if kind is None:
+        raise RuntimeError(f"filter_table.json: {filter_name}'s parameter {parameter!r} has no "
+                           f"kind; add it to sketchdeform.filters.KINDS")
+    return kind
+
+
+#: Every filter's parameters that pymeshlab passes, in the plugin's order, with their kind.
+FILTERS = {f["python_name"]: {p["name"]: _kind(f["python_name"], p["name"])
+                              for p in f["parameters"] if not p.get("gui_only")}
+           for f in TABLE}
 
 #: The plugin's defaults per filter of its flags, numbers and frames, which a call may leave
-#: out (what MeshLab records when they are left alone; a test checks them against the
-#: plugin's table). A scale does not smooth unless asked, as in a session, so that an
-#: ``.mlx`` recorded before the parameter existed scales as it did.
+#: out (what MeshLab records when they are left alone). A scale does not smooth unless asked,
+#: as in a session, so that an ``.mlx`` recorded before the parameter existed scales as it
+#: did.
 DEFAULTS: dict[str, dict[str, object]] = {
-    "apply_coord_sketch_bend": {"smooth": True, "refine": False},
-    "apply_coord_sketch_twist": {"angle": "0", "smooth": True},
-    "apply_coord_sketch_scale": {"smooth": False},
-    "generate_sketch_morph_frames": {"frames": "[0, 0.25, 0.5, 0.75, 1]"},
-    "apply_sketch_live_window": {"edit": False},
-}
+    name: d for name, d in (
+        (f["python_name"], {p["name"]: p["default"] for p in f["parameters"]
+                            if not p.get("gui_only")
+                            and _kind(f["python_name"], p["name"]) in ("bool", "number", "frames")})
+        for f in TABLE) if d}
 
 
 @dataclass

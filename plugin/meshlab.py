@@ -16,6 +16,7 @@ vendored MeshLab headers (``third_party/meshlab-2025.07``) and the pymeshlab whe
 """
 from __future__ import annotations
 
+import copy
 import ctypes
 import json
 import os
@@ -27,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import SketchDeformError
-from .filters import FILTERS, run_filter
+from .filters import FILTERS, TABLE, run_filter
 from .meshlab_build import (  # noqa: F401 (re-exported: the build is sketchdeform.meshlab's too)
     EDIT_PLUGIN_NAME,
     PLUGIN_NAME,
@@ -251,7 +252,7 @@ def _signature(name):
     """``(self, reference='', target='', ...)``: the filter's parameters with the plugin's
     defaults, what ``help()`` and editors show instead of ``(*args, **kwargs)``."""
     import inspect
-    doc = next(f for f in filter_docs() if f["python_name"] == name)
+    doc = next(f for f in TABLE if f["python_name"] == name)
     defaults = {p["name"]: p.get("default", inspect.Parameter.empty) for p in doc["parameters"]}
     kind = inspect.Parameter.POSITIONAL_OR_KEYWORD
     return inspect.Signature([inspect.Parameter("self", kind)] + [
@@ -286,13 +287,20 @@ PARAMETER_KINDS = {
 def filter_docs() -> list:
     """Every filter's MeshLab name, help and parameters (name, label, help, type, default,
     hidden; ``gui_only`` for the view, a MeshLab shot that pymeshlab cannot pass) as the
-    compiled plugin declares them: what MeshLab's GUI shows."""
+    compiled plugin declares them, what MeshLab's GUI shows: ``filters.TABLE`` (a copy; no
+    plugin needed)."""
+    return copy.deepcopy(TABLE)
+
+
+def plugin_filter_docs() -> list:
+    """The table the built plugin exports (``sketchdeform_filter_docs``): what
+    ``filter_table.json`` is written from, and must equal."""
     load(required=True)
     return json.loads(_state["lib"].sketchdeform_filter_docs().decode())
 
 
 def _doc(name):
-    doc = next(f for f in filter_docs() if f["python_name"] == name)
+    doc = next(f for f in TABLE if f["python_name"] == name)
     help_ = doc["help"].split("<br>")[0]
     lines = [f"{doc['name']} (MeshLab filter ``{name}``): {help_}", "", "Parameters",
              "----------"]
@@ -307,7 +315,7 @@ def _doc(name):
 
 def reference_markdown() -> str:
     """``docs/FILTERS.md``: every filter and parameter, with its help, default and unit, from
-    the compiled plugin (a test keeps the file equal to this)."""
+    the plugin's table (``filters.TABLE``; a test keeps the file equal to this)."""
     def cell(t):
         return str(t).replace("|", "\\|").replace("\n", " ")
     out = ["# The MeshLab filters: reference", "",
@@ -318,7 +326,7 @@ def reference_markdown() -> str:
            "(MeshLab string parameters); the bound methods also take arrays, lists and dicts. "
            "Pixels are those of the camera's image, origin at its top-left corner, y down "
            "(`docs/STROKES.md`).", ""]
-    for f in filter_docs():
+    for f in TABLE:
         name = f["python_name"]
         out += [f"## `{name}` ({f['name']})", "", f["help"].replace("<br>", "\n\n")
                 .replace("<i>", "*").replace("</i>", "*"), "",

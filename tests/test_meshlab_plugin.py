@@ -14,7 +14,7 @@ import pytest
 
 import sketchdeform
 from helpers import ROOT, STROKES
-from sketchdeform import meshlab
+from sketchdeform import filters, meshlab
 from sketchdeform.filters import DEFAULTS, FILTERS, read_sdmesh, write_sdmesh
 from sketchdeform.meshio import load_mesh, sample_mesh_dir
 from sketchdeform.session import read_session
@@ -570,9 +570,13 @@ def test_an_open3d_view_is_a_filter_camera():
 
 
 def test_the_filter_reference_is_what_the_plugin_declares():
-    """docs/FILTERS.md is made from the compiled plugin's own help: every filter and parameter
-    has help text and the file is current; the bound methods' docstrings carry the same."""
-    docs = meshlab.filter_docs()
+    """The filter table (plugin/filter_table.json, which FILTERS and DEFAULTS are derived
+    from) is what the compiled plugin exports, and docs/FILTERS.md is made from it: every
+    filter and parameter has help text and a kind, the file is current; the bound methods'
+    docstrings carry the same."""
+    docs = meshlab.plugin_filter_docs()
+    assert docs == filters.TABLE == meshlab.filter_docs(), (
+        "plugin/filter_table.json is stale: run python docs/make_reference.py")
     assert [f["python_name"] for f in docs] == list(FILTERS)
     for f in docs:
         assert len(f["help"]) > 40
@@ -592,6 +596,16 @@ def test_the_filter_reference_is_what_the_plugin_declares():
     assert text == meshlab.reference_markdown() + "\n", (
         "docs/FILTERS.md is stale: run python docs/make_reference.py")
     assert "| `angle` | Angle (degrees) |" in text and "| degrees |" in text
+
+
+def test_a_parameter_without_a_kind_is_named_with_the_fix():
+    """A parameter the plugin declares whose name has no kind in filters.KINDS stops the
+    table's derivation with one line naming the filter, the parameter and where to add it."""
+    with pytest.raises(RuntimeError, match=r"apply_x's parameter 'hue' has no kind; add it "
+                                           r"to sketchdeform.filters.KINDS"):
+        filters._kind("apply_x", "hue")
+    assert filters._kind("apply_sketch_live_window", "camera") == "camera?"
+    assert filters._kind("apply_coord_sketch_bend", "camera") == "camera"
 
 
 def test_one_header_states_the_c_interface_and_its_version_is_checked(plugin):
