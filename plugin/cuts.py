@@ -22,6 +22,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
 from scipy.spatial import cKDTree
 
+from . import parallel
 from . import tolerances as tol
 from .spatial import plane_distance
 from .topology import edge_faces, face_normals, face_sides
@@ -350,9 +351,14 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     mark = np.zeros(nv, dtype=bool)
     mark[Fl[np.abs(sdl) <= width]] = True
     vs = np.flatnonzero(mark)
-    d, _ = cKDTree(loops.loop_points(label)).query(np.take(V, vs, axis=0))
+    # (the nearest loop point only where it is within the tube: a bound a hair wider, so
+    # that every distance the test reads is the one an unbounded query gives; both cores)
+    tube = width + h
+    d, _ = cKDTree(loops.loop_points(label)).query(
+        np.take(V, vs, axis=0), distance_upper_bound=tube * (1 + 1e-9) + 1e-300,
+        workers=parallel.WORKERS)
     vin = np.zeros(nv, dtype=bool)
-    vin[vs[d <= width + h]] = True
+    vin[vs[d <= tube]] = True
     # triangles inside slab and tube, and the loop's own; the other loops stay out
     near = np.zeros(len(F), dtype=bool)
     near[local_f[vin[Fl].all(axis=1)]] = True
