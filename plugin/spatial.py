@@ -315,15 +315,16 @@ def mesh_boxes(V, groups: FaceGroups) -> MeshBoxes:
 def boxes_of(V, F, adjacency) -> MeshBoxes:
     """The chunk boxes of the mesh (``V``, ``F``) at this pose, its face groups kept with its
     ``adjacency`` (``topology.VertexAdjacency``), and so are a copy of the last pose and its
-    boxes: a pose that differs from it in some vertices (a bend moves its region and rigid
-    parts; the rest stays bitwise) has the boxes of those vertices' chunks made again, the
-    others kept (the same boxes: a box is a min and a max, exact whichever rows are read)."""
+    boxes (``adjacency.work``, ``topology.MeshWork``): a pose that differs from it in some
+    vertices (a bend moves its region and rigid parts; the rest stays bitwise) has the boxes
+    of those vertices' chunks made again, the others kept (the same boxes: a box is a min and
+    a max, exact whichever rows are read)."""
     groups = adjacency.face_groups(V, F)
     V = np.asarray(V, dtype=np.float64)
-    kept = adjacency.__dict__.get("_pose_boxes")
+    kept = adjacency.work.pose_boxes
     if kept is None or kept[0] is not groups or kept[1].shape != V.shape:
         boxes = mesh_boxes(V, groups)
-        adjacency.__dict__["_pose_boxes"] = (groups, V.copy(), boxes)
+        adjacency.work.pose_boxes = (groups, V.copy(), boxes)
         return boxes
     last, boxes = kept[1], kept[2]
     # a sample of rows first: where much of the mesh moved, every box again, uncompared
@@ -341,7 +342,7 @@ def boxes_of(V, F, adjacency) -> MeshBoxes:
         boxes = _boxes_moved(V, groups, boxes, rows)
         flat = (rows[:, None] * 3 + np.arange(3)).ravel()
         last.reshape(-1)[flat] = V.reshape(-1)[flat]
-    adjacency.__dict__["_pose_boxes"] = (groups, last, boxes)
+    adjacency.work.pose_boxes = (groups, last, boxes)
     return boxes
 
 

@@ -5,7 +5,7 @@ bounding-box diagonal (the length every relative tolerance multiplies)."""
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -17,12 +17,44 @@ from .spatial import bounds, face_groups
 
 
 @dataclass
-class VertexAdjacency:
-    """Symmetric vertex adjacency (CSR, sorted, no duplicates) of a mesh.
+class MeshWork:
+    """What a mesh's :class:`VertexAdjacency` keeps for the strokes on it, each part built on
+    first use by the function named, none of it a result (every result is the same without
+    it). The rule: the adjacency is one mesh's, its faces and vertex count; a replay or a
+    session makes a new one when the faces change (``AdjacencyCache``), and all of this goes
+    with it. Within one mesh:
 
-    It is also where a replay or a live session keeps its per-mesh work, each built on first
-    use: the faces' spatial groups (:meth:`face_groups`), the cut patches (:meth:`patches`)
-    and the last pose's face boxes (``spatial.boxes_of``).
+    Attributes
+    ----------
+    face_groups : (F, spatial.FaceGroups) or None
+        The faces' spatial groups (:meth:`VertexAdjacency.face_groups`), for the faces array
+        ``F`` they were built from (another array: built again). Their order comes from the
+        pose they were first built at; any pose uses them.
+    patches : VertexPatches or None
+        The cut patches (:meth:`VertexAdjacency.patches`), topology only.
+    cut_once : bool
+        Whether a cut has run on the mesh (the patches are built at its second:
+        :meth:`VertexAdjacency.patches_for_cuts`).
+    components : (n,) int array or None
+        The connected component of each vertex (:meth:`VertexAdjacency.components`).
+    pose_boxes : (FaceGroups, (n, 3) array, spatial.MeshBoxes) or None
+        The last pose asked of ``spatial.boxes_of``, a copy, and its chunk boxes, for the
+        groups they were made with (other groups: made again); a new pose makes again the
+        boxes of the chunks whose vertices moved.
+    """
+
+    face_groups: tuple | None = None
+    patches: VertexPatches | None = None
+    cut_once: bool = False
+    components: np.ndarray | None = None
+    pose_boxes: tuple | None = None
+
+
+@dataclass
+class VertexAdjacency:
+    """Symmetric vertex adjacency (CSR, sorted, no duplicates) of a mesh, and the per-mesh
+    work the strokes on it share (``work``, a :class:`MeshWork`: the face groups, the cut
+    patches, the components, the last pose's face boxes; see its rule).
 
     Attributes
     ----------
@@ -31,11 +63,13 @@ class VertexAdjacency:
     indptr : (n + 1,) int64 array
     indices : (nnz,) int array
         The CSR structure (int32 below 2**31 vertices).
+    work : MeshWork
     """
 
     n: int
     indptr: np.ndarray
     indices: np.ndarray
+    work: MeshWork = field(default_factory=MeshWork, repr=False, compare=False)
 
     @functools.cached_property
     def rows(self) -> np.ndarray:
@@ -65,21 +99,20 @@ class VertexAdjacency:
         """The spatial grouping of the faces ``F`` (``spatial.FaceGroups``), built on first use
         (its order from this pose ``V``) and kept with the adjacency while ``F`` is the same
         array: per mesh, like the adjacency."""
-        kept = self.__dict__.get("_face_groups")
+        kept = self.work.face_groups
         if kept is None or kept[0] is not F:
-            kept = (F, face_groups(V, F))
-            self.__dict__["_face_groups"] = kept
+            kept = self.work.face_groups = (F, face_groups(V, F))
         return kept[1]
 
     def patches(self) -> VertexPatches:
         """The mesh's :class:`VertexPatches`, built on first use and kept with the adjacency
         (topology only: every pose shares them). Their order is the kept face groups' (a
         spatial order), else the vertices' own."""
-        kept = self.__dict__.get("_patches")
+        kept = self.work.patches
         if kept is None:
-            groups = self.__dict__.get("_face_groups")
-            kept = vertex_patches(self, None if groups is None else groups[1].order)
-            self.__dict__["_patches"] = kept
+            groups = self.work.face_groups
+            kept = self.work.patches = vertex_patches(
+                self, None if groups is None else groups[1].order)
         return kept
 
     def patches_for_cuts(self) -> VertexPatches | None:
@@ -87,21 +120,21 @@ class VertexAdjacency:
         the first call and on meshes below ``tolerances.PATCH_MIN_VERTICES`` vertices (read at
         call time), and on the second call they are built (a one-stroke filter call never
         pays for them; a session, a replay or a live window does once)."""
-        kept = self.__dict__.get("_patches")
+        kept = self.work.patches
         if kept is not None or self.n < max(1, tol.PATCH_MIN_VERTICES):
             return kept
-        if not self.__dict__.get("_cut_once"):
-            self.__dict__["_cut_once"] = True
+        if not self.work.cut_once:
+            self.work.cut_once = True
             return None
         return self.patches()
 
     def components(self) -> np.ndarray:
         """(n,) the connected component of each vertex (scipy's numbering), built on first use
         and kept with the adjacency (topology only: every pose shares them)."""
-        kept = self.__dict__.get("_components")
+        kept = self.work.components
         if kept is None:
-            kept = _components(self.indptr, self.indices, self.n, sorted_rows=True)
-            self.__dict__["_components"] = kept
+            kept = self.work.components = _components(self.indptr, self.indices, self.n,
+                                                      sorted_rows=True)
         return kept
 
     def with_edges(self, E) -> VertexAdjacency:

@@ -105,7 +105,7 @@ def test_pieces_through_patches_are_the_whole_graphs(monkeypatch):
     for order in (None, morton_order(V), rng.permutation(n)):
         for size in (1, 5, 64, 10 ** 6):
             adj = vertex_adjacency(F, n)
-            adj.__dict__["_patches"] = vertex_patches(adj, order, size)
+            adj.work.patches = vertex_patches(adj, order, size)
             for _ in range(6):
                 pick = rng.random(len(rows)) < rng.choice([0.02, 0.2, 0.6])
                 E = np.column_stack([rows[pick], adj0.indices[pick]])
