@@ -39,6 +39,7 @@ import numpy as np
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
 from .keys import KEY_BINDINGS, KEY_MAP, key_map  # noqa: F401 (re-exported)
+from .navigation import ORBIT_RAD_PER_PX, ZOOM_PER_STEP, Navigation  # noqa: F401 (re-exported)
 from .operations import Bend, Scale, Twist, View
 from .parallel import blas_threads
 from .refinement import then
@@ -55,9 +56,6 @@ from .topology import AdjacencyCache
 MODES = ("navigate", "bend", "twist", "scale", "partition")
 
 
-#: Orbit speed (radians per pixel) and zoom factor per scroll step.
-ORBIT_RAD_PER_PX = 0.01
-ZOOM_PER_STEP = 0.9
 
 
 @dataclass
@@ -112,7 +110,8 @@ class LiveController:
         self.mesh = mesh
         cam = camera if camera is not None else framing_camera(self.V0, width, height)
         self.first_camera = cam
-        self._set_view_from(cam)
+        centre = 0.5 * (self.V0.min(axis=0) + self.V0.max(axis=0)) if len(self.V0) else None
+        self.nav = Navigation(cam, centre)
         self.output = Path(output)
         self.log = log
         self.mode = "navigate"
@@ -143,57 +142,36 @@ class LiveController:
         self.drag_basis = "background"
         self._basis_for: list = []       # weak refs: regions whose basis is built or building
 
-    # -- camera -------------------------------------------------------------------------
-    def _set_view_from(self, cam: Camera):
-        """Take the view of ``cam``; orbiting turns about the mesh's centre's depth."""
-        self.width, self.height = cam.width, cam.height
-        self.eye = cam.eye.copy()
-        self.up = -cam.down
-        c = 0.5 * (self.V0.min(axis=0) + self.V0.max(axis=0)) if len(self.V0) else cam.eye
-        depth = float((c - self.eye) @ cam.forward)
-        self.target = self.eye + cam.forward * (depth if depth > 0 else 1.0)
-        self.fy = float(cam.K[1, 1])
-        self._camera = cam
-
+    # -- camera (the view and its navigation: navigation.Navigation) ---------------------
     @property
     def camera(self) -> Camera:
         """The current view."""
-        return self._camera
+        return self.nav.camera
+
+    @property
+    def width(self) -> int:
+        return self.nav.width
+
+    @property
+    def height(self) -> int:
+        return self.nav.height
 
     def set_view(self, cam: Camera):
         """Take the view ``cam`` (a host that navigates itself, MeshLab's edit tool, hands
         over its view before a stroke); the next operation records it."""
-        self._set_view_from(cam)
-
-    def _rebuild_camera(self):
-        fov = float(np.degrees(2 * np.arctan(0.5 * self.height / self.fy)))
-        self._camera = Camera.look_at(self.width, self.height, self.eye, self.target, self.up,
-                                      fov)
+        self.nav.take(cam)
 
     def orbit(self, dx, dy):
         """Turn the view about its target by a drag of (dx, dy) pixels."""
-        cam = self._camera
-        d = self.eye - self.target
-        for axis, ang in ((-cam.down, -dx * ORBIT_RAD_PER_PX), (cam.right, -dy * ORBIT_RAD_PER_PX)):
-            d = _rotate(d, axis, ang)
-            self.up = _rotate(self.up, axis, ang)
-        self.eye = self.target + d
-        self._rebuild_camera()
+        self.nav.orbit(dx, dy)
 
     def pan(self, dx, dy):
         """Slide the view by a drag of (dx, dy) pixels (the point under the cursor follows)."""
-        cam = self._camera
-        dist = float(np.linalg.norm(self.eye - self.target))
-        move = (-dx * cam.right - dy * cam.down) * dist / self.fy
-        self.eye = self.eye + move
-        self.target = self.target + move
-        self._rebuild_camera()
+        self.nav.pan(dx, dy)
 
     def zoom(self, steps):
         """Move towards the target (positive steps) or away from it."""
-        d = self.eye - self.target
-        self.eye = self.target + d * ZOOM_PER_STEP ** float(steps)
-        self._rebuild_camera()
+        self.nav.zoom(steps)
 
     # -- messages -----------------------------------------------------------------------
     def say(self, text: str):
@@ -430,7 +408,7 @@ class LiveController:
         return self._adjacency.of(self.F, len(self.U))
 
     def _first_stroke(self, P):
-        cam = self._camera
+        cam = self.nav.camera
         if self.mode == "bend":             # with the cut lines: the drag shows the real bend
             pre = sketch_bend_precomputation(self.U, self.F, cam, P, "reference", self._adj(),
                                              smooth=self.smooth, partition=tuple(self.cuts))
@@ -583,7 +561,7 @@ class LiveController:
         if isinstance(op, View):
             self._last_view = op.camera
             self._push(Step([op], self.U, self.F, lineage=self.lineage))
-            self._set_view_from(op.camera)
+            self.nav.take(op.camera)
             return
         self._apply(op)
 
@@ -703,12 +681,6 @@ def _bulge_profile(P) -> np.ndarray:
         raise SketchDeformError("scale: the drag shrinks the part to nothing; drag less far "
                                 "to the left")
     return np.array([[0.0, 1.0], [0.5, bulge], [1.0, 1.0]])
-
-
-def _rotate(v, axis, angle):
-    k = axis / np.linalg.norm(axis)
-    c, s = np.cos(angle), np.sin(angle)
-    return v * c + np.cross(k, v) * s + k * (k @ v) * (1 - c)
 
 
 def _same_camera(a: Camera, b: Camera) -> bool:

@@ -207,7 +207,7 @@ class LiveWindow:
         cam = self.c.camera
         px = 8.0 + P[:, 0] * STATUS_PX / 14.0
         py = 6.0 + (14.0 - P[:, 1]) * STATUS_PX / 14.0
-        depth = 0.5 * float(np.linalg.norm(self.c.target - self.c.eye))
+        depth = 0.5 * float(np.linalg.norm(self.c.nav.target - self.c.nav.eye))
         O, D = cam.rays(np.column_stack([px, py]))
         X = O + D * (depth / (D @ cam.forward))[:, None]
         self.text.vertices = o3d.utility.Vector3dVector(X)
@@ -243,7 +243,7 @@ class LiveWindow:
         cam = self.c.camera
         pts, seg, col = [], [], []
         base = 0
-        depth = 0.5 * float(np.linalg.norm(self.c.target - self.c.eye))
+        depth = 0.5 * float(np.linalg.norm(self.c.nav.target - self.c.nav.eye))
         for kind, P in strokes:
             P = np.asarray(P, dtype=np.float64)
             if len(P) < 2:
