@@ -38,6 +38,7 @@ import numpy as np
 
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
+from .history import History, Step
 from .keys import KEY_BINDINGS, KEY_MAP, key_map  # noqa: F401 (re-exported)
 from .navigation import ORBIT_RAD_PER_PX, ZOOM_PER_STEP, Navigation  # noqa: F401 (re-exported)
 from .operations import Bend, Scale, Twist, View
@@ -56,21 +57,6 @@ from .topology import AdjacencyCache
 MODES = ("navigate", "bend", "twist", "scale", "partition")
 
 
-
-
-@dataclass
-class Step:
-    """One undoable step: the operations it added to the session (a "view" when the camera
-    moved since the last one, then the operation), the mesh after it, its per-stroke state
-    (kept for the last step only, for its spline handles and its morph) and, for a spline
-    edit, the step it replaced (undo puts that back)."""
-
-    ops: list
-    U: np.ndarray
-    F: np.ndarray
-    pre: Any = None                 # the stroke's precomputation (BendStroke or AxisStroke)
-    replaced: "Step | None" = None
-    lineage: Any = None             # refinement.FaceLineage of F over the input's faces
 
 
 @dataclass
@@ -115,8 +101,7 @@ class LiveController:
         self.output = Path(output)
         self.log = log
         self.mode = "navigate"
-        self.steps: list[Step] = []
-        self.redo_steps: list[Step] = []
+        self.history = History()
         self.cuts: list = []
         self.stroke: list | None = None
         self.button = "left"
@@ -141,6 +126,17 @@ class LiveController:
         #: there), "now" (built before the stroke returns) or "off" (always solve).
         self.drag_basis = "background"
         self._basis_for: list = []       # weak refs: regions whose basis is built or building
+
+    # -- the undo history (history.History) ----------------------------------------------
+    @property
+    def steps(self) -> list[Step]:
+        """The steps done, the last one's mesh shown."""
+        return self.history.steps
+
+    @property
+    def redo_steps(self) -> list[Step]:
+        """The steps undone, the next to redo last."""
+        return self.history.redo_steps
 
     # -- camera (the view and its navigation: navigation.Navigation) ---------------------
     @property
@@ -458,7 +454,6 @@ class LiveController:
             ops.append(View(op.camera))
         ops.append(op)
         self._push(Step(ops, U, F, pre, lineage=then(self.lineage, step)))
-        self.redo_steps.clear()
         self._last_view = op.camera
         self._show(U, F)
         self.last_error = ""
@@ -466,11 +461,9 @@ class LiveController:
                  f"handles below to adjust its {SPLINES[op.type][1]})")
         self.autosave()
 
-    def _push(self, step: Step):
-        """Append a step; only the last one keeps its per-stroke state (memory)."""
-        if self.steps:
-            self.steps[-1].pre = None
-        self.steps.append(step)
+    def _push(self, step: Step, clear_redo: bool = True):
+        """Append a step (``History.push``) and show its spline strip."""
+        self.history.push(step, clear_redo)
         self._sync_spline()
 
     def _sync_spline(self):
@@ -510,10 +503,9 @@ class LiveController:
             self.version += 1
             self.error(f"{e} (the spline was not changed)")
             return
-        self.steps[-1] = Step(st.ops[:-1] + [op], U, F2, pre, replaced=st,
-                              lineage=then(before.lineage if before is not None else None,
-                                           step))
-        self.redo_steps.clear()
+        self.history.replace_last(Step(st.ops[:-1] + [op], U, F2, pre, replaced=st,
+                                       lineage=then(before.lineage if before is not None
+                                                    else None, step)))
         self._show(U, F2)
         self._sync_spline()
         self.say(f"{op.type}: {ed.label} set to "
@@ -560,7 +552,7 @@ class LiveController:
         """Apply a session operation (as read from a file) as one undoable step."""
         if isinstance(op, View):
             self._last_view = op.camera
-            self._push(Step([op], self.U, self.F, lineage=self.lineage))
+            self._push(Step([op], self.U, self.F, lineage=self.lineage), clear_redo=False)
             self.nav.take(op.camera)
             return
         self._apply(op)
@@ -570,10 +562,7 @@ class LiveController:
             self.say("nothing to undo")
             return
         self.cancel(quiet=True)
-        last = self.steps.pop()
-        if last.replaced is not None:                  # a spline edit: back to before it
-            self.steps.append(last.replaced)
-        self.redo_steps.append(last)
+        self.history.undo()                            # a spline edit: back to before it
         self._drop_morph()
         self._sync_spline()
         U, F = (self.steps[-1].U, self.steps[-1].F) if self.steps else (self.V0, self.F0)
@@ -587,10 +576,8 @@ class LiveController:
             self.say("nothing to redo")
             return
         self.cancel(quiet=True)
-        step = self.redo_steps.pop()
-        if step.replaced is not None:
-            self.steps.pop()
-        self.steps.append(step)
+        self.history.redo()
+        step = self.steps[-1]
         self._sync_spline()
         self._last_view = self._view_before(len(self.steps))
         self._show(step.U, step.F)
@@ -602,15 +589,11 @@ class LiveController:
             self.morph = None
 
     def _view_before(self, k):
-        cam = self.first_camera
-        for st in self.steps[:k]:
-            for op in st.ops:
-                cam = op.camera
-        return cam
+        return self.history.view_before(k, self.first_camera)
 
     # -- session ------------------------------------------------------------------------
     def session_operations(self) -> list:
-        return [op for st in self.steps for op in st.ops]
+        return self.history.operations()
 
     def session(self, path=None) -> Session:
         """The operations so far as a stroke session (``mesh`` relative to ``path``'s folder

@@ -371,3 +371,34 @@ def test_smoothing_can_be_turned_off_for_the_next_operations(ctl, cow, leg):
     assert not np.array_equal(plain, apply_operation(V, F, op)[0])    # smoothing matters here
     ctl.key("o")
     assert ctl.smooth and "smoothing off" not in ctl.status()
+
+
+def test_the_history_undoes_redoes_and_a_new_step_clears_the_redo():
+    """History alone: undo then redo gives the steps back; a spline edit's replacement is
+    undone to the step it replaced; a new step (not a replayed view) clears what was undone;
+    only the last step keeps its per-stroke state; the views before each step."""
+    from sketchdeform.camera import Camera
+    from sketchdeform.history import History, Step
+    from sketchdeform.operations import View
+    cams = [Camera.look_at(64, 48, [0, 0, k + 2.0], [0, 0, 0], [0, 1, 0], 30.0) for k in range(3)]
+    U = np.zeros((3, 3))
+    F = np.array([[0, 1, 2]])
+    h = History()
+    a = Step([View(cams[1])], U, F, pre="a")
+    b = Step([View(cams[2])], U, F, pre="b")
+    h.push(a)
+    h.push(b)
+    assert a.pre is None and b.pre == "b" and h.last is b
+    assert h.view_before(0, cams[0]) is cams[0] and h.view_before(2, cams[0]) is cams[2]
+    edit = Step(b.ops, U, F, replaced=b)
+    h.replace_last(edit)
+    assert h.steps == [a, edit] and h.undo() and h.steps == [a, b] and h.redo_steps == [edit]
+    assert h.redo() and h.steps == [a, edit] and not h.redo()
+    assert h.undo() and h.undo() and h.steps == [a] and len(h.redo_steps) == 2
+    h.push(Step([View(cams[0])], U, F), clear_redo=False)       # a replayed view keeps them
+    assert len(h.redo_steps) == 2
+    h.push(Step([View(cams[0])], U, F))
+    assert h.redo_steps == [] and len(h.operations()) == 3
+    while h.undo():
+        pass
+    assert h.steps == [] and not h.undo()
