@@ -16,7 +16,6 @@ vendored MeshLab headers (``third_party/meshlab-2025.07``) and the pymeshlab whe
 """
 from __future__ import annotations
 
-import copy
 import ctypes
 import json
 import os
@@ -28,7 +27,14 @@ from typing import Any
 import numpy as np
 
 from .errors import SketchDeformError
-from .filters import FILTERS, TABLE, run_filter
+from .filter_docs import (  # noqa: F401 (re-exported: the docs are sketchdeform.meshlab's too)
+    PARAMETER_KINDS,
+    filter_docs,
+    method_doc,
+    method_signature,
+    reference_markdown,
+)
+from .filters import FILTERS, run_filter
 from .meshlab_build import (  # noqa: F401 (re-exported: the build is sketchdeform.meshlab's too)
     EDIT_PLUGIN_NAME,
     PLUGIN_NAME,
@@ -243,21 +249,9 @@ def _method(name, error_type):
         except Exception as e:      # PyMeshLabException from the plugin, or ours above
             raise error_type(_details(str(e))) from None
     method.__name__ = method.__qualname__ = name
-    method.__doc__ = _doc(name)
-    method.__signature__ = _signature(name)          # type: ignore[attr-defined]
+    method.__doc__ = method_doc(name)
+    method.__signature__ = method_signature(name)    # type: ignore[attr-defined]
     return method
-
-
-def _signature(name):
-    """``(self, reference='', target='', ...)``: the filter's parameters with the plugin's
-    defaults, what ``help()`` and editors show instead of ``(*args, **kwargs)``."""
-    import inspect
-    doc = next(f for f in TABLE if f["python_name"] == name)
-    defaults = {p["name"]: p.get("default", inspect.Parameter.empty) for p in doc["parameters"]}
-    kind = inspect.Parameter.POSITIONAL_OR_KEYWORD
-    return inspect.Signature([inspect.Parameter("self", kind)] + [
-        inspect.Parameter(k, kind, default=defaults.get(k, inspect.Parameter.empty))
-        for k in FILTERS[name]])
 
 
 def _details(message: str) -> str:
@@ -266,80 +260,11 @@ def _details(message: str) -> str:
     return tail.strip() if sep and head.startswith("Failed to apply filter") else message
 
 
-#: What the bound methods take for each kind of parameter (``filters.FILTERS``), and its unit.
-PARAMETER_KINDS = {
-    "stroke": ("(k, 2) array-like or JSON text", "pixels of the camera's image, x right, y down"),
-    "stroke?": ("(k, 2) array-like or JSON text, optional", "pixels, as a stroke"),
-    "strokes": ("list of (2, 2) array-like or JSON text", "pixels, two points per cut line"),
-    "camera": ("Camera, dict (a stroke-session camera form), open3d PinholeCameraParameters or "
-               "JSON text", "pixels (size, intrinsics), the mesh's units (eye, extrinsic)"),
-    "camera?": ("Camera, dict, open3d PinholeCameraParameters or JSON text, optional",
-                "pixels (size, intrinsics), the mesh's units (eye, extrinsic)"),
-    "spline": ("(c, 2) array-like or JSON text, optional", "s in [0, 1] (fraction of the "
-               "curve's length) to F(s), a factor"),
-    "frames": ("list of float", "fractions of the bend, 0 the input, 1 the full bend"),
-    "bool": ("bool", ""),
-    "number": ("float (or its text)", "degrees"),
-    "file": ("str or path", "a path"),
-}
-
-
-def filter_docs() -> list:
-    """Every filter's MeshLab name, help and parameters (name, label, help, type, default,
-    hidden; ``gui_only`` for the view, a MeshLab shot that pymeshlab cannot pass) as the
-    compiled plugin declares them, what MeshLab's GUI shows: ``filters.TABLE`` (a copy; no
-    plugin needed)."""
-    return copy.deepcopy(TABLE)
-
-
 def plugin_filter_docs() -> list:
     """The table the built plugin exports (``sketchdeform_filter_docs``): what
     ``filter_table.json`` is written from, and must equal."""
     load(required=True)
     return json.loads(_state["lib"].sketchdeform_filter_docs().decode())
-
-
-def _doc(name):
-    doc = next(f for f in TABLE if f["python_name"] == name)
-    help_ = doc["help"].split("<br>")[0]
-    lines = [f"{doc['name']} (MeshLab filter ``{name}``): {help_}", "", "Parameters",
-             "----------"]
-    params = {p["name"]: p for p in doc["parameters"]}
-    for k, kind in FILTERS[name].items():
-        what, unit = PARAMETER_KINDS[kind]
-        p = params[k]
-        lines += [f"{k} : {what}, default {p['default']!r}",
-                  f"    {p['label']}: {p['help']}" + (f" Unit: {unit}." if unit else "")]
-    return "\n".join(lines)
-
-
-def reference_markdown() -> str:
-    """``docs/FILTERS.md``: every filter and parameter, with its help, default and unit, from
-    the plugin's table (``filters.TABLE``; a test keeps the file equal to this)."""
-    def cell(t):
-        return str(t).replace("|", "\\|").replace("\n", " ")
-    out = ["# The MeshLab filters: reference", "",
-           "Generated from the compiled plugin by `python docs/make_reference.py` (a test "
-           "keeps this file equal to what the plugin declares). Every filter is a MeshLab "
-           "filter: `ms.apply_filter(NAME, ...)` or the bound method `ms.NAME(...)`; in the "
-           "MeshLab GUI, the label. Strokes, cameras, splines and frames travel as JSON text "
-           "(MeshLab string parameters); the bound methods also take arrays, lists and dicts. "
-           "Pixels are those of the camera's image, origin at its top-left corner, y down "
-           "(`docs/STROKES.md`).", ""]
-    for f in TABLE:
-        name = f["python_name"]
-        out += [f"## `{name}` ({f['name']})", "", f["help"].replace("<br>", "\n\n")
-                .replace("<i>", "*").replace("</i>", "*"), "",
-                "| parameter | label | type | default | unit | help |", "|---|---|---|---|---|---|"]
-        for p in f["parameters"]:
-            kind = FILTERS[name].get(p["name"])
-            unit = PARAMETER_KINDS[kind][1] if kind else ""
-            label = p["label"] + (" (hidden)" if p["hidden"] else "") + (
-                " (MeshLab GUI only)" if p.get("gui_only") else "")
-            out.append(f"| `{p['name']}` | {cell(label)} | {p['type']} | "
-                       f"`{json.dumps(p['default'])}` | {cell(unit)} | {cell(p['help'])} |")
-        out.append("")
-    return "\n".join(out)
 
 
 #: A MeshSet of our own, kept for the process: after a failed call a cheap filter succeeds on
