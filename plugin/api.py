@@ -281,9 +281,9 @@ def bend_precomputation(V, F, camera, reference, *, partition=(), smooth=True):
 
 def bend_update(pre, target, *, turning_offset=None, drag=False) -> np.ndarray:
     """The drag update of a bend: positions (n, 3) for ``target``. With ``drag``, a preview
-    through the stroke's smoothing basis (``BendStroke.prepare_drag``, built on the first such
-    call: about 1 s at 100k vertices, once), within a fraction of a pixel of the exact update
-    and about 3x cheaper; without, exactly what a replay gives."""
+    through the stroke's smoothing basis (``BendStroke.prepare_drag``, built once, on the first
+    such call), within a fraction of a pixel of the exact update and cheaper (docs/SPEED.md);
+    without, exactly what a replay gives."""
     from .operations import stroke_points
     from .parallel import blas_threads
     from .sketch import checked_result

@@ -856,7 +856,7 @@ def _set_positions(ms, U) -> None:
     mesh's vertices to the origin (a frozen transform), then MeshLab's linear morph to the
     layer at 100 %, ``0 + (u - 0) * 1 == u`` exactly; the layer is removed. (The expression
     filter it replaces, ``compute_coord_by_function``, parsed three expressions per vertex:
-    1.5 s at 1M vertices against 0.5 s.)"""
+    3x slower, docs/SPEED.md.)"""
     import pymeshlab
     mid = ms.current_mesh_id()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.ascontiguousarray(U, dtype=np.float64)),

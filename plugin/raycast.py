@@ -279,8 +279,7 @@ def drawn_over_point(V, F, camera: Camera, Q, boxes=None):
 
     def cast(a):
         # one point a cast: the faces a cast looks at are those near all its rays, so rays
-        # far apart on the screen cost less apart (3 ms each on the 100k cylinder, 17 ms
-        # together)
+        # far apart on the screen cost less apart (docs/SPEED.md)
         S = np.column_stack([np.interp(a, s, Q[:, 0]), np.interp(a, s, Q[:, 1])])
         got = [first_hits(V, F, camera, S[j:j + 1], boxes) for j in range(len(S))]
         t = np.concatenate([g[0] for g in got])

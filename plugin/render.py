@@ -18,8 +18,8 @@ _CTX = None
 _PROG = None
 
 BACKGROUND = (1.0, 1.0, 1.0, 1.0)
-#: Faces a render draws at a time (bounds its temporaries and the driver's buffers: 2M faces
-#: at 1M vertices peaked at 1.07 GB traced and 1.68 GB resident in one piece).
+#: Faces a render draws at a time (bounds its temporaries and the driver's buffers; in one
+#: piece a big mesh's render held several times the mesh: docs/SPEED.md).
 RENDER_FACES = 1 << 17
 from .colours import BASE as BASE_COLOR  # noqa: E402,F401  (render.s_colors stays)
 

@@ -265,7 +265,7 @@ def vertex_patches(adj: VertexAdjacency, order=None, size: int | None = None) ->
     else:
         cell = np.empty(n, dtype=it)
         cell[np.asarray(order)] = np.arange(n, dtype=it) // size
-    # each entry's row, made here and dropped (``adj.rows`` would keep it: 24 MB at 1M)
+    # each entry's row, made here and dropped (``adj.rows`` would keep it: 4 bytes an entry)
     rows = np.repeat(np.arange(n, dtype=it), np.diff(adj.indptr))
     out = np.repeat(cell, np.diff(adj.indptr)) != cell[adj.indices]
     del cell
