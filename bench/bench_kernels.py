@@ -11,18 +11,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 
-
-def times(fn, repeat):
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return float(np.min(ts)), float(np.median(ts))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_bend import times  # noqa: E402  (the benches' one timer)
 
 
 def ms(v):
@@ -71,7 +66,7 @@ def main():
         ]
         for name, fast, ref in cases:
             fast(), ref()                                   # warm
-            tf, tr = times(fast, a.repeat), times(ref, a.repeat)
+            tf, tr = times(fast, a.repeat)[0], times(ref, a.repeat)[0]
             print(f"| cylinder {len(V) // 1000}k | {name} | {ms(tf)} | {ms(tr)} | "
                   f"{tr[0] / tf[0]:.1f}x |")
 

@@ -97,14 +97,20 @@ def textured_obj(path, V, F, quads=True):
     return lines
 
 
-def test_obj_in_obj_out_keeps_every_line_but_the_positions(tmp_path, cow):
-    V, F, U = cow
-    mesh = tmp_path / "cow.obj"
+def _apply_to_textured_obj(tmp_path, session, V, F):
+    """``sketchdeform apply session`` on an OBJ of (V, F) with UVs, groups and materials
+    (:func:`textured_obj`): the input's lines and the output's."""
+    mesh = tmp_path / "input.obj"
     before = textured_obj(mesh, V, F)
     out = tmp_path / "bent.obj"
-    r = run("apply", SESSION, "--mesh", mesh, "-o", out)
+    r = run("apply", session, "--mesh", mesh, "-o", out)
     assert r.returncode == 0, r.stderr
-    after = out.read_text().splitlines()
+    return before, out.read_text().splitlines()
+
+
+def test_obj_in_obj_out_keeps_every_line_but_the_positions(tmp_path, cow):
+    V, F, U = cow
+    before, after = _apply_to_textured_obj(tmp_path, SESSION, V, F)
     assert len(after) == len(before)
     other = [i for i, line in enumerate(before) if not line.startswith("v ")]
     assert [after[i] for i in other] == [before[i] for i in other]      # UVs, faces, groups
@@ -317,19 +323,14 @@ def test_a_refined_obj_keeps_its_lines_and_interpolates_its_uvs(tmp_path, refine
     triangles, whose new corners' texture coordinates are the input's interpolated (linear
     in the position here, so exactly the linear function at the new vertex)."""
     V, F, r = refined
-    mesh = tmp_path / "tube.obj"
-    before = textured_obj(mesh, V, F)
-    out = tmp_path / "bent.obj"
-    p = run("apply", REFINE, "--mesh", mesh, "-o", out)
-    assert p.returncode == 0, p.stderr
-    after = out.read_text().splitlines()
+    before, after = _apply_to_textured_obj(tmp_path, REFINE, V, F)
     assert after[:4] == before[:4]                              # comment, mtllib, g, usemtl
     kept_faces = [line for line in before if line.startswith("f ")
                   and line in set(after)]
     assert 0 < len(kept_faces) < len([line for line in before if line.startswith("f ")])
     assert any(len(line.split()) == 5 for line in kept_faces)   # unsplit quads stay quads
     ms = pymeshlab.MeshSet()
-    ms.load_new_mesh(str(out))
+    ms.load_new_mesh(str(tmp_path / "bent.obj"))
     m = ms.current_mesh()
     assert m.vertex_number() == len(r.V) and m.face_number() == len(r.F)
     assert np.abs(m.vertex_matrix() - r.U).max() == 0
