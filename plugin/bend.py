@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import compiled
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
@@ -470,8 +471,11 @@ def _drag_positions(data: BendData, T, theta, angles_of) -> np.ndarray:
         cm1 = np.cos(th)
         sn = np.sin(th, out=th)
         cm1 -= 1.0
-        d1, d2 = data.d1[sl], data.d2[sl]
         w = np.interp(data.s[sl], tt, zT)
+        if compiled.bend_drag_rows(cm1, sn, data.d1, data.d2, w, lay.anchor2, pl.e1, pl.e2,
+                                   lay.rest, lay.flat, sl.start, sl.stop, Uf):
+            return                            # the same arithmetic below, in one pass
+        d1, d2 = data.d1[sl], data.d2[sl]
         w -= lay.anchor2[sl]
         a = cm1 * d1
         a -= sn * d2

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 2
+VERSION = 3
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -46,6 +46,11 @@ def _declare(lib) -> None:
                                       ctypes.c_double, _i64p, f64p, _i32p, f64p, f64p, _i64p,
                                       _i32p, f64p]
     lib.sd_smoothing_rows.restype = ctypes.c_int64
+    f32p = ctypes.POINTER(ctypes.c_float)
+    lib.sd_bend_drag_rows.argtypes = [f32p, f32p, f64p, f64p, f64p, f64p, f64p, f64p, f64p,
+                                      _i64p, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64,
+                                      f64p]
+    lib.sd_bend_drag_rows.restype = None
 
 
 def library():
@@ -153,3 +158,36 @@ def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: flo
     n_in = room - nr
     return {"count": count, "data": data[:n_in + m], "idx": idx[:n_in + m], "d": d, "wc": wc,
             "ring_rows": ring_rows[:nr], "ring_cols": ring_cols[:nr], "ring_w": ring_w[:nr]}
+
+
+def _is(a, dtype, ndim) -> bool:
+    return isinstance(a, np.ndarray) and a.dtype == dtype and a.ndim == ndim and \
+        a.flags.c_contiguous
+
+
+def bend_drag_rows(cm1, sn, d1, d2, w, anchor2, e1, e2, rest, flat, lo: int, hi: int,
+                   Uf) -> bool:
+    """A bend drag's region rows ``lo:hi`` written into the flat positions ``Uf`` by the
+    kernels (``bend._drag_positions``' arithmetic after its float32 cosines ``cm1`` (less 1)
+    and sines ``sn``, the same float64 operations in the same order: bitwise its result);
+    False without the kernels or where an array is not of the kind they read (the caller's
+    numpy code then runs)."""
+    lib = library()
+    if lib is None:
+        return False
+    r = len(d1)
+    if not (_is(cm1, np.float32, 1) and _is(sn, np.float32, 1) and len(cm1) == hi - lo
+            and len(sn) == hi - lo and _is(d1, np.float64, 1) and _is(d2, np.float64, 1)
+            and len(d2) == r and _is(w, np.complex128, 1) and len(w) == hi - lo
+            and _is(anchor2, np.complex128, 1) and len(anchor2) == r
+            and _is(rest, np.float64, 2) and rest.shape == (3, r)
+            and _is(flat, np.int64, 2) and flat.shape == (3, r) and _is(Uf, np.float64, 1)
+            and 0 <= lo <= hi <= r):
+        return False
+    f64p, f32p = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_float)
+    e1 = np.ascontiguousarray(e1, dtype=np.float64)
+    e2 = np.ascontiguousarray(e2, dtype=np.float64)
+    lib.sd_bend_drag_rows(_ptr(cm1, f32p), _ptr(sn, f32p), _ptr(d1, f64p), _ptr(d2, f64p),
+                          _ptr(w, f64p), _ptr(anchor2, f64p), _ptr(e1, f64p), _ptr(e2, f64p),
+                          _ptr(rest, f64p), _ptr(flat, _i64p), r, lo, hi, _ptr(Uf, f64p))
+    return True

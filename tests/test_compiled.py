@@ -116,3 +116,34 @@ def test_the_smoothing_rows_kernel_gives_numpys_system(monkeypatch):
                     assert np.array_equal(getattr(M, k), getattr(W, k))
                     assert getattr(M, k).dtype == getattr(W, k).dtype
             assert np.array_equal(got.wc, want.wc) and np.array_equal(got.ring, want.ring)
+
+
+@needs_kernels
+def test_the_bend_drag_kernel_gives_numpys_positions(monkeypatch):
+    """A bend's live drag on a cylinder, smoothing through the basis and off, several targets
+    (the reference among them): the compiled region rows give numpy's positions bitwise."""
+    from sketchdeform import parallel
+    from sketchdeform.bend import drag_solve
+    from sketchdeform.camera import Camera
+    from sketchdeform.sketch import sketch_bend_precomputation, target_of
+    from sketchdeform.smoothing import drag_basis
+    V, F = cylinder_with(20_000)
+    cam = Camera.look_at(800, 800, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
+    ref = cam.project(np.linspace([0, 0.1, 0.1], [0, 0.8, 0.1], 60))[0]
+    adj = topology.vertex_adjacency(F, len(V))
+    for smooth in (True, False):
+        pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj, smooth=smooth)
+        if smooth:
+            with parallel.blas_threads():
+                drag_basis(pre.data, pre.data.joint)
+        for bend in (0.0, 0.4, 1.2):
+            a = np.linspace(0, bend, len(ref))
+            tgt = ref[0] + np.column_stack([np.cumsum(np.sin(a)), -np.cumsum(np.cos(a))]) * \
+                (np.linalg.norm(ref[-1] - ref[0]) / len(ref))
+            T = target_of(pre, ref if bend == 0 else tgt)
+            got = drag_solve(pre.data, T)
+            monkeypatch.setenv("SKETCHDEFORM_KERNELS", "numpy")
+            want = drag_solve(pre.data, T)
+            monkeypatch.delenv("SKETCHDEFORM_KERNELS")
+            assert np.array_equal(got, want), (smooth, bend)
+            assert bend > 0 or np.array_equal(got, pre.data.V)

@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 2
+#define SD_KERNELS_VERSION 3
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -179,4 +179,35 @@ SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const doub
 		count[i] = at - first;
 	}
 	return ring;
+}
+
+/* A bend's drag, the region's rows lo..hi-1 (bend._drag_positions' region_rows after its
+ * cosines and sines, numpy's float64 arithmetic in numpy's order): with c = cm1[i] and
+ * s = sn[i] (float32, cos - 1 and sin of the angle), w = the target's point at the row's s
+ * less its anchor (complex, interleaved), a = c d1 - s d2 + Re w, b = s d1 + c d2 + Im w, and
+ * each coordinate k: U[flat[k][i]] = a e1[k] + b e2[k] + rest[k][i]. rest and flat are
+ * (3, r) row-major; cm1, sn, w are the block's own (index i - lo). */
+SD_KERNEL void sd_bend_drag_rows(const float* cm1, const float* sn, const double* d1,
+                                 const double* d2, const double* w, const double* anchor2,
+                                 const double* e1, const double* e2, const double* rest,
+                                 const int64_t* flat, int64_t r, int64_t lo, int64_t hi,
+                                 double* U)
+{
+	for (int64_t i = lo; i < hi; ++i) {
+		const double c = cm1[i - lo], s = sn[i - lo];
+		const double wr = w[2 * (i - lo)] - anchor2[2 * i];
+		const double wi = w[2 * (i - lo) + 1] - anchor2[2 * i + 1];
+		double a = c * d1[i];
+		a -= s * d2[i];
+		a += wr;
+		double b = s * d1[i];
+		b += c * d2[i];
+		b += wi;
+		for (int k = 0; k < 3; ++k) {
+			double col = a * e1[k];
+			col += b * e2[k];
+			col += rest[k * r + i];
+			U[flat[k * r + i]] = col;
+		}
+	}
 }
