@@ -4,7 +4,8 @@
 
 Per size (the generated cylinder, the bench's long stroke's band for the smoothing system):
 the vertex adjacency, the weld of a mesh with nothing to weld (hashed against the sort of
-whole rows), the smoothing system's rows, and a stable sort of random keys; min and median
+whole rows), the smoothing system's rows, a stable sort of random keys, and the long stroke's
+drag through its smoothing basis; min and median
 of ``--repeat`` runs each, the kernel's and numpy's alternating. Nothing here gates a test.
 """
 from __future__ import annotations
@@ -29,9 +30,12 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="*", default=[100_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
-    from sketchdeform import compiled, topology
-    from sketchdeform.builtin_meshes import cylinder_with
-    from sketchdeform.smoothing import smoothing_precomputation
+    from bench_bend import case
+
+    from sketchdeform import compiled, parallel, topology
+    from sketchdeform.bend import drag_solve
+    from sketchdeform.sketch import sketch_bend_precomputation, target_of
+    from sketchdeform.smoothing import drag_basis, smoothing_precomputation
     if compiled.library() is None:
         raise SystemExit("the compiled kernels are not built: pip install -e . or "
                          "sketchdeform build-plugin")
@@ -40,8 +44,12 @@ def main():
     print("|---|---|---|---|---|")
     rng = np.random.default_rng(0)
     for n in a.sizes:
-        V, F = cylinder_with(n)
+        V, F, cam, ref, tgt = case(n, "long")
         adj = topology.vertex_adjacency(F, len(V))
+        pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj)
+        with parallel.blas_threads():
+            drag_basis(pre.data, pre.data.joint)
+        T = target_of(pre, tgt)
         band = np.flatnonzero((V[:, 1] > 0.1) & (V[:, 1] < 0.8))
         keys = rng.integers(0, 2**40, 2 * n)
 
@@ -63,6 +71,8 @@ def main():
              numpy(lambda: smoothing_precomputation(V, adj, band))),
             (f"stable sort of {2 * n // 1000}k random keys", lambda: compiled.stable_argsort(keys),
              lambda: np.argsort(keys, kind="stable")),
+            (f"bend drag through the basis ({len(pre.data.idx) // 1000}k rows)",
+             lambda: drag_solve(pre.data, T), numpy(lambda: drag_solve(pre.data, T))),
         ]
         for name, fast, ref in cases:
             fast(), ref()                                   # warm

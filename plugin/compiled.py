@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import threading
 import warnings
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,7 @@ _HERE = Path(__file__).resolve().parent
 PLACES = (_HERE / "_plugin" / LIBRARY, _HERE / "meshlab_cpp" / "build-double" / LIBRARY)
 
 _state: dict[str, Any] = {"lib": None, "tried": None}
+_LOADING = threading.Lock()             # the kernels' callers run in the workers' threads
 
 _i64p = ctypes.POINTER(ctypes.c_int64)
 _i32p = ctypes.POINTER(ctypes.c_int32)
@@ -61,7 +63,14 @@ def library():
         return None
     if _state["tried"] == choice:
         return _state["lib"]
-    _state["tried"], _state["lib"] = choice, None
+    with _LOADING:
+        if _state["tried"] != choice:
+            _load(choice)
+    return _state["lib"]
+
+
+def _load(choice: str) -> None:
+    _state["lib"] = None
     places = (Path(choice),) if choice else PLACES
     path = next((p for p in places if p.is_file()), None)
     why = None
@@ -79,11 +88,11 @@ def library():
             else:
                 _declare(lib)
                 _state["lib"] = lib
+    _state["tried"] = choice
     if why is not None:
         warnings.warn(f"sketchdeform: the compiled kernels are not used ({why}); numpy runs "
                       f"instead, slower on big meshes: reinstall the package, or run "
-                      f"sketchdeform build-plugin in a checkout", RuntimeWarning, stacklevel=3)
-    return _state["lib"]
+                      f"sketchdeform build-plugin in a checkout", RuntimeWarning, stacklevel=5)
 
 
 def _ptr(a: np.ndarray, kind):
