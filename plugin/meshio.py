@@ -851,10 +851,11 @@ _TO_ORIGIN = np.diag([0.0, 0.0, 0.0, 1.0])
 
 
 def _set_positions(ms, U) -> None:
-    """The current mesh of ``ms`` with its vertices at ``U`` (n, 3), bitwise, every other
-    attribute as it was. pymeshlab has no setter: ``U`` goes in as a point cloud layer, the
-    mesh's vertices to the origin (a frozen transform), then MeshLab's linear morph to the
-    layer at 100 %, ``0 + (u - 0) * 1 == u`` exactly; the layer is removed. (The expression
+    """The current mesh of ``ms`` with its vertices at ``U`` (n, 3), exactly (a coordinate
+    -0.0 comes out as 0.0, the same number), every other attribute as it was. pymeshlab has
+    no setter: ``U`` goes in as a point cloud layer, the mesh's vertices to the origin (a
+    frozen transform), then MeshLab's linear morph to the layer at 100 %,
+    ``0 + (u - 0) * 1 == u``; the layer is removed. (The expression
     filter it replaces, ``compute_coord_by_function``, parsed three expressions per vertex:
     3x slower, docs/SPEED.md.)"""
     import pymeshlab
