@@ -300,8 +300,8 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     if smooth:
         C = smoothed_curve(C, curve_sigma(camera, plane.origin))
     region = region_of_interest(V, F, C, adjacency, band_width(camera, C[0]),
-                                cut_planes(camera, partition,
-                                           name.replace("reference", "partition")), boxes,
+                                cut_planes(camera, partition, _sibling(name, "partition")),
+                                boxes,
                                 stroke_body(V, F, camera, Q, adjacency, boxes), camera)
     joint = 0.0                  # the joint at the start cut, in s (a length in pixels)
     if smooth and tol.JOINT_PX > 0:
@@ -359,7 +359,7 @@ def bend_target(pre: BendStroke, target, name="target", turning_offset=None) -> 
     ``turning_offset`` ([s, F(s)] control points) is given (paper 5.3)."""
     T = _raw_target(pre, target, name)
     if turning_offset is not None:          # per node of the filtered stroke, as drawn (eq. 8)
-        F = control_spline(turning_offset, name=name.replace("target", "turning_offset"))
+        F = control_spline(turning_offset, name=_sibling(name, "turning_offset"))
         T = offset_target(T, pre.plane, F)
     return _smoothed_target(pre, T)
 
@@ -438,6 +438,14 @@ def _key(key: str, name: str) -> str:
     """The name of an operation's field in messages: ``operations[0].target``, or just
     ``target`` where the operation has no key of its own (a filter's parameters)."""
     return f"{key}.{name}" if key else name
+
+
+def _sibling(name: str, field: str) -> str:
+    """The name of another field of the operation a field's name belongs to:
+    ``operations[0].reference`` -> ``operations[0].partition``, ``reference`` ->
+    ``partition``."""
+    head, dot, _ = name.rpartition(".")
+    return f"{head}{dot}{field}"
 
 
 def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
