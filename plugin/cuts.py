@@ -304,11 +304,12 @@ def _dual_arcs(F, faces, nv):
     order = np.argsort(key, kind="stable")
     ks = key[order]
     same = ks[1:] == ks[:-1]
-    i, j = fi[order[:-1][same]], fi[order[1:][same]]
-    e = np.column_stack([lo[order[:-1][same]], hi[order[:-1][same]]])
+    first, second = order[:-1][same], order[1:][same]     # the two sides of each shared edge
+    i, j = fi[first], fi[second]
+    e = np.column_stack([lo[first], hi[first]])
     inner = np.zeros(len(key), dtype=bool)
-    inner[order[:-1][same]] = True
-    inner[order[1:][same]] = True
+    inner[first] = True
+    inner[second] = True
     return i, j, e, fi[~inner], np.column_stack([lo[~inner], hi[~inner]])
 
 
