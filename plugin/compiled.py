@@ -117,8 +117,8 @@ def stable_argsort(keys) -> np.ndarray:
 def vertex_adjacency_arrays(F, n: int) -> tuple | None:
     """(indptr (n + 1,) int64, indices int32): the CSR rows of the vertex adjacency of the
     triangles ``F`` (``topology.vertex_adjacency``'s), by the kernels; None without them, at
-    2**31 vertices or more, or with a face index out of range (the caller's numpy path then
-    runs, and reports it)."""
+    2**31 vertices or more, with a face index out of range or where the kernel's memory ran
+    out (the caller's numpy path then runs, and reports it)."""
     lib = library()
     if lib is None or n >= 2**31 - 1:
         return None
@@ -140,8 +140,8 @@ def vertex_adjacency_arrays(F, n: int) -> tuple | None:
 def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: float,
                    ratio: float) -> dict | None:
     """Rows ``lo:hi`` of the smoothing system (``smoothing._system_block``'s dict, the same
-    arrays) by the kernels; None without them or where an index array is not int32 (the
-    caller's numpy code then runs)."""
+    arrays) by the kernels; None without them, where an index array is not int32 or where
+    the kernel's memory ran out (the caller's numpy code then runs)."""
     lib = library()
     if lib is None or indices.dtype != np.int32 or local.dtype != np.int32:
         return None
@@ -164,6 +164,8 @@ def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: flo
                                _ptr(data, f64p), _ptr(idx, _i32p), _ptr(d, f64p),
                                _ptr(wc, f64p), _ptr(ring_rows, _i64p), _ptr(ring_cols, _i32p),
                                _ptr(ring_w, f64p))
+    if nr < 0:
+        return None                               # no memory there: numpy's path says so
     n_in = room - nr
     return {"count": count, "data": data[:n_in + m], "idx": idx[:n_in + m], "d": d, "wc": wc,
             "ring_rows": ring_rows[:nr], "ring_cols": ring_cols[:nr], "ring_w": ring_w[:nr]}

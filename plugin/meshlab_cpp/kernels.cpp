@@ -69,7 +69,8 @@ SD_KERNEL int sd_stable_argsort_u64(const uint64_t* keys, int64_t n, int64_t* ou
 /* The vertex adjacency of m triangles F (int32, m x 3) over n vertices, as CSR rows (each
  * row's neighbours sorted, each once; a degenerate side (i, i) is no edge): topology.
  * vertex_adjacency's arrays. indptr: n + 1 int64; indices: room for 6 m int32 (the count is
- * returned; the rest of the room is left as it was). -1 where a face index is out of range. */
+ * returned; the rest of the room is left as it was). -1 where a face index is out of range,
+ * -2 where memory ran out. */
 SD_KERNEL int64_t sd_vertex_adjacency(const int32_t* F, int64_t m, int64_t n, int64_t* indptr,
                                       int32_t* indices)
 {
@@ -85,7 +86,13 @@ SD_KERNEL int64_t sd_vertex_adjacency(const int32_t* F, int64_t m, int64_t n, in
 			}
 		}
 	for (int64_t v = 0; v < n; ++v) indptr[v + 1] += indptr[v];
-	std::vector<int64_t> fill(indptr, indptr + n);
+	std::vector<int64_t> fill;
+	try {                               // no exception crosses the C interface
+		fill.assign(indptr, indptr + n);
+	}
+	catch (...) {
+		return -2;
+	}
 	for (int64_t f = 0; f < m; ++f)
 		for (int s = 0; s < 3; ++s) {
 			const int32_t a = F[3 * f + s], b = F[3 * f + (s + 1) % 3];
@@ -118,7 +125,7 @@ SD_KERNEL int64_t sd_vertex_adjacency(const int32_t* F, int64_t m, int64_t n, in
  * neighbour, d + wc at the row's own column lo + i in its sorted place; the others go to the
  * ring (row lo + i, vertex c, w). Sized by the caller: count, d, wc m; data, idx (the row's
  * entries plus one) and the ring arrays the block's adjacency entries plus m. Returns the
- * number of ring entries. */
+ * number of ring entries, -1 where memory ran out. */
 SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const double* z,
                                     const int64_t* indptr, const int32_t* indices,
                                     const int64_t* free, const int32_t* local, int64_t lo,
@@ -128,10 +135,18 @@ SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const doub
 {
 	int64_t at = 0, ring = 0;
 	std::vector<double> w;
+	int64_t longest = 0;
+	for (int64_t i = lo; i < hi; ++i)
+		longest = std::max(longest, indptr[free[i] + 1] - indptr[free[i]]);
+	try {                               // no exception crosses the C interface
+		w.resize(static_cast<size_t>(longest));
+	}
+	catch (...) {
+		return -1;
+	}
 	for (int64_t i = 0; i < hi - lo; ++i) {
 		const int64_t v = free[lo + i];
 		const int64_t a = indptr[v], b = indptr[v + 1];
-		w.resize(static_cast<size_t>(b - a));
 		double sum = 0.0;
 		for (int64_t j = a; j < b; ++j) {
 			const int32_t c = indices[j];
