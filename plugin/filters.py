@@ -28,6 +28,7 @@ import numpy as np
 
 from .errors import SketchDeformError
 from .meshio import MESH_MAGIC, check_mesh, read_sdmesh, write_sdmesh  # noqa: F401
+from .operations import operation_from_dict, parse_camera, stroke_points
 from .refinement import FaceLineage, InputOrigin, on_input_vertices
 
 #: The plugin's filter table: every filter's Python and MeshLab names, help and parameters
@@ -252,25 +253,23 @@ def _required(params, key, what):
 
 STROKE_WHAT = "a list of [x, y] screen points, e.g. [[325, 418], [320, 516]]"
 SPLINE_WHAT = "spline control points [[s, F(s)], ...] with s increasing in [0, 1]"
+PARTITION_WHAT = "a list of cut lines, each two [x, y] screen points"
 
 
-def _stroke(params, key, optional=False):
-    from .operations import stroke_points
+def _text(params, key, what, optional=False):
+    """A JSON-text parameter decoded into the session's form (lists of numbers), or absent
+    (None) where ``optional`` and left empty: the transport undone, nothing checked yet."""
     if optional and params.get(key, "") in ("", None):
         return None
-    return stroke_points(_json(_required(params, key, STROKE_WHAT), key, STROKE_WHAT), key)
+    return _json(_required(params, key, what), key, what)
 
 
-def _spline(params, key):
-    from .operations import spline_points
-    text = params.get(key, "")
-    if text in ("", None):
-        return None
-    return spline_points(_json(text, key, SPLINE_WHAT), key)
+def _stroke(params, key):
+    """A stroke parameter of a filter that is not an operation (the region, the morph)."""
+    return stroke_points(_text(params, key, STROKE_WHAT), key)
 
 
 def _camera(params):
-    from .operations import parse_camera
     what = ('a camera object, e.g. {"width": 800, "height": 600, "eye": [0, 0, 3], '
             '"target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40}; in MeshLab\'s dialog, '
             'View > Get shot (Current Trackball) makes the 3D view the camera')
@@ -298,31 +297,34 @@ def check_params(name, params) -> dict:
 
 def operation(name, params):
     """The session operation (``operations.Bend``, ``Twist`` or ``Scale``) a deformation
-    filter's parameters describe: the same record ``sketchdeform apply`` replays."""
-    from .operations import Bend, Scale, Twist, parse_partition
+    filter's parameters describe: the same record ``sketchdeform apply`` replays. The
+    parameters are turned into the session's JSON form here and checked once, by
+    ``operations.operation_from_dict``, the validator of the session files."""
     params = check_params(name, params)
+    camera = _camera(params)
     if name == "apply_coord_sketch_bend":
-        part = params.get("partition", "")
-        lines = [] if part in ("", None) else parse_partition(
-            _json(part, "partition", "a list of cut lines, each two [x, y] screen points"),
-            "partition")
-        return Bend(_camera(params), reference=_stroke(params, "reference"),
-                    target=_stroke(params, "target"), partition=tuple(lines),
-                    turning_offset=_spline(params, "turning_offset"),
-                    smooth=_flag(params, "smooth"), refine=_flag(params, "refine"))
-    if name == "apply_coord_sketch_twist":
+        o = {"type": "bend", "reference": _text(params, "reference", STROKE_WHAT),
+             "target": _text(params, "target", STROKE_WHAT),
+             "partition": _text(params, "partition", PARTITION_WHAT, optional=True) or [],
+             "turning_offset": _text(params, "turning_offset", SPLINE_WHAT, optional=True),
+             "smooth": params["smooth"], "refine": params["refine"]}
+    elif name == "apply_coord_sketch_twist":
         angle = _number(params, "angle", "a number of degrees")
-        amount = _stroke(params, "amount", optional=True)
+        amount = _text(params, "amount", STROKE_WHAT, optional=True)
         if (amount is None) == (angle == 0):
             raise SketchDeformError("angle: give exactly one of a non-zero angle (degrees) or "
                                     "an amount stroke (one degree per pixel)")
-        return Twist(_camera(params), reference=_stroke(params, "reference"),
-                     angle=None if amount is not None else angle, amount=amount,
-                     speed=_spline(params, "speed"), smooth=_flag(params, "smooth"))
-    if name == "apply_coord_sketch_scale":
-        return Scale(_camera(params), reference=_stroke(params, "reference"),
-                     profile=_spline(params, "profile"), smooth=_flag(params, "smooth"))
-    raise SketchDeformError(f"{name}: not a deformation filter")
+        o = {"type": "twist", "reference": _text(params, "reference", STROKE_WHAT),
+             **({"angle": angle} if amount is None else {"amount": amount}),
+             "speed": _text(params, "speed", SPLINE_WHAT, optional=True),
+             "smooth": params["smooth"]}
+    elif name == "apply_coord_sketch_scale":
+        o = {"type": "scale", "reference": _text(params, "reference", STROKE_WHAT),
+             "profile": _text(params, "profile", SPLINE_WHAT, optional=True),
+             "smooth": params["smooth"]}
+    else:
+        raise SketchDeformError(f"{name}: not a deformation filter")
+    return operation_from_dict(o, "", camera)
 
 
 def _number(params, key, what):

@@ -20,6 +20,7 @@ import numpy as np
 
 from .camera import Camera
 from .errors import CameraError, SessionError, SplineError
+from .stroke import stroke_problem
 
 #: Twists beyond this many degrees are refused (a hundred turns).
 MAX_TWIST_DEGREES = 36000.0
@@ -72,13 +73,14 @@ def point_list(v, key, what="[x, y] screen points") -> np.ndarray:
 
 
 def stroke_points(v, key) -> np.ndarray:
-    """A raw stroke: a list of [x, y] pixels with at least two distinct points."""
+    """A raw stroke: a list of [x, y] pixels that ``stroke.stroke_problem`` accepts (the rule
+    the stroke filter applies too)."""
     if v is None:
         raise SessionError(f"{key}: required, a list of [x, y] screen points")
     P = point_list(v, key)
-    if len(P) < 2 or not np.any(np.abs(P - P[0]).max(axis=1) > 0):
-        raise SessionError(f"{key}: a stroke needs at least two distinct points, got "
-                           f"{len(np.unique(P, axis=0)) if len(P) else 0}; draw a longer stroke")
+    problem = stroke_problem(P)
+    if problem is not None:
+        raise SessionError(f"{key}: {problem}")
     return P
 
 
@@ -246,12 +248,21 @@ def _frozen(a):
     return a
 
 
+def field_key(key: str, name: str) -> str:
+    """The name of an operation's field in messages: ``operations[0].target``, or just
+    ``target`` where the operation has no key of its own (a filter's parameters)."""
+    return f"{key}.{name}" if key else name
+
+
 def _keyed(key, fn, *args):
-    """Run a constructor, putting the operation's key in front of the field it names."""
+    """Run a constructor, putting the operation's key (if it has one) in front of the field
+    it names."""
     try:
         return fn(*args)
     except SessionError as e:
         msg = str(e)
+        if not key:
+            raise
         raise SessionError(f"{key}.{msg}" if msg[:1].isalpha() else f"{key}{msg}") from None
 
 
@@ -361,10 +372,11 @@ class Twist:
     @classmethod
     def from_dict(cls, o: dict, key: str, camera: Camera) -> "Twist":
         if ("angle" in o) == ("amount" in o):
-            raise SessionError(f"{key}: a twist needs exactly one of 'angle' (degrees) or "
-                               f"'amount' (a stroke, one degree per pixel)")
+            raise SessionError(f"{key or 'angle'}: a twist needs exactly one of 'angle' "
+                               f"(degrees) or 'amount' (a stroke, one degree per pixel)")
         if "amount" in o and o["amount"] is None:
-            raise SessionError(f"{key}.amount: required, a list of [x, y] screen points")
+            raise SessionError(f"{field_key(key, 'amount')}: required, a list of [x, y] screen "
+                               f"points")
         return _keyed(key, lambda: cls(
             camera, _required(o, "reference"), o.get("angle"), o.get("amount"), o.get("speed"),
             o.get("smooth", True), _unknown(o, cls)))
@@ -441,7 +453,7 @@ OPERATION_TYPES = {cls.type: cls for cls in (Bend, Twist, Scale, View)}
 
 _KNOWN = {Bend: {"reference", "target", "partition", "turning_offset", "smooth", "refine"},
           Twist: {"reference", "angle", "amount", "speed", "smooth"},
-          Scale: {"reference", "profile"}, View: {"camera"}}
+          Scale: {"reference", "profile", "smooth"}, View: {"camera"}}
 
 
 def _unknown(o, cls) -> dict:
@@ -460,7 +472,10 @@ def _list(v):
 
 
 def operation_from_dict(o, key: str, camera: Camera) -> Operation:
-    """The operation a session's JSON object describes (``camera``: the one in effect)."""
+    """The operation a session's JSON object describes (``camera``: the one in effect): the
+    one validator every face's transport goes through once. ``key`` names the operation in
+    messages (``operations[2]``); empty where the fields are a filter's parameters, which
+    messages name bare (``target: ...``)."""
     if not isinstance(o, dict):
         raise SessionError(f"{key}: each operation must be an object with a 'type'")
     t = o.get("type")

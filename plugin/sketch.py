@@ -31,7 +31,7 @@ from .camera import Camera
 from .cuts import CutPlane
 from .errors import SketchDeformError, StrokeError
 from .morph import morph_frame
-from .operations import Bend, Operation, Scale, Twist, View
+from .operations import Bend, Operation, Scale, Twist, View, field_key
 from .parallel import pinned_blas
 from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
@@ -429,15 +429,9 @@ def twist_angle(op: Twist, key="operation") -> float:
     degree per pixel, positive when its end lies to the right of its start."""
     if op.angle is not None:
         return float(np.radians(op.angle))
-    Q = filtered_stroke(op.amount, name=_key(key, "amount"))
+    Q = filtered_stroke(op.amount, name=field_key(key, "amount"))
     L = float(np.linalg.norm(np.diff(Q, axis=0), axis=1).sum())
     return float(np.radians(L if Q[-1, 0] >= Q[0, 0] else -L))
-
-
-def _key(key: str, name: str) -> str:
-    """The name of an operation's field in messages: ``operations[0].target``, or just
-    ``target`` where the operation has no key of its own (a filter's parameters)."""
-    return f"{key}.{name}" if key else name
 
 
 def _sibling(name: str, field: str) -> str:
@@ -474,9 +468,9 @@ def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None)
             return V, F, None, None
         case Bend():
             pre = sketch_bend_precomputation(V, F, op.camera, op.reference,
-                                             _key(key, "reference"), adjacency, op.smooth,
+                                             field_key(key, "reference"), adjacency, op.smooth,
                                              op.partition)
-            name = _key(key, "target")
+            name = field_key(key, "target")
             if op.refine:
                 r = pre.refined(F, op.target, op.turning_offset, name)
                 return checked_result(r.U, key), r.F, pre, r.lineage
@@ -485,13 +479,13 @@ def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None)
         case Twist():
             theta = twist_angle(op, key)
             axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
-                                              _key(key, "reference"), adjacency, op.smooth)
-            return checked_result(axis.twist(theta, op.speed, name=_key(key, "speed")),
+                                              field_key(key, "reference"), adjacency, op.smooth)
+            return checked_result(axis.twist(theta, op.speed, name=field_key(key, "speed")),
                                   key), F, axis, None
         case Scale():
             axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
-                                              _key(key, "reference"), adjacency, op.smooth)
-            return (checked_result(axis.scale(op.profile, _key(key, "profile")), key), F,
+                                              field_key(key, "reference"), adjacency, op.smooth)
+            return (checked_result(axis.scale(op.profile, field_key(key, "profile")), key), F,
                     axis, None)
     raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
                             f"Twist, Scale or View")

@@ -7,6 +7,29 @@ from . import tolerances as tol
 from .errors import StrokeError
 
 
+def drawn_points(P) -> np.ndarray:
+    """The stroke's samples without exact repeats: a sample closer than
+    ``tolerances.DISTINCT_PX`` on both axes to the one before it (a mouse that did not move
+    between samples) is dropped."""
+    keep = np.ones(len(P), dtype=bool)
+    keep[1:] = np.any(np.abs(np.diff(P, axis=0)) > tol.DISTINCT_PX, axis=1)
+    return P[keep]
+
+
+def stroke_problem(P) -> str | None:
+    """What makes the finite (k, 2) screen stroke ``P`` unusable, or None: the one rule every
+    face and the filter below apply. A stroke needs two distinct points (``drawn_points``) and
+    two ends: one that ends where it starts (to ``DISTINCT_PX``) has no end for the cut planes
+    or the twist's amount to measure from."""
+    D = drawn_points(P)
+    if len(D) < 2:
+        return (f"a stroke needs at least two distinct points, got {len(D)}; draw a longer "
+                f"stroke")
+    if np.hypot(*(D[-1] - D[0])) <= tol.DISTINCT_PX:
+        return "the stroke ends where it starts; draw a stroke with two ends"
+    return None
+
+
 def filtered_stroke(P, merge_px: float | None = None, half_width: int | None = None,
                     name: str = "stroke") -> np.ndarray:
     """Filter a raw screen stroke the way the paper does.
@@ -31,19 +54,17 @@ def filtered_stroke(P, merge_px: float | None = None, half_width: int | None = N
     Raises
     ------
     StrokeError
-        Fewer than two distinct points, or non-finite coordinates.
+        Non-finite coordinates, or a stroke ``stroke_problem`` rejects.
     """
     P = np.asarray(P, dtype=np.float64)
     if P.ndim != 2 or P.shape[1] != 2:
         raise StrokeError(f"{name}: expected a list of [x, y] screen points, got shape {P.shape}")
     if not np.all(np.isfinite(P)):
         raise StrokeError(f"{name}: contains NaN or infinite coordinates; give finite pixels")
-    # Drop exact repeats (a mouse that did not move between samples).
-    keep = np.ones(len(P), dtype=bool)
-    keep[1:] = np.any(np.abs(np.diff(P, axis=0)) > tol.DISTINCT_PX, axis=1)
-    P = P[keep]
-    if len(P) < 2:
-        raise StrokeError(f"{name}: needs at least two distinct points; draw a longer stroke")
+    problem = stroke_problem(P)
+    if problem is not None:
+        raise StrokeError(f"{name}: {problem}")
+    P = drawn_points(P)
     # Averaging filter: a moving mean over 2*h+1 samples, window shrunk near the ends so the
     # end points stay where they were drawn.
     merge_px = tol.MERGE_PX if merge_px is None else merge_px          # read at call time
@@ -64,10 +85,7 @@ def filtered_stroke(P, merge_px: float | None = None, half_width: int | None = N
             kept[-1] = end       # fold the short tail into the last segment
         else:
             kept.append(end)
-    Q = A[kept]
-    if len(Q) < 2 or np.hypot(*(Q[-1] - Q[0])) <= tol.DISTINCT_PX:
-        raise StrokeError(f"{name}: needs at least two distinct points; draw a longer stroke")
-    return Q
+    return A[kept]
 
 
 #: Samples ahead of each point whose distances the merge walk measures at once.

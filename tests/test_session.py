@@ -7,6 +7,7 @@ import pytest
 
 from helpers import STROKES
 from sketchdeform.errors import SessionError
+from sketchdeform.operations import operation_from_dict, parse_camera
 from sketchdeform.session import read_session, session_from_dict, write_session
 
 SPEC_EXAMPLE = {
@@ -158,3 +159,47 @@ def test_operations_are_frozen_values_that_check_themselves():
     with pytest.raises(SessionError, match="smooth: must be true or false"):
         Bend(cam, [[0, 0], [1, 1]], [[0, 0], [2, 2]], smooth="no")
     assert isinstance(cam, Camera) and run_operations is not None
+
+
+def test_a_filters_parameters_are_checked_by_the_session_validator():
+    """The filters turn their JSON-text parameters into the session's form and call the one
+    validator: the same record, and the same message with the key bare."""
+    from sketchdeform.filters import operation
+    cam = {"width": 800, "height": 600, "eye": [0, 0, 3], "target": [0, 0, 0],
+           "up": [0, 1, 0], "fov_y": 40}
+    ref, tgt = [[300, 300], [400, 310], [500, 330]], [[300, 300], [400, 280], [480, 220]]
+    spline = [[0, 0], [0.5, 0.6], [1, 1]]
+    camera = parse_camera(cam, "camera")
+    cases = [
+        ("apply_coord_sketch_bend",
+         dict(reference=ref, target=tgt, partition=[[[350, 250], [350, 350]]],
+              turning_offset=spline, smooth=False, refine=True),
+         {"type": "bend", "reference": ref, "target": tgt,
+          "partition": [[[350, 250], [350, 350]]], "turning_offset": spline, "smooth": False,
+          "refine": True}),
+        ("apply_coord_sketch_twist", dict(reference=ref, amount=tgt, speed=spline),
+         {"type": "twist", "reference": ref, "amount": tgt, "speed": spline}),
+        ("apply_coord_sketch_twist", dict(reference=ref, angle="30"),
+         {"type": "twist", "reference": ref, "angle": 30}),
+        ("apply_coord_sketch_scale", dict(reference=ref, profile=spline, smooth=True),
+         {"type": "scale", "reference": ref, "profile": spline, "smooth": True}),
+    ]
+    for name, p, o in cases:
+        params = {k: v if isinstance(v, (bool, str)) else json.dumps(v) for k, v in p.items()}
+        got = operation(name, {**params, "camera": json.dumps(cam)})
+        assert got.to_dict() == operation_from_dict(o, "operations[0]", camera).to_dict()
+        assert got.extra == {}
+    with pytest.raises(SessionError, match=r"^target: .*at least two distinct") as e:
+        operation("apply_coord_sketch_bend", {"reference": json.dumps(ref),
+                                              "target": "[[1, 2], [1, 2]]",
+                                              "camera": json.dumps(cam)})
+    with pytest.raises(SessionError, match=r"^operations\[0\]\.target: ") as s:
+        operation_from_dict({"type": "bend", "reference": ref, "target": [[1, 2], [1, 2]]},
+                            "operations[0]", camera)
+    assert str(s.value) == f"operations[0].{e.value}"
+
+
+def test_a_scales_smooth_flag_is_a_known_key():
+    o = operation_from_dict({"type": "scale", "reference": [[0, 0], [9, 9]], "smooth": False},
+                            "operations[0]", parse_camera(SPEC_EXAMPLE["camera"], "camera"))
+    assert o.extra == {} and "smooth" not in o.to_dict()

@@ -64,3 +64,27 @@ def test_merge_walk_is_the_point_by_point_walk():
         A = np.cumsum(rng.normal(size=(k, 2)) * rng.choice([0.02, 0.5, 2.0, 6.0]), axis=0)
         m = float(rng.choice([0.0, 1.0, 5.0, 20.0]))
         assert _merge_walk(A, m) == walk(A, m)
+
+
+# One rule for "a usable stroke": the session's records (every face's validator) and the
+# stroke filter below them refuse the same strokes with the same words.
+@pytest.mark.parametrize("P, words", [
+    ([[5, 5], [5 + 1e-10, 5]], "at least two distinct points"),
+    ([[0, 0], [10, 0], [10, 10], [0, 0]], "ends where it starts"),
+    ([[0, 0], [10, 0], [1e-10, 0]], "ends where it starts"),
+])
+def test_the_records_and_the_filter_refuse_the_same_strokes(P, words):
+    from sketchdeform.camera import Camera
+    from sketchdeform.errors import SessionError
+    from sketchdeform.operations import operation_from_dict
+    with pytest.raises(StrokeError, match=f"^reference: .*{words}") as filtered:
+        filtered_stroke(np.array(P, float), name="reference")
+    cam = Camera.look_at(800, 600, (0, 0, 3), (0, 0, 0), (0, 1, 0), 40)
+    with pytest.raises(SessionError, match=f"^operations\\[0\\]\\.reference: .*{words}") as rec:
+        operation_from_dict({"type": "scale", "reference": P}, "operations[0]", cam)
+    assert str(rec.value) == f"operations[0].{filtered.value}"
+
+
+def test_an_open_stroke_whose_ends_are_near_is_kept():
+    Q = filtered_stroke([[0, 0], [10, 0], [10, 10], [0, 1e-3]], merge_px=0.0)
+    assert len(Q) >= 2 and np.allclose(Q[-1], [0, 1e-3], rtol=0, atol=1e-12)
