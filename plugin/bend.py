@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import compiled
+from . import tolerances as tol
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
 from .region_of_interest import Region
@@ -296,7 +297,6 @@ def curvature_limited(T, data: "BendData") -> np.ndarray:
     turning spreads to the neighbouring nodes (the total turning stays, segment lengths too).
     Returned unchanged (the same array) where nothing is too tight, so a target equal to the
     reference changes nothing."""
-    from . import tolerances as tol
     if data.radius is None or not tol.BEND_RADII > 0 or len(T) < 4:
         return T
     pl = data.plane
@@ -557,7 +557,6 @@ def rotation_field(data: BendData, T):
 
     joint = data.joint
     if joint > 0:                     # no tighter than the part is thick (JOINT_RADII)
-        from . import tolerances as tol
         th0 = float(blended_direction(T2, np.zeros(1), tt2, alpha_t)[0]
                     - blended_direction(C2, np.zeros(1), tr2, alpha_r)[0])
         joint = min(1.0, max(joint, tol.JOINT_RADII * data.start_radius * abs(th0)))

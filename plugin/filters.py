@@ -30,6 +30,10 @@ from .errors import SketchDeformError
 from .meshio import MESH_MAGIC, check_mesh, read_sdmesh, write_sdmesh  # noqa: F401
 from .operations import operation_from_dict, parse_camera, stroke_points
 from .refinement import FaceLineage, InputOrigin, on_input_vertices
+from .region_of_interest import REGION
+from .session import read_session
+from .sketch import checked_result, replay_traced, sketch_bend_precomputation
+from .topology import weld
 
 #: The plugin's filter table: every filter's Python and MeshLab names, help and parameters
 #: (name, label, help, type, default, hidden; ``gui_only`` for MeshLab's view, a shot that
@@ -381,7 +385,6 @@ def run_filter(name: str, params: dict, V, F) -> FilterResult:
     SketchDeformError
         A bad parameter or a stroke that cannot be used; the message names the parameter.
     """
-    from .topology import weld
     params = check_params(name, params)
     V, F = check_mesh(V, F, "current mesh")
     w = weld(V, F)                       # a triangle soup bends like the surface it shows
@@ -414,7 +417,6 @@ def _unwelded(r: FilterResult, w, F) -> FilterResult:
 def _replayed(V, F, operations, key=None, log=()) -> FilterResult:
     """The operations replayed on the mesh as the filter has it, with the refinements' origin
     over its vertices and faces."""
-    from .sketch import replay_traced
     U, F2, lineage = replay_traced(V, F, operations, key=key)
     origin = None
     if lineage is not None:
@@ -429,7 +431,6 @@ def _run(name, params, V, F) -> FilterResult:
     if name == "compute_selection_sketch_region":
         return _region(V, F, params)
     if name == "apply_sketch_session":
-        from .session import read_session
         path = _session_path(params)
         session = read_session(path)
         return _replayed(V, F, session.operations,
@@ -443,8 +444,6 @@ def _run(name, params, V, F) -> FilterResult:
 
 
 def _region(V, F, params):
-    from .region_of_interest import REGION
-    from .sketch import sketch_bend_precomputation
     pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
     vsel = pre.region.labels == REGION
     return FilterResult(quality=pre.vertex_parameters(), vertex_selection=vsel,
@@ -453,7 +452,6 @@ def _region(V, F, params):
 
 
 def _morph(V, F, params):
-    from .sketch import checked_result, sketch_bend_precomputation
     fr = _frames(params)
     pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
     frames = pre.morph(_stroke(params, "target"), fr)
@@ -464,7 +462,6 @@ def _morph(V, F, params):
 def _live_window(V, F, params):
     """Open ``sketchdeform live`` on the mesh (unless the session exists and ``edit`` is off),
     then replay the session it saved."""
-    from .session import read_session
     path = _session_path(params, must_exist=False)
     camera = _camera(params) if params.get("camera") not in ("", None) else None
     log = []

@@ -10,6 +10,10 @@ import numpy as np
 from . import files
 from .builtin_meshes import GENERATED, IMPLICIT, SAMPLES
 from .errors import MeshError
+from .session import read_session
+from .spatial import bounds
+from .topology import vertex_normals
+from .topology import weld as weld_mesh
 
 
 def sample_mesh_dir() -> Path:
@@ -146,7 +150,6 @@ def load_mesh(spec: str, weld: bool = True, log=None):
     V, F, _, _ = _load(spec)
     if not weld:
         return V, F
-    from .topology import weld as weld_mesh
     w = weld_mesh(V, F)
     if w.merged:
         msg = (f"{spec}: welded {w.merged} coincident vertices ({len(V)} -> {len(w.V)}) so "
@@ -452,7 +455,6 @@ def load_session(path, mesh=None, log=None):
     V : (n, 3) float64 array
     F : (m, 3) int32 array
     """
-    from .session import read_session
     session = read_session(path)
     V, F = load_mesh(str(mesh) if mesh else session.mesh_path(), log=log)
     return session, V, F
@@ -461,7 +463,6 @@ def load_session(path, mesh=None, log=None):
 def read_session_mesh(path, mesh=None):
     """A stroke session and its mesh as the file has it (:func:`read_mesh`): what the command
     line replays and writes back like the input."""
-    from .session import read_session
     session = read_session(path)
     return session, read_mesh(str(mesh) if mesh else str(session.mesh_path()))
 
@@ -496,7 +497,6 @@ MAX_OFFSET_RATIO = 1e9
 def _check_magnitudes(V, name):
     """Refuse coordinates that double precision cannot bend: beyond ``MAX_COORDINATE``, or a
     mesh farther from the origin than ``MAX_OFFSET_RATIO`` times its size."""
-    from .spatial import bounds
     lo, hi = bounds(V)
     big = float(max(np.abs(lo).max(), np.abs(hi).max()))
     if big > MAX_COORDINATE:
@@ -637,7 +637,6 @@ def _obj_like(src: Path, V, U, F, normals=None):
         lines[vrows[i]] = " ".join(["v", repr(x), repr(y), repr(z), *tail]) + "\n"
     nrows = [i for i, line in enumerate(lines) if line.startswith("vn ")]
     if nrows and len(moved):
-        from .topology import vertex_normals
         N = vertex_normals(U, F) if normals is None else normals
         owner = np.full(len(nrows), -1, dtype=np.int64)
         nv = 0
@@ -670,7 +669,6 @@ def _obj_refined(source: MeshFile, U, F, origin):
     None where the file's faces cannot be matched with the triangles pymeshlab read (relative
     indices, a polygon whose triangles are not of its corners): pymeshlab's writer is used
     then."""
-    from .topology import vertex_normals
     n = origin.n_input
     N = vertex_normals(U, F)
     lines = _obj_like(source.path, source.V, U[:n], None, normals=N[:n])

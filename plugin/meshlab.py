@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .camera import Camera, from_open3d_parameters, is_open3d_parameters
 from .errors import SketchDeformError
 from .filter_docs import (  # noqa: F401 (re-exported: the docs are sketchdeform.meshlab's too)
     PARAMETER_KINDS,
@@ -177,10 +178,8 @@ def _handle(name, params, ctx) -> int:
 # -- MeshSet methods ---------------------------------------------------------------------------
 
 def _jsonable(v):
-    from .camera import Camera
     if isinstance(v, Camera):
         return v.to_dict()
-    from .camera import from_open3d_parameters, is_open3d_parameters
     if is_open3d_parameters(v):                                   # Open3D camera parameters
         return from_open3d_parameters(v).to_dict()
     if isinstance(v, np.ndarray):

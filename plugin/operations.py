@@ -18,8 +18,9 @@ from typing import ClassVar, Union
 
 import numpy as np
 
-from .camera import Camera
+from .camera import Camera, from_open3d, from_open3d_view
 from .errors import CameraError, SessionError, SplineError
+from .spline import check_control_points
 from .stroke import stroke_problem
 
 #: Twists beyond this many degrees are refused (a hundred turns).
@@ -86,7 +87,6 @@ def stroke_points(v, key) -> np.ndarray:
 
 def spline_points(v, key) -> np.ndarray | None:
     """Spline control points [s, F(s)]: s strictly increasing, in [0, 1]."""
-    from .spline import check_control_points
     if v is None:
         return None
     P = point_list(v, key, what="[s, F(s)] control points")
@@ -189,7 +189,6 @@ def _open3d_camera(c, key) -> Camera:
     """The JSON ``open3d.io.write_pinhole_camera_parameters`` writes: ``intrinsic`` with
     ``width``, ``height`` and a column-major ``intrinsic_matrix`` (pixel-centre convention),
     a column-major ``extrinsic``."""
-    from .camera import from_open3d
     intr = c.get("intrinsic")
     if not isinstance(intr, dict):
         raise SessionError(f"{key}.intrinsic: an Open3D camera needs an intrinsic object with "
@@ -212,7 +211,6 @@ OPEN3D_VIEW_KEYS = ("front", "lookat", "up", "zoom", "field_of_view", "boundingb
 def _open3d_view(c, key) -> Camera:
     """The view JSON Open3D's legacy Visualizer copies (Ctrl+C): a ``ViewTrajectory`` with one
     view, or that view alone, plus the window's ``width`` and ``height`` (not in the file)."""
-    from .camera import from_open3d_view
     _check_size(c, key, "an Open3D view does not record its window's size; add {k} (the "
                         "window's, a positive integer number of pixels, at most {max})")
     view, where = c, key

@@ -11,6 +11,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from . import tolerances as tol
+
 _POOL = None
 WORKERS = max(1, min(4, os.cpu_count() or 1))
 
@@ -86,7 +88,6 @@ def keep_freed_memory() -> bool:
     thresholds are set together:
     either alone turns off glibc's adaptive threshold and faults more than before."""
     global _MALLOC_STATE
-    from . import tolerances as tol
     if _MALLOC_STATE is not None:
         return _MALLOC_STATE == "set"
     keep = tol.KEEP_FREED_MB                                  # read at call time
@@ -116,7 +117,6 @@ def blas_threads():
     threadpoolctl, when installed; a cached controller costs microseconds per use. The first
     operation also sets :func:`keep_freed_memory`."""
     global _CONTROLLER
-    from . import tolerances as tol
     if _MALLOC_STATE is None:
         keep_freed_memory()
     n = tol.BLAS_THREADS

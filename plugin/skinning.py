@@ -13,11 +13,11 @@ import numpy as np
 from . import tolerances as tol
 from .parallel import for_chunks
 from .polyline import arc_length_parameters, point_at
+from .smoothing import RingValues, SmoothingBasis, SmoothingData, region_smoothing, smoothing_solve
 from .spatial import bounds
 
 if TYPE_CHECKING:
     from .region_of_interest import Region
-    from .smoothing import RingValues, SmoothingBasis, SmoothingData
 
 
 def closest_point_parameters(X, C, chunk: int | None = None) -> np.ndarray:
@@ -463,7 +463,6 @@ def skin_region(V, C, region: Region, adjacency=None, smooth=False,
     ``adjacency``) the smoothing system of the region's parameters (paper 5.4), and with
     ``smooth_s`` s itself smoothed by it (a bend's, once per stroke). Vertices past the far end
     hang on the curve's last point: held, not smoothed."""
-    from .smoothing import region_smoothing, smoothing_solve
     V = np.asarray(V, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
     idx = region.region
