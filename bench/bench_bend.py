@@ -90,7 +90,6 @@ def child_ours(n, stroke, smooth, repeat):
         sketch_bend_solve,
         target_of,
     )
-    from sketchdeform.smoothing import drag_basis
     from sketchdeform.spatial import face_groups, mesh_boxes
     from sketchdeform.topology import vertex_adjacency, vertex_patches
     V, F, cam, ref, tgt = case(n, stroke)
@@ -125,7 +124,7 @@ def child_ours(n, stroke, smooth, repeat):
         k = max(repeat, 5 if big else 20)
         out["update"], _ = times(lambda: bend_solve(pre.data, target_of(pre, tgt)), k)
         if smooth:
-            out["basis build"], _ = times(lambda: drag_basis(pre.data, pre.data.joint), 1)
+            out["basis build"], _ = times(lambda: pre.prepare_drag(), 1)
             out["drag"], _ = times(lambda: drag_solve(pre.data, target_of(pre, tgt)), k)
             exact, fast = bend_solve(pre.data, T), drag_solve(pre.data, T)
             px = np.linalg.norm(cam.project(exact)[0] - cam.project(fast)[0], axis=1)

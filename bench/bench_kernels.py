@@ -35,7 +35,7 @@ def main():
     from sketchdeform import compiled, parallel, topology
     from sketchdeform.bend import drag_solve
     from sketchdeform.sketch import sketch_bend_precomputation, target_of
-    from sketchdeform.smoothing import drag_basis, smoothing_precomputation
+    from sketchdeform.smoothing import smoothing_precomputation
     if compiled.library() is None:
         raise SystemExit("the compiled kernels are not built: pip install -e . or "
                          "sketchdeform build-plugin")
@@ -48,7 +48,7 @@ def main():
         adj = topology.vertex_adjacency(F, len(V))
         pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj)
         with parallel.blas_threads():
-            drag_basis(pre.data, pre.data.joint)
+            pre.prepare_drag()
         T = target_of(pre, tgt)
         band = np.flatnonzero((V[:, 1] > 0.1) & (V[:, 1] < 0.8))
         keys = rng.integers(0, 2**40, 2 * n)

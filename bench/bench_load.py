@@ -37,7 +37,6 @@ def child(n, strokes, drags, workers):
     from sketchdeform import parallel
     from sketchdeform.bend import drag_solve
     from sketchdeform.sketch import sketch_bend_precomputation, target_of
-    from sketchdeform.smoothing import drag_basis
     from sketchdeform.topology import vertex_adjacency
     parallel.WORKERS = workers
     V, F, cam, ref, tgt = case(n, "long")
@@ -46,7 +45,7 @@ def child(n, strokes, drags, workers):
     adj.face_groups(V, F)
     pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj)
     with parallel.blas_threads():
-        drag_basis(pre.data, pre.data.joint)                 # kept on the stroke
+        pre.prepare_drag()                 # kept on the stroke
     T = target_of(pre, tgt)
 
     def drag():                                 # one operation each, as the live window's

@@ -126,7 +126,6 @@ def test_the_bend_drag_kernel_gives_numpys_positions(monkeypatch):
     from sketchdeform.bend import drag_solve
     from sketchdeform.camera import Camera
     from sketchdeform.sketch import sketch_bend_precomputation, target_of
-    from sketchdeform.smoothing import drag_basis
     V, F = cylinder_with(20_000)
     cam = Camera.look_at(800, 800, [0, 0.5, 3.0], [0, 0.5, 0], [0, 1, 0], 30.0)
     ref = cam.project(np.linspace([0, 0.1, 0.1], [0, 0.8, 0.1], 60))[0]
@@ -135,7 +134,7 @@ def test_the_bend_drag_kernel_gives_numpys_positions(monkeypatch):
         pre = sketch_bend_precomputation(V, F, cam, ref, adjacency=adj, smooth=smooth)
         if smooth:
             with parallel.blas_threads():
-                drag_basis(pre.data, pre.data.joint)
+                pre.prepare_drag()
         for bend in (0.0, 0.4, 1.2):
             a = np.linspace(0, bend, len(ref))
             tgt = ref[0] + np.column_stack([np.cumsum(np.sin(a)), -np.cumsum(np.cos(a))]) * \
