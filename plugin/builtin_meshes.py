@@ -144,3 +144,8 @@ IMPLICIT = {"quadruped": (_union(_capsule((-0.8, 0, 0), (0.8, 0, 0), 0.25),
             "hand": (_HAND, (-1.05, -0.2, -0.16), (0.7, 0.36, 0.16), 0.011),
             "figure": (_FIGURE, (-0.98, -1.12, -0.22), (0.98, 0.86, 0.22), 0.015),
             "pony": (_PONY, (-1.1, -1.0, -0.3), (1.42, 0.7, 0.3), 0.02)}
+
+
+def builtin_names():
+    """The names ``builtin:NAME`` takes: pymeshlab's samples, generated and implicit meshes."""
+    return sorted(set(SAMPLES) | set(GENERATED) | set(IMPLICIT))

@@ -32,7 +32,7 @@ SESSION_HELP = ("a *.strokes.json file, the name of a packaged session (see 'ske
 
 
 def _epilog(*examples):
-    from .meshio import builtin_names
+    from .builtin_meshes import builtin_names
     return ("examples:\n" + "\n".join(f"  {e}" for e in examples) + "\n\nbuiltin meshes: " +
             ", ".join(f"builtin:{n}" for n in builtin_names()))
 

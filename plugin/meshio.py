@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import files
-from .builtin_meshes import GENERATED, IMPLICIT, SAMPLES
+from .builtin_meshes import GENERATED, IMPLICIT, SAMPLES, builtin_names  # noqa: F401
 from .errors import MeshError
 from .session import read_session
 from .spatial import bounds
@@ -102,11 +102,6 @@ def _marching_cubes(expr, lo, hi, voxel):
     ms.meshing_remove_duplicate_vertices()
     m = ms.current_mesh()
     return m.vertex_matrix().astype(np.float64), m.face_matrix().astype(np.int64)
-
-
-def builtin_names():
-    """The names ``builtin:NAME`` takes: pymeshlab's samples, generated and implicit meshes."""
-    return sorted(set(SAMPLES) | set(GENERATED) | set(IMPLICIT))
 
 
 class MeshFile:
