@@ -42,7 +42,8 @@ class View:
 class Edit:
     """One edit: ``mesh`` (a file name in ``../shared/meshes`` or ``builtin:NAME``), the view,
     the strokes (screen points), the points that must stay or move, the issue's classes it
-    exercises (1 other parts dragged, 2 components left behind, 3 joints, 4 shapes followed)
+    exercises (1 other parts dragged, 2 components left behind, 3 joints, 4 shapes followed,
+    5 a stroke started on the body)
     and, where it still fails, what is wrong (``known``)."""
 
     name: str
@@ -159,6 +160,11 @@ EDITS = (
          ((652, 425), (690, 470), (732, 488)),
          stay=((450, 300), (320, 470), (150, 200)), move=((660, 515),),
          what="a hind leg swung back", classes=(1, 3)),
+    Edit("cow_hind_leg_from_rump", "builtin:cow", COW,
+         ((645, 340), (650, 400), (655, 460), (660, 518)),
+         ((645, 340), (670, 400), (710, 450), (750, 480)),
+         stay=((450, 300), (320, 470), (150, 200)), move=((660, 515),),
+         what="a hind leg swung back, the stroke started on the rump", classes=(1, 3, 5)),
     Edit("cow_tail_swing", "builtin:cow", COW, ((690, 300), (700, 350), (712, 395)),
          ((690, 300), (730, 330), (770, 340)),
          stay=((450, 300), (660, 474), (150, 200)), move=((712, 392),),

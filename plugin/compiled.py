@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 3
+VERSION = 4
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -53,6 +53,11 @@ def _declare(lib) -> None:
                                       _i64p, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64,
                                       f64p]
     lib.sd_bend_drag_rows.restype = None
+    lib.sd_pair_dots.argtypes = [f64p, _i64p, _i64p, ctypes.c_int64, _i64p, _i64p,
+                                 ctypes.c_int64, f64p]
+    lib.sd_pair_dots.restype = ctypes.c_int
+    lib.sd_face_pairs.argtypes = [_i64p, _i64p, ctypes.c_int64, ctypes.c_int64, _i64p, _i64p]
+    lib.sd_face_pairs.restype = ctypes.c_int64
 
 
 def library():
@@ -202,3 +207,34 @@ def bend_drag_rows(cm1, sn, d1, d2, w, anchor2, e1, e2, rest, flat, lo: int, hi:
                           _ptr(w, f64p), _ptr(anchor2, f64p), _ptr(e1, f64p), _ptr(e2, f64p),
                           _ptr(rest, f64p), _ptr(flat, _i64p), r, lo, hi, _ptr(Uf, f64p))
     return True
+
+
+def pair_dots(U, F, faces, fa, fb) -> np.ndarray | None:
+    """(p,) float64: ``relaxation.pair_dots`` by the kernels (``F``, ``faces``, ``fa``,
+    ``fb``: int64, C order); None without them or where their memory ran out (the numpy path
+    then runs)."""
+    lib = library()
+    if lib is None:
+        return None
+    U = np.ascontiguousarray(U, dtype=np.float64)
+    out = np.empty(len(fa), dtype=np.float64)
+    f64p = ctypes.POINTER(ctypes.c_double)
+    if lib.sd_pair_dots(_ptr(U, f64p), _ptr(F, _i64p), _ptr(faces, _i64p), len(faces),
+                        _ptr(fa, _i64p), _ptr(fb, _i64p), len(fa), _ptr(out, f64p)) != 0:
+        return None
+    return out
+
+
+def face_pairs(F, faces, n: int) -> tuple | None:
+    """(fa, fb): ``relaxation.face_pairs`` by the kernels (``F`` (m, 3) and ``faces`` int64,
+    C order, vertices in [0, n)); None without them or where their memory ran out."""
+    lib = library()
+    if lib is None:
+        return None
+    fa = np.empty(3 * len(faces), dtype=np.int64)
+    fb = np.empty(3 * len(faces), dtype=np.int64)
+    count = lib.sd_face_pairs(_ptr(F, _i64p), _ptr(faces, _i64p), len(faces), n,
+                              _ptr(fa, _i64p), _ptr(fb, _i64p))
+    if count < 0:
+        return None
+    return fa[:count].copy(), fb[:count].copy()

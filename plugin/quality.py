@@ -18,6 +18,9 @@ FOLD_DEGREES = 120.0
 #: Faces tested against each other per chunk (memory stays a few hundred MB).
 PAIR_CHUNK = 200_000
 
+#: Rows of :func:`faces_crossing`'s box test at a time (a block's boxes against all others).
+CROSSING_BLOCK = 256
+
 
 def volume(V, F) -> float:
     """The signed volume a closed mesh encloses (divergence theorem; open meshes: the cone
@@ -98,6 +101,35 @@ def self_intersecting_faces(V, F) -> np.ndarray:
         hit[i[X]] = True
         hit[j[X]] = True
     return hit
+
+
+def faces_crossing(V, F, a, b) -> np.ndarray:
+    """(len(a),) bool: which of the faces ``a`` (indices into ``F``) pass through one of the
+    faces ``b`` sharing no vertex with them, at positions ``V`` (the test of
+    :func:`self_intersecting_faces`, between two sets of faces; for a few thousand faces:
+    the pairs are every pair whose boxes overlap, ``CROSSING_BLOCK`` rows of ``a`` at a
+    time)."""
+    V = np.asarray(V, dtype=np.float64)
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    out = np.zeros(len(a), dtype=bool)
+    if not len(a) or not len(b):
+        return out
+    Ta, Tb = V[F[a]], V[F[b]]
+    lo_a, hi_a, lo_b, hi_b = Ta.min(axis=1), Ta.max(axis=1), Tb.min(axis=1), Tb.max(axis=1)
+    for k in range(0, len(a), CROSSING_BLOCK):
+        blk = slice(k, k + CROSSING_BLOCK)
+        over = np.all((lo_a[blk, None, :] <= hi_b[None]) & (lo_b[None] <= hi_a[blk, None, :]),
+                      axis=2)
+        i, j = np.nonzero(over)
+        i += k
+        share = (F[a[i]][:, :, None] == F[b[j]][:, None, :]).any(axis=(1, 2))
+        i, j = i[~share], j[~share]
+        X = np.zeros(len(i), dtype=bool)
+        for P, Q in ((Ta[i], Tb[j]), (Tb[j], Ta[i])):
+            for e in range(3):
+                X |= _edges_cross(P[:, e], P[:, (e + 1) % 3], Q[:, 0], Q[:, 1], Q[:, 2])
+        out[i[X]] = True
+    return out
 
 
 def _edge_pairs(F, n: int):

@@ -8,7 +8,8 @@ before; the filters, the command line, the live session and the harness all call
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,7 @@ from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
 from .refinement import InputOrigin, on_input_vertices, refined_mesh, then
 from .region_of_interest import REGION, RIGID, Region, region_of_interest
+from .relaxation import JointRelaxation, relaxation_precomputation, relaxed
 from .smoothing import drag_basis
 from .spatial import boxes_of
 from .spline import control_spline
@@ -100,6 +102,24 @@ class BendStroke(_SkinnedStroke):
     plane: SketchPlane
     region: Region
     data: BendData
+    F: np.ndarray | None = None          # the faces, for the joint relaxation
+    _relaxation: JointRelaxation | None = field(default=None, init=False, repr=False)
+    _relaxation_lock: Any = field(default_factory=threading.Lock, init=False, repr=False)
+
+    def relax(self, U) -> np.ndarray:
+        """``U`` with the folds the bend adds at its joints relaxed (``relaxation.relaxed``):
+        the exact update and the morph's frames go through it where the stroke smooths (paper
+        5.4; ``tolerances.RELAX_RINGS`` empty turns it off); ``U`` itself where nothing
+        folds."""
+        if not self.smoothed or self.F is None or not tol.RELAX_RINGS:
+            return U
+        with self._relaxation_lock:
+            if self._relaxation is None:
+                movable = self.region.labels == REGION
+                if self.region.attached is not None:
+                    movable[self.region.attached] = False
+                self._relaxation = relaxation_precomputation(self.data.V, self.F, movable)
+        return relaxed(self._relaxation, U)
 
     def vertex_parameters(self) -> np.ndarray:
         """(n,) every vertex's s, the paper's Fig. 3 ramp: 0 on the static part, the curve
@@ -122,12 +142,12 @@ class BendStroke(_SkinnedStroke):
     def solve(self, target, turning_offset=None, name="target") -> np.ndarray:
         """The exact update (paper 5.1): positions (n, 3) for a target stroke, what a replay
         gives."""
-        return bend_solve(self.data, self.target_curve(target, turning_offset, name))
+        return self.relax(bend_solve(self.data, self.target_curve(target, turning_offset, name)))
 
     def drag(self, target, turning_offset=None, name="target") -> np.ndarray:
         """A live drag's preview: through the smoothing basis once :meth:`prepare_drag` has
         built it (within a fraction of a pixel of :meth:`solve`, about 3x cheaper), else
-        exactly :meth:`solve`."""
+        :meth:`solve` without the joint relaxation (:meth:`relax`)."""
         return drag_solve(self.data, self.target_curve(target, turning_offset, name))
 
     def morph(self, target, fractions, turning_offset=None, name="target") -> list:
@@ -139,7 +159,7 @@ class BendStroke(_SkinnedStroke):
         """:meth:`morph`'s frames one at a time (a caller that does not keep them holds one)."""
         T = self.target_curve(target, turning_offset, name)
         for a in fractions:
-            yield morph_frame(self.data, T, float(a))
+            yield self.relax(morph_frame(self.data, T, float(a)))
 
     def refined(self, F, target, turning_offset=None, name="target"):
         """The bend with adaptive refinement (paper 5.5, :func:`refined_bend`): a
@@ -307,7 +327,8 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     if smooth and tol.JOINT_PX > 0:
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
     return BendStroke(camera, Q, C, plane, region,
-                      bend_precomputation(V, C, plane, region, adjacency, smooth, joint))
+                      bend_precomputation(V, C, plane, region, adjacency, smooth, joint),
+                      np.asarray(F))
 
 
 def _boxes(V, F, adjacency):
@@ -368,7 +389,7 @@ def bend_target(pre: BendStroke, target, name="target", turning_offset=None) -> 
 def sketch_bend_solve(pre: BendStroke, target, name="target", turning_offset=None) -> np.ndarray:
     """The drag update of a bend (paper 5.1): deformed positions (n, 3) for a target stroke;
     ``turning_offset`` ([s, F(s)] control points) bends the target's turning angles (5.3)."""
-    return bend_solve(pre.data, bend_target(pre, target, name, turning_offset))
+    return pre.solve(target, turning_offset, name)
 
 
 def refined_bend(pre: BendStroke, F, T) -> tuple:

@@ -178,3 +178,11 @@ BODY_HIT_SHARE = 0.5
 #: Dask scheduler speaks first, at once). Dask's own connect timeout does not cover a server
 #: that accepts and never answers: without this bound the batch waited forever.
 DASK_CONNECT_SECONDS = 10.0
+
+#: Joint relaxation (``relaxation``): the rings of the region's skin round each fold a patch
+#: takes, and the larger patch tried where the first does not mend the joint.
+RELAX_RINGS = (3, 5)
+
+#: The largest cotangent weight of the relaxation (an artist's sliver has cotangents in the
+#: thousands; clamped, its vertices still move with their neighbours).
+RELAX_MAX_WEIGHT = 5.0

@@ -146,3 +146,40 @@ def test_the_bend_drag_kernel_gives_numpys_positions(monkeypatch):
             monkeypatch.delenv("SKETCHDEFORM_KERNELS")
             assert np.array_equal(got, want), (smooth, bend)
             assert bend > 0 or np.array_equal(got, pre.data.V)
+
+
+@needs_kernels
+def test_the_pair_dots_kernel_gives_the_numpy_dots():
+    """The joint relaxation's fold test (``relaxation.pair_dots``): a bent cylinder's pairs,
+    degenerate faces (zero normals) among them, the same bits."""
+    from sketchdeform import relaxation
+    rng = np.random.default_rng(2)
+    V, F = cylinder_with(20_000)
+    F = np.vstack([F, [[0, 0, 1], [5, 5, 5]]]).astype(np.int64)
+    faces = np.arange(len(F))
+    fa, fb = relaxation.face_pairs(F, faces)
+    fa = np.concatenate([fa, [len(F) - 1, len(F) - 2]])
+    fb = np.concatenate([fb, [0, len(F) - 1]])
+    U = V + rng.normal(scale=0.01, size=V.shape)
+    got = compiled.pair_dots(U, F, faces, fa, fb)
+    assert got is not None
+    assert np.array_equal(got, relaxation.pair_dots_numpy(U, F, faces, fa, fb))
+
+
+@needs_kernels
+def test_the_face_pairs_kernel_gives_the_numpy_pairs():
+    """A cylinder's faces (all and a subset), random faces with edges of three faces and
+    more, degenerate sides: the same pairs in the same order."""
+    from sketchdeform import relaxation
+    rng = np.random.default_rng(4)
+    V, F = cylinder_with(20_000)
+    cases = [(F, np.arange(len(F))), (F, np.sort(rng.choice(len(F), len(F) // 3, False)))]
+    for n in (3, 12, 300):
+        R = rng.integers(0, n, (4 * n, 3))
+        cases.append((R, np.arange(len(R))))
+    for faces_of, faces in cases:
+        Fi = np.ascontiguousarray(faces_of, dtype=np.int64)
+        got = compiled.face_pairs(Fi, faces.astype(np.int64), int(Fi.max()) + 1)
+        want = relaxation.face_pairs_numpy(Fi, faces)
+        assert got is not None and len(want[0])
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])

@@ -177,10 +177,13 @@ def test_escape_cancels_and_help_prints_keys(ctl, leg):
 
 
 @pytest.mark.parametrize("basis", ["off", "now"])
-def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, cow, leg, basis):
+def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, cow, leg, basis,
+                                                                           monkeypatch):
     """Each frame's preview is the bend into the stroke drawn so far (the per-stroke
     precomputation's cheap update: exactly, or through the drag's smoothing basis within
-    0.1 px); the release applies the operation as a replay does."""
+    0.1 px), before the joint relaxation; the release applies the operation as a replay
+    does, relaxed."""
+    from sketchdeform import tolerances
     from sketchdeform.operations import Bend
     from sketchdeform.sketch import apply_operation
     V, F = cow
@@ -196,7 +199,9 @@ def test_the_mesh_follows_the_target_stroke_and_the_release_is_the_replay(ctl, c
         assert ctl.update_preview() and not ctl.update_preview()     # once per frame
         shown.append(ctl.shown_positions().copy())
         part = Bend(op.camera, reference=op.reference, target=np.array(ctl.stroke))
-        want = apply_operation(V, F, part)[0]
+        with monkeypatch.context() as m:
+            m.setattr(tolerances, "RELAX_RINGS", ())
+            want = apply_operation(V, F, part)[0]
         if basis == "off":
             assert np.array_equal(shown[-1], want)
         else:

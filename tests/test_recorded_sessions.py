@@ -88,7 +88,8 @@ def test_a_bend_turns_at_a_joint_not_along_the_cut(monkeypatch):
     """The bunny's ear: its target leaves the start 25 degrees off the reference. Turning at
     once along the start cut (the paper's pivot, JOINT_PX = 0) creases the head against the
     ear (faces through faces, folds); over a 12 px joint nothing folds, and the static part
-    and the far end still move as before (static bitwise, the tip the same way)."""
+    and the far end still move as before (static bitwise, the tip the same way). The joint
+    relaxation alone (``relaxation``) mends the paper's pivot too."""
     from sketchdeform import tolerances
     from sketchdeform.quality import quality
     from sketchdeform.sketch import apply_operation
@@ -97,10 +98,13 @@ def test_a_bend_turns_at_a_joint_not_along_the_cut(monkeypatch):
     op = s.operations[0]
     U, _, pre = apply_operation(V, F, op)
     monkeypatch.setattr(tolerances, "JOINT_PX", 0.0)
+    R, _, _ = apply_operation(V, F, op)
+    monkeypatch.setattr(tolerances, "RELAX_RINGS", ())
     P, _, _ = apply_operation(V, F, op)
-    q, qp = quality(V, F, U, F), quality(V, F, P, F)
+    q, qp, qr = quality(V, F, U, F), quality(V, F, P, F), quality(V, F, R, F)
     assert qp.new_intersecting + qp.new_folded > 10, qp.to_dict()
     assert q.new_intersecting + q.new_folded == 0, q.to_dict()
+    assert qr.new_intersecting + qr.new_folded == 0, qr.to_dict()
     st = pre.region.static
     assert U[st].tobytes() == V[st].tobytes() == P[st].tobytes()
     tip = pre.region.region[pre.s > 0.9]

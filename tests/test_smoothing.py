@@ -141,15 +141,16 @@ def test_the_same_tremor_is_smoothed_alike_at_every_resolution(columns, rows):
 
 
 def test_the_papers_smoothing_alone_is_kept_as_an_option(monkeypatch):
-    """``tolerances.CURVE_SMOOTHING_PX = JOINT_PX = BEND_RADII = 0``: the paper's weights
-    alone, whose reach is a few rings, so a finer mesh keeps more of the tremor (why the
-    curves are low-passed too)."""
+    """``tolerances.CURVE_SMOOTHING_PX = JOINT_PX = BEND_RADII = 0`` and no joint relaxation
+    (``RELAX_RINGS = ()``): the paper's weights alone, whose reach is a few rings, so a finer
+    mesh keeps more of the tremor (why the curves are low-passed too)."""
     from sketchdeform import tolerances
     from sketchdeform.builtin_meshes import cylinder
     _, _, op = tremor_case()
     coarse, fine = cylinder(0.1, 1.0, 16, 33), cylinder(0.1, 1.0, 128, 257)
     for k in ("CURVE_SMOOTHING_PX", "JOINT_PX", "BEND_RADII"):       # the paper's alone
         monkeypatch.setattr(tolerances, k, 0.0)
+    monkeypatch.setattr(tolerances, "RELAX_RINGS", ())
     paper = tremor_residual(*coarse, op), tremor_residual(*fine, op)
     assert paper[1] > 2 * paper[0] and paper[1] > 0.3
     monkeypatch.undo()

@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 3
+#define SD_KERNELS_VERSION 4
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -225,4 +225,115 @@ SD_KERNEL void sd_bend_drag_rows(const float* cm1, const float* sn, const double
 			U[flat[k * r + i]] = col;
 		}
 	}
+}
+
+/* The unit normal of triangle (a, b, c) of U, as topology.face_normals computes it (the cross
+ * product written out, zero for a degenerate face). */
+static inline void unit_normal(const double* U, const int64_t* f, double* n)
+{
+	const double* a = U + 3 * f[0];
+	const double* b = U + 3 * f[1];
+	const double* c = U + 3 * f[2];
+	const double u0 = b[0] - a[0], u1 = b[1] - a[1], u2 = b[2] - a[2];
+	const double v0 = c[0] - a[0], v1 = c[1] - a[1], v2 = c[2] - a[2];
+	double x = u1 * v2;
+	x -= u2 * v1;
+	double y = u2 * v0;
+	y -= u0 * v2;
+	double z = u0 * v1;
+	z -= u1 * v0;
+	double l2 = x * x;
+	l2 += y * y;
+	l2 += z * z;
+	const double l = std::sqrt(l2);
+	if (l > 0) {
+		n[0] = x / l;
+		n[1] = y / l;
+		n[2] = z / l;
+	}
+	else {
+		n[0] = n[1] = n[2] = 0.0;
+	}
+}
+
+/* The dot products of the unit normals (unit_normal) of the p pairs of faces fa, fb (indices
+ * into the q faces `faces` of F, int64, m x 3) at positions U: relaxation.pair_dots' numpy
+ * path, in its order. out: p doubles. 0 on success, -1 where memory ran out. */
+SD_KERNEL int sd_pair_dots(const double* U, const int64_t* F, const int64_t* faces, int64_t q,
+                           const int64_t* fa, const int64_t* fb, int64_t p, double* out)
+{
+	std::vector<double> N;
+	try {
+		N.resize(3 * static_cast<size_t>(q));
+	}
+	catch (...) {
+		return -1;
+	}
+	for (int64_t i = 0; i < q; ++i) unit_normal(U, F + 3 * faces[i], N.data() + 3 * i);
+	for (int64_t i = 0; i < p; ++i) {
+		const double* x = N.data() + 3 * fa[i];
+		const double* y = N.data() + 3 * fb[i];
+		double d = x[0] * y[0];
+		d += x[1] * y[1];
+		d += x[2] * y[2];
+		out[i] = d;
+	}
+	return 0;
+}
+
+/* The pairs of the q faces `faces` of F (int64, m x 3; vertices in [0, n)) across each side
+ * they share (relaxation.face_pairs_numpy, the same pairs in the same order): the sides
+ * (ends sorted; side j of a face runs from corner j to corner j + 1) grouped by their smaller
+ * end by a counting sort, each group ordered by the larger end (stably: the faces' order,
+ * then the sides'), and each side paired with the next one of the same edge. fa, fb: room
+ * for 3 q pairs. Returns the number of pairs, -1 where memory ran out. */
+SD_KERNEL int64_t sd_face_pairs(const int64_t* F, const int64_t* faces, int64_t q, int64_t n,
+                                int64_t* fa, int64_t* fb)
+{
+	std::vector<int64_t> start, hi, owner;
+	try {
+		start.assign(static_cast<size_t>(n) + 1, 0);
+		hi.resize(3 * static_cast<size_t>(q));
+		owner.resize(3 * static_cast<size_t>(q));
+	}
+	catch (...) {
+		return -1;
+	}
+	for (int64_t i = 0; i < q; ++i) {
+		const int64_t* f = F + 3 * faces[i];
+		for (int j = 0; j < 3; ++j) ++start[std::min(f[j], f[(j + 1) % 3]) + 1];
+	}
+	for (int64_t v = 0; v < n; ++v) start[v + 1] += start[v];
+	std::vector<int64_t> at(start.begin(), start.end() - 1);
+	for (int64_t i = 0; i < q; ++i) {
+		const int64_t* f = F + 3 * faces[i];
+		for (int j = 0; j < 3; ++j) {
+			const int64_t a = f[j], b = f[(j + 1) % 3];
+			const int64_t k = at[std::min(a, b)]++;
+			hi[k] = std::max(a, b);
+			owner[k] = faces[i];
+		}
+	}
+	int64_t count = 0;
+	for (int64_t v = 0; v < n; ++v) {
+		const int64_t lo = start[v], up = start[v + 1];
+		for (int64_t k = lo + 1; k < up; ++k) {          // insertion sort: stable, short runs
+			const int64_t h = hi[k], o = owner[k];
+			int64_t j = k;
+			for (; j > lo && hi[j - 1] > h; --j) {
+				hi[j] = hi[j - 1];
+				owner[j] = owner[j - 1];
+			}
+			hi[j] = h;
+			owner[j] = o;
+		}
+		for (int64_t k = lo + 1; k < up; ++k) {
+			if (hi[k] == hi[k - 1]) {
+				fa[count] = owner[k - 1];
+				fb[count] = owner[k];
+				++count;
+			}
+		}
+	}
+	return count;
 }

@@ -1,0 +1,308 @@
+"""Joint relaxation, beyond the paper: where a bend folds faces at a joint, a few rings of the
+region round each fold are relaxed, and kept only where that mends the joint.
+
+The paper's bend (eq. 6, smoothed by 5.4) can crease the inside of a joint: neighbouring
+vertices turn by angles that differ more than the skin between them can take, and pairs of
+faces fold onto each other (a crease sharper than ``quality.FOLD_DEGREES`` that the input did
+not have). Each fold's vertices, grown by ``tolerances.RELAX_RINGS`` rings over the region's
+skin, make a patch; the patch's displacement from the input is replaced by the harmonic one
+(cotangent weights, clamped to ``[0, RELAX_MAX_WEIGHT]``) that agrees with the bend on the
+patch's border, which takes the kink out of the displacement without pulling the compressed
+inner side back to its rest length (what made an as-rigid-as-possible relaxation buckle).
+A patch is kept only when it adds no fold and no face through a face among the faces it
+moves, and removes at least one of either; else the bend stays as it was there.
+
+Only the region's skin moves: static vertices stay bitwise, rigid parts and the components
+that sit on the region (``Region.attached``) stay exactly where the bend put them. A bend
+that folds nothing is returned unchanged (the same array): an identity target, a rigid
+motion and every bend that keeps its joints clean are untouched.
+"""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import splu
+
+from . import compiled
+from . import tolerances as tol
+from .quality import FOLD_DEGREES, faces_crossing
+from .topology import face_normals, face_sides
+
+
+def _csr(keys, values, count):
+    """(indptr, values sorted by key): a CSR grouping of ``values`` by ``keys`` in [0, count)."""
+    order = compiled.stable_argsort(keys)
+    return np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=count))]), values[order]
+
+
+def _gather(indptr, values, rows) -> np.ndarray:
+    """The distinct values of the CSR ``rows``."""
+    start, stop = indptr[rows], indptr[rows + 1]
+    count = stop - start
+    at = np.repeat(start - np.concatenate([[0], np.cumsum(count)[:-1]]), count)
+    return np.unique(values[at + np.arange(int(count.sum()))])
+
+
+@dataclass(frozen=True)
+class JointRelaxation:
+    """What a stroke's relaxation needs of the input, made once per stroke (on its first
+    exact update).
+
+    Attributes
+    ----------
+    V : (n, 3) float array
+        The input's positions.
+    F : (m, 3) int array
+        The faces.
+    movable : (n,) bool array
+        The region's skin: the vertices a patch may move.
+    faces : (q,) int array
+        The faces within one ring of ``movable`` (where a bend can fold).
+    fa, fb : (p,) int arrays
+        The pairs of them across an edge, as indices into ``faces``.
+    rest : (p,) float array
+        The pairs' normals' dot products in the input.
+
+    The incidences a patch is grown and measured by (the faces of ``faces`` round each
+    vertex, the pairs each face is in: CSR rows) are made on the first bend that folds.
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    movable: np.ndarray
+    faces: np.ndarray
+    fa: np.ndarray
+    fb: np.ndarray
+    rest: np.ndarray
+    _incidence: list = field(default_factory=list, repr=False)
+    _lock: Any = field(default_factory=threading.Lock, repr=False)
+
+    def _rows(self, which: int):
+        with self._lock:
+            if not self._incidence:
+                F, sub = self.F, self.faces
+                fa, fb = sub[self.fa], sub[self.fb]
+                self._incidence.extend([
+                    _csr(F[sub].ravel(), np.repeat(sub, 3), len(self.V)),
+                    _csr(np.concatenate([fa, fb]), np.tile(np.arange(len(fa)), 2), len(F))])
+        return self._incidence[which]
+
+    def faces_of(self, vertices) -> np.ndarray:
+        """The faces round ``vertices`` (indices)."""
+        indptr, faces = self._rows(0)
+        return _gather(indptr, faces, vertices)
+
+    def grown(self, vertices, rings: int) -> np.ndarray:
+        """``vertices`` (indices) grown by ``rings`` rings over the faces, within ``movable``."""
+        v = np.asarray(vertices, dtype=np.int64)
+        for _ in range(rings):
+            w = np.unique(self.F[self.faces_of(v)].ravel())
+            v = w[self.movable[w]]
+        return v
+
+    def pairs_of(self, faces) -> np.ndarray:
+        """The pairs (indices) the ``faces`` (of ``F``) are in."""
+        indptr, pairs = self._rows(1)
+        return _gather(indptr, pairs, faces)
+
+
+def face_pairs(F, faces) -> tuple:
+    """(fa, fb): the pairs of the ``faces`` (indices into ``F`` (m, 3) int64) across an edge
+    they share (where more than two share one, each with the next), in the order of the
+    edges' ends: the kernels' counting sort where they are loaded, else numpy's (the
+    reference, the same pairs)."""
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    n = int(F.max()) + 1 if F.size else 0
+    fast = compiled.face_pairs(F, faces, n) if F.size and F.min() >= 0 else None
+    return fast if fast is not None else face_pairs_numpy(F, faces)
+
+
+def face_pairs_numpy(F, faces) -> tuple:
+    """:func:`face_pairs` in numpy: one stable sort of the faces' sides by their ends."""
+    lo, hi = face_sides(np.asarray(F)[faces])
+    key = lo * (int(hi.max() if len(hi) else 0) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = np.flatnonzero(ks[1:] == ks[:-1])
+    owner = np.asarray(faces, dtype=np.int64)[order // 3]
+    return owner[same], owner[same + 1]
+
+
+def relaxation_precomputation(V, F, movable) -> JointRelaxation:
+    """The pairs of faces that can fold when the ``movable`` vertices (n,) bool move: those of
+    the faces within one ring of them, their normals' dot products in ``V``, and the
+    incidences a patch is grown and measured by."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    movable = np.asarray(movable, dtype=bool)
+    near = np.zeros(len(V), dtype=bool)
+    near[F[movable[F].any(axis=1)].ravel()] = True
+    sub = np.flatnonzero(near[F].any(axis=1))
+    local = np.full(len(F), -1, dtype=np.int64)
+    local[sub] = np.arange(len(sub))
+    fa, fb = face_pairs(F, sub)
+    fa, fb = local[fa], local[fb]
+    return JointRelaxation(V, F, movable, sub, fa, fb, pair_dots(V, F, sub, fa, fb))
+
+
+def pair_dots(U, F, faces, fa, fb) -> np.ndarray:
+    """(p,) the dot products of the unit normals (``topology.face_normals``) of the pairs
+    ``fa``, ``fb`` (indices into ``faces``, faces of ``F``) at positions ``U``, summed in
+    order: the kernels' ``sd_pair_dots`` where they are loaded, else numpy (the reference,
+    the same bits)."""
+    fast = compiled.pair_dots(U, F, faces, fa, fb)
+    if fast is not None:
+        return fast
+    return pair_dots_numpy(U, F, faces, fa, fb)
+
+
+def pair_dots_numpy(U, F, faces, fa, fb) -> np.ndarray:
+    """:func:`pair_dots` in numpy."""
+    N = face_normals(U, F[faces])
+    A, B = N[fa], N[fb]
+    d = A[:, 0] * B[:, 0]
+    d += A[:, 1] * B[:, 1]
+    d += A[:, 2] * B[:, 2]
+    return d
+
+
+def folds(rel: JointRelaxation, U, pairs=None) -> np.ndarray:
+    """(p,) bool (or over ``pairs``, indices into the pairs): pairs folded in ``U`` that were
+    not in the input, where their angle changed at all (``quality.folds_added``)."""
+    c = np.cos(np.radians(FOLD_DEGREES))
+    if pairs is None:
+        after, rest = pair_dots(U, rel.F, rel.faces, rel.fa, rel.fb), rel.rest
+    else:
+        two = np.arange(2 * len(pairs))
+        faces = np.concatenate([rel.faces[rel.fa[pairs]], rel.faces[rel.fb[pairs]]])
+        after = pair_dots_numpy(U, rel.F, faces, two[:len(pairs)], two[len(pairs):])
+        rest = rel.rest[pairs]
+    return (after < c) & ~(rest < c) & (np.abs(after - rest) > 1e-9)
+
+
+def _patches(rel: JointRelaxation, free):
+    """The connected parts of the ``free`` vertices (indices; over the faces' edges between
+    them): a list of vertex index arrays."""
+    n = len(rel.V)
+    mask = np.zeros(n, dtype=bool)
+    mask[free] = True
+    faces = rel.F[rel.faces_of(free)]
+    inner = faces[mask[faces].all(axis=1)]
+    g = sp.coo_matrix((np.ones(3 * len(inner)), (inner.ravel(), np.roll(inner, 1, 1).ravel())),
+                      shape=(n, n))
+    _, label = connected_components(g, directed=False)
+    lab = label[free]
+    order = np.argsort(lab, kind="stable")
+    return np.split(free[order], np.flatnonzero(np.diff(lab[order])) + 1)
+
+
+def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
+    """Positions of the ``patch`` vertices whose displacement from the input is harmonic
+    (clamped cotangent weights) and equals ``W``'s on the patch's border; None where the
+    patch has no border or its system is singular."""
+    V = rel.V
+    n = len(V)
+    inside = np.zeros(n, dtype=bool)
+    inside[patch] = True
+    Fp = rel.F[rel.faces_of(patch)]
+    I: list = []
+    J: list = []
+    w: list = []
+    for k in range(3):
+        i, j, o = Fp[:, k], Fp[:, (k + 1) % 3], Fp[:, (k + 2) % 3]
+        a, b = V[i] - V[o], V[j] - V[o]
+        cross = np.linalg.norm(np.cross(a, b), axis=1)
+        cot = np.einsum("ij,ij->i", a, b) / np.maximum(cross, 1e-300)
+        wk = np.clip(0.5 * cot, 0.0, tol.RELAX_MAX_WEIGHT)
+        I += [i, j]
+        J += [j, i]
+        w += [wk, wk]
+    Ia, Ja, wa = np.concatenate(I), np.concatenate(J), np.concatenate(w)
+    keep = inside[Ia]
+    rows, cols, wv = Ia[keep], Ja[keep], wa[keep]
+    border = ~inside[cols]
+    if not border.any():
+        return None
+    local = np.full(n, -1, dtype=np.int64)
+    local[patch] = np.arange(len(patch))
+    k = len(patch)
+    diag = np.bincount(local[rows], weights=wv, minlength=k)
+    off = ~border
+    A = sp.csc_matrix((np.concatenate([diag, -wv[off]]),
+                       (np.concatenate([np.arange(k), local[rows[off]]]),
+                        np.concatenate([np.arange(k), local[cols[off]]]))), shape=(k, k))
+    rhs = np.zeros((k, 3))
+    np.add.at(rhs, local[rows[border]], wv[border, None] * (W[cols[border]] - V[cols[border]]))
+    try:
+        d = splu(A).solve(rhs)
+    except RuntimeError:                     # singular: a patch cut off by zero weights
+        return None
+    out = V[patch] + d
+    return out if np.all(np.isfinite(out)) else None
+
+
+class _Boxes:
+    """The faces' bounding boxes at the positions being relaxed, kept up to date as patches
+    are taken, to find the faces round a patch for its crossing test."""
+
+    def __init__(self, F, W):
+        T = W[F]
+        self.F, self.lo, self.hi = F, T.min(axis=1), T.max(axis=1)
+
+    def near(self, faces, *positions) -> np.ndarray:
+        """Faces whose boxes overlap the box of ``faces`` at any of ``positions``."""
+        P = np.concatenate([X[self.F[faces]].reshape(-1, 3) for X in positions])
+        lo, hi = P.min(axis=0), P.max(axis=0)
+        return np.flatnonzero(np.all((self.lo <= hi) & (self.hi >= lo), axis=1))
+
+    def moved(self, faces, W) -> None:
+        T = W[self.F[faces]]
+        self.lo[faces], self.hi[faces] = T.min(axis=1), T.max(axis=1)
+
+
+def _try(rel: JointRelaxation, W, boxes: _Boxes, patch):
+    """(gain, positions, moved faces) of relaxing ``patch`` in ``W``, or None where that adds
+    a fold or a face through a face among the faces it moves, or mends nothing."""
+    X = _harmonic(rel, W, patch)
+    if X is None:
+        return None
+    moved = rel.faces_of(patch)
+    pairs = rel.pairs_of(moved)
+    Wc = W.copy()
+    Wc[patch] = X
+    near = boxes.near(moved, W, Wc)
+    before = (int(folds(rel, W, pairs).sum()), int(faces_crossing(W, rel.F, moved, near).sum()))
+    after = (int(folds(rel, Wc, pairs).sum()), int(faces_crossing(Wc, rel.F, moved, near).sum()))
+    if after[0] > before[0] or after[1] > before[1] or after == before:
+        return None
+    return 2 * (before[1] - after[1]) + (before[0] - after[0]), X, moved, after
+
+
+def relaxed(rel: JointRelaxation, U) -> np.ndarray:
+    """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
+    where that mends it (module docstring); ``U`` itself when it folds nothing."""
+    bad = folds(rel, U)
+    if not bad.any():
+        return U
+    seeds = np.unique(rel.F[rel.faces[np.concatenate([rel.fa[bad], rel.fb[bad]])]].ravel())
+    seeds = seeds[rel.movable[seeds]]
+    small, large = tol.RELAX_RINGS
+    W = np.array(U, dtype=np.float64, copy=True)
+    boxes = _Boxes(rel.F, W)
+    for patch in _patches(rel, rel.grown(seeds, small)):
+        best = _try(rel, W, boxes, patch)
+        if best is None or best[3] != (0, 0):            # not mended: try the larger patch
+            wider = rel.grown(patch, large - small)
+            other = _try(rel, W, boxes, wider)
+            if other is not None and (best is None or other[0] > best[0]):
+                best, patch = other, wider
+        if best is not None:
+            W[patch] = best[1]
+            boxes.moved(best[2], W)
+    return W

@@ -1,0 +1,96 @@
+"""The joint relaxation (``relaxation``): where a bend folds faces at a joint, the patches round
+the folds are relaxed where that mends them, and nothing else changes. The edits are the
+corpus's on the pymeshlab samples (the bunny's ear, the cow's neck), which every machine has."""
+import numpy as np
+import pytest
+
+from harness.corpus import EDITS, mesh_of
+from sketchdeform import relaxation, tolerances
+from sketchdeform.bend import bend_solve
+from sketchdeform.quality import (
+    _edge_pairs,
+    faces_crossing,
+    folds_added,
+    self_intersecting_faces,
+)
+from sketchdeform.region_of_interest import REGION, RIGID, STATIC
+from sketchdeform.sketch import sketch_bend_precomputation
+
+
+def edit(name):
+    e = next(e for e in EDITS if e.name == name)
+    V, F = mesh_of(e)
+    pre = sketch_bend_precomputation(V, F, e.view.camera(), np.asarray(e.reference, float))
+    return V, np.asarray(F), pre, np.asarray(e.target, float)
+
+
+def bad(V, F, U):
+    """(faces through faces added, folds added)."""
+    return (int((self_intersecting_faces(U, F) & ~self_intersecting_faces(V, F)).sum()),
+            int(folds_added(V, U, F).sum()))
+
+
+@pytest.mark.parametrize("name", ["bunny_ear_droop", "cow_neck_lower"])
+def test_a_joint_that_folds_is_mended_and_nothing_else_moves(name):
+    V, F, pre, target = edit(name)
+    raw = pre.drag(target)                        # no basis: the bend before relaxation
+    U = pre.solve(target)
+    before, after = bad(V, F, raw), bad(V, F, U)
+    assert before[1] > 0, "the case no longer folds: pick another joint"
+    assert after == (0, 0), (before, after)
+    labels = pre.region.labels
+    assert np.array_equal(U[labels == STATIC], V[labels == STATIC])        # bitwise
+    assert np.array_equal(U[labels == RIGID], raw[labels == RIGID])        # exact
+    changed = np.flatnonzero((U != raw).any(axis=1))
+    assert len(changed) and (labels[changed] == REGION).all()
+    # The tip still lands where it did (the patches are at the joint).
+    tip = pre.s > 0.95
+    assert np.abs(U[pre.region.region[tip]] - raw[pre.region.region[tip]]).max() < 1e-9
+
+
+def test_relaxation_is_off_without_smoothing_or_rings(monkeypatch):
+    V, F, pre, target = edit("bunny_ear_droop")
+    raw = sketch_bend_precomputation(V, F, pre.camera, _reference("bunny_ear_droop"),
+                                     smooth=False)
+    assert not raw.smoothed
+    assert np.array_equal(raw.solve(target), bend_solve(raw.data, raw.target_curve(target)))
+    monkeypatch.setattr(tolerances, "RELAX_RINGS", ())
+    assert np.array_equal(pre.solve(target), bend_solve(pre.data, pre.target_curve(target)))
+
+
+def _reference(name):
+    return np.asarray(next(e for e in EDITS if e.name == name).reference, float)
+
+
+def test_a_bend_that_folds_nothing_is_returned_as_it_is():
+    V, F, pre, target = edit("cow_neck_lower")
+    rel = relaxation.relaxation_precomputation(V, F, pre.region.labels == REGION)
+    assert relaxation.relaxed(rel, V) is V                                  # identity
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    W = V @ R.T + 0.25                                                      # a rigid motion
+    assert relaxation.relaxed(rel, W) is W
+
+
+def test_the_morphs_last_frame_is_the_relaxed_bend():
+    V, F, pre, target = edit("bunny_ear_droop")
+    last = pre.morph(target, [0.0, 1.0])
+    U = pre.solve(target)
+    assert np.abs(last[1] - U).max() < 1e-12           # the morph's end is the bend to rounding
+    assert bad(V, F, last[1]) == bad(V, F, U) == (0, 0)
+    assert np.abs(last[0] - V).max() < 1e-12
+
+
+def test_the_pairs_and_the_crossings_are_the_quality_numbers():
+    V, F, pre, target = edit("cow_neck_lower")
+    U = pre.drag(target)
+    faces = np.arange(len(F))
+    fa, fb = relaxation.face_pairs(F, faces)
+    ref = _edge_pairs(F, len(V))
+    assert sorted(zip(np.minimum(fa, fb), np.maximum(fa, fb), strict=True)) == \
+        sorted(zip(np.minimum(*ref), np.maximum(*ref), strict=True))
+    rel = relaxation.relaxation_precomputation(V, F, np.ones(len(V), bool))
+    got = np.zeros(len(F), bool)
+    hit = relaxation.folds(rel, U)
+    got[rel.faces[rel.fa[hit]]] = got[rel.faces[rel.fb[hit]]] = True
+    assert np.array_equal(got, folds_added(V, U, F))
+    assert np.array_equal(faces_crossing(U, F, faces, faces), self_intersecting_faces(U, F))
