@@ -4,8 +4,9 @@
 
 Per size (the generated cylinder, the bench's long stroke's band for the smoothing system):
 the vertex adjacency, the weld of a mesh with nothing to weld (hashed against the sort of
-whole rows), the smoothing system's rows, a stable sort of random keys, and the long stroke's
-drag through its smoothing basis; min and median
+whole rows), the smoothing system's rows, a stable sort of random keys, the long stroke's
+drag through its smoothing basis, and the joint relaxation's faces and pairs near the region
+and its fold check of the bend (which folds nothing); min and median
 of ``--repeat`` runs each, the kernel's and numpy's alternating. Nothing here gates a test.
 """
 from __future__ import annotations
@@ -32,7 +33,7 @@ def main():
     a = ap.parse_args()
     from bench_bend import case
 
-    from sketchdeform import compiled, parallel, topology
+    from sketchdeform import compiled, parallel, relaxation, topology
     from sketchdeform.bend import drag_solve
     from sketchdeform.sketch import sketch_bend_precomputation, target_of
     from sketchdeform.smoothing import smoothing_precomputation
@@ -51,6 +52,9 @@ def main():
             pre.prepare_drag()
         T = target_of(pre, tgt)
         band = np.flatnonzero((V[:, 1] > 0.1) & (V[:, 1] < 0.8))
+        movable = pre.region.labels == 1
+        rel = relaxation.relaxation_precomputation(V, F, movable)
+        U = pre.drag(tgt)
         keys = rng.integers(0, 2**40, 2 * n)
 
         def numpy(fn):
@@ -73,6 +77,12 @@ def main():
              lambda: np.argsort(keys, kind="stable")),
             (f"bend drag through the basis ({len(pre.data.idx) // 1000}k rows)",
              lambda: drag_solve(pre.data, T), numpy(lambda: drag_solve(pre.data, T))),
+            (f"faces and pairs a bend can fold ({movable.sum() // 1000}k movable)",
+             lambda: relaxation.region_faces(F, len(V), movable),
+             lambda: relaxation.region_faces_numpy(F, len(V), movable)),
+            (f"the fold check ({len(rel.fa) // 1000}k pairs)",
+             lambda: relaxation.folded_pairs(rel, U),
+             lambda: np.flatnonzero(relaxation.folds(rel, U))),
         ]
         for name, fast, ref in cases:
             fast(), ref()                                   # warm

@@ -53,11 +53,15 @@ def _declare(lib) -> None:
                                       _i64p, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64,
                                       f64p]
     lib.sd_bend_drag_rows.restype = None
-    lib.sd_pair_dots.argtypes = [f64p, _i64p, _i64p, ctypes.c_int64, _i64p, _i64p,
-                                 ctypes.c_int64, f64p]
-    lib.sd_pair_dots.restype = ctypes.c_int
-    lib.sd_face_pairs.argtypes = [_i64p, _i64p, ctypes.c_int64, ctypes.c_int64, _i64p, _i64p]
-    lib.sd_face_pairs.restype = ctypes.c_int64
+    for kind, ip in (("i32", _i32p), ("i64", _i64p)):
+        dots = getattr(lib, f"sd_pair_dots_{kind}")
+        dots.argtypes = [f64p, ip, _i64p, ctypes.c_int64, _i64p, _i64p, ctypes.c_int64, f64p,
+                         ctypes.c_double, ctypes.c_void_p]
+        dots.restype = ctypes.c_int64
+        faces = getattr(lib, f"sd_region_faces_{kind}")
+        faces.argtypes = [ip, ctypes.c_int64, ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8),
+                          _i64p, _i64p, _i64p, _i64p]
+        faces.restype = ctypes.c_int64
 
 
 def library():
@@ -209,32 +213,49 @@ def bend_drag_rows(cm1, sn, d1, d2, w, anchor2, e1, e2, rest, flat, lo: int, hi:
     return True
 
 
-def pair_dots(U, F, faces, fa, fb) -> np.ndarray | None:
-    """(p,) float64: ``relaxation.pair_dots`` by the kernels (``F``, ``faces``, ``fa``,
-    ``fb``: int64, C order); None without them or where their memory ran out (the numpy path
-    then runs)."""
+def _faces_kind(F):
+    """("i32" or "i64", its pointer type) of the faces ``F`` (C order, int32 or int64)."""
+    return ("i32", _i32p) if F.dtype == np.int32 else ("i64", _i64p)
+
+
+def pair_dots(U, F, faces, fa, fb, rest=None, c: float = 0.0) -> np.ndarray | None:
+    """``relaxation.pair_dots`` by the kernels, or with ``rest`` the indices of the pairs
+    that fold (``relaxation.folded_pairs``): ``F`` int32 or int64 and ``faces``, ``fa``,
+    ``fb`` int64, all C order. None without the kernels or where their memory ran out (the
+    numpy path then runs)."""
     lib = library()
     if lib is None:
         return None
     U = np.ascontiguousarray(U, dtype=np.float64)
-    out = np.empty(len(fa), dtype=np.float64)
+    kind, ip = _faces_kind(F)
     f64p = ctypes.POINTER(ctypes.c_double)
-    if lib.sd_pair_dots(_ptr(U, f64p), _ptr(F, _i64p), _ptr(faces, _i64p), len(faces),
-                        _ptr(fa, _i64p), _ptr(fb, _i64p), len(fa), _ptr(out, f64p)) != 0:
+    out = np.empty(len(fa), dtype=np.float64 if rest is None else np.int64)
+    count = getattr(lib, f"sd_pair_dots_{kind}")(
+        _ptr(U, f64p), _ptr(F, ip), _ptr(faces, _i64p), len(faces), _ptr(fa, _i64p),
+        _ptr(fb, _i64p), len(fa), None if rest is None else _ptr(rest, f64p), c,
+        out.ctypes.data)
+    if count < 0:
         return None
-    return out
+    return out if rest is None else out[:count].copy()
 
 
-def face_pairs(F, faces, n: int) -> tuple | None:
-    """(fa, fb): ``relaxation.face_pairs`` by the kernels (``F`` (m, 3) and ``faces`` int64,
-    C order, vertices in [0, n)); None without them or where their memory ran out."""
+def region_faces(F, n: int, movable) -> tuple | None:
+    """(faces, fa, fb): ``relaxation.region_faces`` by the kernels (``F`` (m, 3) int32 or
+    int64, C order, vertices in [0, n); ``movable`` (n,) bool); None without them or where
+    their memory ran out."""
     lib = library()
     if lib is None:
         return None
-    fa = np.empty(3 * len(faces), dtype=np.int64)
-    fb = np.empty(3 * len(faces), dtype=np.int64)
-    count = lib.sd_face_pairs(_ptr(F, _i64p), _ptr(faces, _i64p), len(faces), n,
-                              _ptr(fa, _i64p), _ptr(fb, _i64p))
+    kind, ip = _faces_kind(F)
+    mv = np.ascontiguousarray(movable, dtype=np.uint8)
+    faces = np.empty(len(F), dtype=np.int64)
+    q = np.zeros(1, dtype=np.int64)
+    fa = np.empty(3 * len(F), dtype=np.int64)
+    fb = np.empty(3 * len(F), dtype=np.int64)
+    count = getattr(lib, f"sd_region_faces_{kind}")(
+        _ptr(F, ip), len(F), n, _ptr(mv, ctypes.POINTER(ctypes.c_uint8)), _ptr(faces, _i64p),
+        _ptr(q, _i64p), _ptr(fa, _i64p), _ptr(fb, _i64p))
     if count < 0:
         return None
-    return fa[:count].copy(), fb[:count].copy()
+    # Views of the room: its pages past what was written were never touched (not resident).
+    return faces[:int(q[0])], fa[:count], fb[:count]

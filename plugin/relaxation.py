@@ -111,44 +111,50 @@ class JointRelaxation:
         return _gather(indptr, pairs, faces)
 
 
-def face_pairs(F, faces) -> tuple:
-    """(fa, fb): the pairs of the ``faces`` (indices into ``F`` (m, 3) int64) across an edge
-    they share (where more than two share one, each with the next), in the order of the
-    edges' ends: the kernels' counting sort where they are loaded, else numpy's (the
-    reference, the same pairs)."""
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    n = int(F.max()) + 1 if F.size else 0
-    fast = compiled.face_pairs(F, faces, n) if F.size and F.min() >= 0 else None
-    return fast if fast is not None else face_pairs_numpy(F, faces)
+def _faces_array(F) -> np.ndarray:
+    """``F`` as int32 or int64 in C order (a copy only where it is neither)."""
+    F = np.asarray(F)
+    if F.dtype in (np.int32, np.int64) and F.flags.c_contiguous:
+        return F
+    return np.ascontiguousarray(F, dtype=np.int64)
 
 
-def face_pairs_numpy(F, faces) -> tuple:
-    """:func:`face_pairs` in numpy: one stable sort of the faces' sides by their ends."""
-    lo, hi = face_sides(np.asarray(F)[faces])
+def region_faces(F, n: int, movable) -> tuple:
+    """(faces, fa, fb): the faces of ``F`` within one ring of the ``movable`` vertices (n,)
+    bool, where a bend of them can fold (indices, in order), and their pairs across each edge
+    they share (indices into ``faces``; where more than two share an edge, each with the
+    next), in the order of the edges' ends: the kernels' counting sort where they are
+    loaded, else numpy's (the reference, the same arrays)."""
+    F = _faces_array(F)
+    fast = compiled.region_faces(F, n, movable) if len(F) else None
+    return fast if fast is not None else region_faces_numpy(F, n, movable)
+
+
+def region_faces_numpy(F, n: int, movable) -> tuple:
+    """:func:`region_faces` in numpy: one stable sort of the faces' sides by their ends."""
+    F = np.asarray(F)
+    movable = np.asarray(movable, dtype=bool)
+    near = np.zeros(n, dtype=bool)
+    near[F[movable[F].any(axis=1)].ravel()] = True
+    faces = np.flatnonzero(near[F].any(axis=1))
+    lo, hi = face_sides(F[faces])
     key = lo * (int(hi.max() if len(hi) else 0) + 1) + hi
     order = np.argsort(key, kind="stable")
     ks = key[order]
     same = np.flatnonzero(ks[1:] == ks[:-1])
-    owner = np.asarray(faces, dtype=np.int64)[order // 3]
-    return owner[same], owner[same + 1]
+    owner = order // 3
+    return faces, owner[same], owner[same + 1]
 
 
 def relaxation_precomputation(V, F, movable) -> JointRelaxation:
-    """The pairs of faces that can fold when the ``movable`` vertices (n,) bool move: those of
-    the faces within one ring of them, their normals' dot products in ``V``, and the
-    incidences a patch is grown and measured by."""
+    """The pairs of faces that can fold when the ``movable`` vertices (n,) bool move
+    (:func:`region_faces`), their normals' dot products in ``V``, and the incidences a
+    patch is grown and measured by."""
     V = np.asarray(V, dtype=np.float64)
-    F = np.ascontiguousarray(F, dtype=np.int64)
+    F = _faces_array(F)
     movable = np.asarray(movable, dtype=bool)
-    near = np.zeros(len(V), dtype=bool)
-    near[F[movable[F].any(axis=1)].ravel()] = True
-    sub = np.flatnonzero(near[F].any(axis=1))
-    local = np.full(len(F), -1, dtype=np.int64)
-    local[sub] = np.arange(len(sub))
-    fa, fb = face_pairs(F, sub)
-    fa, fb = local[fa], local[fb]
-    return JointRelaxation(V, F, movable, sub, fa, fb, pair_dots(V, F, sub, fa, fb))
+    faces, fa, fb = region_faces(F, len(V), movable)
+    return JointRelaxation(V, F, movable, faces, fa, fb, pair_dots(V, F, faces, fa, fb))
 
 
 def pair_dots(U, F, faces, fa, fb) -> np.ndarray:
@@ -172,12 +178,24 @@ def pair_dots_numpy(U, F, faces, fa, fb) -> np.ndarray:
     return d
 
 
+def folded_pairs(rel: JointRelaxation, U) -> np.ndarray:
+    """The pairs (indices, increasing) folded in ``U`` that were not in the input, where
+    their angle changed at all (``quality.folds_added``): the kernels' where they are
+    loaded, else :func:`folds`'s numpy (the same pairs)."""
+    c = float(np.cos(np.radians(FOLD_DEGREES)))
+    fast = compiled.pair_dots(U, rel.F, rel.faces, rel.fa, rel.fb, rel.rest, c)
+    if fast is not None:
+        return fast
+    return np.flatnonzero(folds(rel, U))
+
+
 def folds(rel: JointRelaxation, U, pairs=None) -> np.ndarray:
     """(p,) bool (or over ``pairs``, indices into the pairs): pairs folded in ``U`` that were
-    not in the input, where their angle changed at all (``quality.folds_added``)."""
+    not in the input, where their angle changed at all (``quality.folds_added``), in
+    numpy."""
     c = np.cos(np.radians(FOLD_DEGREES))
     if pairs is None:
-        after, rest = pair_dots(U, rel.F, rel.faces, rel.fa, rel.fb), rel.rest
+        after, rest = pair_dots_numpy(U, rel.F, rel.faces, rel.fa, rel.fb), rel.rest
     else:
         two = np.arange(2 * len(pairs))
         faces = np.concatenate([rel.faces[rel.fa[pairs]], rel.faces[rel.fb[pairs]]])
@@ -287,8 +305,8 @@ def _try(rel: JointRelaxation, W, boxes: _Boxes, patch):
 def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
     where that mends it (module docstring); ``U`` itself when it folds nothing."""
-    bad = folds(rel, U)
-    if not bad.any():
+    bad = folded_pairs(rel, U)
+    if not len(bad):
         return U
     seeds = np.unique(rel.F[rel.faces[np.concatenate([rel.fa[bad], rel.fb[bad]])]].ravel())
     seeds = seeds[rel.movable[seeds]]

@@ -149,37 +149,41 @@ def test_the_bend_drag_kernel_gives_numpys_positions(monkeypatch):
 
 
 @needs_kernels
-def test_the_pair_dots_kernel_gives_the_numpy_dots():
-    """The joint relaxation's fold test (``relaxation.pair_dots``): a bent cylinder's pairs,
-    degenerate faces (zero normals) among them, the same bits."""
+def test_the_pair_dots_kernel_gives_the_numpy_dots_and_folds():
+    """The joint relaxation's fold test (``relaxation.pair_dots``, ``folded_pairs``): a
+    cylinder's pairs under noise, degenerate faces (zero normals) among them, int32 and
+    int64 faces: the same bits, the same folded pairs."""
     from sketchdeform import relaxation
     rng = np.random.default_rng(2)
     V, F = cylinder_with(20_000)
-    F = np.vstack([F, [[0, 0, 1], [5, 5, 5]]]).astype(np.int64)
-    faces = np.arange(len(F))
-    fa, fb = relaxation.face_pairs(F, faces)
-    fa = np.concatenate([fa, [len(F) - 1, len(F) - 2]])
-    fb = np.concatenate([fb, [0, len(F) - 1]])
-    U = V + rng.normal(scale=0.01, size=V.shape)
-    got = compiled.pair_dots(U, F, faces, fa, fb)
-    assert got is not None
-    assert np.array_equal(got, relaxation.pair_dots_numpy(U, F, faces, fa, fb))
+    F = np.vstack([F, [[0, 0, 1], [5, 5, 5]]])
+    for dtype in (np.int32, np.int64):
+        Fd = np.ascontiguousarray(F, dtype=dtype)
+        rel = relaxation.relaxation_precomputation(V, Fd, np.ones(len(V), bool))
+        fa = np.concatenate([rel.fa, [len(rel.faces) - 1]])
+        fb = np.concatenate([rel.fb, [0]])
+        U = V + rng.normal(scale=0.02, size=V.shape)
+        got = compiled.pair_dots(U, Fd, rel.faces, fa, fb)
+        assert got is not None
+        assert np.array_equal(got, relaxation.pair_dots_numpy(U, Fd, rel.faces, fa, fb))
+        folded = relaxation.folded_pairs(rel, U)
+        assert len(folded) and np.array_equal(folded, np.flatnonzero(relaxation.folds(rel, U)))
 
 
 @needs_kernels
-def test_the_face_pairs_kernel_gives_the_numpy_pairs():
-    """A cylinder's faces (all and a subset), random faces with edges of three faces and
-    more, degenerate sides: the same pairs in the same order."""
+def test_the_region_faces_kernel_gives_the_numpy_faces_and_pairs():
+    """A cylinder with part of it movable, all of it, random faces with edges of three faces
+    and more and degenerate sides, int32 and int64: the same faces and pairs, in order."""
     from sketchdeform import relaxation
     rng = np.random.default_rng(4)
     V, F = cylinder_with(20_000)
-    cases = [(F, np.arange(len(F))), (F, np.sort(rng.choice(len(F), len(F) // 3, False)))]
+    cases = [(F, len(V), V[:, 1] > 0.5), (F, len(V), np.ones(len(V), bool))]
     for n in (3, 12, 300):
-        R = rng.integers(0, n, (4 * n, 3))
-        cases.append((R, np.arange(len(R))))
-    for faces_of, faces in cases:
-        Fi = np.ascontiguousarray(faces_of, dtype=np.int64)
-        got = compiled.face_pairs(Fi, faces.astype(np.int64), int(Fi.max()) + 1)
-        want = relaxation.face_pairs_numpy(Fi, faces)
-        assert got is not None and len(want[0])
-        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        cases.append((rng.integers(0, n, (4 * n, 3)), n, rng.random(n) < 0.3))
+    for faces_of, n, movable in cases:
+        for dtype in (np.int32, np.int64):
+            Fd = np.ascontiguousarray(faces_of, dtype=dtype)
+            got = compiled.region_faces(Fd, n, movable)
+            want = relaxation.region_faces_numpy(Fd, n, movable)
+            assert got is not None and len(want[1])
+            assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))

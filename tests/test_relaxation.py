@@ -83,8 +83,8 @@ def test_the_morphs_last_frame_is_the_relaxed_bend():
 def test_the_pairs_and_the_crossings_are_the_quality_numbers():
     V, F, pre, target = edit("cow_neck_lower")
     U = pre.drag(target)
-    faces = np.arange(len(F))
-    fa, fb = relaxation.face_pairs(F, faces)
+    faces, fa, fb = relaxation.region_faces(F, len(V), np.ones(len(V), bool))
+    assert np.array_equal(faces, np.arange(len(F)))
     ref = _edge_pairs(F, len(V))
     assert sorted(zip(np.minimum(fa, fb), np.maximum(fa, fb), strict=True)) == \
         sorted(zip(np.minimum(*ref), np.maximum(*ref), strict=True))

@@ -227,13 +227,14 @@ SD_KERNEL void sd_bend_drag_rows(const float* cm1, const float* sn, const double
 	}
 }
 
-/* The unit normal of triangle (a, b, c) of U, as topology.face_normals computes it (the cross
- * product written out, zero for a degenerate face). */
-static inline void unit_normal(const double* U, const int64_t* f, double* n)
+/* The unit normal of triangle f of U, as topology.face_normals computes it (the cross product
+ * written out, zero for a degenerate face). */
+template <typename I>
+static inline void unit_normal(const double* U, const I* f, double* n)
 {
-	const double* a = U + 3 * f[0];
-	const double* b = U + 3 * f[1];
-	const double* c = U + 3 * f[2];
+	const double* a = U + 3 * static_cast<int64_t>(f[0]);
+	const double* b = U + 3 * static_cast<int64_t>(f[1]);
+	const double* c = U + 3 * static_cast<int64_t>(f[2]);
 	const double u0 = b[0] - a[0], u1 = b[1] - a[1], u2 = b[2] - a[2];
 	const double v0 = c[0] - a[0], v1 = c[1] - a[1], v2 = c[2] - a[2];
 	double x = u1 * v2;
@@ -256,11 +257,16 @@ static inline void unit_normal(const double* U, const int64_t* f, double* n)
 	}
 }
 
-/* The dot products of the unit normals (unit_normal) of the p pairs of faces fa, fb (indices
- * into the q faces `faces` of F, int64, m x 3) at positions U: relaxation.pair_dots' numpy
- * path, in its order. out: p doubles. 0 on success, -1 where memory ran out. */
-SD_KERNEL int sd_pair_dots(const double* U, const int64_t* F, const int64_t* faces, int64_t q,
-                           const int64_t* fa, const int64_t* fb, int64_t p, double* out)
+/* The dots of the unit normals of the p pairs fa, fb (indices into the q faces `faces` of F)
+ * at U, summed in order; with `rest` (not null) only the pairs that fold are kept: the dot
+ * below c, rest's not, the two more than 1e-9 apart, their indices written to out (the
+ * return value is their count); without it every dot goes to out (doubles; returns p).
+ * relaxation.pair_dots_numpy and folded_pairs_numpy, in their order. -1 where memory ran
+ * out. */
+template <typename I>
+static int64_t pair_dots(const double* U, const I* F, const int64_t* faces, int64_t q,
+                         const int64_t* fa, const int64_t* fb, int64_t p, const double* rest,
+                         double c, void* out)
 {
 	std::vector<double> N;
 	try {
@@ -270,56 +276,86 @@ SD_KERNEL int sd_pair_dots(const double* U, const int64_t* F, const int64_t* fac
 		return -1;
 	}
 	for (int64_t i = 0; i < q; ++i) unit_normal(U, F + 3 * faces[i], N.data() + 3 * i);
+	int64_t count = 0;
 	for (int64_t i = 0; i < p; ++i) {
 		const double* x = N.data() + 3 * fa[i];
 		const double* y = N.data() + 3 * fb[i];
 		double d = x[0] * y[0];
 		d += x[1] * y[1];
 		d += x[2] * y[2];
-		out[i] = d;
+		if (rest == nullptr)
+			static_cast<double*>(out)[i] = d;
+		else if ((d < c) && !(rest[i] < c) && (std::fabs(d - rest[i]) > 1e-9))
+			static_cast<int64_t*>(out)[count++] = i;
 	}
-	return 0;
+	return rest == nullptr ? p : count;
 }
 
-/* The pairs of the q faces `faces` of F (int64, m x 3; vertices in [0, n)) across each side
- * they share (relaxation.face_pairs_numpy, the same pairs in the same order): the sides
- * (ends sorted; side j of a face runs from corner j to corner j + 1) grouped by their smaller
- * end by a counting sort, each group ordered by the larger end (stably: the faces' order,
- * then the sides'), and each side paired with the next one of the same edge. fa, fb: room
- * for 3 q pairs. Returns the number of pairs, -1 where memory ran out. */
-SD_KERNEL int64_t sd_face_pairs(const int64_t* F, const int64_t* faces, int64_t q, int64_t n,
-                                int64_t* fa, int64_t* fb)
+SD_KERNEL int64_t sd_pair_dots_i32(const double* U, const int32_t* F, const int64_t* faces,
+                                   int64_t q, const int64_t* fa, const int64_t* fb, int64_t p,
+                                   const double* rest, double c, void* out)
 {
-	std::vector<int64_t> start, hi, owner;
+	return pair_dots(U, F, faces, q, fa, fb, p, rest, c, out);
+}
+
+SD_KERNEL int64_t sd_pair_dots_i64(const double* U, const int64_t* F, const int64_t* faces,
+                                   int64_t q, const int64_t* fa, const int64_t* fb, int64_t p,
+                                   const double* rest, double c, void* out)
+{
+	return pair_dots(U, F, faces, q, fa, fb, p, rest, c, out);
+}
+
+/* The faces a bend of the `movable` vertices (n bytes, 0 or 1) can fold and their pairs
+ * (relaxation.region_faces_numpy, the same arrays): the m faces of F (vertices in [0, n))
+ * that have a vertex on a face with a movable vertex, in order (written to faces, room for
+ * m; their count to *q), and the pairs of them across each side they share (indices into
+ * faces, written to fa, fb: room for 3 m): the sides (ends sorted) grouped by their smaller
+ * end by a counting sort, each group ordered by the larger end (stably: the faces' order,
+ * then the sides'), each side paired with the next one of the same edge. Returns the number
+ * of pairs, -1 where memory ran out. */
+/* region_faces' pairing of the k faces `faces` of F by their sides, with the sides' larger
+ * ends and owners held as J (int32 where n and k allow: half the memory). */
+template <typename I, typename J>
+static int64_t pair_sides(const I* F, int64_t n, const int64_t* faces, int64_t k, int64_t* fa,
+                          int64_t* fb)
+{
+	std::vector<int64_t> start, at;
+	std::vector<J> hi, owner;
 	try {
 		start.assign(static_cast<size_t>(n) + 1, 0);
-		hi.resize(3 * static_cast<size_t>(q));
-		owner.resize(3 * static_cast<size_t>(q));
+		hi.resize(3 * static_cast<size_t>(k));
+		owner.resize(3 * static_cast<size_t>(k));
 	}
 	catch (...) {
 		return -1;
 	}
-	for (int64_t i = 0; i < q; ++i) {
-		const int64_t* f = F + 3 * faces[i];
-		for (int j = 0; j < 3; ++j) ++start[std::min(f[j], f[(j + 1) % 3]) + 1];
+	for (int64_t i = 0; i < k; ++i) {
+		const I* t = F + 3 * faces[i];
+		for (int j = 0; j < 3; ++j) ++start[std::min<int64_t>(t[j], t[(j + 1) % 3]) + 1];
 	}
 	for (int64_t v = 0; v < n; ++v) start[v + 1] += start[v];
-	std::vector<int64_t> at(start.begin(), start.end() - 1);
-	for (int64_t i = 0; i < q; ++i) {
-		const int64_t* f = F + 3 * faces[i];
+	try {
+		at.assign(start.begin(), start.end() - 1);
+	}
+	catch (...) {
+		return -1;
+	}
+	for (int64_t i = 0; i < k; ++i) {
+		const I* t = F + 3 * faces[i];
 		for (int j = 0; j < 3; ++j) {
-			const int64_t a = f[j], b = f[(j + 1) % 3];
-			const int64_t k = at[std::min(a, b)]++;
-			hi[k] = std::max(a, b);
-			owner[k] = faces[i];
+			const int64_t a = t[j], b = t[(j + 1) % 3];
+			const int64_t slot = at[std::min(a, b)]++;
+			hi[slot] = static_cast<J>(std::max(a, b));
+			owner[slot] = static_cast<J>(i);
 		}
 	}
+	std::vector<int64_t>().swap(at);
 	int64_t count = 0;
 	for (int64_t v = 0; v < n; ++v) {
 		const int64_t lo = start[v], up = start[v + 1];
-		for (int64_t k = lo + 1; k < up; ++k) {          // insertion sort: stable, short runs
-			const int64_t h = hi[k], o = owner[k];
-			int64_t j = k;
+		for (int64_t s = lo + 1; s < up; ++s) {          // insertion sort: stable, short runs
+			const J h = hi[s], o = owner[s];
+			int64_t j = s;
 			for (; j > lo && hi[j - 1] > h; --j) {
 				hi[j] = hi[j - 1];
 				owner[j] = owner[j - 1];
@@ -327,13 +363,62 @@ SD_KERNEL int64_t sd_face_pairs(const int64_t* F, const int64_t* faces, int64_t 
 			hi[j] = h;
 			owner[j] = o;
 		}
-		for (int64_t k = lo + 1; k < up; ++k) {
-			if (hi[k] == hi[k - 1]) {
-				fa[count] = owner[k - 1];
-				fb[count] = owner[k];
+		for (int64_t s = lo + 1; s < up; ++s) {
+			if (hi[s] == hi[s - 1]) {
+				fa[count] = owner[s - 1];
+				fb[count] = owner[s];
 				++count;
 			}
 		}
 	}
 	return count;
+}
+
+/* The faces a bend of the `movable` vertices (n bytes, 0 or 1) can fold and their pairs
+ * (relaxation.region_faces_numpy, the same arrays): the m faces of F (vertices in [0, n))
+ * that have a vertex on a face with a movable vertex, in order (written to faces, room for
+ * m; their count to *q), and the pairs of them across each side they share (indices into
+ * faces, written to fa, fb: room for 3 m): the sides (ends sorted) grouped by their smaller
+ * end by a counting sort, each group ordered by the larger end (stably: the faces' order,
+ * then the sides'), each side paired with the next one of the same edge. Returns the number
+ * of pairs, -1 where memory ran out. */
+template <typename I>
+static int64_t region_faces(const I* F, int64_t m, int64_t n, const uint8_t* movable,
+                            int64_t* faces, int64_t* q, int64_t* fa, int64_t* fb)
+{
+	std::vector<uint8_t> near;
+	try {
+		near.assign(static_cast<size_t>(n), 0);
+	}
+	catch (...) {
+		return -1;
+	}
+	for (int64_t f = 0; f < m; ++f) {
+		const I* t = F + 3 * f;
+		if (movable[t[0]] || movable[t[1]] || movable[t[2]])
+			near[t[0]] = near[t[1]] = near[t[2]] = 1;
+	}
+	int64_t k = 0;
+	for (int64_t f = 0; f < m; ++f) {
+		const I* t = F + 3 * f;
+		if (near[t[0]] || near[t[1]] || near[t[2]]) faces[k++] = f;
+	}
+	*q = k;
+	std::vector<uint8_t>().swap(near);
+	if (n < INT32_MAX && 3 * k < INT32_MAX) return pair_sides<I, int32_t>(F, n, faces, k, fa, fb);
+	return pair_sides<I, int64_t>(F, n, faces, k, fa, fb);
+}
+
+SD_KERNEL int64_t sd_region_faces_i32(const int32_t* F, int64_t m, int64_t n,
+                                      const uint8_t* movable, int64_t* faces, int64_t* q,
+                                      int64_t* fa, int64_t* fb)
+{
+	return region_faces(F, m, n, movable, faces, q, fa, fb);
+}
+
+SD_KERNEL int64_t sd_region_faces_i64(const int64_t* F, int64_t m, int64_t n,
+                                      const uint8_t* movable, int64_t* faces, int64_t* q,
+                                      int64_t* fa, int64_t* fb)
+{
+	return region_faces(F, m, n, movable, faces, q, fa, fb);
 }
