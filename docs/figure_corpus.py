@@ -25,9 +25,12 @@ DEFAULT = ("ogre_head_tilt", "ogre_arm_raise", "armadillo_arm_lower", "horse_nec
            "beast_arm_curl")
 
 
-def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("names", nargs="*", default=list(DEFAULT))
+def corpus_figure(argv, doc, default, filename, row):
+    """The figures' one main: the edits named on the command line (else ``default``), each
+    whose mesh is here made into a row of pictures by ``row(edit)``, stacked at half size
+    into ``--out``/``filename``."""
+    p = argparse.ArgumentParser(description=doc.splitlines()[0])
+    p.add_argument("names", nargs="*", default=list(default))
     p.add_argument("--out", default=str(ROOT / "docs" / "images"))
     a = p.parse_args(argv)
     rows = []
@@ -36,17 +39,24 @@ def main(argv=None):
         if not available(e):
             print(f"{name}: {e.path()} not here, left out")
             continue
-        V, F = mesh_of(e)
-        cam = e.view.camera()
-        U, _, _, _ = evaluate(e, measure=False)
-        op = Bend(cam, np.asarray(e.reference, float), np.asarray(e.target, float))
-        pair = side_by_side(draw_strokes(render(V, F, cam), op), render(U, F, cam))
-        rows.append(np.asarray(pair)[::2, ::2])          # half size
+        rows.append(np.asarray(row(e))[::2, ::2])             # half size
     if not rows:
         sys.exit("no edit's mesh is here")
-    out = Path(a.out) / "corpus_edits.png"
+    out = Path(a.out) / filename
     save_png(np.vstack(rows), out)
     print(out)
+
+
+def _row(e):
+    V, F = mesh_of(e)
+    cam = e.view.camera()
+    U, _, _, _ = evaluate(e, measure=False)
+    op = Bend(cam, np.asarray(e.reference, float), np.asarray(e.target, float))
+    return side_by_side(draw_strokes(render(V, F, cam), op), render(U, F, cam))
+
+
+def main(argv=None):
+    corpus_figure(argv, __doc__, DEFAULT, "corpus_edits.png", _row)
 
 
 if __name__ == "__main__":

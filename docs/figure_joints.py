@@ -9,7 +9,6 @@ orange. Edits whose mesh is not here (``../shared/meshes``) are left out.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -18,12 +17,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from harness.corpus import EDITS, available, mesh_of  # noqa: E402
+from figure_corpus import corpus_figure  # noqa: E402
+
+from harness.corpus import mesh_of  # noqa: E402
 from sketchdeform.camera import Camera  # noqa: E402
 from sketchdeform.quality import folds_added, self_intersecting_faces  # noqa: E402
 from sketchdeform.render import render  # noqa: E402
 from sketchdeform.sketch import sketch_bend_precomputation  # noqa: E402
-from sketchdeform.views import save_png, side_by_side  # noqa: E402
+from sketchdeform.views import side_by_side  # noqa: E402
 
 DEFAULT = ("bunny_ear_droop", "cow_neck_lower", "horse_neck_raise", "beast_forearm_up",
            "ogre_arm_raise")
@@ -44,37 +45,22 @@ def close_up(cam: Camera, point, zoom=5.0) -> Camera:
     return Camera.look_at(cam.width, cam.height, eye, point, -cam.down, 40.0)
 
 
+def _row(e):
+    V, F = mesh_of(e)
+    F = np.asarray(F)
+    cam = e.view.camera()
+    pre = sketch_bend_precomputation(V, F, cam, np.asarray(e.reference, float))
+    target = np.asarray(e.target, float)
+    raw, U = pre.drag(target), pre.solve(target)            # no basis: drag is unrelaxed
+    moved = np.flatnonzero((U != raw).any(axis=1))
+    where = pre.region.region[pre.s < 0.2] if not len(moved) else moved
+    near = close_up(cam, U[where].mean(axis=0))
+    print(f"{e.name}: {len(moved)} vertices relaxed")
+    return side_by_side(*(render(X, F, near, face_colors=colours(V, F, X)) for X in (V, raw, U)))
+
+
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("names", nargs="*", default=list(DEFAULT))
-    p.add_argument("--out", default=str(ROOT / "docs" / "images"))
-    a = p.parse_args(argv)
-    rows = []
-    for name in a.names:
-        e = next(x for x in EDITS if x.name == name)
-        if not available(e):
-            print(f"{name}: {e.path()} not here, left out")
-            continue
-        V, F = mesh_of(e)
-        F = np.asarray(F)
-        cam = e.view.camera()
-        pre = sketch_bend_precomputation(V, F, cam, np.asarray(e.reference, float))
-        target = np.asarray(e.target, float)
-        raw, U = pre.drag(target), pre.solve(target)        # no basis: drag is unrelaxed
-        moved = np.flatnonzero((U != raw).any(axis=1))
-        where = pre.region.region[pre.s < 0.2] if not len(moved) else moved
-        joint = U[where].mean(axis=0)
-        near = close_up(cam, joint)
-        pics = [render(V, F, near, face_colors=colours(V, F, V)),
-                render(raw, F, near, face_colors=colours(V, F, raw)),
-                render(U, F, near, face_colors=colours(V, F, U))]
-        rows.append(np.asarray(side_by_side(*pics))[::2, ::2])
-        print(f"{name}: {len(moved)} vertices relaxed")
-    if not rows:
-        sys.exit("no edit's mesh is here")
-    out = Path(a.out) / "joints_relaxed.png"
-    save_png(np.vstack(rows), out)
-    print(out)
+    corpus_figure(argv, __doc__, DEFAULT, "joints_relaxed.png", _row)
 
 
 if __name__ == "__main__":
