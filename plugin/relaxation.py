@@ -265,13 +265,19 @@ def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
     return out if np.all(np.isfinite(out)) else None
 
 
+#: Faces whose corners are gathered at a time for their boxes (bounds the temporary).
+_BOX_CHUNK = 1 << 18
+
+
 class _Boxes:
     """The faces' bounding boxes at the positions being relaxed, kept up to date as patches
     are taken, to find the faces round a patch for its crossing test."""
 
     def __init__(self, F, W):
-        T = W[F]
-        self.F, self.lo, self.hi = F, T.min(axis=1), T.max(axis=1)
+        self.F = F
+        self.lo, self.hi = np.empty((len(F), 3)), np.empty((len(F), 3))
+        for k in range(0, len(F), _BOX_CHUNK):           # not the whole mesh's corners at once
+            self.moved(np.arange(k, min(k + _BOX_CHUNK, len(F))), W)
 
     def near(self, faces, *positions) -> np.ndarray:
         """Faces whose boxes overlap the box of ``faces`` at any of ``positions``."""
