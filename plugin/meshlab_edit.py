@@ -45,7 +45,7 @@ from .refinement import FaceLineage, on_input_vertices
 #: The line protocol with the edit tool: ``SKETCHDEFORM_EDIT_PROTOCOL`` of sketchdeform_abi.h.
 EDIT_PROTOCOL = 1
 
-#: Keys the tool does not pass on: MeshLab navigates (Esc suspends the tool), MeshLab quits.
+#: Keys the tool does not pass on: MeshLab navigates (a right drag, the wheel), MeshLab quits.
 _NOT_IN_MESHLAB = ("n", "q", "escape")
 
 
@@ -112,7 +112,8 @@ class EditSession:
             elif kind == "key" and len(ev) == 2 and isinstance(ev[1], str):
                 name = str(ev[1]).lower()
                 if name in _NOT_IN_MESHLAB:
-                    ctl.say(f"{name}: not in MeshLab (Esc suspends the tool to navigate)")
+                    ctl.say(f"{name}: not in MeshLab (a right drag turns the view, "
+                            "the wheel zooms)")
                 else:
                     ctl.key(name)
             else:

@@ -530,3 +530,70 @@ def test_the_sketch_deform_tool_survives_a_stroke_that_misses_and_its_worker_dyi
     gui.drag(origin, _dense(ref))
     gui.wait_for_log("view is orthographic")
     assert_same_to_float(exported(gui.export(tmp_path / "ortho.ply", count=3)), got)
+
+
+def _angle_between(E0, E1):
+    """Degrees between two extrinsics' rotations."""
+    R = np.asarray(E0)[:3, :3].T @ np.asarray(E1)[:3, :3]
+    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
+
+
+def test_the_sketch_deform_tool_turns_and_zooms_the_view_without_leaving_it(gui, tmp_path):
+    """With the tool on, a right drag turns MeshLab's view and the wheel zooms it, as MeshLab's
+    own left drag and wheel do, and the mesh stays as it was; the left button still draws: the
+    leg drawn over in the turned view bends, and the saved session (the new view recorded
+    before the bend) replays with ``sketchdeform apply`` to what MeshLab exports."""
+    import subprocess
+
+    from sketchdeform.session import read_session
+    gui.key("ctrl+alt+k")
+    gui.wait_for_log("camera of the view")
+    cam0 = _camera_of(_logged_views(gui)[-1])
+    origin = gui.view_origin(cam0.width, cam0.height)
+    cx, cy = origin[0] + cam0.width // 2, origin[1] + cam0.height // 2
+    gui.xdo("mousemove", cx, cy)
+    time.sleep(0.1)
+    gui.xdo("mousedown", "3")
+    for dx in range(0, 121, 6):                         # 120 px to the right: the cow turns
+        gui.xdo("mousemove", cx + dx, cy)
+        time.sleep(0.02)
+    gui.xdo("mouseup", "3")
+    gui.wait_for_log("the view moved")
+    cam1 = _camera_of(_logged_views(gui)[-1])
+    turned = _angle_between(cam0.E, cam1.E)
+    assert turned > 10.0, turned
+    for _ in range(3):                                  # the wheel: closer
+        gui.xdo("click", "4")
+        time.sleep(0.05)
+    gui.wait_for_log("the view moved", count=2)
+    cam2 = _camera_of(_logged_views(gui)[-1])
+    assert _angle_between(cam1.E, cam2.E) < 0.5         # a zoom turns nothing ...
+    assert not np.allclose(cam1.E[:3, 3], cam2.E[:3, 3])   # ... it moves the eye
+    assert "MeshLab's Not editing action" not in gui.read_log()
+    time.sleep(0.5)
+    gui.screenshot(tmp_path / "tool_turned.png")
+    V, F = exported(sample_mesh_dir() / "cow.obj")
+    assert_same_to_float(exported(gui.export(tmp_path / "turned.ply")), (V, F))
+
+    ref, tgt = _leg_strokes_in(cam2)                    # the left button draws, no Esc
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("region of")
+    gui.drag(origin, _dense(tgt, 2.0))
+    gui.wait_for_log("bend applied")
+    time.sleep(0.5)
+    gui.screenshot(tmp_path / "tool_turned_bent.png")
+    gui.key("s")
+    gui.wait_for_log("saved")
+    session = tmp_path / "cow.strokes.json"
+    got = exported(gui.export(tmp_path / "bent.ply", count=2))
+    ops = read_session(session).operations
+    assert [op.type for op in ops] == ["view", "bend"], ops
+    assert np.allclose(ops[0].camera.E, cam2.E, atol=1e-6) and np.allclose(ops[0].camera.K, cam2.K)
+    replayed = tmp_path / "replayed.ply"
+    done = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", str(session), "-o",
+                           str(replayed)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert_same_to_float(got, exported(replayed))
+    moved = np.linalg.norm(got[0] - V, axis=1)
+    assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5     # the leg, not the cow
+    print(f"tool: a right drag turned the view {turned:.1f} degrees")

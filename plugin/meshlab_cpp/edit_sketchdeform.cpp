@@ -6,10 +6,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <vector>
 
 #include <GL/gl.h>
 
+#include <QAction>
 #include <QApplication>
 #include <QDesktopWidget>
 #include <QDir>
@@ -25,12 +27,14 @@
 #include <QPainter>
 #include <QPainterPath>
 #include <QPixmap>
+#include <QPointer>
 #include <QProcess>
 #include <QProcessEnvironment>
 #include <QPushButton>
 #include <QTemporaryDir>
 #include <QTimer>
 #include <QVBoxLayout>
+#include <QWheelEvent>
 #include <QWidget>
 
 #include <common/ml_shared_data_context/ml_scene_gl_shared_data_context.h>
@@ -59,6 +63,120 @@ SketchDeformTool* g_tool = nullptr;
 
 void startWorker();
 
+/* Navigation inside the tool. MeshLab hands every mouse event to an active edit tool, so its
+ * view could only be turned after Esc. A filter on the view hands the other buttons to
+ * MeshLab's own trackball: a right drag is MeshLab's left drag (it turns the view; with Ctrl it
+ * pans, with Shift it zooms, MeshLab's modifiers), a middle drag its middle drag (pan), the
+ * wheel its wheel (zoom; Shift + wheel the FOV), a right double click its double click (the
+ * centre). The tool is suspended for the event's length with MeshLab's own "Not editing"
+ * action (Esc's), the only way into the trackball: GLArea exports nothing a plugin could call. */
+class Navigator : public QObject
+{
+public:
+	Navigator(QWidget* view, QAction* suspend) : view(view), suspend(suspend)
+	{
+		view->installEventFilter(this);
+	}
+	~Navigator() override
+	{
+		if (view.isNull())
+			return;
+		if (held != Qt::NoButton)      /* ended mid-drag: MeshLab's trackball gets its release */
+			end(QPoint(0, 0), Qt::NoModifier);
+		view->removeEventFilter(this);
+	}
+
+	bool navigating() const { return held != Qt::NoButton; }
+	std::function<void()> moved;      /* called after each navigation */
+
+	bool eventFilter(QObject* o, QEvent* ev) override
+	{
+		if (o != view.data() || passing || suspend.isNull())
+			return false;
+		const QEvent::Type t = ev->type();
+		if (t == QEvent::MouseButtonPress || t == QEvent::MouseButtonRelease || t == QEvent::MouseButtonDblClick) {
+			QMouseEvent* e = static_cast<QMouseEvent*>(ev);
+			if (t == QEvent::MouseButtonRelease && held != Qt::NoButton) {
+				if (e->button() == held)
+					end(e->pos(), e->modifiers());
+				return true;
+			}
+			const Qt::MouseButton as = e->button() == Qt::RightButton ? Qt::LeftButton
+			                         : e->button() == Qt::MiddleButton ? Qt::MiddleButton : Qt::NoButton;
+			if (as == Qt::NoButton || held != Qt::NoButton || suspended() || (e->buttons() & Qt::LeftButton))
+				return false;
+			if (t == QEvent::MouseButtonDblClick) {
+				toggle();
+				pass(QMouseEvent(t, e->pos(), as, as, e->modifiers()));
+				toggle();
+				finished();
+				return true;
+			}
+			if (t != QEvent::MouseButtonPress)
+				return false;
+			toggle();
+			held = e->button();
+			mapped = as;
+			pass(QMouseEvent(t, e->pos(), as, as, e->modifiers()));
+			return true;
+		}
+		if (t == QEvent::Wheel && held == Qt::NoButton && !suspended()) {
+			QWheelEvent* e = static_cast<QWheelEvent*>(ev);
+			toggle();
+			pass(QWheelEvent(e->posF(), e->globalPosF(), e->pixelDelta(), e->angleDelta(), e->buttons(),
+			                 e->modifiers(), e->phase(), e->inverted()));
+			toggle();
+			finished();
+			return true;
+		}
+		return false;
+	}
+
+private:
+	QPointer<QWidget> view;           /* MeshLab may end the view before the tool */
+	QPointer<QAction> suspend;
+	bool passing = false;
+	Qt::MouseButton held = Qt::NoButton, mapped = Qt::NoButton;
+
+	bool suspended() const { return suspend.isNull() || suspend->isChecked(); }
+	void toggle()
+	{
+		if (!suspend.isNull())
+			suspend->trigger();
+	}
+
+	void pass(QEvent&& e)
+	{
+		passing = true;
+		QCoreApplication::sendEvent(view, &e);
+		passing = false;
+	}
+
+	void end(const QPoint& at, Qt::KeyboardModifiers mods)
+	{
+		pass(QMouseEvent(QEvent::MouseButtonRelease, at, mapped, Qt::NoButton, mods));
+		held = mapped = Qt::NoButton;
+		if (suspended())
+			toggle();
+		finished();
+	}
+
+	void finished()
+	{
+		if (moved)
+			moved();
+	}
+};
+
+/* MeshLab's "Not editing" action (Esc): checkable, on the main window. */
+QAction* suspendAction(QWidget* view)
+{
+	for (QAction* a : view->window()->findChildren<QAction*>())
+		if (a->isCheckable() && a->shortcut() == QKeySequence(Qt::Key_Escape))
+			return a;
+	return nullptr;
+}
+
 class SketchDeformTool : public EditTool
 {
 public:
@@ -67,8 +185,9 @@ public:
 		return "Sketch Deform: draw a reference stroke along a part of the mesh, then a target "
 		       "stroke: the part bends the way the reference would bend into the target (Kho and "
 		       "Garland, Sketching Mesh Deformations, 2005). Twist, local scale, cut lines, the "
-		       "spline handles, morph, undo and redo are keys (the panel lists them); Esc suspends "
-		       "the tool to navigate. The session is kept beside the mesh (s saves it).";
+		       "spline handles, morph, undo and redo are keys (the panel lists them). A right drag "
+		       "turns the view (Ctrl: pans, Shift: zooms), the wheel zooms; Esc suspends the tool. "
+		       "The session is kept beside the mesh (s saves it).";
 	}
 
 	~SketchDeformTool() override { finish(); }
@@ -86,6 +205,14 @@ public:
 		for (QWidget* w : QApplication::allWidgets())        /* GLArea is a QGLWidget */
 			if ((void*)w == (void*)gla)
 				view = w;
+		QAction* suspend = view != nullptr ? suspendAction(view) : nullptr;
+		if (suspend != nullptr) {
+			nav = new Navigator(view, suspend);
+			nav->moved = [this] { viewMoved(); };
+		}
+		else
+			log("sketchdeform: MeshLab's Not editing action (Esc) is not found: the view turns only "
+			    "with the tool off");
 		dir = new QTemporaryDir();
 		std::vector<double> V;
 		std::vector<int> F;
@@ -113,7 +240,7 @@ public:
 
 	void mousePressEvent(QMouseEvent* e, MeshModel&, GLArea*) override
 	{
-		if (e->button() != Qt::LeftButton)
+		if (e->button() != Qt::LeftButton || (nav != nullptr && nav->navigating()))
 			return;
 		if (orthographic) {
 			const char* why = "sketchdeform: MeshLab's view is orthographic (FOV below 5 degrees); "
@@ -192,11 +319,29 @@ public:
 			dpr = (double)width / view->width();
 		orthographic = std::fabs(pr[11]) < 0.5;      /* a perspective projection has -1 there */
 		camera = cameraOf(mv, pr, m.cm.Tr);
+		if (logView && !orthographic) {
+			logView = false;
+			log("sketchdeform: the view moved; camera of the view: %s",
+			    QJsonDocument(camera).toJson(QJsonDocument::Compact).constData());
+		}
 		answeredSincePaint = false;
 		if (g_link.ready && !startSent)
 			sendStart();
 		drawRegion(m);
 		drawStrokes();
+	}
+
+	/* After the view was turned, zoomed or panned inside the tool: the camera the next stroke
+	 * uses goes to the log once the navigation has rested (the wheel sends an event a notch). */
+	void viewMoved()
+	{
+		const int serial = ++navSerial;
+		QTimer::singleShot(400, [serial] {
+			if (g_tool != nullptr && g_tool->navSerial == serial && g_tool->view != nullptr) {
+				g_tool->logView = true;
+				g_tool->view->update();
+			}
+		});
 	}
 
 	/* -- the worker's side ------------------------------------------------------------------ */
@@ -262,6 +407,9 @@ public:
 	}
 
 private:
+	Navigator* nav = nullptr;
+	int navSerial = 0;
+	bool logView = false;
 	MeshModel* mm = nullptr;
 	MLSceneGLSharedDataContext* shared = nullptr;
 	QWidget* view = nullptr;
@@ -325,6 +473,9 @@ private:
 			}
 			g_tool = nullptr;
 		}
+		delete nav;
+		nav = nullptr;
+		logView = false;
 		startSent = inFlight = drawing = playing = false;
 		queue = QJsonArray();
 		strokes = QJsonArray();
@@ -594,7 +745,8 @@ private:
 		panel->setObjectName("sketchdeform_panel");
 		QVBoxLayout* v = new QVBoxLayout(panel);
 		QLabel* title = new QLabel("<b>Sketch Deform</b>: draw on the mesh with the left button; "
-		                           "Esc suspends the tool to navigate");
+		                           "a right drag turns the view (Ctrl: pans, Shift: zooms), the "
+		                           "wheel zooms; Esc suspends the tool");
 		title->setWordWrap(true);
 		v->addWidget(title);
 		statusLabel = new QLabel(status);
