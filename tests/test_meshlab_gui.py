@@ -597,3 +597,71 @@ def test_the_sketch_deform_tool_turns_and_zooms_the_view_without_leaving_it(gui,
     moved = np.linalg.norm(got[0] - V, axis=1)
     assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5     # the leg, not the cow
     print(f"tool: a right drag turned the view {turned:.1f} degrees")
+
+
+def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(gui, tmp_path):
+    """The tool's other controls, driven in MeshLab's view as a user does: p and a cut line
+    across the leg (the part it cuts off shows gold and moves rigidly), b and the bend, a
+    spline handle of the strip at the bottom of the view dragged up (the turning offset
+    reshapes the bend), m (the morph plays and ends on the bend, kept in the session). The
+    saved session holds all of it and replays to what MeshLab exports."""
+    import subprocess
+
+    from sketchdeform.session import read_session
+    from sketchdeform.spline_strip import SPLINE_S, SplineEditor
+    gui.key("ctrl+alt+k")
+    gui.wait_for_log("camera of the view")
+    cam = _camera_of(_logged_views(gui)[-1])
+    origin = gui.view_origin(cam.width, cam.height)
+    ref, tgt = _leg_strokes_in(cam)
+
+    def gold(img):
+        v = img[origin[1]:origin[1] + cam.height, origin[0]:origin[0] + cam.width].astype(int)
+        return int(((v[..., 0] > 170) & (v[..., 1] > 120) & (v[..., 2] < 80)).sum())
+    gui.key("p")
+    gui.wait_for_log("mode: partition")
+    t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
+    at = np.array([np.interp(0.7 * t[-1], t, ref[:, 0]), np.interp(0.7 * t[-1], t, ref[:, 1])])
+    along = ref[-1] - ref[0]
+    across = np.array([-along[1], along[0]]) / np.linalg.norm(along)
+    gui.drag(origin, _dense([at - 30 * across, at + 30 * across]))
+    gui.wait_for_log("cut line 1 kept")
+    gui.key("b")
+    gui.wait_for_log("mode: bend")
+    before = gold(gui.window_image("root"))
+    gui.drag(origin, _dense(ref))
+    gui.wait_for_log("region of")
+    time.sleep(1.0)
+    gui.screenshot(tmp_path / "tool_cut_region.png")
+    assert gold(gui.window_image("root")) > before + 20        # the part cut off: gold
+    gui.drag(origin, _dense(tgt, 2.0))
+    gui.wait_for_log("bend applied")
+
+    strip = SplineEditor("bend", np.column_stack([SPLINE_S, SPLINE_S]), cam.width, cam.height)
+    x, y = strip.to_screen([[SPLINE_S[2], SPLINE_S[2]]])[0]  # the middle handle, up 20 px
+    gui.drag(origin, [[x, y], [x, y - 7], [x, y - 14], [x, y - 20]], pause=0.05)
+    gui.wait_for_log("turning offset F(s) set to")
+    time.sleep(0.5)
+    gui.screenshot(tmp_path / "tool_handle.png")
+    shaped = exported(gui.export(tmp_path / "shaped.ply"))
+    gui.key("m")
+    gui.wait_for_log("morph: playing")
+    time.sleep(4.0)                                              # 13 frames there and back
+    gui.key("s")
+    gui.wait_for_log("saved")
+    got = exported(gui.export(tmp_path / "morphed.ply", count=2))
+    assert_same_to_float(got, shaped)                            # the morph ends on the bend
+
+    s = read_session(tmp_path / "cow.strokes.json")
+    (op,) = s.operations
+    assert op.type == "bend" and len(op.partition) == 1
+    assert op.turning_offset is not None and op.turning_offset[2, 1] > SPLINE_S[2] + 0.1
+    assert s.morph_operation == 0
+    replayed = tmp_path / "replayed.ply"
+    done = subprocess.run([sys.executable, "-m", "sketchdeform", "apply",
+                           str(tmp_path / "cow.strokes.json"), "-o", str(replayed)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert_same_to_float(got, exported(replayed))
+    V, _ = exported(sample_mesh_dir() / "cow.obj")
+    assert np.linalg.norm(got[0] - V, axis=1).max() > 0.05

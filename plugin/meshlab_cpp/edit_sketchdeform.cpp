@@ -233,6 +233,8 @@ public:
 			onReady();
 		status = "starting sketchdeform...";
 		showPanel();
+		if (view != nullptr)       /* the tool's keys work at once, without a click in the view */
+			view->setFocus();
 		return true;
 	}
 
