@@ -276,21 +276,34 @@ def _camera_of(text):
     return Camera(view["width"], view["height"], view["intrinsic"], view["extrinsic"])
 
 
-def _leg_strokes_in(cam):
-    """The front leg the cow_leg session's reference runs along, as ``cam`` shows it (its
-    points on the mesh projected), and a target that swings it 35 degrees in the image."""
+def _reference_in(cam, session=SESSION):
+    """The first operation's reference of ``session`` (on the cow) as ``cam`` shows it: its
+    points on the mesh, projected; only those ``cam`` sees in front of the mesh (the first
+    hit of their ray from ``cam``)."""
     from sketchdeform.operations import parse_camera
     from sketchdeform.raycast import first_hits
-    reference, _, camera = session_parts()
+    s = json.loads(Path(session).read_text())
+    reference = np.asarray(s["operations"][0]["reference"], float)
     V, F = exported(sample_mesh_dir() / "cow.obj")
-    c0 = parse_camera(camera, "camera")
-    t, face = first_hits(V, F, c0, np.asarray(reference, float))
-    O, D = c0.rays(np.asarray(reference, float))
-    ref, _ = cam.project((O + D * t[:, None])[face >= 0])
+    c0 = parse_camera(s["camera"], "camera")
+    t, face = first_hits(V, F, c0, reference)
+    O, D = c0.rays(reference)
+    X = (O + D * t[:, None])[face >= 0]
+    ref, _ = cam.project(X)
+    t2, _ = first_hits(V, F, cam, ref)
+    O2, _ = cam.rays(ref)
+    seen = np.abs(t2 - np.linalg.norm(X - O2, axis=1)) < 1e-3 * np.linalg.norm(np.ptp(V, 0))
+    assert (ref.min(axis=0) > 0).all() and (ref.max(axis=0) < [cam.width, cam.height]).all()
+    return ref[seen]
+
+
+def _leg_strokes_in(cam):
+    """The front leg the cow_leg session's reference runs along, as ``cam`` shows it, and a
+    target that swings it 35 degrees in the image."""
+    ref = _reference_in(cam)
     a = np.radians(35.0)
     rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     tgt = ref[0] + (ref - ref[0]) @ rot.T
-    assert (ref.min(axis=0) > 0).all() and (ref.max(axis=0) < [cam.width, cam.height]).all()
     return ref, tgt
 
 
@@ -538,11 +551,13 @@ def _angle_between(E0, E1):
     return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
 
 
-def test_the_sketch_deform_tool_turns_and_zooms_the_view_without_leaving_it(gui, tmp_path):
+def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leaving_it(gui,
+                                                                                    tmp_path):
     """With the tool on, a right drag turns MeshLab's view and the wheel zooms it, as MeshLab's
-    own left drag and wheel do, and the mesh stays as it was; the left button still draws: the
-    leg drawn over in the turned view bends, and the saved session (the new view recorded
-    before the bend) replays with ``sketchdeform apply`` to what MeshLab exports."""
+    own left drag and wheel do, and the mesh stays as it was. In MeshLab's front view the
+    cow's neck runs along the view direction; turned to the side, the left button twists it
+    (t, an axis stroke along the neck, an amount stroke), and the saved session (the new view
+    recorded before the twist) replays with ``sketchdeform apply`` to what MeshLab exports."""
     import subprocess
 
     from sketchdeform.session import read_session
@@ -550,19 +565,19 @@ def test_the_sketch_deform_tool_turns_and_zooms_the_view_without_leaving_it(gui,
     gui.wait_for_log("camera of the view")
     cam0 = _camera_of(_logged_views(gui)[-1])
     origin = gui.view_origin(cam0.width, cam0.height)
-    cx, cy = origin[0] + cam0.width // 2, origin[1] + cam0.height // 2
-    gui.xdo("mousemove", cx, cy)
+    y = origin[1] + cam0.height // 3
+    gui.xdo("mousemove", origin[0] + cam0.width - 20, y)
     time.sleep(0.1)
     gui.xdo("mousedown", "3")
-    for dx in range(0, 121, 6):                         # 120 px to the right: the cow turns
-        gui.xdo("mousemove", cx + dx, cy)
+    for x in np.linspace(cam0.width - 20, 20, 40):      # right to left: the cow turns
+        gui.xdo("mousemove", origin[0] + int(x), y)
         time.sleep(0.02)
     gui.xdo("mouseup", "3")
     gui.wait_for_log("the view moved")
     cam1 = _camera_of(_logged_views(gui)[-1])
     turned = _angle_between(cam0.E, cam1.E)
-    assert turned > 10.0, turned
-    for _ in range(3):                                  # the wheel: closer
+    assert turned > 45.0, turned
+    for _ in range(2):                                  # the wheel: closer
         gui.xdo("click", "4")
         time.sleep(0.05)
     gui.wait_for_log("the view moved", count=2)
@@ -570,24 +585,27 @@ def test_the_sketch_deform_tool_turns_and_zooms_the_view_without_leaving_it(gui,
     assert _angle_between(cam1.E, cam2.E) < 0.5         # a zoom turns nothing ...
     assert not np.allclose(cam1.E[:3, 3], cam2.E[:3, 3])   # ... it moves the eye
     assert "MeshLab's Not editing action" not in gui.read_log()
-    time.sleep(0.5)
-    gui.screenshot(tmp_path / "tool_turned.png")
     V, F = exported(sample_mesh_dir() / "cow.obj")
     assert_same_to_float(exported(gui.export(tmp_path / "turned.ply")), (V, F))
 
-    ref, tgt = _leg_strokes_in(cam2)                    # the left button draws, no Esc
-    gui.drag(origin, _dense(ref))
-    gui.wait_for_log("region of")
-    gui.drag(origin, _dense(tgt, 2.0))
-    gui.wait_for_log("bend applied")
+    neck = _reference_in(cam2, STROKES / "cow_neck_twist.strokes.json")
+    assert len(neck) > 10 and np.linalg.norm(neck[-1] - neck[0]) > 40, neck   # seen side-on
+    gui.key("t")                                        # the left button draws, no Esc
+    gui.wait_for_log("mode: twist")
+    gui.drag(origin, _dense(neck))
+    gui.wait_for_log("twist: region of")
     time.sleep(0.5)
-    gui.screenshot(tmp_path / "tool_turned_bent.png")
+    gui.screenshot(tmp_path / "tool_turned_neck.png")
+    gui.drag(origin, _dense([neck[0], neck[0] + [45.0, 0.0]]))      # 45 px: 45 degrees
+    gui.wait_for_log("twist applied")
+    time.sleep(0.5)
+    gui.screenshot(tmp_path / "tool_turned_twisted.png")
     gui.key("s")
     gui.wait_for_log("saved")
     session = tmp_path / "cow.strokes.json"
-    got = exported(gui.export(tmp_path / "bent.ply", count=2))
+    got = exported(gui.export(tmp_path / "twisted.ply", count=2))
     ops = read_session(session).operations
-    assert [op.type for op in ops] == ["view", "bend"], ops
+    assert [op.type for op in ops] == ["view", "twist"], ops
     assert np.allclose(ops[0].camera.E, cam2.E, atol=1e-6) and np.allclose(ops[0].camera.K, cam2.K)
     replayed = tmp_path / "replayed.ply"
     done = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", str(session), "-o",
@@ -595,7 +613,8 @@ def test_the_sketch_deform_tool_turns_and_zooms_the_view_without_leaving_it(gui,
     assert done.returncode == 0, done.stderr
     assert_same_to_float(got, exported(replayed))
     moved = np.linalg.norm(got[0] - V, axis=1)
-    assert moved.max() > 0.05 and (moved < 1e-6).mean() > 0.5     # the leg, not the cow
+    head = V[:, 2] > np.quantile(V[:, 2], 0.9)          # the head (+z), turned with the neck
+    assert moved[head].mean() > 0.02 and (moved < 1e-6).mean() > 0.5, moved.max()
     print(f"tool: a right drag turned the view {turned:.1f} degrees")
 
 
