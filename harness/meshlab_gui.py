@@ -46,8 +46,11 @@ def private_home(folder: Path, plugin: Path) -> dict:
     run = folder / "run"
     run.mkdir(exist_ok=True)
     run.chmod(0o700)
+    tmp = folder / "tmp"                 # what MeshLab and the plugins leave is seen here
+    tmp.mkdir(exist_ok=True)
     return {"HOME": str(home), "XDG_CONFIG_HOME": str(config), "XDG_DATA_HOME": str(data),
-            "XDG_CACHE_HOME": str(home / ".cache"), "XDG_RUNTIME_DIR": str(run)}
+            "XDG_CACHE_HOME": str(home / ".cache"), "XDG_RUNTIME_DIR": str(run),
+            "TMPDIR": str(tmp)}
 
 
 class MeshLabGUI:

@@ -617,6 +617,12 @@ def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leavi
     assert moved[head].mean() > 0.02 and (moved < 1e-6).mean() > 0.5, moved.max()
     print(f"tool: a right drag turned the view {turned:.1f} degrees")
 
+    tmp = Path(gui.env["TMPDIR"])                       # the tool's copy of the mesh ...
+    assert [p.name for p in tmp.iterdir() if (p / "mesh.sdmesh").is_file()]
+    gui.key("ctrl+q")                                   # ... goes when MeshLab quits with it on
+    assert gui.proc.wait(30) == 0
+    assert not [p.name for p in tmp.iterdir() if (p / "mesh.sdmesh").is_file()]
+
 
 def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(gui, tmp_path):
     """The tool's other controls, driven in MeshLab's view as a user does: p and a cut line

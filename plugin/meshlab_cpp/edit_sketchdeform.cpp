@@ -228,6 +228,14 @@ public:
 			return false;
 		}
 		g_tool = this;
+		static bool quitting = false;   /* MeshLab quits without ending its edit tool: the */
+		if (!quitting && QCoreApplication::instance() != nullptr) {   /* temporary folder */
+			quitting = true;                                          /* goes with it */
+			QObject::connect(QCoreApplication::instance(), &QCoreApplication::aboutToQuit, [] {
+				if (g_tool != nullptr)
+					g_tool->finish();
+			});
+		}
 		startWorker();
 		if (g_link.ready)
 			onReady();
