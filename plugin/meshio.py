@@ -176,6 +176,10 @@ def _load(spec: str):
     if spec.endswith(".sdmesh"):                      # the MeshLab plugin's exact hand-off
         return (*check_mesh(*read_sdmesh(spec), spec), None, Path(spec))
     declared = check_mesh_file(spec)                  # before pymeshlab's importers see it
+    if spec.lower().endswith(".ply"):
+        plain = plain_ply(spec)
+        if plain is not None:                         # what pymeshlab reads, without it
+            return (*check_mesh(plain[0], plain[1], spec), None, Path(spec))
     import pymeshlab
     ms = pymeshlab.MeshSet()
     try:
@@ -191,6 +195,66 @@ def _load(spec: str):
         raise MeshError(f"mesh: {spec} declares {declared} vertices but {m.vertex_number()} "
                         f"could be read (some are not numbers); fix the file")
     return (*check_mesh(m.vertex_matrix(), m.face_matrix(), spec), ms, Path(spec))
+
+
+def plain_ply(path):
+    """(V, F) of a binary little-endian PLY that holds nothing but what :func:`_write_ply`
+    writes: one vertex element of exactly x, y, z (all float or all double), then one face
+    element of exactly one list of corner indices (uchar count, int or uint indices), every
+    face a triangle. None for any other PLY: pymeshlab reads those, and the result keeps
+    what they hold (normals, colours, quality, texture coordinates, polygons). Read straight
+    from the bytes, these are the numbers pymeshlab's reader gives (a float widened to a
+    double exactly), without its MeshSet: the result is then written by :func:`_write_ply`,
+    as MeshLab would write it (docs/SPEED.md). Call after :func:`check_mesh_file`."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError:
+        return None
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        return None
+    start = data.find(b"\n", end) + 1
+    elements: list = []
+    fmt = None
+    for ln in data[:end].splitlines()[1:]:
+        f = ln.split()
+        if not f or f[0] in (b"comment", b"obj_info"):
+            continue
+        if f[0] == b"format" and len(f) == 3:
+            fmt = f[1]
+        elif f[0] == b"element" and len(f) == 3 and f[2].isdigit():
+            elements.append((f[1], int(f[2]), []))
+        elif f[0] == b"property" and elements:
+            elements[-1][2].append(tuple(f[1:]))
+        else:
+            return None
+    if fmt != b"binary_little_endian" or start <= 0 or len(elements) != 2:
+        return None
+    (ve, nv, vprops), (fe, nf, fprops) = elements
+    coords = [p for p in vprops if len(p) == 2]
+    if ve != b"vertex" or fe != b"face" or len(coords) != 3 or len(vprops) != 3 or \
+            [p[1] for p in coords] != [b"x", b"y", b"z"] or \
+            len({_PLY_TYPES.get(p[0]) for p in coords}) != 1 or \
+            _PLY_TYPES.get(coords[0][0]) not in ("f4", "f8"):
+        return None
+    if len(fprops) != 1 or len(fprops[0]) != 4 or fprops[0][0] != b"list" or \
+            _PLY_TYPES.get(fprops[0][1]) != "u1" or \
+            _PLY_TYPES.get(fprops[0][2]) not in ("i4", "u4") or fprops[0][3] not in _CORNERS:
+        return None
+    vt = np.dtype(_PLY_TYPES[coords[0][0]]).newbyteorder("<")
+    it = np.dtype(_PLY_TYPES[fprops[0][2]]).newbyteorder("<")
+    at = start + nv * 3 * vt.itemsize
+    face = np.dtype([("n", "u1"), ("v", it, (3,))])
+    if nv == 0 or nf == 0 or at + nf * face.itemsize > len(data):
+        return None
+    faces = np.frombuffer(data, face, nf, at)
+    if not np.all(faces["n"] == 3):
+        return None                                   # polygons: pymeshlab keeps them
+    V = np.frombuffer(data, vt, 3 * nv, start).astype(np.float64).reshape(nv, 3)
+    F = faces["v"].astype(np.int32)
+    if F.min() < 0 or F.max() >= nv:
+        return None
+    return V, F
 
 
 def check_mesh_file(path) -> int | None:
@@ -572,7 +636,9 @@ def save_result(path, source: MeshFile, U, F, origin=None) -> Path:
     texture coordinates per vertex and per wedge, quality, face colours), with positions
     moved and normals recomputed. An OBJ from an OBJ is the input file with its ``v`` (and
     ``vn``) lines rewritten, every other line as it was (groups, materials, UVs, polygons);
-    other formats are written by pymeshlab from the MeshSet the input was read into.
+    a plain PLY (:func:`plain_ply`: positions and triangles only) is written by
+    :func:`_write_ply`; other formats are written by pymeshlab from the MeshSet the input was
+    read into.
 
     A refined result comes with its ``origin`` (``refinement.InputOrigin``, from
     ``sketch.replay_mesh``): the input's vertices first, then the new ones, whose attributes

@@ -365,3 +365,77 @@ def test_a_refined_beast_keeps_its_uvs_across_its_seams(tmp_path):
     uv = B.wedge_tex_coord_matrix()
     assert np.isfinite(uv).all() and uv.min() >= A.wedge_tex_coord_matrix().min() - 1e-12
     assert uv.max() <= A.wedge_tex_coord_matrix().max() + 1e-12
+
+
+def _ply(path, V, F, coord="double", index="int", fmt="binary_little_endian", vextra=(),
+         counts=None):
+    """A PLY of (V, F) as other tools write it: the coordinates' and indices' types, the
+    format, extra vertex properties (zeros), per-face corner counts (``counts``: the first
+    ``k`` of each face's indices of a (m, 4) ``F``)."""
+    order = ">" if fmt == "binary_big_endian" else "<"
+    vt = order + {"double": "f8", "float": "f4"}[coord]
+    it = order + {"int": "i4", "uint": "u4"}[index]
+    head = [f"ply\nformat {fmt} 1.0\ncomment other tool\nelement vertex {len(V)}\n"]
+    head += [f"property {coord} {c}\n" for c in ("x", "y", "z", *vextra)]
+    head += [f"element face {len(F)}\nproperty list uchar {index} vertex_indices\nend_header\n"]
+    if fmt == "ascii":
+        body = "".join(" ".join(map(repr, v.tolist())) + "\n" for v in V.astype(vt))
+        body += "".join(f"3 {a} {b} {c}\n" for a, b, c in F)
+        path.write_text("".join(head) + body)
+        return path
+    vert = np.zeros((len(V), 3 + len(vextra)), vt)
+    vert[:, :3] = V
+    k = np.full(len(F), 3) if counts is None else counts
+    faces = b"".join(np.uint8(n).tobytes() + np.asarray(f[:n], it).tobytes()
+                     for n, f in zip(k, F, strict=True))
+    path.write_bytes("".join(head).encode() + vert.tobytes() + faces)
+    return path
+
+
+def test_a_plain_ply_is_read_as_pymeshlab_reads_it_and_the_rest_by_pymeshlab(tmp_path, cow):
+    """A binary PLY of positions and triangles only is read from its bytes: the numbers
+    pymeshlab's reader gives, float or double, int or uint indices, no MeshSet; a PLY with
+    anything more (normals, ascii, polygons) is pymeshlab's, whose MeshSet keeps it."""
+    from sketchdeform.meshio import plain_ply
+    V, F, _ = cow
+
+    def by_pymeshlab(p):
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(p))
+        return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+    for coord in ("double", "float"):
+        for index in ("int", "uint"):
+            p = _ply(tmp_path / f"{coord}_{index}.ply", V, F, coord, index)
+            got = plain_ply(p)
+            assert got is not None and got[0].dtype == np.float64 and got[1].dtype == np.int32
+            E = by_pymeshlab(p)
+            assert np.array_equal(got[0], E[0]) and np.array_equal(got[1], E[1])
+            m = read_mesh(str(p))
+            assert m.meshset is None and np.array_equal(m.V, E[0])
+    quads = np.column_stack([F, F[:, 0]])
+    counts = np.where(np.arange(len(F)) % 2 == 0, 3, 4)
+    for name, kw in (("normals", {"vextra": ("nx", "ny", "nz")}), ("ascii", {"fmt": "ascii"}),
+                     ("big", {"fmt": "binary_big_endian"}),
+                     ("polygons", {"counts": counts})):
+        p = _ply(tmp_path / f"{name}.ply", V, quads if name == "polygons" else F, **kw)
+        assert plain_ply(p) is None, name
+        if name != "big":       # pymeshlab reads 2896 of this big-endian file's 2904 vertices
+            assert read_mesh(str(p)).meshset is not None, name
+
+
+def test_a_plain_ply_comes_out_as_through_pymeshlab(tmp_path, cow, monkeypatch):
+    """``apply`` of a plain PLY (read from its bytes, written by sketchdeform's writer)
+    writes the numbers and the layout that pymeshlab's reader and writer gave, but the
+    comment line."""
+    from sketchdeform import meshio
+    from sketchdeform.meshio import save_result
+    V, F, U = cow
+    p = _ply(tmp_path / "cow.ply", V, F, "float")
+    fast = read_mesh(str(p))
+    save_result(tmp_path / "fast.ply", fast, U, fast.F)
+    monkeypatch.setattr(meshio, "plain_ply", lambda path: None)
+    slow = read_mesh(str(p))
+    assert slow.meshset is not None
+    save_result(tmp_path / "slow.ply", slow, U, slow.F)
+    a, b = (tmp_path / "fast.ply").read_bytes(), (tmp_path / "slow.ply").read_bytes()
+    assert a.replace(b"comment sketchdeform", b"comment VCGLIB generated") == b
