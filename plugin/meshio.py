@@ -208,44 +208,23 @@ def plain_ply(path):
     as MeshLab would write it (docs/SPEED.md). Call after :func:`check_mesh_file`."""
     try:
         data = Path(path).read_bytes()
-    except OSError:
+        fmt, elements, start = _ply_header(data, Path(path).name)
+    except (OSError, MeshError):
         return None
-    end = data.find(b"end_header")
-    if not data.startswith(b"ply") or end < 0:
-        return None
-    start = data.find(b"\n", end) + 1
-    elements: list = []
-    fmt = None
-    for ln in data[:end].splitlines()[1:]:
-        f = ln.split()
-        if not f or f[0] in (b"comment", b"obj_info"):
-            continue
-        if f[0] == b"format" and len(f) == 3:
-            fmt = f[1]
-        elif f[0] == b"element" and len(f) == 3 and f[2].isdigit():
-            elements.append((f[1], int(f[2]), []))
-        elif f[0] == b"property" and elements:
-            elements[-1][2].append(tuple(f[1:]))
-        else:
-            return None
-    if fmt != b"binary_little_endian" or start <= 0 or len(elements) != 2:
+    if fmt != b"binary_little_endian" or len(elements) != 2:
         return None
     (ve, nv, vprops), (fe, nf, fprops) = elements
-    coords = [p for p in vprops if len(p) == 2]
-    if ve != b"vertex" or fe != b"face" or len(coords) != 3 or len(vprops) != 3 or \
-            [p[1] for p in coords] != [b"x", b"y", b"z"] or \
-            len({_PLY_TYPES.get(p[0]) for p in coords}) != 1 or \
-            _PLY_TYPES.get(coords[0][0]) not in ("f4", "f8"):
+    types = {t for _, t in vprops}
+    if ve != b"vertex" or fe != b"face" or [p for p, _ in vprops] != [b"x", b"y", b"z"] or \
+            len(types) != 1 or types - {"f4", "f8"}:
         return None
-    if len(fprops) != 1 or len(fprops[0]) != 4 or fprops[0][0] != b"list" or \
-            _PLY_TYPES.get(fprops[0][1]) != "u1" or \
-            _PLY_TYPES.get(fprops[0][2]) not in ("i4", "u4") or fprops[0][3] not in _CORNERS:
+    if len(fprops) != 1 or fprops[0][0] not in _CORNERS or fprops[0][1] not in (("u1", "i4"),
+                                                                            ("u1", "u4")):
         return None
-    vt = np.dtype(_PLY_TYPES[coords[0][0]]).newbyteorder("<")
-    it = np.dtype(_PLY_TYPES[fprops[0][2]]).newbyteorder("<")
+    vt = np.dtype(vprops[0][1]).newbyteorder("<")
+    face = np.dtype([("n", "u1"), ("v", np.dtype(fprops[0][1][1]).newbyteorder("<"), (3,))])
     at = start + nv * 3 * vt.itemsize
-    face = np.dtype([("n", "u1"), ("v", it, (3,))])
-    if nv == 0 or nf == 0 or at + nf * face.itemsize > len(data):
+    if nv <= 0 or nf <= 0 or at + nf * face.itemsize > len(data):
         return None
     faces = np.frombuffer(data, face, nf, at)
     if not np.all(faces["n"] == 3):
@@ -375,12 +354,14 @@ PLY_MAX_CORNERS = 4096
 _CORNERS = (b"vertex_indices", b"vertex_index")
 
 
-def _check_ply(data, name) -> int:
+def _ply_header(data, name):
+    """A PLY's header: (format, elements, start), ``elements`` a list of (name, count,
+    [(property, numpy type | (count type, item type))]) (None: a type PLY does not name),
+    ``start`` where the data begins (after ``end_header``'s line)."""
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
         raise _bad(name, "no PLY header")
-    counts = {}
-    elements: list = []                      # (name, count, [(property, type | (count, item))])
+    elements: list = []
     fmt = b"ascii"
     for ln in data[:end].splitlines():
         f = ln.split()
@@ -388,19 +369,23 @@ def _check_ply(data, name) -> int:
             fmt = f[1]
         if len(f) == 3 and f[0] == b"element":
             n = _numbers(f[2:3], np.int64, name, "element counts")
-            counts[f[1].decode("ascii", "replace")] = int(n[0])
             elements.append((f[1], int(n[0]), []))
         elif len(f) >= 3 and f[0] == b"property" and elements:
             if f[1] == b"list" and len(f) >= 5:
                 elements[-1][2].append((f[4], (_PLY_TYPES.get(f[2]), _PLY_TYPES.get(f[3]))))
             else:
                 elements[-1][2].append((f[2], _PLY_TYPES.get(f[1])))
-    size = len(data) - end
+    return fmt, elements, data.find(b"\n", end) + 1
+
+
+def _check_ply(data, name) -> int:
+    fmt, elements, start = _ply_header(data, name)
+    counts = {el.decode("ascii", "replace"): n for el, n, _ in elements}
+    size = len(data) - data.find(b"end_header")
     for el, n in counts.items():
         if n < 0 or n > size:
             raise _bad(name, f"a header that claims {n} {el} elements in {size} bytes")
     if fmt in (b"binary_little_endian", b"binary_big_endian"):
-        start = data.find(b"\n", end) + 1
         _check_ply_binary(data, start, elements, "<" if b"little" in fmt else ">",
                           counts.get("vertex", 0), name)
     return counts.get("vertex", 0)
