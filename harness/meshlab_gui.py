@@ -232,6 +232,21 @@ class MeshLabGUI:
             raise RuntimeError(f"no {width}x{height} view among MeshLab's windows: {out[:2000]}")
         return int(found[-1][0]), int(found[-1][1])
 
+    def select_layer(self, row, current=0):
+        """Click the layer dialog's row ``row`` (0 the first layer), making it MeshLab's
+        current mesh; the rows are found from the current layer's (``current``) highlight, a
+        run of Qt's selection blue right of the 3D view."""
+        import numpy as np
+        img = self.window_image(self.window).astype(int)
+        blue = (np.abs(img - [48, 140, 198]).max(axis=2) < 12)
+        rows = np.flatnonzero(blue.sum(axis=1) > 200)
+        if len(rows) == 0:
+            raise RuntimeError("no highlighted layer row in MeshLab's window")
+        top = int(rows[0])
+        h = int(np.argmax(np.diff(np.append(rows, rows[-1] + 2)) > 1)) + 1   # its first run
+        x = int(np.flatnonzero(blue[top + h // 2])[0]) + 60
+        self.click(self.window, x, int(top + h * (row - current) + h // 2))
+
     def drag(self, origin, points, pause=0.02):
         """A left-button drag through ``points`` (pixels of the window at ``origin``), a
         motion event per point, ``pause`` seconds apart (a hand's pace)."""

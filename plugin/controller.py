@@ -512,21 +512,34 @@ class LiveController:
                  f"{', '.join(f'{v:.2f}' for v in ed.points[:, 1])} (u undoes)")
         self.autosave()
 
-    def play_morph(self):
-        """Show the last bend's in-between frames (paper 6.1), there and back, and keep the
-        morph in the session (``morph``: that operation, frames 0, 0.25 .. 1)."""
+    #: The frames a session's morph keeps (``morph``): 0, 0.25 .. 1.
+    MORPH_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+    def morph_frames(self, fractions) -> list | None:
+        """The last bend's in-between frames (paper 6.1) at ``fractions`` (one (n, 3) array
+        each, 0 the mesh before it, 1 the bend), the morph kept in the session (``morph``:
+        that operation, frames :data:`MORPH_FRACTIONS`); None, said, where the last operation
+        is no bend or a refined one."""
         st = self.steps[-1] if self.steps else None
         op = st.ops[-1] if st is not None else None
         if st is None or st.pre is None or op is None or getattr(op, "type", None) != "bend" \
                 or op.refine:
             self.error("morph: the last operation is no bend (or a refined one); bend first")
+            return None
+        frames = st.pre.morph(op.target, np.asarray(fractions, float), op.turning_offset)
+        self.morph = (len(self.session_operations()) - 1, self.MORPH_FRACTIONS)
+        self.autosave()
+        return frames
+
+    def play_morph(self):
+        """Show the last bend's in-between frames (paper 6.1), there and back, and keep the
+        morph in the session (:meth:`morph_frames`)."""
+        frames = self.morph_frames(np.linspace(0.0, 1.0, 13))
+        if frames is None:
             return
-        frames = st.pre.morph(op.target, np.linspace(0.0, 1.0, 13), op.turning_offset)
-        self.playback = frames + frames[-2::-1] + [st.U]
-        self.morph = (len(self.session_operations()) - 1, (0.0, 0.25, 0.5, 0.75, 1.0))
+        self.playback = frames + frames[-2::-1] + [self.steps[-1].U]
         self.say("morph: playing the in-betweens of the last bend; kept in the session "
                  "(sketchdeform render --gif draws it)")
-        self.autosave()
 
     def advance_playback(self) -> bool:
         """Show the next morph frame (a window calls this once per frame); False when none."""

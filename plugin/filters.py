@@ -451,11 +451,17 @@ def _region(V, F, params):
                         log=[f"sketchdeform: region of {int(vsel.sum())} vertices"])
 
 
+def morph_layer_name(fraction) -> str:
+    """A morph frame's layer name: its percent of the bend, a decimal point written p
+    (``morph_25``, ``morph_12p5``): MeshLab shows a layer's name up to its last dot."""
+    return f"morph_{100 * float(fraction):g}".replace(".", "p")
+
+
 def _morph(V, F, params):
     fr = _frames(params)
     pre = sketch_bend_precomputation(V, F, _camera(params), _stroke(params, "reference"))
     frames = pre.morph(_stroke(params, "target"), fr)
-    return FilterResult(layers=[Layer(f"morph_{a:.3f}", checked_result(U, "target"), F)
+    return FilterResult(layers=[Layer(morph_layer_name(a), checked_result(U, "target"), F)
                                 for a, U in zip(fr, frames, strict=True)])
 
 

@@ -48,6 +48,9 @@ EDIT_PROTOCOL = 1
 #: Keys the tool does not pass on: MeshLab navigates (a right drag, the wheel), MeshLab quits.
 _NOT_IN_MESHLAB = ("n", "q", "escape")
 
+#: Keys only the tool has: MeshLab's layers.
+MESHLAB_KEYS = {"l": "the last bend's morph as layers (frames 0, 0.25 .. 1)"}
+
 
 def region_rgba(values) -> np.ndarray | None:
     """(n, 4) uint8 RGBA of the controller's region values (``colours.region_colours``),
@@ -89,6 +92,7 @@ class EditSession:
         self._refined: tuple = (None, None, None)   # the faces, their MeshLab form, origin
         self._coloured = None
         self._drag: tuple | None = None  # (previews, time, second stroke) at the last press
+        self._layers: list = []          # (name, positions) for MeshLab's layers, to send
         if self.weld.merged:
             self.messages.append(f"welded {self.weld.merged} coincident vertices for the "
                                  f"computation; the mesh keeps all {len(V)}")
@@ -114,6 +118,8 @@ class EditSession:
                 if name in _NOT_IN_MESHLAB:
                     ctl.say(f"{name}: not in MeshLab (a right drag turns the view, "
                             "the wheel zooms)")
+                elif name == "l":
+                    self._morph_layers()
                 else:
                     ctl.key(name)
             else:
@@ -123,6 +129,18 @@ class EditSession:
         else:
             ctl.update_preview()
         return self._answer(result)
+
+    def _morph_layers(self):
+        """The last bend's morph frames (the session's, 0, 0.25 .. 1) for MeshLab's layers,
+        sent with the next answer; the morph is kept in the session."""
+        from .filters import morph_layer_name
+        fractions = self.ctl.MORPH_FRACTIONS
+        frames = self.ctl.morph_frames(fractions)
+        if frames is None:
+            return
+        self._layers = [(morph_layer_name(a), U) for a, U in zip(fractions, frames, strict=True)]
+        self.ctl.say(f"morph: {len(frames)} frames of the last bend added as layers; kept in "
+                     f"the session")
 
     def _say_drag(self):
         """After a second stroke: how often the mesh followed it."""
@@ -146,8 +164,24 @@ class EditSession:
             ctl.error("the view moved since the first stroke: draw it again in this view")
         ctl.set_view(camera)
 
+    def _on_meshlab(self, P):
+        """(W, F, origin) of a pose ``P`` of the controller's mesh on MeshLab's vertices:
+        unwelded (origin None) while the mesh is not refined; refined, MeshLab's vertices
+        first and the new ones after them, with where they lie in the mesh the tool started
+        on (``origin``: MeshLab carries the attributes over), kept while the faces stay (a
+        drag moves only the positions)."""
+        ctl = self.ctl
+        if ctl.lineage is None:
+            W, F = self.weld.unwelded(P, ctl.F, self.F_in)
+            return W, F, None
+        if self._refined[0] is not ctl.F:
+            _, F2, got = on_input_vertices(P, ctl.F, ctl.lineage, self.F_in, self.weld.inverse)
+            self._refined = (ctl.F, F2, got)
+        _, F, origin = self._refined
+        return P[origin.computed], F, origin
+
     def _answer(self, result: str) -> dict:
-        from .filters import FilterResult
+        from .filters import FilterResult, Layer
         ctl = self.ctl
         U = ctl.shown_positions()
         mesh = U is not self._shown[0] or ctl.F is not self._shown[1]
@@ -157,18 +191,11 @@ class EditSession:
         lineage = ctl.lineage                     # None: not refined, MeshLab's vertices
         shows = self.weld.inverse                 # the controller's vertex of each of MeshLab's
         if lineage is not None:
-            # refined: on MeshLab's vertices too, the new ones after them, with where they
-            # lie in the mesh the tool started on (MeshLab carries the attributes over);
-            # kept while the faces stay (a drag moves only the positions)
-            if self._refined[0] is not ctl.F:
-                _, F2, got = on_input_vertices(U, ctl.F, lineage, self.F_in, self.weld.inverse)
-                self._refined = (ctl.F, F2, got)
-            _, F, origin = self._refined
-            W = U[origin.computed]
-            shows = origin.computed
+            shows = self._on_meshlab(U)[2].computed
+        if self._layers:
+            out.layers = [Layer(name, *self._on_meshlab(P)[:2]) for name, P in self._layers]
         if mesh:
-            if lineage is None:
-                W, F = self.weld.unwelded(U, ctl.F, self.F_in)
+            W, F, origin = self._on_meshlab(U)
             if lineage is None and len(W) == len(self._held):
                 rows = np.flatnonzero(np.any(W != self._held, axis=1))
                 out.moved = (rows, W[rows], len(W))
@@ -181,11 +208,13 @@ class EditSession:
             colours = region_rgba(values)
             out.vertex_colors = np.zeros((len(shows), 4), np.uint8) if colours is None \
                 else colours[shows]
-        if mesh or recolour:
+        layers, self._layers = len(self._layers), []
+        if mesh or recolour or layers:
             Path(result).write_bytes(out.to_bytes())
         self._shown, self._coloured = (U, ctl.F), values
         messages, self.messages[:] = list(self.messages), []
-        return {"ok": True, "mesh": mesh, "colours": recolour, "status": ctl.status(),
+        return {"ok": True, "mesh": mesh, "colours": recolour, "layers": layers,
+                "status": ctl.status(),
                 "messages": messages, "playing": bool(ctl.playback),
                 "previews": ctl.previews,
                 "strokes": [[kind, np.asarray(P, float).round(2).tolist()]
@@ -212,6 +241,7 @@ def hello() -> dict:
     from ._version import __version__
     from .keys import KEY_BINDINGS
     keys = [[k, text] for k, (_, text) in KEY_BINDINGS.items() if k not in _NOT_IN_MESHLAB]
+    keys += [[k, text] for k, text in MESHLAB_KEYS.items()]
     return {"sketchdeform": __version__, "protocol": EDIT_PROTOCOL, "keys": keys,
             "colours": {k: list(v) for k, v in STROKE_RGB8.items()}}
 

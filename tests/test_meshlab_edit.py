@@ -199,6 +199,42 @@ def test_the_morph_plays_a_frame_an_answer_and_ends_on_the_bend(cow, leg, tmp_pa
     assert np.array_equal(w.shown, bent)
 
 
+def test_l_sends_the_last_bend_s_morph_as_layers_on_meshlab_s_vertices(cow, leg, tmp_path):
+    """l (the tool's own key): the last bend's morph frames 0, 0.25 .. 1 come back as layers
+    on MeshLab's vertices and faces, frame 0 the mesh before the bend
+    and 1 the bend, what the morph filter makes; the session keeps the morph. Before a bend,
+    l is one line and sends nothing."""
+    from sketchdeform.filters import run_filter
+    V, F = cow
+    w = Worker(tmp_path, V)
+    start, ev = w.start(F, leg.camera.to_dict()), w.ev
+    early = w.ask(start, ev([["key", "l"]]))[1]
+    assert early["layers"] == 0 and any("bend first" in m for m in early["messages"])
+    bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
+    r = w.ask(start, *bend, ev([["key", "l"]]), ev([["key", "s"]]))
+    assert r[3]["layers"] == 5 and not r[3]["mesh"]
+    layers = w.read().layers
+    assert [ly.name for ly in layers] == ["morph_0", "morph_25", "morph_50", "morph_75",
+                                          "morph_100"]
+    bent = apply_operation(V, F, Bend(leg.camera, reference=leg.reference,
+                                      target=leg.target))[0]
+    assert all(ly.V.shape == V.shape and np.array_equal(ly.F, F) for ly in layers)
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    assert np.abs(layers[0].V - V).max() < 1e-12 * diag           # measured 1e-16
+    assert np.abs(layers[-1].V - bent).max() < 1e-12 * diag
+    assert np.array_equal(w.shown, bent)                  # the mesh shown stays the bend
+    filt = run_filter("generate_sketch_morph_frames", {
+        "reference": json.dumps(np.asarray(leg.reference).tolist()),
+        "target": json.dumps(np.asarray(leg.target).tolist()),
+        "camera": json.dumps(leg.camera.to_dict()),
+        "frames": json.dumps([0.0, 0.25, 0.5, 0.75, 1.0])}, V, F).layers
+    assert [ly.name for ly in filt] == [ly.name for ly in layers]
+    for a, b in zip(filt, layers, strict=True):
+        assert np.array_equal(a.V, b.V)                   # the morph filter's, bitwise
+    s = read_session(tmp_path / "s.strokes.json")
+    assert s.morph_operation == 0 and list(s.morph_frames) == [0.0, 0.25, 0.5, 0.75, 1.0]
+
+
 def test_a_refined_bend_comes_back_on_meshlab_s_vertices_with_its_origin(leg, tmp_path):
     """The cow as MeshLab holds it (2904 vertices: one pinched seam the worker welds), a bend
     refined (f): the answer is on MeshLab's vertices, the new ones after them, equal to what

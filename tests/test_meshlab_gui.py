@@ -629,7 +629,8 @@ def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(g
     across the leg (the part it cuts off shows gold and moves rigidly), b and the bend, a
     spline handle of the strip at the bottom of the view dragged up (the turning offset
     reshapes the bend), m (the morph plays and ends on the bend, kept in the session). The
-    saved session holds all of it and replays to what MeshLab exports."""
+    saved session holds all of it and replays to what MeshLab exports. Then l: the morph's
+    frames as MeshLab layers, the last the bend and the first the cow, as exported."""
     import subprocess
 
     from sketchdeform.session import read_session
@@ -688,5 +689,19 @@ def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(g
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert_same_to_float(got, exported(replayed))
-    V, _ = exported(sample_mesh_dir() / "cow.obj")
+    V, F = exported(sample_mesh_dir() / "cow.obj")
     assert np.linalg.norm(got[0] - V, axis=1).max() > 0.05
+
+    gui.key("l")                                  # the morph as MeshLab layers
+    log = gui.wait_for_log("added the layers")
+    names = ["cow_morph_0", "cow_morph_25", "cow_morph_50", "cow_morph_75", "cow_morph_100"]
+    assert f"added the layers {', '.join(names)}" in log
+    time.sleep(0.5)
+    gui.screenshot(tmp_path / "tool_layers.png")
+    gui.key("ctrl+alt+k")                         # the tool off; the last frame current
+    time.sleep(0.5)
+    gui.select_layer(5)
+    last = exported(gui.export(tmp_path / "morph_100.ply", count=3))
+    assert_same_to_float(last, got)               # the last frame is the bend
+    gui.select_layer(1, current=5)
+    assert_same_to_float(exported(gui.export(tmp_path / "morph_0.ply", count=4)), (V, F))

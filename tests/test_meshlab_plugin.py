@@ -222,7 +222,7 @@ def test_region_selection_quality_and_morph_layers():
                                     frames=[0.0, 0.5, 1.0])
     assert ms.mesh_number() == 4 and ms.current_mesh_id() == 0
     labels = [ms.mesh(i).label() for i in range(1, 4)]
-    assert labels == ["cow.obj_morph_0.000", "cow.obj_morph_0.500", "cow.obj_morph_1.000"]
+    assert labels == ["cow_morph_0", "cow_morph_50", "cow_morph_100"]
     assert np.allclose(ms.mesh(1).vertex_matrix(), V0, atol=1e-9)    # a = 0: the input
     full = cow_set()
     full.apply_coord_sketch_bend(reference=op.reference, target=op.target, camera=op.camera)

@@ -192,6 +192,13 @@ public:
 
 	~SketchDeformTool() override { finish(); }
 
+	/* MeshLab calls this one; the document is kept for the morph's layers (l) */
+	bool startEdit(MeshDocument& md, GLArea* gla, MLSceneGLSharedDataContext* cont) override
+	{
+		doc = &md;
+		return md.mm() != nullptr && startEdit(*md.mm(), gla, cont);
+	}
+
 	bool startEdit(MeshModel& m, GLArea* gla, MLSceneGLSharedDataContext* cont) override
 	{
 		if (m.cm.fn == 0) {
@@ -373,8 +380,8 @@ public:
 			status = why;
 		}
 		else {
-			if (a.value("mesh").toBool() || a.value("colours").toBool())
-				takeResult(a.value("mesh").toBool(), a.value("colours").toBool());
+			if (a.value("mesh").toBool() || a.value("colours").toBool() || a.value("layers").toInt() > 0)
+				takeResult(a.value("mesh").toBool(), a.value("colours").toBool(), a.value("layers").toInt() > 0);
 			strokes = a.value("strokes").toArray();
 			status = a.value("status").toString();
 			playing = a.value("playing").toBool();
@@ -421,6 +428,7 @@ private:
 	int navSerial = 0;
 	bool logView = false;
 	MeshModel* mm = nullptr;
+	MeshDocument* doc = nullptr;
 	MLSceneGLSharedDataContext* shared = nullptr;
 	QWidget* view = nullptr;
 	QTemporaryDir* dir = nullptr;
@@ -501,13 +509,15 @@ private:
 			view->update();
 	}
 
-	void takeResult(bool mesh, bool colour)
+	void takeResult(bool mesh, bool colour, bool layers)
 	{
 		sdbridge::Result r;
 		if (!sdbridge::readResultFile(dir->filePath("result.sdres"), r)) {
 			log("sketchdeform: the worker wrote no readable result; is it the sketchdeform of this plugin's version?");
 			return;
 		}
+		if (layers)
+			addLayers(r.layers);
 		CMeshO& m = mm->cm;
 		if (mesh && r.hasMoved && r.movedOf == (long long)m.vert.size() &&
 		    sdbridge::validIndices(r.movedIndex, m.vert.size())) {
@@ -548,6 +558,32 @@ private:
 						regionFaces.insert(regionFaces.end(), {a, b, c});
 				}
 		}
+	}
+
+	/* The morph's frames as layers of the document, as the morph filter adds them (named
+	 * after the mesh, visible), drawn the way MeshLab draws a layer a filter made: MeshLab's
+	 * own slots, reached through Qt's meta-object system (its executable exports nothing). */
+	void addLayers(const std::vector<sdbridge::OutLayer>& layers)
+	{
+		if (doc == nullptr || view == nullptr)
+			return;
+		QWidget* main = view->window();
+		QStringList names;
+		for (const sdbridge::OutLayer& l : layers) {
+			if (l.V.size() % 3 != 0 || l.F.size() % 3 != 0 || !sdbridge::validIndices(l.F, l.V.size() / 3))
+				continue;
+			MeshModel* nm = doc->addNewMesh("", QFileInfo(mm->label()).completeBaseName() + "_" + l.name, false);
+			sdbridge::fillMesh(nm->cm, l.V, l.F);
+			nm->updateBoxAndNormals();
+			if (!QMetaObject::invokeMethod(main, "addRenderingDataIfNewlyGeneratedMesh", Qt::DirectConnection,
+			                               Q_ARG(int, nm->id())))
+				log("sketchdeform: MeshLab did not take the layer %s for drawing", qUtf8Printable(nm->label()));
+			names << nm->label();
+		}
+		QMetaObject::invokeMethod(main, "updateLayerDialog", Qt::DirectConnection);
+		if (!names.isEmpty())
+			log("sketchdeform: added the layers %s", qUtf8Printable(names.join(", ")));
+		view->update();
 	}
 
 	void buffersChanged(bool connectivity)

@@ -22,6 +22,7 @@
 #include <QJsonObject>
 #include <QProcess>
 #include <QProcessEnvironment>
+#include <QFileInfo>
 #include <QTemporaryDir>
 
 #include <vcg/complex/algorithms/update/bounding.h>
@@ -409,7 +410,8 @@ static QString infoOf(int f)
 		break;
 	case FP_MORPH:
 		s = "Adds one layer per morph frame (paper 6.1) of the bend of the current mesh from the "
-		    "reference into the target stroke; the current mesh does not change.";
+		    "reference into the target stroke, named after the mesh and the frame's percent of "
+		    "the bend (cow_morph_25); the current mesh does not change.";
 		break;
 	case FP_LIVE:
 		s = "Sketches on the current mesh in a sketchdeform live window. If the session file does "
@@ -686,7 +688,7 @@ std::map<std::string, QVariant> SketchDeformPlugin::applyFilter(
 		postConditionMask |= MeshModel::MM_VERTFLAGSELECT | MeshModel::MM_FACEFLAGSELECT;
 	}
 	for (const OutLayer& l : x.layers) {
-		MeshModel* nm = md.addNewMesh("", mm->label() + "_" + l.name, false);
+		MeshModel* nm = md.addNewMesh("", QFileInfo(mm->label()).completeBaseName() + "_" + l.name, false);
 		sdbridge::fillMesh(nm->cm, l.V, l.F);
 		nm->updateBoxAndNormals();
 	}
