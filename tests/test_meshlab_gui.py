@@ -278,8 +278,8 @@ def _camera_of(text):
 
 def _reference_in(cam, session=SESSION):
     """The first operation's reference of ``session`` (on the cow) as ``cam`` shows it: its
-    points on the mesh, projected; only those ``cam`` sees in front of the mesh (the first
-    hit of their ray from ``cam``)."""
+    points on the mesh, projected (a stroke over the same part in this view; a point on the
+    part's far side lies over the part too)."""
     from sketchdeform.operations import parse_camera
     from sketchdeform.raycast import first_hits
     s = json.loads(Path(session).read_text())
@@ -290,11 +290,8 @@ def _reference_in(cam, session=SESSION):
     O, D = c0.rays(reference)
     X = (O + D * t[:, None])[face >= 0]
     ref, _ = cam.project(X)
-    t2, _ = first_hits(V, F, cam, ref)
-    O2, _ = cam.rays(ref)
-    seen = np.abs(t2 - np.linalg.norm(X - O2, axis=1)) < 1e-3 * np.linalg.norm(np.ptp(V, 0))
     assert (ref.min(axis=0) > 0).all() and (ref.max(axis=0) < [cam.width, cam.height]).all()
-    return ref[seen]
+    return ref
 
 
 def _leg_strokes_in(cam):
