@@ -191,15 +191,33 @@ def _load(spec: str):
         raise MeshError(f"mesh: pymeshlab cannot load {spec!r} ({why}); give a mesh file "
                         f"(ply, obj, off, stl, ...)") from None
     m = ms.current_mesh()
+    if declared is not None and m.vertex_number() != declared and _big_endian_doubles(spec):
+        raise MeshError(f"mesh: {spec} is a big-endian PLY with double properties, which "
+                        f"pymeshlab misreads ({m.vertex_number()} of its {declared} vertices); "
+                        f"write it little-endian (or with float properties)")
     if declared is not None and m.vertex_number() != declared:
         raise MeshError(f"mesh: {spec} declares {declared} vertices but {m.vertex_number()} "
                         f"could be read (some are not numbers); fix the file")
     return (*check_mesh(m.vertex_matrix(), m.face_matrix(), spec), ms, Path(spec))
 
 
+def _big_endian_doubles(path) -> bool:
+    """Whether ``path`` is a big-endian PLY with a double property (pymeshlab 2025.07 reads
+    fewer vertices and faces than such a file has)."""
+    try:
+        with open(path, "rb") as f:
+            fmt, elements, _ = _ply_header(f.read(1 << 16), Path(path).name)
+    except (OSError, MeshError):
+        return False
+    return fmt == b"binary_big_endian" and any(
+        t == "f8" or (isinstance(t, tuple) and "f8" in t) for _, _, props in elements
+        for _, t in props)
+
+
 def plain_ply(path):
-    """(V, F) of a binary little-endian PLY that holds nothing but what :func:`_write_ply`
-    writes: one vertex element of exactly x, y, z (all float or all double), then one face
+    """(V, F) of a binary PLY that holds nothing but what :func:`_write_ply` writes
+    (little-endian; big-endian is read too, and written little-endian, as MeshLab writes
+    it): one vertex element of exactly x, y, z (all float or all double), then one face
     element of exactly one list of corner indices (uchar count, int or uint indices), every
     face a triangle. None for any other PLY: pymeshlab reads those, and the result keeps
     what they hold (normals, colours, quality, texture coordinates, polygons). Read straight
@@ -211,8 +229,9 @@ def plain_ply(path):
         fmt, elements, start = _ply_header(data, Path(path).name)
     except (OSError, MeshError):
         return None
-    if fmt != b"binary_little_endian" or len(elements) != 2:
+    if fmt not in (b"binary_little_endian", b"binary_big_endian") or len(elements) != 2:
         return None
+    order = "<" if fmt == b"binary_little_endian" else ">"
     (ve, nv, vprops), (fe, nf, fprops) = elements
     types = {t for _, t in vprops}
     if ve != b"vertex" or fe != b"face" or [p for p, _ in vprops] != [b"x", b"y", b"z"] or \
@@ -221,8 +240,8 @@ def plain_ply(path):
     if len(fprops) != 1 or fprops[0][0] not in _CORNERS or fprops[0][1] not in (("u1", "i4"),
                                                                             ("u1", "u4")):
         return None
-    vt = np.dtype(vprops[0][1]).newbyteorder("<")
-    face = np.dtype([("n", "u1"), ("v", np.dtype(fprops[0][1][1]).newbyteorder("<"), (3,))])
+    vt = np.dtype(vprops[0][1]).newbyteorder(order)
+    face = np.dtype([("n", "u1"), ("v", np.dtype(fprops[0][1][1]).newbyteorder(order), (3,))])
     at = start + nv * 3 * vt.itemsize
     if nv <= 0 or nf <= 0 or at + nf * face.itemsize > len(data):
         return None

@@ -11,6 +11,7 @@ import pymeshlab
 import pytest
 
 from helpers import SHARED, STROKES
+from sketchdeform.errors import MeshError
 from sketchdeform.meshio import read_mesh
 from sketchdeform.session import read_session
 from sketchdeform.sketch import replay
@@ -394,8 +395,10 @@ def _ply(path, V, F, coord="double", index="int", fmt="binary_little_endian", ve
 
 def test_a_plain_ply_is_read_as_pymeshlab_reads_it_and_the_rest_by_pymeshlab(tmp_path, cow):
     """A binary PLY of positions and triangles only is read from its bytes: the numbers
-    pymeshlab's reader gives, float or double, int or uint indices, no MeshSet; a PLY with
-    anything more (normals, ascii, polygons) is pymeshlab's, whose MeshSet keeps it."""
+    pymeshlab's reader gives, float or double, int or uint indices, no MeshSet; big-endian
+    too, which pymeshlab misreads where it has doubles. A PLY with anything more (normals,
+    ascii, polygons) is pymeshlab's, whose MeshSet keeps it; a big-endian one with doubles
+    is refused in one line saying why."""
     from sketchdeform.meshio import plain_ply
     V, F, _ = cow
 
@@ -412,15 +415,25 @@ def test_a_plain_ply_is_read_as_pymeshlab_reads_it_and_the_rest_by_pymeshlab(tmp
             assert np.array_equal(got[0], E[0]) and np.array_equal(got[1], E[1])
             m = read_mesh(str(p))
             assert m.meshset is None and np.array_equal(m.V, E[0])
+    for coord in ("double", "float"):          # big-endian: pymeshlab misreads the doubles
+        got = plain_ply(_ply(tmp_path / f"big_{coord}.ply", V, F, coord,
+                             fmt="binary_big_endian"))
+        assert np.array_equal(got[0], V.astype("<f8" if coord == "double" else "<f4"))
+        assert np.array_equal(got[1], F)
     quads = np.column_stack([F, F[:, 0]])
     counts = np.where(np.arange(len(F)) % 2 == 0, 3, 4)
     for name, kw in (("normals", {"vextra": ("nx", "ny", "nz")}), ("ascii", {"fmt": "ascii"}),
-                     ("big", {"fmt": "binary_big_endian"}),
+                     ("big_normals", {"coord": "float", "fmt": "binary_big_endian",
+                                      "vextra": ("nx", "ny", "nz")}),
                      ("polygons", {"counts": counts})):
         p = _ply(tmp_path / f"{name}.ply", V, quads if name == "polygons" else F, **kw)
         assert plain_ply(p) is None, name
-        if name != "big":       # pymeshlab reads 2896 of this big-endian file's 2904 vertices
-            assert read_mesh(str(p)).meshset is not None, name
+        assert read_mesh(str(p)).meshset is not None, name
+    p = _ply(tmp_path / "big_double_normals.ply", V, F, fmt="binary_big_endian",
+             vextra=("nx", "ny", "nz"))               # pymeshlab's: refused, saying why
+    with pytest.raises(MeshError, match="big-endian PLY with double properties, which "
+                                        "pymeshlab misreads"):
+        read_mesh(str(p))
 
 
 def test_a_plain_ply_comes_out_as_through_pymeshlab(tmp_path, cow, monkeypatch):
