@@ -602,6 +602,20 @@ def _signals_raise(command: str) -> dict:
     return replaced
 
 
+def _stopped(e: KeyboardInterrupt) -> int:
+    """One line and the exit status for Ctrl-C (130) or SIGTERM / SIGHUP (128 + it)."""
+    what = e.args[0] if isinstance(e, _Interrupted) and e.args else "nothing was written"
+    if _SIGNAL is not None:
+        import signal
+        if not isinstance(e, _Interrupted):
+            what = "a file being written was left as it was"
+        print(f"sketchdeform: stopped by {signal.Signals(_SIGNAL).name} ({what})",
+              file=sys.stderr)
+        return 128 + _SIGNAL
+    print(f"sketchdeform: interrupted ({what})", file=sys.stderr)
+    return 130
+
+
 def main(argv=None) -> int:
     global _SIGNAL
     args = _parser().parse_args(argv)
@@ -631,16 +645,14 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
-        what = e.args[0] if isinstance(e, _Interrupted) and e.args else "nothing was written"
-        if _SIGNAL is not None:
-            import signal
-            if not isinstance(e, _Interrupted):
-                what = "a file being written was left as it was"
-            print(f"sketchdeform: stopped by {signal.Signals(_SIGNAL).name} ({what})",
-                  file=sys.stderr)
-            return 128 + _SIGNAL
-        print(f"sketchdeform: interrupted ({what})", file=sys.stderr)
-        return 130
+        return _stopped(e)
+    except ImportError as e:
+        # a signal or Ctrl-C while a compiled module (pymeshlab's) initialises: pybind11
+        # turns the interrupt into "ImportError: initialization failed"
+        cause = e.__cause__ or e.__context__
+        if not isinstance(cause, KeyboardInterrupt):
+            raise
+        return _stopped(cause)
     finally:
         global _LOG
         _LOG = None
