@@ -18,8 +18,8 @@ FOLD_DEGREES = 120.0
 #: Faces tested against each other per chunk (memory stays a few hundred MB).
 PAIR_CHUNK = 200_000
 
-#: Rows of :func:`faces_crossing`'s box test at a time (a block's boxes against all others).
-CROSSING_BLOCK = 256
+#: Faces of :func:`faces_crossing`'s first set whose box pairs are found at a time.
+CROSSING_BLOCK = 4096
 
 
 def volume(V, F) -> float:
@@ -103,11 +103,40 @@ def self_intersecting_faces(V, F) -> np.ndarray:
     return hit
 
 
+def overlapping_boxes(lo_a, hi_a, lo_b, hi_b) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j): every pair of a box ``i`` of a and a box ``j`` of b that overlap (closed
+    boxes; ``lo``/``hi`` (k, 3)), each once, in no particular order. Sweep and prune along
+    the axis the boxes spread most: two boxes overlap on an axis exactly when one's low end
+    lies in the other's interval, which sorting the low ends finds by bisection; only those
+    pairs are tested on the other axes (not every pair of boxes)."""
+    lo_a, hi_a, lo_b, hi_b = (np.asarray(x, dtype=np.float64) for x in (lo_a, hi_a, lo_b, hi_b))
+    if not len(lo_a) or not len(lo_b):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ext = np.maximum(hi_a.max(axis=0), hi_b.max(axis=0)) - np.minimum(lo_a.min(axis=0),
+                                                                       lo_b.min(axis=0))
+    ax = int(np.argmax(ext))
+
+    def within(lo_p, hi_p, lo_q, side):
+        """(p, q) where q's low end lies in p's interval (from p's low end: ``side``)."""
+        order = np.argsort(lo_q[:, ax], kind="stable")
+        keys = lo_q[order, ax]
+        start = np.searchsorted(keys, lo_p[:, ax], side=side)
+        count = np.maximum(np.searchsorted(keys, hi_p[:, ax], side="right") - start, 0)
+        p = np.repeat(np.arange(len(lo_p)), count)
+        at = np.repeat(start - np.concatenate([[0], np.cumsum(count)[:-1]]), count)
+        return p, order[at + np.arange(len(p))]
+    i1, j1 = within(lo_a, hi_a, lo_b, "left")          # b starts in [lo_a, hi_a]
+    j2, i2 = within(lo_b, hi_b, lo_a, "right")         # a starts in (lo_b, hi_b]
+    i, j = np.concatenate([i1, i2]), np.concatenate([j1, j2])
+    keep = np.all((lo_a[i] <= hi_b[j]) & (lo_b[j] <= hi_a[i]), axis=1)
+    return i[keep], j[keep]
+
+
 def faces_crossing(V, F, a, b) -> np.ndarray:
     """(len(a),) bool: which of the faces ``a`` (indices into ``F``) pass through one of the
     faces ``b`` sharing no vertex with them, at positions ``V`` (the test of
-    :func:`self_intersecting_faces`, between two sets of faces; for a few thousand faces:
-    the pairs are every pair whose boxes overlap, ``CROSSING_BLOCK`` rows of ``a`` at a
+    :func:`self_intersecting_faces`, between two sets of faces; the pairs tested are those
+    whose boxes overlap, :func:`overlapping_boxes`, ``CROSSING_BLOCK`` faces of ``a`` at a
     time)."""
     V = np.asarray(V, dtype=np.float64)
     a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
@@ -118,9 +147,7 @@ def faces_crossing(V, F, a, b) -> np.ndarray:
     lo_a, hi_a, lo_b, hi_b = Ta.min(axis=1), Ta.max(axis=1), Tb.min(axis=1), Tb.max(axis=1)
     for k in range(0, len(a), CROSSING_BLOCK):
         blk = slice(k, k + CROSSING_BLOCK)
-        over = np.all((lo_a[blk, None, :] <= hi_b[None]) & (lo_b[None] <= hi_a[blk, None, :]),
-                      axis=2)
-        i, j = np.nonzero(over)
+        i, j = overlapping_boxes(lo_a[blk], hi_a[blk], lo_b, hi_b)
         i += k
         share = (F[a[i]][:, :, None] == F[b[j]][:, None, :]).any(axis=(1, 2))
         i, j = i[~share], j[~share]

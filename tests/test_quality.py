@@ -51,3 +51,23 @@ def test_folds_added_count_new_folds_not_a_rigidly_moved_crease():
     top = np.argmax(W[:, 1] - 10 * np.abs(W[:, 0]) - 10 * np.abs(W[:, 2]))
     U[top] -= [0, 0.5, 0]
     assert folds_added(W, U, G).sum() == folded_faces(U, G).sum() >= 16
+
+
+def test_overlapping_boxes_finds_every_overlapping_pair_once():
+    """The sweep's pairs are exactly the pairs of overlapping boxes (every pair tested), each
+    once: random boxes of mixed sizes, flat ones, boxes sharing an end, one set empty."""
+    from sketchdeform.quality import overlapping_boxes
+    rng = np.random.default_rng(7)
+    for trial in range(60):
+        na, nb = (int(k) for k in rng.integers(0, 80, 2))
+        lo_a, lo_b = rng.random((na, 3)), rng.random((nb, 3))
+        hi_a = lo_a + rng.random((na, 3)) * rng.choice([0.0, 0.02, 0.3, 1.0])
+        hi_b = lo_b + rng.random((nb, 3)) * 0.2
+        if na and nb and trial % 3 == 0:
+            lo_b[0], hi_b[0] = lo_a[0], hi_a[0]                 # the same box
+            lo_b[-1, 1] = hi_a[-1, 1]                            # touching on one axis
+        i, j = overlapping_boxes(lo_a, hi_a, lo_b, hi_b)
+        every = np.all((lo_a[:, None] <= hi_b[None]) & (lo_b[None] <= hi_a[:, None]), axis=2)
+        got = list(zip(i.tolist(), j.tolist(), strict=True))
+        assert len(got) == len(set(got))
+        assert set(got) == set(zip(*(k.tolist() for k in np.nonzero(every)), strict=True))
