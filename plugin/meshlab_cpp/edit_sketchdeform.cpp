@@ -235,9 +235,10 @@ public:
 			return false;
 		}
 		g_tool = this;
-		static bool quitting = false;   /* MeshLab quits without ending its edit tool: the */
-		if (!quitting && QCoreApplication::instance() != nullptr) {   /* temporary folder */
-			quitting = true;                                          /* goes with it */
+		/* MeshLab quits without ending its edit tool: the temporary folder goes at its quit */
+		static bool quitting = false;
+		if (!quitting && QCoreApplication::instance() != nullptr) {
+			quitting = true;
 			QObject::connect(QCoreApplication::instance(), &QCoreApplication::aboutToQuit, [] {
 				if (g_tool != nullptr)
 					g_tool->finish();
