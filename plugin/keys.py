@@ -23,10 +23,13 @@ KEY_BINDINGS = {
 }
 
 
-def key_map() -> str:
-    """The key map, from :data:`KEY_BINDINGS` (keys of one action together)."""
+def key_map(pairs=None) -> str:
+    """The key map of ``pairs`` ((key, text); default :data:`KEY_BINDINGS`), keys of one
+    action together."""
+    if pairs is None:
+        pairs = [(key, text) for key, (_, text) in KEY_BINDINGS.items()]
     seen: dict = {}
-    for key, (_, text) in KEY_BINDINGS.items():
+    for key, text in pairs:
         seen.setdefault(text, []).append("Esc" if key == "escape" else key)
     return "keys: " + " | ".join(f"{'/'.join(keys)} {text}" for text, keys in seen.items())
 

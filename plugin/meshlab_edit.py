@@ -120,6 +120,9 @@ class EditSession:
                             "the wheel zooms)")
                 elif name == "l":
                     self._morph_layers()
+                elif name == "h":                 # the tool's own keys
+                    from .keys import key_map
+                    ctl.say(key_map(meshlab_keys()))
                 else:
                     ctl.key(name)
             else:
@@ -237,12 +240,17 @@ def _text(obj, key) -> str:
     return v
 
 
-def hello() -> dict:
-    from ._version import __version__
+def meshlab_keys() -> list:
+    """[key, text] of the tool's keys: the live window's that MeshLab leaves to the tool,
+    then the tool's own (:data:`MESHLAB_KEYS`)."""
     from .keys import KEY_BINDINGS
     keys = [[k, text] for k, (_, text) in KEY_BINDINGS.items() if k not in _NOT_IN_MESHLAB]
-    keys += [[k, text] for k, text in MESHLAB_KEYS.items()]
-    return {"sketchdeform": __version__, "protocol": EDIT_PROTOCOL, "keys": keys,
+    return keys + [[k, text] for k, text in MESHLAB_KEYS.items()]
+
+
+def hello() -> dict:
+    from ._version import __version__
+    return {"sketchdeform": __version__, "protocol": EDIT_PROTOCOL, "keys": meshlab_keys(),
             "colours": {k: list(v) for k, v in STROKE_RGB8.items()}}
 
 

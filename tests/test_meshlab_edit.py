@@ -210,6 +210,8 @@ def test_l_sends_the_last_bend_s_morph_as_layers_on_meshlab_s_vertices(cow, leg,
     start, ev = w.start(F, leg.camera.to_dict()), w.ev
     early = w.ask(start, ev([["key", "l"]]))[1]
     assert early["layers"] == 0 and any("bend first" in m for m in early["messages"])
+    keys = w.ask(start, ev([["key", "h"]]))[1]["messages"][0]     # the tool's key map
+    assert "l the last bend's morph as layers" in keys and "q quit" not in keys
     bend = [ev(stroke_events(leg.reference)), ev(stroke_events(leg.target))]
     r = w.ask(start, *bend, ev([["key", "l"]]), ev([["key", "s"]]))
     assert r[3]["layers"] == 5 and not r[3]["mesh"]
