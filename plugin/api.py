@@ -38,6 +38,7 @@ from .camera import Camera
 from .errors import CameraError, MeshError
 from .operations import Bend, Scale, Twist, parse_camera
 from .parallel import pinned_blas
+from .session import MORPH_FRAMES
 
 
 def _mesh(V, F=None):
@@ -250,7 +251,7 @@ def region(V, F, camera, reference, *, partition=()) -> RegionResult:
     return RegionResult(pre.region.labels.copy(), pre.vertex_parameters(), pre.C.copy())
 
 
-def morph(V, F, camera, reference, target, fractions=(0.0, 0.25, 0.5, 0.75, 1.0), *,
+def morph(V, F, camera, reference, target, fractions=MORPH_FRAMES, *,
           turning_offset=None) -> list:
     """In-between frames of a bend (paper 6.1): one (n, 3) array per fraction (0 the input,
     1 the full bend :func:`bend` gives, with its ``turning_offset``)."""

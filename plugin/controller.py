@@ -45,7 +45,7 @@ from .operations import Bend, Scale, Twist, View
 from .parallel import blas_threads
 from .refinement import then
 from .region_of_interest import REGION, RIGID
-from .session import Session, write_session
+from .session import MORPH_FRAMES, Session, write_session
 from .sketch import (
     apply_operation_traced,
     sketch_axis_precomputation,
@@ -512,13 +512,10 @@ class LiveController:
                  f"{', '.join(f'{v:.2f}' for v in ed.points[:, 1])} (u undoes)")
         self.autosave()
 
-    #: The frames a session's morph keeps (``morph``): 0, 0.25 .. 1.
-    MORPH_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
-
     def morph_frames(self, fractions) -> list | None:
         """The last bend's in-between frames (paper 6.1) at ``fractions`` (one (n, 3) array
         each, 0 the mesh before it, 1 the bend), the morph kept in the session (``morph``:
-        that operation, frames :data:`MORPH_FRACTIONS`); None, said, where the last operation
+        that operation, frames ``session.MORPH_FRAMES``); None, said, where the last operation
         is no bend or a refined one."""
         st = self.steps[-1] if self.steps else None
         op = st.ops[-1] if st is not None else None
@@ -527,7 +524,7 @@ class LiveController:
             self.error("morph: the last operation is no bend (or a refined one); bend first")
             return None
         frames = st.pre.morph(op.target, np.asarray(fractions, float), op.turning_offset)
-        self.morph = (len(self.session_operations()) - 1, self.MORPH_FRACTIONS)
+        self.morph = (len(self.session_operations()) - 1, MORPH_FRAMES)
         self.autosave()
         return frames
 

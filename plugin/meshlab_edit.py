@@ -137,7 +137,7 @@ class EditSession:
         """The last bend's morph frames (the session's, 0, 0.25 .. 1) for MeshLab's layers,
         sent with the next answer; the morph is kept in the session."""
         from .filters import morph_layer_name
-        fractions = self.ctl.MORPH_FRACTIONS
+        from .session import MORPH_FRAMES as fractions
         frames = self.ctl.morph_frames(fractions)
         if frames is None:
             return

@@ -84,6 +84,9 @@ class Session:
 
 # -- reading ---------------------------------------------------------------------------------
 
+#: A session's morph frames where its ``morph`` names none (spec/STROKES.md): 0, 0.25 .. 1.
+MORPH_FRAMES = (0.0, 0.25, 0.5, 0.75, 1.0)
+
 #: The largest session file read (bytes): a recorded session of a long live sitting is a few
 #: MB; more is not a session (``/dev/zero``, a mesh given by mistake) and is refused unread.
 MAX_SESSION_BYTES = 256 * 1024 * 1024
@@ -209,7 +212,7 @@ def session_from_dict(data, where: str = "session") -> Session:
         if not isinstance(ops[k], Bend):
             raise SessionError(f"morph.operation: operation {k} is a {ops[k].type!r}, not a "
                                f"'bend'; name the index of a bend")
-        fr = m.get("frames", [0.0, 0.25, 0.5, 0.75, 1.0])
+        fr = m.get("frames", list(MORPH_FRAMES))
         if (not isinstance(fr, list) or not fr or
                 not all(is_number(a) for a in fr)):
             raise SessionError("morph.frames: must be a non-empty list of numbers in [0, 1]")
