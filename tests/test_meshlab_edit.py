@@ -1,7 +1,7 @@
 """The worker behind MeshLab's Sketch Deform edit tool (``sketchdeform meshlab-edit-worker``),
 spoken to over its line protocol as the tool speaks to it: a mesh handed over, pointer events
 in pixels of the view, answers with the shown positions and the region's colours in a result
-file. The real tool in the real GUI is tests/test_meshlab_gui.py's."""
+file. The real tool in the real GUI is tests/test_meshlab_gui_tool.py's."""
 import io
 import json
 
