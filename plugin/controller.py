@@ -51,7 +51,7 @@ from .sketch import (
     sketch_axis_precomputation,
     sketch_bend_precomputation,
 )
-from .spline_strip import SPLINE_S, SPLINES, SplineEditor
+from .spline_strip import SPLINE_S, SPLINES, STRIP_BOTTOM_PX, SplineEditor
 from .topology import AdjacencyCache
 
 MODES = ("navigate", "bend", "twist", "scale", "partition")
@@ -118,6 +118,7 @@ class LiveController:
         self._preview_asked = False
         self.previews = 0                # drag updates computed (bench_live counts them)
         self.spline: SplineEditor | None = None
+        self.strip_bottom = STRIP_BOTTOM_PX  # the strip's pixels above the view's bottom edge
         self.playback: list = []         # morph frames still to show
         self.morph: tuple | None = None  # (operation index, fractions) kept in the session
         self.last_error = ""
@@ -482,7 +483,8 @@ class LiveController:
             f = control_spline(have, name=field)(s)
         else:
             f = default(s)
-        self.spline = SplineEditor(op.type, np.column_stack([s, f]), self.width, self.height)
+        self.spline = SplineEditor(op.type, np.column_stack([s, f]), self.width, self.height,
+                                   bottom=self.strip_bottom)
 
     def _edit_spline(self):
         """A spline handle released: the last operation redone with the new control points

@@ -15,7 +15,9 @@ The protocol is one JSON line each way (``EDIT_PROTOCOL``, the plugin's
 - the worker's first line: ``{"sketchdeform": version, "protocol": n, "keys": [[key,
   label], ...], "colours": {kind: [r, g, b]}}``;
 - ``{"start": {"mesh": .sdmesh path, "file": the mesh's file or "", "session": where "s"
-  saves, "camera": the view}}``: a new controller on that mesh (bend mode);
+  saves, "camera": the view, "inset_bottom": pixels}}``: a new controller on that mesh (bend
+  mode); ``inset_bottom`` (optional, 0) is the height of what MeshLab draws along the view's
+  bottom edge (its info area), which the spline strip stays above;
 - ``{"events": [["press", x, y, "left"|"right"], ["move", x, y], ["release", x, y],
   ["key", name], ...], "camera": the view, "result": .sdres path}``: the events in order,
   then at most one preview (so the moves that arrived while the last answer was computed
@@ -41,6 +43,7 @@ import numpy as np
 from .colours import STROKE_RGB8, region_colours
 from .errors import SketchDeformError
 from .refinement import FaceLineage, on_input_vertices
+from .spline_strip import STRIP_BOTTOM_PX
 
 #: The line protocol with the edit tool: ``SKETCHDEFORM_EDIT_PROTOCOL`` of sketchdeform_abi.h.
 EDIT_PROTOCOL = 1
@@ -85,6 +88,7 @@ class EditSession:
                                   camera=camera, output=session, log=self.messages.append,
                                   width=camera.width, height=camera.height)
         self.ctl.set_mode("bend")
+        self.ctl.strip_bottom = STRIP_BOTTOM_PX + _inset(start, camera.height)
         # what the tool shows now (kept, so that a new array is never taken for it), and the
         # positions MeshLab holds (a drag sends the rows that differ)
         self._shown = (self.ctl.shown_positions(), self.ctl.F)
@@ -231,6 +235,16 @@ def _xy(ev) -> tuple:
         raise SketchDeformError(f"edit request: the event {ev!r} needs x and y pixels "
                                 f"(finite numbers)")
     return float(ev[1]), float(ev[2])
+
+
+def _inset(start: dict, height: int) -> int:
+    """``inset_bottom`` of a start: whole pixels, from 0 to a third of the view's height."""
+    from .operations import is_number
+    v = start.get("inset_bottom", 0)
+    if not is_number(v) or not 0 <= v <= height / 3:
+        raise SketchDeformError(f"edit request: inset_bottom must be a number of pixels from 0 "
+                                f"to a third of the view's height ({height // 3}), got {v!r}")
+    return int(round(v))
 
 
 def _text(obj, key) -> str:

@@ -24,7 +24,8 @@ STRIP_MARGIN_PX, STRIP_HEIGHT_PX, STRIP_BOTTOM_PX, HANDLE_PICK_PX = 40, 70, 14, 
 @dataclass
 class SplineEditor:
     """The spline strip of the last operation: control points [s, F(s)] the user drags
-    vertically (s stays), drawn in a ``width`` x ``height`` view."""
+    vertically (s stays), drawn in a ``width`` x ``height`` view, ``bottom`` pixels above its
+    bottom edge (more where the view draws something of its own there)."""
 
     kind: str                      # "bend", "twist" or "scale"
     points: np.ndarray             # (5, 2)
@@ -32,6 +33,7 @@ class SplineEditor:
     height: int
     grabbed: int | None = None
     changed: bool = False
+    bottom: int = STRIP_BOTTOM_PX
 
     @property
     def field(self) -> str:
@@ -43,7 +45,7 @@ class SplineEditor:
 
     def _box(self):
         x0, x1 = STRIP_MARGIN_PX, self.width - STRIP_MARGIN_PX
-        y1 = self.height - STRIP_BOTTOM_PX
+        y1 = self.height - self.bottom
         return x0, x1, y1 - STRIP_HEIGHT_PX, y1
 
     def to_screen(self, P) -> np.ndarray:
@@ -59,7 +61,7 @@ class SplineEditor:
         return float(np.clip(lo + (y1 - y) / (y1 - y0) * (hi - lo), lo, hi))
 
     def pick(self, x, y) -> int | None:
-        if self.width < 4 * STRIP_MARGIN_PX or self.height < 3 * STRIP_HEIGHT_PX:
+        if self.width < 4 * STRIP_MARGIN_PX or self.height < 3 * STRIP_HEIGHT_PX + self.bottom:
             return None                                   # too small a view for a strip
         d = np.linalg.norm(self.to_screen(self.points) - [x, y], axis=1)
         i = int(np.argmin(d))

@@ -15,6 +15,7 @@ from sketchdeform.meshlab_edit import EDIT_PROTOCOL, region_rgba, serve
 from sketchdeform.operations import Bend
 from sketchdeform.session import read_session
 from sketchdeform.sketch import apply_operation, replay
+from sketchdeform.spline_strip import STRIP_BOTTOM_PX
 
 
 class Worker:
@@ -268,3 +269,32 @@ def test_a_refined_bend_comes_back_on_meshlab_s_vertices_with_its_origin(leg, tm
     u = w.read()
     assert np.array_equal(u.mesh[0], V) and np.array_equal(u.mesh[1], F)
     assert u.origin is not None and u.origin.n_input == len(V) and len(u.origin.vertex_from) == 0
+
+
+def test_the_spline_strip_stays_above_meshlab_s_info_area(cow, leg, tmp_path):
+    """The tool sends the height of MeshLab's info area (``inset_bottom``); after a bend the
+    strip's frame ends that much higher than the live window's, and its handles still take a
+    drag there. A height that is not pixels of the view is refused in one line."""
+    V, F = cow
+    w = Worker(tmp_path, V)
+    cam = leg.camera.to_dict()
+    plain_start = w.start(F, cam)
+    bend = [w.ev(stroke_events(leg.reference)), w.ev(stroke_events(leg.target))]
+
+    def frame_bottom(answer):
+        frames = [np.asarray(P) for kind, P in answer["strokes"] if kind == "ui"]
+        return max(P[:, 1].max() for P in frames)
+    plain = w.ask(plain_start, *bend)[-1]
+    start = w.start(F, cam)
+    start["start"]["inset_bottom"] = 94
+    inset = w.ask(start, *bend)[-1]
+    assert frame_bottom(plain) == cam["height"] - STRIP_BOTTOM_PX
+    assert frame_bottom(inset) == cam["height"] - STRIP_BOTTOM_PX - 94
+    handles = [np.asarray(P) for kind, P in inset["strokes"] if kind == "handle"]
+    x, y = handles[2].mean(axis=0)                         # the middle handle, dragged up
+    r = w.ask(start, *bend, w.ev([["press", x, y, "left"], ["move", x, y - 20],
+                                  ["release", x, y - 20]]))
+    assert r[-1]["mesh"] and any("turning offset" in m for m in r[-1]["messages"])
+    for bad in (-1, "94", cam["height"]):
+        start["start"]["inset_bottom"] = bad
+        assert "inset_bottom must be" in w.ask(start)[0]["error"]

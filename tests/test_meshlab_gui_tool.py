@@ -212,6 +212,23 @@ def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leavi
     assert not [p.name for p in tmp.iterdir() if (p / "mesh.sdmesh").is_file()]
 
 
+def handles(img, origin, cam):
+    """The spline strip's handles where the view shows them: in the tool's "handle" colour,
+    at the strip's five s across the view; their (x, y) in the view's pixels, left to right
+    (y: the middle of what that colour covers in the handle's column)."""
+    from sketchdeform.colours import STROKE_RGB8
+    from sketchdeform.spline_strip import SPLINE_S, STRIP_MARGIN_PX
+    v = img[origin[1]:origin[1] + cam.height, origin[0]:origin[0] + cam.width].astype(int)
+    mask = np.abs(v[..., :3] - STROKE_RGB8["handle"]).max(axis=2) < 24
+    out = []
+    for s in SPLINE_S:
+        x = STRIP_MARGIN_PX + s * (cam.width - 2 * STRIP_MARGIN_PX)
+        rows = np.flatnonzero(mask[:, min(int(round(x)), cam.width - 1)])
+        assert len(rows) > 0, f"no handle drawn at x = {x}"
+        out.append((x, float(rows.mean())))
+    return out
+
+
 def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(gui, tmp_path):
     """The tool's other controls, driven in MeshLab's view as a user does: p and a cut line
     across the leg (the part it cuts off shows gold and moves rigidly), b and the bend, a
@@ -222,7 +239,7 @@ def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(g
     import subprocess
 
     from sketchdeform.session import read_session
-    from sketchdeform.spline_strip import SPLINE_S, SplineEditor
+    from sketchdeform.spline_strip import SPLINE_S, STRIP_BOTTOM_PX
     gui.key("ctrl+alt+k")
     gui.wait_for_log("camera of the view")
     cam = camera_of(logged_views(gui)[-1])
@@ -251,8 +268,9 @@ def test_the_sketch_deform_tool_s_cut_line_handles_and_morph_in_meshlab_s_view(g
     gui.drag(origin, dense(tgt, 2.0))
     gui.wait_for_log("bend applied")
 
-    strip = SplineEditor("bend", np.column_stack([SPLINE_S, SPLINE_S]), cam.width, cam.height)
-    x, y = strip.to_screen([[SPLINE_S[2], SPLINE_S[2]]])[0]  # the middle handle, up 20 px
+    time.sleep(0.5)
+    x, y = handles(gui.window_image("root"), origin, cam)[2]  # the middle handle, up 20 px
+    assert y < cam.height - STRIP_BOTTOM_PX - 72    # above MeshLab's info area (6 lines)
     gui.drag(origin, [[x, y], [x, y - 7], [x, y - 14], [x, y - 20]], pause=0.05)
     gui.wait_for_log("turning offset F(s) set to")
     time.sleep(0.5)

@@ -17,6 +17,8 @@
 #include <QDir>
 #include <QElapsedTimer>
 #include <QFileInfo>
+#include <QFont>
+#include <QFontMetrics>
 #include <QGridLayout>
 #include <QJsonArray>
 #include <QJsonDocument>
@@ -457,6 +459,18 @@ private:
 		g_link.proc->write(QJsonDocument(req).toJson(QJsonDocument::Compact) + "\n");
 	}
 
+	/* The height of the info area MeshLab draws along the view's bottom edge (six lines of
+	 * 12 px Helvetica, as GLArea::displayInfo lays it out): the spline strip stays above it. */
+	static int infoAreaHeight()
+	{
+		QFont font;
+		font.setFamily("Helvetica");
+		font.setPixelSize(12);
+		QFontMetrics metrics(font);
+		const int border = std::max(4, metrics.leading()) / 2;
+		return (metrics.height() + metrics.leading()) * 6 + 2 * border;
+	}
+
 	void sendStart()
 	{
 		QJsonObject s;
@@ -464,6 +478,7 @@ private:
 		s["file"] = mm->fullName();
 		s["session"] = sessionPath();
 		s["camera"] = camera;
+		s["inset_bottom"] = px(infoAreaHeight());
 		QJsonObject req;
 		req["start"] = s;
 		startSent = true;
