@@ -121,7 +121,7 @@ class EditSession:
                 name = str(ev[1]).lower()
                 if name in _NOT_IN_MESHLAB:
                     ctl.say(f"{name}: not in MeshLab (a right drag turns the view, "
-                            "the wheel zooms)")
+                            "the wheel zooms, a right double click centres it)")
                 elif name == "l":
                     self._morph_layers()
                 elif name == "h":                 # the tool's own keys

@@ -3,6 +3,7 @@ Xvfb with xdotool the way a person uses it: strokes dragged on MeshLab's own vie
 view turned inside the tool, the session saved and replayed with ``sketchdeform apply`` to
 MeshLab's export. The GUI's build and fixtures are conftest.py's; the filters' dialogs are
 test_meshlab_gui.py's."""
+import re
 import sys
 import time
 from pathlib import Path
@@ -141,8 +142,9 @@ def test_the_sketch_deform_tool_survives_a_stroke_that_misses_and_its_worker_dyi
 
 def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leaving_it(gui,
                                                                                     tmp_path):
-    """With the tool on, a right drag turns MeshLab's view and the wheel zooms it, as MeshLab's
-    own left drag and wheel do, and the mesh stays as it was. In MeshLab's front view the
+    """With the tool on, a right drag turns MeshLab's view, the wheel zooms it and a right
+    double click centres it, as MeshLab's own left drag, wheel and double click do, and the
+    mesh stays as it was. In MeshLab's front view the
     cow's neck runs along the view direction; turned to the side, the left button twists it
     (t, an axis stroke along the neck, an amount stroke), and the saved session (the new view
     recorded before the twist) replays with ``sketchdeform apply`` to what MeshLab exports."""
@@ -176,7 +178,23 @@ def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leavi
     V, F = exported(sample_mesh_dir() / "cow.obj")
     assert_same_to_float(exported(gui.export(tmp_path / "turned.ply")), (V, F))
 
+    # a right double click centres the view on the point under it (MeshLab's double click):
+    # the middle of the neck, which then projects to the middle of the view
     neck = reference_in(cam2, STROKES / "cow_neck_twist.strokes.json")
+    x, y = neck[len(neck) // 2]
+    gui.xdo("mousemove", origin[0] + int(round(x)), origin[1] + int(round(y)))
+    time.sleep(0.1)
+    gui.xdo("click", "--repeat", "2", "--delay", "80", "3")
+    picked = re.findall(r"Recentering on point \[(\S+) (\S+) (\S+)\]",
+                        gui.wait_for_log("Recentering on point"))[-1]
+    gui.wait_for_log("the view moved", count=3)
+    cam3 = camera_of(logged_views(gui)[-1])
+    at, _ = cam3.project(np.array([picked], float))
+    assert np.linalg.norm(at[0] - [cam3.width / 2, cam3.height / 2]) < 4.0, at
+    assert angle_between(cam2.E, cam3.E) < 0.5                   # centred, not turned
+    assert_same_to_float(exported(gui.export(tmp_path / "centred.ply", count=2)), (V, F))
+
+    neck = reference_in(cam3, STROKES / "cow_neck_twist.strokes.json")
     assert len(neck) > 10 and np.linalg.norm(neck[-1] - neck[0]) > 40, neck   # seen side-on
     gui.key("t")                                        # the left button draws, no Esc
     gui.wait_for_log("mode: twist")
@@ -191,10 +209,10 @@ def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leavi
     gui.key("s")
     gui.wait_for_log("saved")
     session = tmp_path / "cow.strokes.json"
-    got = exported(gui.export(tmp_path / "twisted.ply", count=2))
+    got = exported(gui.export(tmp_path / "twisted.ply", count=3))
     ops = read_session(session).operations
     assert [op.type for op in ops] == ["view", "twist"], ops
-    assert np.allclose(ops[0].camera.E, cam2.E, atol=1e-6) and np.allclose(ops[0].camera.K, cam2.K)
+    assert np.allclose(ops[0].camera.E, cam3.E, atol=1e-6) and np.allclose(ops[0].camera.K, cam3.K)
     replayed = tmp_path / "replayed.ply"
     done = subprocess.run([sys.executable, "-m", "sketchdeform", "apply", str(session), "-o",
                            str(replayed)], capture_output=True, text=True, timeout=300)

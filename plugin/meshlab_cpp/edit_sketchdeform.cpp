@@ -188,7 +188,8 @@ public:
 		       "stroke: the part bends the way the reference would bend into the target (Kho and "
 		       "Garland, Sketching Mesh Deformations, 2005). Twist, local scale, cut lines, the "
 		       "spline handles, morph, undo and redo are keys (the panel lists them). A right drag "
-		       "turns the view (Ctrl: pans, Shift: zooms), the wheel zooms; Esc suspends the tool. "
+		       "turns the view (Ctrl: pans, Shift: zooms), the wheel zooms, a right double click "
+		       "centres it; Esc suspends the tool. "
 		       "The session is kept beside the mesh (s saves it).";
 	}
 
@@ -808,7 +809,8 @@ private:
 		QVBoxLayout* v = new QVBoxLayout(panel);
 		QLabel* title = new QLabel("<b>Sketch Deform</b>: draw on the mesh with the left button; "
 		                           "a right drag turns the view (Ctrl: pans, Shift: zooms), the "
-		                           "wheel zooms; Esc suspends the tool");
+		                           "wheel zooms, a right double click centres it; Esc suspends "
+		                           "the tool");
 		title->setWordWrap(true);
 		v->addWidget(title);
 		statusLabel = new QLabel(status);
