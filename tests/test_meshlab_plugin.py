@@ -666,3 +666,19 @@ def test_the_scale_filter_smooths_when_asked_and_old_scripts_scale_as_before(tmp
     replay.load_filter_script(str(script))
     replay.apply_filter_script()
     assert np.array_equal(replay.current_mesh().vertex_matrix(), got[False])
+
+
+def test_the_double_build_s_edit_tool_links_against_pymeshlab_s_meshlab(plugin):
+    """The Sketch Deform edit tool of the double build (for MeshLab2025.07d, whose
+    libmeshlab-common is pymeshlab's) is built beside the filters, and every symbol it needs
+    resolves against pymeshlab's libraries, all at once (RTLD_NOW): one that only a MeshLab
+    executable has, or a library pymeshlab does not bring, fails here. (The float build's tool
+    runs in the real GUI: test_meshlab_gui_tool.py.)"""
+    edit = Path(plugin).with_name(meshlab.EDIT_PLUGIN_NAME)
+    assert edit.is_file(), f"no edit tool beside {plugin}"
+    code = ("import ctypes, os, sys, pymeshlab\n"
+            "lib = ctypes.CDLL(sys.argv[1], mode=os.RTLD_NOW)\n"
+            "print(bool(lib.qt_plugin_instance), bool(lib.qt_plugin_query_metadata))\n")
+    r = subprocess.run([sys.executable, "-c", code, str(edit)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0 and r.stdout.split() == ["True", "True"], r.stderr[-2000:]
