@@ -90,9 +90,10 @@ def tool(exe, so, command, display, folder, mesh, pause):
         time.sleep(2.0)                             # the drag basis builds meanwhile
         g.drag(origin, dense(tgt, 150), pause=pause)
         log = g.wait_for_log("bend applied", timeout=180)
-        n, secs = re.findall(r"drag: the mesh followed (\d+) times in ([\d.]+) s", log)[-1]
+        n, secs, worker = re.findall(r"drag: the mesh followed (\d+) times in ([\d.]+) s "
+                                     r".*the worker (\d+) ms an update", log)[-1]
         return {"vertices": len(V), "start_s": start, "region_s": region,
-                "updates": int(n), "drag_s": float(secs)}
+                "updates": int(n), "drag_s": float(secs), "worker_ms": float(worker)}
     finally:
         g.quit()
 
@@ -103,6 +104,8 @@ def main():
     ap.add_argument("--vertices", type=int, nargs="*", default=[0, 100_000],
                     help="meshes: the cow subdivided to about this many vertices (0: the cow)")
     ap.add_argument("--no-peer", action="store_true", help="skip the Open3D live window")
+    ap.add_argument("--repeat", type=int, default=1, help="drags in the tool per mesh (a fresh "
+                    "MeshLab each); the table gives the min and median rate")
     a = ap.parse_args()
     exe = os.environ.get("SKETCHDEFORM_MESHLAB_GUI")
     if not exe:
@@ -120,7 +123,9 @@ def main():
         try:
             for it in a.vertices:
                 mesh = subdivided_cow(tmp, it)
-                r = tool(exe, so, command, d, tmp / f"tool{it}", mesh, a.pause)
+                runs = [tool(exe, so, command, d, tmp / f"tool{it}_{k}", mesh, a.pause)
+                        for k in range(a.repeat)]
+                r = dict(runs[0], runs=runs)
                 if not a.no_peer:
                     live = one(d, tmp / f"live{it}", str(mesh))
                     r["live_updates_per_s"] = live["drag_updates_per_s"]
@@ -128,13 +133,17 @@ def main():
         finally:
             d.close()
     print("| vertices | tool on (worker start) | reference -> region | drag updates a second "
-          "(MeshLab tool) | drag updates a second (Open3D live window) |")
-    print("|---|---|---|---|---|")
+          "(MeshLab tool; min / median of the runs) | the worker's ms an update (median) | "
+          "drag updates a second (Open3D live window) |")
+    print("|---|---|---|---|---|---|")
     for r in rows:
         peer = r.get("live_updates_per_s")
-        print(f"| {r['vertices']} | {r['start_s']:.1f} s | {r['region_s']:.2f} s | "
-              f"{r['updates'] / r['drag_s']:.1f} ({r['updates']} in {r['drag_s']:.1f} s) | "
-              f"{'-' if peer is None else f'{peer:.1f}'} |")
+        rates = [x["updates"] / x["drag_s"] for x in r["runs"]]
+        rate = (f"{rates[0]:.1f} ({r['updates']} in {r['drag_s']:.1f} s)" if len(rates) == 1
+                else f"{min(rates):.1f} / {float(np.median(rates)):.1f} ({len(rates)} runs)")
+        worker = float(np.median([x["worker_ms"] for x in r["runs"]]))
+        print(f"| {r['vertices']} | {r['start_s']:.1f} s | {r['region_s']:.2f} s | {rate} | "
+              f"{worker:.0f} | {'-' if peer is None else f'{peer:.1f}'} |")
 
 
 if __name__ == "__main__":

@@ -96,6 +96,7 @@ class EditSession:
         self._refined: tuple = (None, None, None)   # the faces, their MeshLab form, origin
         self._coloured = None
         self._drag: tuple | None = None  # (previews, time, second stroke) at the last press
+        self._drag_busy = 0.0            # seconds answering since the last press
         self._layers: list = []          # (name, positions) for MeshLab's layers, to send
         if self.weld.merged:
             self.messages.append(f"welded {self.weld.merged} coincident vertices for the "
@@ -103,6 +104,7 @@ class EditSession:
 
     def events(self, req: dict, result: str) -> dict:
         from .operations import parse_camera
+        t0 = time.perf_counter()
         camera = parse_camera(req["camera"], "camera") if req.get("camera") else None
         ctl = self.ctl
         for ev in req.get("events", []):
@@ -112,11 +114,12 @@ class EditSession:
                 x, y = _xy(ev)
                 ctl.press(x, y, str(ev[3]) if len(ev) > 3 else "left")
                 self._drag = (ctl.previews, time.perf_counter(), ctl.pending is not None)
+                self._drag_busy, t0 = 0.0, time.perf_counter()
             elif kind == "move":
                 ctl.move(*_xy(ev))
             elif kind == "release":
                 ctl.release(*_xy(ev))
-                self._say_drag()
+                self._say_drag(self._drag_busy + time.perf_counter() - t0)
             elif kind == "key" and len(ev) == 2 and isinstance(ev[1], str):
                 name = str(ev[1]).lower()
                 if name in _NOT_IN_MESHLAB:
@@ -135,7 +138,10 @@ class EditSession:
             ctl.advance_playback()
         else:
             ctl.update_preview()
-        return self._answer(result)
+        answer = self._answer(result)
+        if self._drag is not None:
+            self._drag_busy += time.perf_counter() - t0
+        return answer
 
     def _morph_layers(self):
         """The last bend's morph frames (the session's, 0, 0.25 .. 1) for MeshLab's layers,
@@ -149,14 +155,16 @@ class EditSession:
         self.ctl.say(f"morph: {len(frames)} frames of the last bend added as layers; kept in "
                      f"the session")
 
-    def _say_drag(self):
-        """After a second stroke: how often the mesh followed it."""
+    def _say_drag(self, busy: float):
+        """After a second stroke: how often the mesh followed it, and the worker's share
+        (``busy`` seconds answering the drag's requests; MeshLab draws the rest)."""
         if self._drag is None or not self._drag[2]:
             return
         n, dt = self.ctl.previews - self._drag[0], time.perf_counter() - self._drag[1]
         if n and dt > 0:
             self.ctl.say(f"drag: the mesh followed {n} times in {dt:.1f} s "
-                         f"({n / dt:.0f} updates a second)")
+                         f"({n / dt:.0f} updates a second; the worker {1000 * busy / n:.0f} ms "
+                         f"an update)")
         self._drag = None
 
     def _view(self, camera):
