@@ -1,7 +1,7 @@
 """Drive the real MeshLab GUI: a private HOME (no first-run dialog, no network), the float
 sketchdeform plugin in its extra-plugins folder, a private Xvfb display, and xdotool for keys
-and clicks (tests/test_meshlab_gui.py, tests/test_meshlab_gui_tool.py). MeshLab prints its log on standard output
-(``LOG: 0 Applied filter: ...``): the driver waits on it."""
+and clicks (tests/test_meshlab_gui.py, tests/test_meshlab_gui_tool.py). MeshLab prints its log
+on standard output (``LOG: 0 Applied filter: ...``): the driver waits on it."""
 from __future__ import annotations
 
 import datetime
