@@ -4,6 +4,7 @@ updating, the references rewritten where the result changed. The image tests, th
 plugin and any other caller share this."""
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import zipfile
@@ -175,7 +176,10 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
                  update=UPDATE_COMMAND) -> CaseCheck:
     """Compare ``frames`` with ``case``'s references: every frame's geometry (within
     ``tol.geometry``; a changed one says which vertices moved), then every image (exact on
-    the backend that made the references unless ``tol.exact`` is off, tolerant elsewhere).
+    the backend that made the references unless ``tol.exact`` is off, tolerant elsewhere;
+    tolerant too where a frame's geometry is within ``tol.geometry`` of its reference but not
+    the same to the fingerprint's rounding: another numpy or scipy on the same renderer moves
+    a vertex by a few ulps, and an edge pixel with it).
     Failing frames get their artefacts (expected, actual, diff) under ``artifacts`` (default
     ``harness_out/``)."""
     from sketchdeform.render import backend_name, renderer_name
@@ -201,6 +205,10 @@ def check_frames(case, frames: CaseFrames, refs: References = REPO_REFERENCES,
                 out.geometry.append(f"{case}/{name}: geometry changed: {moved}; "
                                     f"volume {w['volume']:.6g} -> {g['volume']:.6g}")
     out.problems += out.geometry
+    if tol.exact and want is not None and any(
+            name in want and want[name]["hash"] != g["hash"]
+            for name, g in frames.geometry.items()):
+        tol = dataclasses.replace(tol, exact=False)
     for name, img in frames.images.items():
         r = compare_frame(img, backend, case, name, refs, tol)
         out.results.append(r)

@@ -3,7 +3,8 @@
 A folder of references (:class:`References`) holds, per case, a geometry fingerprint per frame
 (``CASE.geometry.json``), the frames' positions (``CASE.vertices.npz``, to say which vertices
 moved) and one PNG per frame and backend (``BACKEND/CASE/FRAME.png``). Images are compared
-exactly (hash of the RGBA bytes) against references made on the same backend; otherwise with
+exactly (hash of the RGBA bytes) against references made on the same backend (where the
+geometry is the reference's to the fingerprint's rounding: ``cases.check_frames``); otherwise with
 a tolerant metric (:class:`Tolerance`): a pixel fails when its worst channel differs by more
 than ``levels`` and it has no match within ``shift`` pixels in the other image; a frame warns
 above ``warn`` and fails above ``fail`` (fractions of its pixels).

@@ -62,6 +62,28 @@ def test_the_harness_catches_a_small_real_bug(request, tmp_path):
     assert any(" vertices moved, by up to " in p and "1 % of the diagonal" in p for p in geo), geo
 
 
+def test_a_frame_within_the_geometry_tolerance_but_not_the_same_compares_tolerantly(request,
+                                                                                  tmp_path):
+    """Exact images where every frame's geometry is the reference's to the fingerprint's
+    rounding; where one moved within the geometry tolerance (another numpy or scipy moves a
+    vertex by ulps, and an edge pixel with it), the case's images are compared tolerantly:
+    0.4e-6 of the diagonal passes, with every image compared the tolerant way."""
+    if updating(request.config):
+        pytest.skip("updating references")
+    path = STROKES / "cow_leg.strokes.json"
+
+    def perturb(fr):
+        U = fr.U.copy()
+        if fr.pre is not None:
+            U[fr.pre.region.region] += 4e-7 * bbox_diagonal(U) * fr.camera.right
+        return U
+    same = check_case(path, artifacts=tmp_path, refs=REPO_REFERENCES)
+    assert not same.problems and {r["how"] for r in same.results} == {"exact"}
+    near = check_case(path, perturb, artifacts=tmp_path, refs=REPO_REFERENCES)
+    assert not near.problems, near.problems
+    assert {r["how"] for r in near.results} == {"tolerant"}
+
+
 def test_moved_vertices_says_how_many_and_how_far():
     A = np.zeros((10, 3))
     B = A.copy()
