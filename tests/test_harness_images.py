@@ -41,22 +41,26 @@ def test_session_images(path, sketch_images):
     sketch_images.session(path)
 
 
+def region_moved(fraction, half=False):
+    """A perturbation for ``check_case``: every bent frame's region (its first half, with
+    ``half``) moved right by ``fraction`` of the diagonal."""
+    def perturb(fr):
+        U = fr.U.copy()
+        if fr.pre is not None:
+            idx = fr.pre.region.region
+            idx = idx[: len(idx) // 2] if half else idx
+            U[idx] += fraction * bbox_diagonal(U) * fr.camera.right
+        return U
+    return perturb
+
+
 def test_the_harness_catches_a_small_real_bug(request, tmp_path):
     """Move half of the region by 1 % of the diagonal in every bent frame: it must fail, and
     say which vertices moved and by how much."""
     if updating(request.config):
         pytest.skip("updating references")
     path = STROKES / "cow_leg.strokes.json"
-
-    def perturb(fr):
-        U = fr.U.copy()
-        if fr.pre is not None:
-            idx = fr.pre.region.region
-            idx = idx[: len(idx) // 2]
-            diag = bbox_diagonal(U)
-            U[idx] += 0.01 * diag * fr.camera.right
-        return U
-    c = check_case(path, perturb, artifacts=tmp_path, refs=REPO_REFERENCES)
+    c = check_case(path, region_moved(0.01, half=True), artifacts=tmp_path, refs=REPO_REFERENCES)
     geo = [p for p in c.problems if "geometry changed" in p]
     assert geo and any("pixels differ" in p for p in c.problems)
     assert any(" vertices moved, by up to " in p and "1 % of the diagonal" in p for p in geo), geo
@@ -71,15 +75,9 @@ def test_a_frame_within_the_geometry_tolerance_but_not_the_same_compares_toleran
     if updating(request.config):
         pytest.skip("updating references")
     path = STROKES / "cow_leg.strokes.json"
-
-    def perturb(fr):
-        U = fr.U.copy()
-        if fr.pre is not None:
-            U[fr.pre.region.region] += 4e-7 * bbox_diagonal(U) * fr.camera.right
-        return U
     same = check_case(path, artifacts=tmp_path, refs=REPO_REFERENCES)
     assert not same.problems and {r["how"] for r in same.results} == {"exact"}
-    near = check_case(path, perturb, artifacts=tmp_path, refs=REPO_REFERENCES)
+    near = check_case(path, region_moved(4e-7), artifacts=tmp_path, refs=REPO_REFERENCES)
     assert not near.problems, near.problems
     assert {r["how"] for r in near.results} == {"tolerant"}
 
