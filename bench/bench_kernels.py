@@ -6,8 +6,10 @@ Per size (the generated cylinder, the bench's long stroke's band for the smoothi
 the vertex adjacency, the weld of a mesh with nothing to weld (hashed against the sort of
 whole rows), the smoothing system's rows, a stable sort of random keys, the long stroke's
 drag through its smoothing basis, and the joint relaxation's faces and pairs near the region
-and its fold check of the bend (which folds nothing); min and median
-of ``--repeat`` runs each, the kernel's and numpy's alternating. Nothing here gates a test.
+and its fold check of the bend (which folds nothing); then the short stroke's joint
+relaxation (its bend folds the cap's rim: the patches' crossing tests and the faces near
+them); min and median of ``--repeat`` runs each, the kernel's and numpy's alternating.
+Nothing here gates a test.
 """
 from __future__ import annotations
 
@@ -84,6 +86,14 @@ def main():
              lambda: relaxation.folded_pairs(rel, U),
              lambda: np.flatnonzero(relaxation.folds(rel, U))),
         ]
+        sV, sF, scam, sref, stgt = case(n, "short")
+        short = sketch_bend_precomputation(sV, sF, scam, sref)
+        srel = relaxation.relaxation_precomputation(sV, sF, short.region.labels == 1)
+        raw = short.drag(stgt)
+        cases.append((f"the short stroke's joint relaxation "
+                      f"({len(relaxation.folded_pairs(srel, raw))} folded pairs)",
+                      lambda: relaxation.relaxed(srel, raw),
+                      numpy(lambda: relaxation.relaxed(srel, raw))))
         for name, fast, ref in cases:
             fast(), ref()                                   # warm
             tf, tr = times(fast, a.repeat)[0], times(ref, a.repeat)[0]

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 4
+VERSION = 5
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -62,6 +62,13 @@ def _declare(lib) -> None:
         faces.argtypes = [ip, ctypes.c_int64, ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8),
                           _i64p, _i64p, _i64p, _i64p]
         faces.restype = ctypes.c_int64
+        near = getattr(lib, f"sd_faces_near_{kind}")
+        near.argtypes = [f64p, ip, ctypes.c_int64, f64p, f64p, _i64p]
+        near.restype = ctypes.c_int64
+        crossing = getattr(lib, f"sd_faces_crossing_{kind}")
+        crossing.argtypes = [f64p, ip, _i64p, ctypes.c_int64, _i64p, ctypes.c_int64,
+                             ctypes.POINTER(ctypes.c_uint8)]
+        crossing.restype = ctypes.c_int64
 
 
 def library():
@@ -259,3 +266,51 @@ def region_faces(F, n: int, movable) -> tuple | None:
         return None
     # Views of the room: its pages past what was written were never touched (not resident).
     return faces[:int(q[0])], fa[:count], fb[:count]
+
+
+def faces_array(F) -> np.ndarray:
+    """``F`` as int32 or int64 in C order (a copy only where it is neither)."""
+    F = np.asarray(F)
+    if F.dtype in (np.int32, np.int64) and F.flags.c_contiguous:
+        return F
+    return np.ascontiguousarray(F, dtype=np.int64)
+
+
+def faces_near(X, F, lo, hi) -> np.ndarray | None:
+    """The faces of ``F`` (indices, increasing) whose boxes at ``X`` overlap the closed box
+    ``lo``..``hi`` (3 each): ``relaxation.faces_near`` by the kernels; None without them."""
+    lib = library()
+    if lib is None:
+        return None
+    f64p = ctypes.POINTER(ctypes.c_double)
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    F = faces_array(F)
+    kind, ip = _faces_kind(F)
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    hi = np.ascontiguousarray(hi, dtype=np.float64)
+    out = np.empty(len(F), dtype=np.int64)
+    count = getattr(lib, f"sd_faces_near_{kind}")(_ptr(X, f64p), _ptr(F, ip), len(F),
+                                                   _ptr(lo, f64p), _ptr(hi, f64p),
+                                                   _ptr(out, _i64p))
+    return out[:count].copy()
+
+
+def faces_crossing(V, F, a, b) -> np.ndarray | None:
+    """``quality.faces_crossing`` by the kernels (the same booleans): which faces ``a`` pass
+    through one of the faces ``b`` sharing no vertex with them; None without the kernels,
+    where their memory ran out or at a corner that is not finite (the numpy path then
+    runs)."""
+    lib = library()
+    if lib is None:
+        return None
+    f64p = ctypes.POINTER(ctypes.c_double)
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = faces_array(F)
+    kind, ip = _faces_kind(F)
+    a = np.ascontiguousarray(a, dtype=np.int64)
+    b = np.ascontiguousarray(b, dtype=np.int64)
+    out = np.empty(len(a), dtype=np.uint8)
+    status = getattr(lib, f"sd_faces_crossing_{kind}")(
+        _ptr(V, f64p), _ptr(F, ip), _ptr(a, _i64p), len(a), _ptr(b, _i64p), len(b),
+        _ptr(out, ctypes.POINTER(ctypes.c_uint8)))
+    return None if status < 0 else out.view(bool)

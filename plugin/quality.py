@@ -1,6 +1,8 @@
 """Quality numbers of a deformed mesh beyond the paper: faces that pass through other faces,
-faces folded onto their neighbours, and the enclosed volume. Pure numpy/scipy (a kernel: the
-harness reports them per session, a test holds every recorded session to them).
+faces folded onto their neighbours, and the enclosed volume, in numpy/scipy (a kernel: the
+harness reports them per session, a test holds every recorded session to them); the crossing
+test between two sets of faces, which the joint relaxation runs per patch, by the compiled
+kernels where they are loaded.
 """
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from . import compiled
 from .topology import edge_faces, face_normals, unique_edges
 
 #: Two faces sharing an edge count as folded onto each other when their normals turn by more
@@ -135,10 +138,20 @@ def overlapping_boxes(lo_a, hi_a, lo_b, hi_b) -> tuple[np.ndarray, np.ndarray]:
 def faces_crossing(V, F, a, b) -> np.ndarray:
     """(len(a),) bool: which of the faces ``a`` (indices into ``F``) pass through one of the
     faces ``b`` sharing no vertex with them, at positions ``V`` (the test of
-    :func:`self_intersecting_faces`, between two sets of faces; the pairs tested are those
-    whose boxes overlap, :func:`overlapping_boxes`, ``CROSSING_BLOCK`` faces of ``a`` at a
-    time)."""
+    :func:`self_intersecting_faces`, between two sets of faces): the kernels' where they are
+    loaded, else :func:`faces_crossing_numpy` (the reference, the same booleans)."""
+    if not len(a) or not len(b):
+        return np.zeros(len(a), dtype=bool)
+    fast = compiled.faces_crossing(V, F, a, b)
+    return fast if fast is not None else faces_crossing_numpy(V, F, a, b)
+
+
+def faces_crossing_numpy(V, F, a, b) -> np.ndarray:
+    """:func:`faces_crossing` in numpy: the pairs whose boxes overlap
+    (:func:`overlapping_boxes`, ``CROSSING_BLOCK`` faces of ``a`` at a time), less those
+    sharing a vertex, tested edge by edge (:func:`_edges_cross`)."""
     V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
     a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
     out = np.zeros(len(a), dtype=bool)
     if not len(a) or not len(b):

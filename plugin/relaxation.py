@@ -111,21 +111,13 @@ class JointRelaxation:
         return _gather(indptr, pairs, faces)
 
 
-def _faces_array(F) -> np.ndarray:
-    """``F`` as int32 or int64 in C order (a copy only where it is neither)."""
-    F = np.asarray(F)
-    if F.dtype in (np.int32, np.int64) and F.flags.c_contiguous:
-        return F
-    return np.ascontiguousarray(F, dtype=np.int64)
-
-
 def region_faces(F, n: int, movable) -> tuple:
     """(faces, fa, fb): the faces of ``F`` within one ring of the ``movable`` vertices (n,)
     bool, where a bend of them can fold (indices, in order), and their pairs across each edge
     they share (indices into ``faces``; where more than two share an edge, each with the
     next), in the order of the edges' ends: the kernels' counting sort where they are
     loaded, else numpy's (the reference, the same arrays)."""
-    F = _faces_array(F)
+    F = compiled.faces_array(F)
     fast = compiled.region_faces(F, n, movable) if len(F) else None
     return fast if fast is not None else region_faces_numpy(F, n, movable)
 
@@ -151,7 +143,7 @@ def relaxation_precomputation(V, F, movable) -> JointRelaxation:
     (:func:`region_faces`), their normals' dot products in ``V``, and the incidences a
     patch is grown and measured by."""
     V = np.asarray(V, dtype=np.float64)
-    F = _faces_array(F)
+    F = compiled.faces_array(F)
     movable = np.asarray(movable, dtype=bool)
     faces, fa, fb = region_faces(F, len(V), movable)
     return JointRelaxation(V, F, movable, faces, fa, fb, pair_dots(V, F, faces, fa, fb))
@@ -269,28 +261,32 @@ def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
 _BOX_CHUNK = 1 << 18
 
 
-class _Boxes:
-    """The faces' bounding boxes at the positions being relaxed, kept up to date as patches
-    are taken, to find the faces round a patch for its crossing test."""
-
-    def __init__(self, F, W):
-        self.F = F
-        self.lo, self.hi = np.empty((len(F), 3)), np.empty((len(F), 3))
-        for k in range(0, len(F), _BOX_CHUNK):           # not the whole mesh's corners at once
-            self.moved(np.arange(k, min(k + _BOX_CHUNK, len(F))), W)
-
-    def near(self, faces, *positions) -> np.ndarray:
-        """Faces whose boxes overlap the box of ``faces`` at any of ``positions``."""
-        P = np.concatenate([X[self.F[faces]].reshape(-1, 3) for X in positions])
-        lo, hi = P.min(axis=0), P.max(axis=0)
-        return np.flatnonzero(np.all((self.lo <= hi) & (self.hi >= lo), axis=1))
-
-    def moved(self, faces, W) -> None:
-        T = W[self.F[faces]]
-        self.lo[faces], self.hi[faces] = T.min(axis=1), T.max(axis=1)
+def faces_near(X, F, lo, hi) -> np.ndarray:
+    """The faces of ``F`` (indices, increasing) whose boxes at ``X`` overlap the closed box
+    ``lo``..``hi``: the kernels' one pass over the faces where they are loaded, else
+    :func:`faces_near_numpy` (the same faces)."""
+    fast = compiled.faces_near(X, F, lo, hi)
+    return fast if fast is not None else faces_near_numpy(X, F, lo, hi)
 
 
-def _try(rel: JointRelaxation, W, boxes: _Boxes, patch):
+def faces_near_numpy(X, F, lo, hi) -> np.ndarray:
+    """:func:`faces_near` in numpy, ``_BOX_CHUNK`` faces at a time."""
+    out = []
+    for k in range(0, len(F), _BOX_CHUNK):
+        T = X[F[k:k + _BOX_CHUNK]]
+        inside = np.all((T.min(axis=1) <= hi) & (T.max(axis=1) >= lo), axis=1)
+        out.append(np.flatnonzero(inside) + k)
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+
+
+def _near(rel: JointRelaxation, W, faces, *positions) -> np.ndarray:
+    """The faces whose boxes at ``W`` overlap the box of ``faces`` at any of ``positions``:
+    those a patch moving ``faces`` can run into."""
+    P = np.concatenate([X[rel.F[faces]].reshape(-1, 3) for X in positions])
+    return faces_near(W, rel.F, P.min(axis=0), P.max(axis=0))
+
+
+def _try(rel: JointRelaxation, W, patch):
     """(gain, positions, moved faces) of relaxing ``patch`` in ``W``, or None where that adds
     a fold or a face through a face among the faces it moves, or mends nothing."""
     X = _harmonic(rel, W, patch)
@@ -300,7 +296,7 @@ def _try(rel: JointRelaxation, W, boxes: _Boxes, patch):
     pairs = rel.pairs_of(moved)
     Wc = W.copy()
     Wc[patch] = X
-    near = boxes.near(moved, W, Wc)
+    near = _near(rel, W, moved, W, Wc)
     before = (int(folds(rel, W, pairs).sum()), int(faces_crossing(W, rel.F, moved, near).sum()))
     after = (int(folds(rel, Wc, pairs).sum()), int(faces_crossing(Wc, rel.F, moved, near).sum()))
     if after[0] > before[0] or after[1] > before[1] or after == before:
@@ -318,15 +314,13 @@ def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     seeds = seeds[rel.movable[seeds]]
     small, large = tol.RELAX_RINGS
     W = np.array(U, dtype=np.float64, copy=True)
-    boxes = _Boxes(rel.F, W)
     for patch in _patches(rel, rel.grown(seeds, small)):
-        best = _try(rel, W, boxes, patch)
+        best = _try(rel, W, patch)
         if best is None or best[3] != (0, 0):            # not mended: try the larger patch
             wider = rel.grown(patch, large - small)
-            other = _try(rel, W, boxes, wider)
+            other = _try(rel, W, wider)
             if other is not None and (best is None or other[0] > best[0]):
                 best, patch = other, wider
         if best is not None:
             W[patch] = best[1]
-            boxes.moved(best[2], W)
     return W

@@ -187,3 +187,50 @@ def test_the_region_faces_kernel_gives_the_numpy_faces_and_pairs():
             want = relaxation.region_faces_numpy(Fd, n, movable)
             assert got is not None and len(want[1])
             assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
+@needs_kernels
+def test_the_crossing_kernel_gives_the_numpy_booleans():
+    """The joint relaxation's crossing test (``quality.faces_crossing``): a cylinder under
+    noise from slight (a few faces through faces) to heavy, random sets of faces that
+    share faces and vertices, the whole mesh against itself (``self_intersecting_faces``),
+    int32, int64 and Fortran-order faces, a long fan of cap faces among them: the same
+    booleans as numpy's."""
+    from sketchdeform import quality
+    rng = np.random.default_rng(3)
+    V, F = cylinder_with(20_000)
+    every = np.arange(len(F))
+    for scale in (0.002, 0.01, 0.04):
+        U = V + rng.normal(scale=scale, size=V.shape)
+        a = rng.choice(len(F), 3000, replace=False)
+        b = np.concatenate([rng.choice(len(F), 8000, replace=False), a[:500]])
+        for Fd in (F.astype(np.int32), F.astype(np.int64), np.asfortranarray(F)):
+            got = compiled.faces_crossing(U, Fd, a, b)
+            want = quality.faces_crossing_numpy(U, Fd, a, b)
+            assert got is not None and got.dtype == bool
+            assert np.array_equal(got, want) and want.any()
+            assert scale > 0.03 or not want.all()
+        if scale < 0.005:                    # (more noise: numpy's pairs of every face)
+            assert np.array_equal(compiled.faces_crossing(U, F, every, every),
+                                  quality.self_intersecting_faces(U, F))
+    U[F[a[0], 0]] = np.nan                   # not finite: numpy's path answers
+    assert compiled.faces_crossing(U, F, a, b) is None
+
+
+@needs_kernels
+def test_the_near_faces_kernel_gives_the_numpy_faces():
+    """Faces whose boxes overlap a box (``relaxation.faces_near``): boxes inside the mesh,
+    round all of it, outside it, one touching a face's box at a point; int32 and int64."""
+    from sketchdeform import relaxation
+    rng = np.random.default_rng(6)
+    V, F = cylinder_with(20_000)
+    U = V + rng.normal(scale=0.01, size=V.shape)
+    corner = U[F[7]].max(axis=0)
+    boxes = [(U.min(0) + 0.3 * (U.max(0) - U.min(0)), U.min(0) + 0.5 * (U.max(0) - U.min(0))),
+             (U.min(0) - 1, U.max(0) + 1), (U.max(0) + 1, U.max(0) + 2), (corner, corner + 1)]
+    for lo, hi in boxes:
+        for Fd in (F.astype(np.int32), F.astype(np.int64)):
+            got = compiled.faces_near(U, Fd, lo, hi)
+            assert got is not None
+            assert np.array_equal(got, relaxation.faces_near_numpy(U, Fd, lo, hi))
+    assert 7 in compiled.faces_near(U, F, corner, corner + 1)

@@ -94,3 +94,16 @@ def test_the_pairs_and_the_crossings_are_the_quality_numbers():
     got[rel.faces[rel.fa[hit]]] = got[rel.faces[rel.fb[hit]]] = True
     assert np.array_equal(got, folds_added(V, U, F))
     assert np.array_equal(faces_crossing(U, F, faces, faces), self_intersecting_faces(U, F))
+
+
+def test_the_relaxation_is_the_same_without_the_kernels(monkeypatch):
+    """The relaxed bend of a joint that folds, by the compiled kernels and by numpy alone
+    (``SKETCHDEFORM_KERNELS=numpy``): the same bits."""
+    V, F, pre, target = edit("cow_neck_lower")
+    raw = pre.drag(target)
+    rel = relaxation.relaxation_precomputation(V, F, pre.region.labels == REGION)
+    fast = relaxation.relaxed(rel, raw)
+    monkeypatch.setenv("SKETCHDEFORM_KERNELS", "numpy")
+    slow = relaxation.relaxed(rel, raw)
+    assert fast is not raw and np.abs(fast - raw).max() > 1e-6
+    assert np.array_equal(fast, slow)

@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 4
+#define SD_KERNELS_VERSION 5
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -421,4 +421,188 @@ SD_KERNEL int64_t sd_region_faces_i64(const int64_t* F, int64_t m, int64_t n,
                                       int64_t* fa, int64_t* fb)
 {
 	return region_faces(F, m, n, movable, faces, q, fa, fb);
+}
+
+/* The faces of F (m of them) whose boxes at X overlap the closed box lo..hi (3 doubles each),
+ * their indices written to out in order (room for m); returns their count
+ * (relaxation.faces_near_numpy: a face's box is its corners' min and max, the test
+ * face lo <= hi and face hi >= lo on every axis). */
+template <typename I>
+static int64_t faces_near(const double* X, const I* F, int64_t m, const double* lo,
+                          const double* hi, int64_t* out)
+{
+	int64_t count = 0;
+	for (int64_t f = 0; f < m; ++f) {
+		const double* a = X + 3 * static_cast<int64_t>(F[3 * f]);
+		const double* b = X + 3 * static_cast<int64_t>(F[3 * f + 1]);
+		const double* c = X + 3 * static_cast<int64_t>(F[3 * f + 2]);
+		bool in = true;
+		for (int k = 0; k < 3 && in; ++k) {
+			const double l = std::min(std::min(a[k], b[k]), c[k]);
+			const double h = std::max(std::max(a[k], b[k]), c[k]);
+			in = (l <= hi[k]) && (h >= lo[k]);
+		}
+		if (in) out[count++] = f;
+	}
+	return count;
+}
+
+SD_KERNEL int64_t sd_faces_near_i32(const double* X, const int32_t* F, int64_t m,
+                                    const double* lo, const double* hi, int64_t* out)
+{
+	return faces_near(X, F, m, lo, hi, out);
+}
+
+SD_KERNEL int64_t sd_faces_near_i64(const double* X, const int64_t* F, int64_t m,
+                                    const double* lo, const double* hi, int64_t* out)
+{
+	return faces_near(X, F, m, lo, hi, out);
+}
+
+static inline void cross3(const double* a, const double* b, double* out)
+{
+	out[0] = a[1] * b[2];
+	out[0] -= a[2] * b[1];
+	out[1] = a[2] * b[0];
+	out[1] -= a[0] * b[2];
+	out[2] = a[0] * b[1];
+	out[2] -= a[1] * b[0];
+}
+
+static inline double dot3(const double* a, const double* b)
+{
+	double d = a[0] * b[0];
+	d += a[1] * b[1];
+	d += a[2] * b[2];
+	return d;
+}
+
+/* Whether the segment P->Q passes through the interior of the triangle ABC: quality._edges_cross,
+ * its operations in its order (numpy's cross, einsum and norm over three terms). */
+static inline bool edge_crosses(const double* P, const double* Q, const double* A,
+                                const double* B, const double* C)
+{
+	double D[3], e1[3], e2[3], s[3], h[3], q[3];
+	for (int k = 0; k < 3; ++k) {
+		D[k] = Q[k] - P[k];
+		e1[k] = B[k] - A[k];
+		e2[k] = C[k] - A[k];
+		s[k] = P[k] - A[k];
+	}
+	cross3(D, e2, h);
+	const double det = dot3(e1, h);
+	const double bound = 1e-12 * std::sqrt(dot3(e1, e1)) * std::sqrt(dot3(e2, e2)) *
+	                     std::sqrt(dot3(D, D));
+	if (!(std::fabs(det) > bound)) return false;
+	const double inv = 1.0 / det;
+	const double u = inv * dot3(s, h);
+	cross3(s, e1, q);
+	const double v = inv * dot3(D, q);
+	const double t = inv * dot3(e2, q);
+	return (u > 0) && (v > 0) && (u + v < 1) && (t > 0) && (t < 1);
+}
+
+/* Whether the triangles S and T (three corners each, 3 doubles a corner) pass through each
+ * other: an edge of one through the other's interior. */
+static inline bool triangles_cross(const double* const* S, const double* const* T)
+{
+	for (int e = 0; e < 3; ++e) {
+		if (edge_crosses(S[e], S[(e + 1) % 3], T[0], T[1], T[2])) return true;
+		if (edge_crosses(T[e], T[(e + 1) % 3], S[0], S[1], S[2])) return true;
+	}
+	return false;
+}
+
+/* Which of the na faces a (indices into F) pass through one of the nb faces b sharing no
+ * vertex with them, at V (quality.faces_crossing_numpy, the same booleans): the pairs whose
+ * closed boxes overlap, found as numpy's overlapping_boxes finds them (on the axis the boxes
+ * spread most, a box of b whose low end lies in a box of a's interval, or one of a whose low
+ * end lies in one of b's interval above its low end: each by bisection in the low ends,
+ * sorted), tested on the other axes, for a shared vertex, then edge by edge. out: na bytes,
+ * 0 or 1. Returns 0, -1 where memory ran out, -2 at a corner that is not finite (numpy's path
+ * then answers). */
+template <typename I>
+static int64_t faces_crossing(const double* V, const I* F, const int64_t* a, int64_t na,
+                              const int64_t* b, int64_t nb, uint8_t* out)
+{
+	std::vector<double> box, keys_a, keys_b;
+	std::vector<int64_t> order_a, order_b;
+	try {
+		box.resize(6 * static_cast<size_t>(na + nb));
+		keys_a.resize(static_cast<size_t>(na));
+		keys_b.resize(static_cast<size_t>(nb));
+		order_a.resize(static_cast<size_t>(na));
+		order_b.resize(static_cast<size_t>(nb));
+	}
+	catch (...) {
+		return -1;
+	}
+	auto corner = [&](int64_t f, int j) { return V + 3 * static_cast<int64_t>(F[3 * f + j]); };
+	double span_lo[3] = {INFINITY, INFINITY, INFINITY};
+	double span_hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+	for (int64_t i = 0; i < na + nb; ++i) {
+		const int64_t f = i < na ? a[i] : b[i - na];
+		double* x = box.data() + 6 * i;
+		for (int k = 0; k < 3; ++k) {
+			const double p = corner(f, 0)[k], q = corner(f, 1)[k], r = corner(f, 2)[k];
+			if (!std::isfinite(p) || !std::isfinite(q) || !std::isfinite(r)) return -2;
+			x[k] = std::min(std::min(p, q), r);
+			x[3 + k] = std::max(std::max(p, q), r);
+			span_lo[k] = std::min(span_lo[k], x[k]);
+			span_hi[k] = std::max(span_hi[k], x[3 + k]);
+		}
+	}
+	int ax = 0;
+	for (int k = 1; k < 3; ++k)
+		if (span_hi[k] - span_lo[k] > span_hi[ax] - span_lo[ax]) ax = k;
+	const double* ba = box.data();
+	const double* bb = box.data() + 6 * na;
+	auto sorted = [&](const double* bx, int64_t count, std::vector<int64_t>& order,
+	                  std::vector<double>& keys) {
+		for (int64_t i = 0; i < count; ++i) order[i] = i;
+		std::sort(order.begin(), order.end(),
+		          [&](int64_t p, int64_t q) { return bx[6 * p + ax] < bx[6 * q + ax]; });
+		for (int64_t i = 0; i < count; ++i) keys[i] = bx[6 * order[i] + ax];
+	};
+	sorted(ba, na, order_a, keys_a);
+	sorted(bb, nb, order_b, keys_b);
+	std::fill(out, out + na, 0);
+	auto test = [&](int64_t i, int64_t j) {
+		if (out[i]) return;
+		const double* x = ba + 6 * i;
+		const double* y = bb + 6 * j;
+		for (int k = 0; k < 3; ++k)
+			if (!(x[k] <= y[3 + k] && y[k] <= x[3 + k])) return;
+		const I* fi = F + 3 * a[i];
+		const I* fj = F + 3 * b[j];
+		for (int p = 0; p < 3; ++p)
+			for (int q = 0; q < 3; ++q)
+				if (fi[p] == fj[q]) return;
+		const double* S[3] = {corner(a[i], 0), corner(a[i], 1), corner(a[i], 2)};
+		const double* T[3] = {corner(b[j], 0), corner(b[j], 1), corner(b[j], 2)};
+		if (triangles_cross(S, T)) out[i] = 1;
+	};
+	for (int64_t i = 0; i < na; ++i) {          // b starts in [lo_a, hi_a]
+		auto it = std::lower_bound(keys_b.begin(), keys_b.end(), ba[6 * i + ax]);
+		for (; it != keys_b.end() && *it <= ba[6 * i + 3 + ax]; ++it)
+			test(i, order_b[it - keys_b.begin()]);
+	}
+	for (int64_t j = 0; j < nb; ++j) {          // a starts in (lo_b, hi_b]
+		auto it = std::upper_bound(keys_a.begin(), keys_a.end(), bb[6 * j + ax]);
+		for (; it != keys_a.end() && *it <= bb[6 * j + 3 + ax]; ++it)
+			test(order_a[it - keys_a.begin()], j);
+	}
+	return 0;
+}
+
+SD_KERNEL int64_t sd_faces_crossing_i32(const double* V, const int32_t* F, const int64_t* a,
+                                        int64_t na, const int64_t* b, int64_t nb, uint8_t* out)
+{
+	return faces_crossing(V, F, a, na, b, nb, out);
+}
+
+SD_KERNEL int64_t sd_faces_crossing_i64(const double* V, const int64_t* F, const int64_t* a,
+                                        int64_t na, const int64_t* b, int64_t nb, uint8_t* out)
+{
+	return faces_crossing(V, F, a, na, b, nb, out);
 }
