@@ -18,7 +18,9 @@ the whole mesh's graph, as a first stroke does), the phases of the stroke, "upda
 exact drag update (target stroke to positions: what a release and a replay solve), "drag"
 the live window's update through the per-stroke smoothing basis (``smoothing.drag_basis``,
 built in the background after the first stroke; its build time is given too). Min and
-median of ``--repeat`` runs (at least 20 for the updates).
+median of ``--repeat`` runs (at least 20 for the updates). "peak RSS" is the child's peak
+before the phases are timed apart: the mesh, its caches, one stroke, its basis and drag (a
+session's; each timed call's result is let go before the next).
 
 Peers get the same problem (the long stroke's static vertices fixed, its rigid part moved to
 where our bend put it): Open3D ``deform_as_rigid_as_possible`` with 10 iterations (it factors
@@ -48,9 +50,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def times(fn, repeat):
-    """(min, median) seconds of ``repeat`` calls, and the last result."""
+    """(min, median) seconds of ``repeat`` calls, and the last result (each call's result is
+    let go before the next: one alive at a time, as in a session)."""
     ts, out = [], None
     for _ in range(repeat):
+        out = None
         t = time.perf_counter()
         out = fn()
         ts.append(time.perf_counter() - t)
@@ -100,15 +104,26 @@ def child_ours(n, stroke, smooth, repeat):
         out["cold"], _ = times(lambda: sketch_bend_solve(
             sketch_bend_precomputation(V, F, cam, ref, smooth=smooth), tgt), rep)
         out["adjacency"], adj = times(lambda: vertex_adjacency(F, len(V)), rep)
-        out["face groups"], groups = times(lambda: face_groups(V, F), rep)
-        adj.face_groups(V, F)                                  # kept with it, per mesh
+        out["face groups"] = times(lambda: face_groups(V, F), rep)[0]
+        groups = adj.face_groups(V, F)                         # kept with it, per mesh
         if len(V) >= tol.PATCH_MIN_VERTICES:     # a big mesh's cut patches: per mesh too
-            out["patches"], _ = times(           # (built at its second stroke)
-                lambda: vertex_patches(adj, groups.order), rep)
+            out["patches"] = times(              # (built at its second stroke)
+                lambda: vertex_patches(adj, groups.order), rep)[0]
             adj.patches()
         out["stroke"], pre = times(lambda: sketch_bend_precomputation(
             V, F, cam, ref, adjacency=adj, smooth=smooth), rep)
         out["region"] = len(pre.region.region)
+        T = target_of(pre, tgt)
+        k = max(repeat, 5 if big else 20)
+        out["update"], _ = times(lambda: bend_solve(pre.data, target_of(pre, tgt)), k)
+        if smooth:
+            out["basis build"], _ = times(lambda: pre.prepare_drag(), 1)
+            out["drag"], _ = times(lambda: drag_solve(pre.data, target_of(pre, tgt)), k)
+            exact, fast = bend_solve(pre.data, T), drag_solve(pre.data, T)
+            px = np.linalg.norm(cam.project(exact)[0] - cam.project(fast)[0], axis=1)
+            out["drag error px"] = float(px.max())
+        # the peak of what a session holds: the mesh's caches, one stroke and its basis
+        out["peak MB"] = peak_mb()
         # phases, as sketch_bend_precomputation runs them
         out["boxes"], boxes = times(lambda: mesh_boxes(V, groups), rep)
         out["lift"], (_, C, plane) = times(lambda: lift_reference(V, F, cam, ref,
@@ -120,16 +135,6 @@ def child_ours(n, stroke, smooth, repeat):
         joint = tol.JOINT_PX * pixel_size(cam, plane.origin) / length(C) if smooth else 0.0
         out["skin+smoothing"], _ = times(lambda: bend_precomputation(
             V, C, plane, region, adj, smooth, joint), rep)
-        T = target_of(pre, tgt)
-        k = max(repeat, 5 if big else 20)
-        out["update"], _ = times(lambda: bend_solve(pre.data, target_of(pre, tgt)), k)
-        if smooth:
-            out["basis build"], _ = times(lambda: pre.prepare_drag(), 1)
-            out["drag"], _ = times(lambda: drag_solve(pre.data, target_of(pre, tgt)), k)
-            exact, fast = bend_solve(pre.data, T), drag_solve(pre.data, T)
-            px = np.linalg.norm(cam.project(exact)[0] - cam.project(fast)[0], axis=1)
-            out["drag error px"] = float(px.max())
-    out["peak MB"] = peak_mb()
     return out
 
 

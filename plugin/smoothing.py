@@ -415,31 +415,41 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
     G, g = len(nodes), int(n_rigid)
     card = make_interp_spline(nodes, np.eye(G), k=3)        # cardinal cubic splines
     free = np.asarray(free, dtype=bool)
-    Cs = card(np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)).astype(np.float32)
+    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
+    # M holds the splines' values (float32) until each column's solve overwrites them: no
+    # second (r, G) array, and their float64 values a block of rows at a time
+    M = np.zeros((len(s), G + g), dtype=np.float32)
+    for k in range(0, len(s), _BASIS_ROWS):
+        M[k:k + _BASIS_ROWS, :G] = card(s[k:k + _BASIS_ROWS])
     R = np.zeros((len(ring.pos), G + g))                   # ring values per basis column
     rig = ring.part >= 0
     R[np.flatnonzero(rig), G + ring.part[rig]] = 1.0
     held = ring.pos >= 0
-    R[held, :G] = Cs[ring.pos[held]]
-    BR = data.B @ R if len(ring.pos) else np.zeros((len(data.free), G + g))
-    Cf = Cs[free]
-    M = np.zeros((len(free), G + g), dtype=np.float32)
+    R[held, :G] = M[ring.pos[held], :G]
     rows = np.flatnonzero(free)
     if 0 < len(rows) <= _BASIS_LU_ROWS:     # small: one factorization, all columns at once
+        BR = data.B @ R if len(ring.pos) else np.zeros((len(data.free), G + g))
         X0 = np.zeros((len(rows), G + g))
-        X0[:, :G] = Cf
+        X0[:, :G] = M[rows, :G]
         lu = data.lu if data.lu is not None else spla.splu(
             data.A.tocsc(), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        M[:] = 0.0
         M[rows] = lu.solve(data.wc[:, None] * X0 + BR) - X0
         return SmoothingBasis(nodes, M)
     for k in range(G + g):                  # one solve per column, warm from the spline
-        x0 = Cf[:, k].astype(np.float64) if k < G else np.zeros(len(rows))
-        b = data.wc * x0 + BR[:, k]
-        if not b.any():
-            continue
-        M[rows, k] = conjugate_gradient(data, b, x0, tol.SMOOTHING_CG_RTOL) - x0
+        x0 = M[rows, k].astype(np.float64)  # (the rigid parts' columns: zero)
+        b = data.wc * x0
+        if len(ring.pos):                   # the ring's column (not all columns at once:
+            b += data.B @ R[:, k]           # a dense (r, G + g) float64 array)
+        M[rows, k] = 0.0 if not b.any() else \
+            conjugate_gradient(data, b, x0, tol.SMOOTHING_CG_RTOL) - x0
+    M[~free] = 0.0                          # held rows: no correction
     return SmoothingBasis(nodes, M)
 
+
+#: Rows whose cardinal splines the basis evaluates at a time (in float64, kept as float32: the
+#: whole region's float64 values at once were 1.3 GB on a 3.5M-vertex region).
+_BASIS_ROWS = 1 << 16
 
 #: Up to this many rows the basis factors the system once (SuperLU) for all its columns;
 #: above, a CG solve per column is cheaper (measured: docs/SETTINGS.md).
