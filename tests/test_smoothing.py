@@ -178,6 +178,32 @@ def test_the_drag_basis_is_exact_for_a_spline_through_its_nodes(cow):
     assert not np.allclose(exact, f)                         # the smoothing did something
 
 
+def test_the_drag_basis_is_the_same_in_any_block_of_rows(cow, monkeypatch):
+    """The basis's splines evaluated a few rows at a time (``smoothing._BASIS_ROWS``) give the
+    same bits, through one factorization and through a CG solve per column; the two solvers
+    agree."""
+    from sketchdeform import smoothing
+    V, F = cow
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    d = sketch_bend_precomputation(V, F, op.camera, op.reference).data
+    nodes = np.linspace(0.0, 1.0, 12)
+
+    def basis():
+        return smoothing.smoothing_basis(d.smoothing, d.ring, d.s, d.free, len(d.s_rigid),
+                                         nodes).M
+    got = {}
+    lu_default, rows_default = smoothing._BASIS_LU_ROWS, smoothing._BASIS_ROWS
+    assert 37 < len(d.free) < lu_default
+    for lu_rows in (lu_default, 0):
+        for rows in (rows_default, 37):
+            monkeypatch.setattr(smoothing, "_BASIS_LU_ROWS", lu_rows)
+            monkeypatch.setattr(smoothing, "_BASIS_ROWS", rows)
+            got[lu_rows > 0, rows] = basis()
+    lu, cg = got[True, rows_default], got[False, rows_default]
+    assert np.array_equal(lu, got[True, 37]) and np.array_equal(cg, got[False, 37])
+    assert np.abs(lu).max() > 1e-3 and np.abs(cg - lu).max() < 1e-4 * np.abs(lu).max()
+
+
 def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
     """A live drag's bend and twist through the basis are within 0.1 px of the exact ones
     (which the release applies); static vertices stay bitwise, an identity target changes
