@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled
 from . import tolerances as tol
 from .cuts import cut, loop_cut, plane_loops
 from .errors import RegionError
@@ -340,7 +341,7 @@ def _attached(V, comp, free, labels, parts, vv):
     lo, hi = V[moving].min(axis=0), V[moving].max(axis=0)
     reach = tol.ATTACH_REACH * float(np.linalg.norm(hi - lo))
     lo, hi = lo - reach, hi + reach
-    order = np.argsort(comp, kind="stable")
+    order = compiled.stable_argsort(comp)
     bounds = np.searchsorted(comp[order], np.arange(len(free) + 1))
     chosen = []
     for p in np.flatnonzero(free):
@@ -351,12 +352,22 @@ def _attached(V, comp, free, labels, parts, vv):
     if not chosen:
         return labels, parts, vv, ()
     from scipy.spatial import cKDTree
-    body = np.flatnonzero(cut_pieces)
+    every = np.concatenate(chosen)
+    # the cut pieces' vertices within reach of the chosen pieces' box: the only ones a query
+    # bounded by reach can return (not a tree of the whole body per stroke)
+    P = V[every]
+    near_lo, near_hi = P.min(axis=0) - reach, P.max(axis=0) + reach
+    inside = cut_pieces.copy()
+    for c in range(3):
+        x = V[:, c]
+        inside &= (x >= near_lo[c]) & (x <= near_hi[c])
+    body = np.flatnonzero(inside)
+    if not len(body):                           # nothing to sit on within reach
+        return labels, parts, vv, ()
     tree = cKDTree(V[body])
     labels, parts, vv = labels.copy(), parts.copy(), list(vv)
     on_region = []
-    every = np.concatenate(chosen)
-    d_all, j_all = tree.query(V[every], distance_upper_bound=reach, workers=-1)
+    d_all, j_all = tree.query(P, distance_upper_bound=reach, workers=-1)
     at = np.concatenate([[0], np.cumsum([len(i) for i in chosen])])
     for k, idx in enumerate(chosen):
         d, j = d_all[at[k]:at[k + 1]], j_all[at[k]:at[k + 1]]

@@ -473,7 +473,8 @@ def skin_region(V, C, region: Region, adjacency=None, smooth=False,
     bindings = np.asarray(region.bindings, dtype=np.int64).reshape(-1, 2)
     if smooth:
         if len(bindings) and adjacency is not None:
-            adjacency = adjacency.with_edges(bindings)    # attached pieces: the skin's field
+            # attached pieces: the skin's field (the region's rows: all its system reads)
+            adjacency = adjacency.with_edges(bindings, rows=idx)
         smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
         if smooth_s:
             s = s.copy()

@@ -137,11 +137,49 @@ class VertexAdjacency:
                                                       sorted_rows=True)
         return kept
 
-    def with_edges(self, E) -> VertexAdjacency:
+    def with_edges(self, E, rows=None) -> VertexAdjacency:
         """A new adjacency with the undirected edges ``E`` (e, 2) added (those already there
-        are kept once); none of this one's kept work comes with it."""
+        are kept once), each row's neighbours in increasing order: the new entries inserted
+        at their places in one copy of the indices (the rows that gain none are copied as
+        they are, so their order must be increasing already, as the adjacency builds them).
+        With ``rows`` (sorted, distinct vertex indices) only those rows have neighbours, the
+        others none: all that a system over those rows reads (the skin's smoothing), made
+        without a pass over the whole mesh's entries. :meth:`with_edges_sparse` is the
+        reference (the same arrays, on ``rows``); none of this one's kept work comes with
+        it."""
         E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
         E = E[E[:, 0] != E[:, 1]]                   # no vertex is its own neighbour
+        n = self.n
+        base = self
+        key = _sorted_distinct(np.concatenate([E[:, 0] * n + E[:, 1], E[:, 1] * n + E[:, 0]]))
+        if rows is not None:
+            rows = np.asarray(rows, dtype=np.int64)
+            count = np.zeros(n, dtype=np.int64)
+            count[rows] = self.indptr[rows + 1] - self.indptr[rows]
+            q, pos = self.entries(rows)
+            base = VertexAdjacency(n, np.concatenate([[0], np.cumsum(count)]),
+                                   self.indices[pos])
+            mine = np.zeros(n, dtype=bool)
+            mine[rows] = True
+            key = key[mine[key // n]]
+        elif not len(key):
+            return self
+        a, b = key // n, key % n                   # distinct directed pairs, by (a, b)
+        new = base.find(a, b) < 0
+        a, b, key = a[new], b[new], key[new]
+        # each new entry's place: its row's start plus the row's old neighbours below it
+        touched = _sorted_distinct(a)
+        q, pos = base.entries(touched)
+        old = touched[q] * n + base.indices[pos]    # (increasing: rows sorted, each in order)
+        below = np.searchsorted(old, key) - np.searchsorted(old, a * n)
+        indices = np.insert(base.indices, base.indptr[a] + below, b.astype(base.indices.dtype))
+        indptr = base.indptr + np.concatenate([[0], np.cumsum(np.bincount(a, minlength=n))])
+        return VertexAdjacency(n, indptr.astype(np.int64), indices)
+
+    def with_edges_sparse(self, E) -> VertexAdjacency:
+        """:meth:`with_edges` through a sparse matrix of the whole mesh (the reference)."""
+        E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+        E = E[E[:, 0] != E[:, 1]]
         if not len(E):
             return self
         n = self.n
@@ -300,6 +338,12 @@ def _pair_graph(a, b, count: int):
                       shape=(count, count)).tocsr()
     G.sum_duplicates()
     return G.indptr.astype(np.int64), np.array(G.indices, dtype=it)
+
+
+def _sorted_distinct(x) -> np.ndarray:
+    """``np.unique(x)`` of integers by one sort (numpy's hashing unique is slower here)."""
+    x = np.sort(x)
+    return x[np.concatenate([[True], x[1:] != x[:-1]])] if len(x) else x
 
 
 def _components(indptr, indices, n: int, sorted_rows: bool = False) -> np.ndarray:

@@ -259,3 +259,33 @@ def test_the_fit_leaves_a_piece_with_a_non_finite_row_as_it_is():
     pieces.fit(U, V)
     assert np.allclose(U[:4], V[:4] + [1.0, 2.0, 3.0], atol=1e-12)  # a translation: exact
     assert np.array_equal(U[4:], want[4:], equal_nan=True)         # the other left alone
+
+
+def test_with_edges_is_the_sparse_matrix_s_adjacency_on_every_row_kept():
+    """The merge (``VertexAdjacency.with_edges``) against the whole mesh's sparse matrix
+    (``with_edges_sparse``): a cylinder's adjacency (the kernel's and numpy's) with random
+    edges, repeats, both directions, self loops and edges already there; the same arrays, and
+    with ``rows`` the same neighbours on those rows and none on the others."""
+    from sketchdeform.builtin_meshes import cylinder_with
+    from sketchdeform.topology import vertex_adjacency, vertex_adjacency_numpy
+    rng = np.random.default_rng(8)
+    V, F = cylinder_with(20_000)
+    for adj in (vertex_adjacency(F, len(V)), vertex_adjacency_numpy(F, len(V))):
+        for m in (1, 40, 3000):
+            E = rng.integers(0, len(V), (m, 2))
+            E = np.vstack([E, E[: m // 2, ::-1], E[:3], [[7, 7]], F[:m, :2]])
+            want = adj.with_edges_sparse(E)
+            got = adj.with_edges(E)
+            assert got.indptr.dtype == want.indptr.dtype and np.array_equal(got.indptr,
+                                                                            want.indptr)
+            assert got.indices.dtype == want.indices.dtype and np.array_equal(got.indices,
+                                                                              want.indices)
+            rows = np.unique(np.concatenate([rng.choice(len(V), 500), E[: m // 2, 0]]))
+            part = adj.with_edges(E, rows=rows)
+            count = np.diff(part.indptr)
+            assert not count[np.setdiff1d(np.arange(len(V)), rows)].any()
+            assert np.array_equal(count[rows], np.diff(want.indptr)[rows])
+            q, pos = part.entries(rows)
+            qw, posw = want.entries(rows)
+            assert np.array_equal(q, qw) and np.array_equal(part.indices[pos],
+                                                            want.indices[posw])
