@@ -279,8 +279,17 @@ def _product_into(A, parts, v, out) -> None:
 def conjugate_gradient(data: SmoothingData, b, x0, rtol) -> np.ndarray:
     """The solution of ``data.A x = b`` by Jacobi-preconditioned conjugate gradients: scipy's
     ``scipy.sparse.linalg.cg(A, b, x0=x0, rtol=rtol, atol=0, M=data.jacobi)`` step for step,
-    so the same x bitwise (tested), with its work arrays made once instead of per iteration
-    and, on large systems, its matrix products split by rows over the workers.
+    so the same x bitwise where it stops where scipy does (tested), with its work arrays made
+    once instead of per iteration and, on large systems, its matrix products split by rows
+    over the workers.
+
+    It stops where scipy's test (the residual's norm below ``rtol * |b|``) holds and every
+    row's Jacobi-scaled residual ``z = M r`` is at most ``SMOOTHING_CG_ROW_FACTOR * rtol``
+    times the largest of ``M b`` (``tolerances``): the system is diagonally dominant (its
+    diagonal is ``1 + 1 / SMOOTHING_RATIO`` times the row's weights), so no row of x is then
+    off by more than ``1 + SMOOTHING_RATIO`` (11) times that. The norm alone stopped early
+    where a few rows weigh far more than the rest (edges near the length floor, on a
+    subdivided character's 4M vertices: 0.8 radians off in a bend's angles).
 
     Parameters
     ----------
@@ -340,9 +349,11 @@ def conjugate_gradient(data: SmoothingData, b, x0, rtol) -> np.ndarray:
         p[b_] *= beta
         p[b_] += z[b_]
     each_block(precondition)
+    # scipy's test, and every row's scaled residual z = M r within the guard (the docstring)
+    guard = float(tol.SMOOTHING_CG_ROW_FACTOR) * float(rtol) * float(np.abs(jd * b).max())
     rho_prev = beta = alpha = 1.0
     for it in range(10 * n):
-        if np.linalg.norm(r) < atol:
+        if np.linalg.norm(r) < atol and np.abs(z).max() <= guard:
             break
         rho = np.dot(r, z)
         if it > 0:

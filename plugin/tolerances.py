@@ -102,6 +102,14 @@ SMOOTHING_SOLVER = "cg"
 #: Relative residual at which the "cg" solver stops.
 SMOOTHING_CG_RTOL = 1e-6
 
+#: ... once every row's Jacobi-scaled residual is also at most this many times that, against
+#: the largest of the right-hand side's (a row's solution is then off by at most
+#: 1 + SMOOTHING_RATIO times its residual, the system's diagonal dominance:
+#: ``smoothing.conjugate_gradient``). The residual's
+#: norm alone stops early where a few rows weigh far more than the rest (edges near the length
+#: floor dominate it).
+SMOOTHING_CG_ROW_FACTOR = 10.0
+
 #: A live drag smooths through a basis built once per stroke (``smoothing.SmoothingBasis``):
 #: the field's values at this many evenly spaced s (a cubic spline through them), plus as many
 #: again over a bend's start joint, where the rotation ramps up. The release and every replay

@@ -313,3 +313,38 @@ def test_a_degenerate_face_on_the_free_vertices_gives_the_exact_system():
     got = smoothing_precomputation(V, vertex_adjacency(dirty, len(V)), free)
     assert np.array_equal(got.A.toarray(), clean.A.toarray())
     assert np.array_equal(got.B.toarray(), clean.B.toarray())
+
+
+def test_the_conjugate_gradient_resolves_every_row_where_a_few_weigh_far_more():
+    """Two edges near the length floor make their rows weigh 1e9 times the others': scipy's
+    test alone (the residual's norm) stops with the other rows unresolved; the row guard
+    (``tolerances.SMOOTHING_CG_ROW_FACTOR``) holds every row of x within its bound of the
+    exact solution, and a well-weighed system stops where scipy's does."""
+    import scipy.sparse.linalg as spla
+
+    from sketchdeform import smoothing, tolerances
+    from sketchdeform.builtin_meshes import cylinder
+    V, F = cylinder(0.1, 1.0, 48, 200)
+    adj = vertex_adjacency(F, len(V))
+    free = np.arange(48, len(V) - 48)
+    well = smoothing_precomputation(V, adj, free, method="cg")
+    W = V.copy()
+    for i in (60, 5000):                            # a neighbour 1e-11 of the diagonal away
+        j = adj.indices[adj.indptr[i]]
+        W[i] = W[j] + 1e-11 * (W[i] - W[j]) / np.linalg.norm(W[i] - W[j])
+    heavy = smoothing_precomputation(W, adj, free, method="cg")
+    rng = np.random.default_rng(1)
+    x_true = np.sin(np.linspace(0, 6, len(free))) + 0.1 * rng.normal(size=len(free))
+    for sm, weighed in ((well, True), (heavy, False)):
+        b = sm.A @ x_true
+        x0 = np.zeros(len(free))
+        exact = spla.spsolve(sm.A.tocsc(), b)
+        scipy_x, _ = spla.cg(sm.A, b, x0=x0.copy(), rtol=1e-6, atol=0.0, M=sm.jacobi)
+        got = smoothing.conjugate_gradient(sm, b, x0, 1e-6)
+        bound = (1 + tolerances.SMOOTHING_RATIO) * tolerances.SMOOTHING_CG_ROW_FACTOR * 1e-6 * \
+            np.abs(sm.jacobi.diagonal() * b).max()
+        assert np.abs(got - exact).max() <= bound
+        if weighed:
+            assert np.array_equal(got, scipy_x)
+        else:
+            assert np.abs(scipy_x - exact).max() > 100 * bound      # scipy's stops early
