@@ -276,16 +276,20 @@ def faces_array(F) -> np.ndarray:
     return np.ascontiguousarray(F, dtype=np.int64)
 
 
+def _positions_and_faces(X, F) -> tuple:
+    """(X float64 C order, F as :func:`faces_array`, F's kind and pointer type)."""
+    F = faces_array(F)
+    return (np.ascontiguousarray(X, dtype=np.float64), F) + _faces_kind(F)
+
+
 def faces_near(X, F, lo, hi) -> np.ndarray | None:
     """The faces of ``F`` (indices, increasing) whose boxes at ``X`` overlap the closed box
     ``lo``..``hi`` (3 each): ``relaxation.faces_near`` by the kernels; None without them."""
     lib = library()
     if lib is None:
         return None
+    X, F, kind, ip = _positions_and_faces(X, F)
     f64p = ctypes.POINTER(ctypes.c_double)
-    X = np.ascontiguousarray(X, dtype=np.float64)
-    F = faces_array(F)
-    kind, ip = _faces_kind(F)
     lo = np.ascontiguousarray(lo, dtype=np.float64)
     hi = np.ascontiguousarray(hi, dtype=np.float64)
     out = np.empty(len(F), dtype=np.int64)
@@ -303,10 +307,8 @@ def faces_crossing(V, F, a, b) -> np.ndarray | None:
     lib = library()
     if lib is None:
         return None
+    V, F, kind, ip = _positions_and_faces(V, F)
     f64p = ctypes.POINTER(ctypes.c_double)
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    F = faces_array(F)
-    kind, ip = _faces_kind(F)
     a = np.ascontiguousarray(a, dtype=np.int64)
     b = np.ascontiguousarray(b, dtype=np.int64)
     out = np.empty(len(a), dtype=np.uint8)
