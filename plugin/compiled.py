@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 5
+VERSION = 6
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -69,6 +69,9 @@ def _declare(lib) -> None:
         crossing.argtypes = [f64p, ip, _i64p, ctypes.c_int64, _i64p, ctypes.c_int64,
                              ctypes.POINTER(ctypes.c_uint8)]
         crossing.restype = ctypes.c_int64
+    lib.sd_min_cut_source.argtypes = [ctypes.c_int64, _i64p, _i64p, _i64p, ctypes.c_int64,
+                                      ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8)]
+    lib.sd_min_cut_source.restype = ctypes.c_int64
 
 
 def library():
@@ -315,4 +318,26 @@ def faces_crossing(V, F, a, b) -> np.ndarray | None:
     status = getattr(lib, f"sd_faces_crossing_{kind}")(
         _ptr(V, f64p), _ptr(F, ip), _ptr(a, _i64p), len(a), _ptr(b, _i64p), len(b),
         _ptr(out, ctypes.POINTER(ctypes.c_uint8)))
+    return None if status < 0 else out.view(bool)
+
+
+def min_cut_source(C, s: int, t: int) -> np.ndarray | None:
+    """The source side of the minimum cut of the capacities ``C`` (a square scipy sparse
+    matrix, entries >= 0) between the nodes ``s`` and ``t``: (n,) bool, what the source
+    still reaches in the residual graph of a maximum flow (the same set for every maximum
+    flow: ``cuts.min_cut_source_scipy``'s); None without the kernels or where their memory
+    ran out (the scipy path then runs)."""
+    lib = library()
+    if lib is None:
+        return None
+    C = C.tocsr()
+    C.sum_duplicates()                                # (sorts each row's indices too)
+    n = C.shape[0]
+    indptr = np.ascontiguousarray(C.indptr, dtype=np.int64)
+    indices = np.ascontiguousarray(C.indices, dtype=np.int64)
+    data = np.ascontiguousarray(C.data, dtype=np.int64)
+    out = np.empty(n, dtype=np.uint8)
+    status = lib.sd_min_cut_source(n, _ptr(indptr, _i64p), _ptr(indices, _i64p),
+                                   _ptr(data, _i64p), s, t,
+                                   _ptr(out, ctypes.POINTER(ctypes.c_uint8)))
     return None if status < 0 else out.view(bool)

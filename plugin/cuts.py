@@ -7,8 +7,10 @@ triangles within ``width`` of the plane form a fuzzy band; the cut is the minimu
 band's dual graph (a node per triangle, an arc per shared edge) between the band's two sides,
 each arc weighing its edge's length times (its dihedral angle + ``tolerances.CUT_ANGLE_FLOOR``):
 the cut is short and runs where the surface bends little (a smooth boundary), and the floor
-keeps it short on flat ground. The flow is scipy's ``maximum_flow``; the minimum cut is what
-the source still reaches in the residual graph.
+keeps it short on flat ground. The minimum cut is what the source still reaches in the
+residual graph of a maximum flow (:func:`min_cut_source`: the compiled kernels' Boykov and
+Kolmogorov flow, scipy's ``maximum_flow`` the reference; the set is the same for every
+maximum flow).
 
 Crossing triangles of the plane's other loops are left out of the band, so a limb that touches
 the body at the plane still gets a cut around the limb alone.
@@ -22,10 +24,33 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
 from scipy.spatial import cKDTree
 
-from . import parallel
+from . import compiled, parallel
 from . import tolerances as tol
 from .spatial import plane_distance
 from .topology import edge_faces, face_normals, face_sides
+
+
+def min_cut_source_scipy(C, s: int, t: int) -> np.ndarray:
+    """The source side of the minimum cut of the integer capacities ``C`` (square, sparse)
+    between the nodes ``s`` and ``t`` ((n,) bool): scipy's ``maximum_flow`` (Dinic's), then
+    what the source still reaches in the residual graph ``C - flow``: the reference of
+    :func:`min_cut_source`."""
+    C = sp.csr_matrix(C)
+    flow = maximum_flow(C, s, t, method="dinic").flow
+    R = (C - flow).tocsr()                                  # residual capacities
+    R.data[R.data < 0] = 0
+    R.eliminate_zeros()
+    reach = breadth_first_order(R, s, directed=True, return_predecessors=False)
+    plus = np.zeros(C.shape[0], dtype=bool)
+    plus[reach] = True
+    return plus
+
+
+def min_cut_source(C, s: int, t: int) -> np.ndarray:
+    """:func:`min_cut_source_scipy`'s set by the compiled kernels
+    (``compiled.min_cut_source``, the same set), else by scipy."""
+    fast = compiled.min_cut_source(C, s, t)
+    return fast if fast is not None else min_cut_source_scipy(C, s, t)
 
 
 @dataclass
@@ -412,14 +437,7 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     caps = np.concatenate([cap, cap, np.full(len(src) + len(snk), big)])
     C = sp.csr_matrix((caps.astype(np.int32), (rows, cols)), shape=(nb + 2, nb + 2))
     C.sum_duplicates()
-    flow = maximum_flow(C, S, T, method="dinic").flow
-    R = (C - flow).tocsr()                                  # residual capacities
-    R.data[R.data < 0] = 0
-    R.eliminate_zeros()
-    reach = breadth_first_order(R, S, directed=True, return_predecessors=False)
-    plus = np.zeros(nb + 2, dtype=bool)
-    plus[reach] = True
-    plus = plus[:nb]
+    plus = min_cut_source(C, S, T)[:nb]
     # vertex sides: + on + band faces only, - on - band faces only; the vertices the cut runs
     # through (on both) and all others by the plane, so the cut shifts by no more than the
     # plane's crossing edges do (a band one triangle wide gives back the plain loop)

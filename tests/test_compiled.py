@@ -234,3 +234,80 @@ def test_the_near_faces_kernel_gives_the_numpy_faces():
             assert got is not None
             assert np.array_equal(got, relaxation.faces_near_numpy(U, Fd, lo, hi))
     assert 7 in compiled.faces_near(U, F, corner, corner + 1)
+
+
+def _grid_graph(rng, w, h, big):
+    """A w x h grid's arcs both ways with random capacities (some zero, some one way only),
+    its left column tied to a source and its right one to a sink by ``big`` arcs."""
+    import scipy.sparse as sp
+    idx = np.arange(w * h).reshape(h, w)
+    i = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+    j = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    c1 = rng.integers(0, 50, len(i))
+    c2 = np.where(rng.random(len(i)) < 0.1, 0, rng.integers(0, 50, len(i)))
+    S, T = w * h, w * h + 1
+    rows = np.concatenate([i, j, np.full(h, S), idx[:, -1]])
+    cols = np.concatenate([j, i, idx[:, 0], np.full(h, T)])
+    caps = np.concatenate([c1, c2, np.full(2 * h, big)])
+    return sp.csr_matrix((caps.astype(np.int32), (rows, cols)), shape=(w * h + 2,) * 2), S, T
+
+
+@needs_kernels
+def test_the_min_cut_kernel_gives_scipys_source_side():
+    """Boykov and Kolmogorov's flow against scipy's Dinic: grids with one-way, zero and
+    int32-maximum terminal arcs, random sparse graphs (repeated entries, self loops, no path
+    at all, a sink tied to every node), and the fuzzy cut's band graph on a bent tube: the
+    same set of nodes the source reaches in the residual graph (one set for every maximum
+    flow)."""
+    import scipy.sparse as sp
+
+    from sketchdeform import cuts
+    rng = np.random.default_rng(8)
+    cases = [_grid_graph(rng, w, h, big) for w, h, big in
+             ((2, 1, 5), (7, 5, 2**31 - 1), (40, 30, 2**31 - 1), (120, 60, 200))]
+    for n, m in ((6, 4), (50, 200), (300, 900), (2000, 4000)):
+        r, c = rng.integers(0, n, m), rng.integers(0, n, m)
+        cap = rng.integers(0, 20, m).astype(np.int32)
+        cases.append((sp.csr_matrix((cap, (r, c)), shape=(n, n)), 0, n - 1))
+    n = 500
+    r = np.concatenate([rng.integers(0, n, 2000), np.arange(n)])
+    c = np.concatenate([rng.integers(0, n, 2000), np.full(n, n - 1)])
+    cases.append((sp.csr_matrix((np.ones(len(r), np.int32), (r, c)), shape=(n, n)), 3, n - 1))
+    sizes = []
+    for C, S, T in cases:
+        got = compiled.min_cut_source(C, S, T)
+        want = cuts.min_cut_source_scipy(C, S, T)
+        assert got is not None and got.dtype == bool and got.shape == (C.shape[0],)
+        assert np.array_equal(got, want)
+        sizes.append(int(want.sum()))
+    assert min(sizes) == 1 and max(sizes) > 100       # a cut at the source and deep ones
+    assert compiled.min_cut_source(C, S, S) is None   # a source that is the sink: refused
+
+
+@needs_kernels
+def test_the_fuzzy_cut_is_the_same_with_and_without_the_min_cut_kernel(monkeypatch):
+    """The band graphs a fuzzy cut builds (a tube cut by tilted planes, a rough tube): the
+    same cut, edge for edge, with the kernel as with scipy's flow."""
+    from sketchdeform import cuts
+    from sketchdeform.builtin_meshes import cylinder
+    V, F = cylinder(0.1, 1.0, 64, 129)
+    rough = V + np.random.default_rng(2).normal(scale=0.004, size=V.shape)
+    graphs = []
+    real = cuts.min_cut_source
+    monkeypatch.setattr(cuts, "min_cut_source",
+                        lambda C, s, t: graphs.append((C.copy(), s, t)) or real(C, s, t))
+    for X in (V, rough):
+        for tilt in (10, 25, 40):
+            a = np.radians(tilt)
+            n = np.array([0.0, np.cos(a), np.sin(a)])
+            p = np.array([0.0, 0.5, 0.0])
+            loops = cuts.plane_loops(X, F, p, n)
+            lab = loops.nearest(p)
+            fast = cuts.fuzzy_cut(X, F, loops, lab, p, n, 0.06)
+            monkeypatch.setenv("SKETCHDEFORM_KERNELS", "numpy")
+            ref = cuts.fuzzy_cut(X, F, loops, lab, p, n, 0.06)
+            monkeypatch.delenv("SKETCHDEFORM_KERNELS")
+            assert np.array_equal(fast.edges, ref.edges) and len(ref.edges)
+    assert len(graphs) == 12 and min(C.shape[0] for C, _, _ in graphs) > 100
+    for C, s, t in graphs:
+        assert np.array_equal(compiled.min_cut_source(C, s, t), cuts.min_cut_source_scipy(C, s, t))

@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 5
+#define SD_KERNELS_VERSION 6
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -605,4 +605,226 @@ SD_KERNEL int64_t sd_faces_crossing_i64(const double* V, const int64_t* F, const
                                         int64_t na, const int64_t* b, int64_t nb, uint8_t* out)
 {
 	return faces_crossing(V, F, a, na, b, nb, out);
+}
+
+/* The source side of the minimum cut of the graph C (n nodes; CSR rows indptr (n + 1),
+ * indices sorted within each row, capacities data >= 0) between the nodes s and t: the nodes
+ * the source still reaches in the residual graph of a maximum flow. That set is the same for
+ * every maximum flow, so it is cuts' scipy path's (maximum_flow, then a breadth-first search
+ * of C - flow) bitwise; the flow here is Boykov and Kolmogorov's (2004: two search trees
+ * grown from s and t, augmented where they meet, their orphans adopted, with the timestamp
+ * and distance marks of their maxflow library), then a breadth-first search of what is left.
+ * out: n bytes, 1 on the source side. Returns 0, -1 where memory ran out, -2 for a capacity
+ * below 0 or an index out of range. */
+SD_KERNEL int64_t sd_min_cut_source(int64_t n, const int64_t* indptr, const int64_t* indices,
+                                    const int64_t* data, int64_t s, int64_t t, uint8_t* out)
+{
+	if (n <= 0 || s < 0 || s >= n || t < 0 || t >= n || s == t) return -2;
+	const int64_t nnz = indptr[n];
+	for (int64_t k = 0; k < nnz; ++k)
+		if (data[k] < 0 || indices[k] < 0 || indices[k] >= n) return -2;
+	/* arcs in pairs (a, a ^ 1): one pair per unordered pair of nodes joined either way */
+	std::vector<int64_t> tail, head, cap, first, next_arc;
+	auto find = [&](int64_t u, int64_t v) -> int64_t {       // C[u, v]'s position, or -1
+		const int64_t* lo = indices + indptr[u];
+		const int64_t* hi = indices + indptr[u + 1];
+		const int64_t* it = std::lower_bound(lo, hi, v);
+		return (it != hi && *it == v) ? it - indices : -1;
+	};
+	try {
+		tail.reserve(static_cast<size_t>(2 * nnz));
+		head.reserve(static_cast<size_t>(2 * nnz));
+		cap.reserve(static_cast<size_t>(2 * nnz));
+		for (int64_t u = 0; u < n; ++u)
+			for (int64_t k = indptr[u]; k < indptr[u + 1]; ++k) {
+				const int64_t v = indices[k];
+				if (v == u) continue;
+				const int64_t r = find(v, u);
+				if (r >= 0 && v < u) continue;                  // the pair made from row v
+				tail.push_back(u), head.push_back(v), cap.push_back(data[k]);
+				tail.push_back(v), head.push_back(u), cap.push_back(r >= 0 ? data[r] : 0);
+			}
+		first.assign(static_cast<size_t>(n), -1);
+		next_arc.resize(tail.size());
+	}
+	catch (...) {
+		return -1;
+	}
+	const int64_t m = static_cast<int64_t>(tail.size());
+	for (int64_t a = m - 1; a >= 0; --a) {
+		next_arc[a] = first[tail[a]];
+		first[tail[a]] = a;
+	}
+	const int8_t FREE = 0, SRC = 1, SNK = 2;
+	const int64_t TERMINAL = -2, ORPHAN = -3, NONE = -1;
+	std::vector<int8_t> tree;
+	std::vector<int64_t> parent, ts, dist, active, orphans;
+	std::vector<uint8_t> queued;
+	try {
+		tree.assign(static_cast<size_t>(n), FREE);
+		parent.assign(static_cast<size_t>(n), NONE);
+		ts.assign(static_cast<size_t>(n), 0);
+		dist.assign(static_cast<size_t>(n), 0);
+		queued.assign(static_cast<size_t>(n), 0);
+		active.reserve(static_cast<size_t>(n));
+	}
+	catch (...) {
+		return -1;
+	}
+	/* parent[v]: the arc from v towards its parent (its head the parent); the tree's flow
+	 * runs along it in the sink's tree and against it (its sister) in the source's */
+	size_t front = 0;
+	auto activate = [&](int64_t v) {
+		if (!queued[v]) {
+			queued[v] = 1;
+			active.push_back(v);
+		}
+	};
+	tree[s] = SRC, tree[t] = SNK;
+	parent[s] = parent[t] = TERMINAL;
+	dist[s] = dist[t] = 1;
+	activate(s);
+	activate(t);
+	int64_t time = 0;
+	const int64_t FAR = INT64_MAX;
+	try {
+		while (front < active.size()) {
+			const int64_t p = active[front++];
+			queued[p] = 0;
+			if (front > (1u << 20) && front * 2 > active.size()) {   // reclaim the queue
+				active.erase(active.begin(), active.begin() + static_cast<int64_t>(front));
+				front = 0;
+			}
+			if (tree[p] == FREE) continue;
+			int64_t meet = NONE;                        // the arc from the source's tree
+			for (int64_t a = first[p]; a >= 0 && meet == NONE; a = next_arc[a]) {
+				const int64_t q = head[a];
+				const int64_t into = tree[p] == SRC ? a : (a ^ 1);   // the arc the flow uses
+				if (cap[into] == 0) continue;
+				if (tree[q] == FREE) {
+					tree[q] = tree[p];
+					parent[q] = a ^ 1;
+					ts[q] = ts[p];
+					dist[q] = dist[p] + 1;
+					activate(q);
+				}
+				else if (tree[q] != tree[p]) {
+					meet = into;
+				}
+				else if (ts[q] <= ts[p] && dist[q] > dist[p]) {
+					parent[q] = a ^ 1;
+					ts[q] = ts[p];
+					dist[q] = dist[p] + 1;
+				}
+			}
+			if (meet == NONE) continue;
+			activate(p);                                // it may have more to give
+			++time;
+			/* augment along s .. tail[meet] -> head[meet] .. t by its bottleneck */
+			int64_t flow = cap[meet];
+			for (int64_t v = tail[meet]; parent[v] != TERMINAL; v = head[parent[v]])
+				flow = std::min(flow, cap[parent[v] ^ 1]);
+			for (int64_t v = head[meet]; parent[v] != TERMINAL; v = head[parent[v]])
+				flow = std::min(flow, cap[parent[v]]);
+			cap[meet] -= flow;
+			cap[meet ^ 1] += flow;
+			for (int64_t v = tail[meet]; parent[v] != TERMINAL;) {
+				const int64_t a = parent[v] ^ 1;
+				const int64_t up = head[parent[v]];
+				cap[a] -= flow;
+				cap[a ^ 1] += flow;
+				if (cap[a] == 0) {
+					parent[v] = ORPHAN;
+					orphans.push_back(v);
+				}
+				v = up;
+			}
+			for (int64_t v = head[meet]; parent[v] != TERMINAL;) {
+				const int64_t a = parent[v];
+				const int64_t up = head[a];
+				cap[a] -= flow;
+				cap[a ^ 1] += flow;
+				if (cap[a] == 0) {
+					parent[v] = ORPHAN;
+					orphans.push_back(v);
+				}
+				v = up;
+			}
+			/* adopt the orphans: a parent in their tree still rooted at its terminal, the
+			 * closest one; else they leave the tree, their children orphans too */
+			while (!orphans.empty()) {
+				const int64_t p2 = orphans.back();
+				orphans.pop_back();
+				const int8_t side = tree[p2];
+				int64_t best = NONE, best_d = FAR;
+				for (int64_t a = first[p2]; a >= 0; a = next_arc[a]) {
+					const int64_t q = head[a];
+					if (tree[q] != side) continue;
+					if (cap[side == SRC ? (a ^ 1) : a] == 0) continue;
+					int64_t d = 0, j = q;
+					for (;;) {                          // q's distance to its terminal
+						if (ts[j] == time) {
+							d += dist[j];
+							break;
+						}
+						const int64_t up = parent[j];
+						++d;
+						if (up == TERMINAL) {
+							ts[j] = time;
+							dist[j] = 1;
+							break;
+						}
+						if (up == ORPHAN) {
+							d = FAR;
+							break;
+						}
+						j = head[up];
+					}
+					if (d == FAR) continue;
+					if (d < best_d) {
+						best = a;
+						best_d = d;
+					}
+					for (j = q; ts[j] != time; j = head[parent[j]]) {
+						ts[j] = time;
+						dist[j] = d--;
+					}
+				}
+				if (best != NONE) {
+					parent[p2] = best;
+					ts[p2] = time;
+					dist[p2] = best_d + 1;
+					continue;
+				}
+				for (int64_t a = first[p2]; a >= 0; a = next_arc[a]) {
+					const int64_t q = head[a];
+					if (tree[q] != side) continue;
+					if (cap[side == SRC ? (a ^ 1) : a] > 0) activate(q);
+					const int64_t up = parent[q];
+					if (up != TERMINAL && up != ORPHAN && head[up] == p2) {
+						parent[q] = ORPHAN;
+						orphans.push_back(q);
+					}
+				}
+				tree[p2] = FREE;
+			}
+		}
+		/* what the source reaches in the residual graph */
+		std::fill(out, out + n, 0);
+		std::vector<int64_t> stack(1, s);
+		out[s] = 1;
+		while (!stack.empty()) {
+			const int64_t u = stack.back();
+			stack.pop_back();
+			for (int64_t a = first[u]; a >= 0; a = next_arc[a])
+				if (cap[a] > 0 && !out[head[a]]) {
+					out[head[a]] = 1;
+					stack.push_back(head[a]);
+				}
+		}
+	}
+	catch (...) {
+		return -1;
+	}
+	return 0;
 }
