@@ -31,6 +31,7 @@ from scipy.sparse.linalg import splu
 from . import compiled
 from . import tolerances as tol
 from .quality import FOLD_DEGREES, faces_crossing
+from .spatial import MeshBoxes, mesh_boxes
 from .topology import face_normals, face_sides
 
 
@@ -67,6 +68,11 @@ class JointRelaxation:
         The pairs of them across an edge, as indices into ``faces``.
     rest : (p,) float array
         The pairs' normals' dot products in the input.
+    boxes : MeshBoxes or None
+        The boxes of the mesh's vertex chunks at ``V`` (``spatial.MeshBoxes``, of the face
+        groups kept with its adjacency), where the stroke had them: the faces a patch can run
+        into are then looked for among the groups near it, not in a pass over every face
+        (the same faces).
 
     The incidences a patch is grown and measured by (the faces of ``faces`` round each
     vertex, the pairs each face is in: CSR rows) are made on the first bend that folds.
@@ -79,6 +85,7 @@ class JointRelaxation:
     fa: np.ndarray
     fb: np.ndarray
     rest: np.ndarray
+    boxes: MeshBoxes | None = None
     _incidence: list = field(default_factory=list, repr=False)
     _lock: Any = field(default_factory=threading.Lock, repr=False)
 
@@ -138,15 +145,17 @@ def region_faces_numpy(F, n: int, movable) -> tuple:
     return faces, owner[same], owner[same + 1]
 
 
-def relaxation_precomputation(V, F, movable) -> JointRelaxation:
+def relaxation_precomputation(V, F, movable, boxes: MeshBoxes | None = None
+                               ) -> JointRelaxation:
     """The pairs of faces that can fold when the ``movable`` vertices (n,) bool move
     (:func:`region_faces`), their normals' dot products in ``V``, and the incidences a
-    patch is grown and measured by."""
+    patch is grown and measured by; ``boxes``: the chunks' boxes at ``V``, where kept."""
     V = np.asarray(V, dtype=np.float64)
     F = compiled.faces_array(F)
     movable = np.asarray(movable, dtype=bool)
     faces, fa, fb = region_faces(F, len(V), movable)
-    return JointRelaxation(V, F, movable, faces, fa, fb, pair_dots(V, F, faces, fa, fb))
+    return JointRelaxation(V, F, movable, faces, fa, fb, pair_dots(V, F, faces, fa, fb),
+                           boxes)
 
 
 def pair_dots(U, F, faces, fa, fb) -> np.ndarray:
@@ -279,29 +288,58 @@ def faces_near_numpy(X, F, lo, hi) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
 
-def _near(rel: JointRelaxation, W, faces, *positions) -> np.ndarray:
-    """The faces whose boxes at ``W`` overlap the box of ``faces`` at any of ``positions``:
-    those a patch moving ``faces`` can run into."""
-    P = np.concatenate([X[rel.F[faces]].reshape(-1, 3) for X in positions])
-    return faces_near(W, rel.F, P.min(axis=0), P.max(axis=0))
+def _near(rel: JointRelaxation, W, boxes: MeshBoxes | None, P) -> np.ndarray:
+    """The faces (increasing) whose boxes at ``W`` overlap the box of the points ``P``
+    (k, 3): those a patch moving through them can run into. With ``boxes`` (the chunks'
+    boxes at ``W``) only the groups near it are tested, else every face (the same faces)."""
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    if boxes is None:
+        return faces_near(W, rel.F, lo, hi)
+    maybe = boxes.near_box(lo, hi)
+    return maybe[faces_near(W, rel.F[maybe], lo, hi)]
 
 
-def _try(rel: JointRelaxation, W, patch):
+def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None):
     """(gain, positions, moved faces) of relaxing ``patch`` in ``W``, or None where that adds
-    a fold or a face through a face among the faces it moves, or mends nothing."""
+    a fold or a face through a face among the faces it moves, or mends nothing. ``W`` is
+    changed in the patch while the relaxed patch is measured and then given back its own
+    values (no copy of the whole mesh per patch)."""
     X = _harmonic(rel, W, patch)
     if X is None:
         return None
     moved = rel.faces_of(patch)
     pairs = rel.pairs_of(moved)
-    Wc = W.copy()
-    Wc[patch] = X
-    near = _near(rel, W, moved, W, Wc)
+    corners = rel.F[moved].ravel()
+    held = W[patch]                                     # (a copy: fancy indexing)
+    P = [W[corners]]
+    W[patch] = X
+    try:
+        P.append(W[corners])
+    finally:
+        W[patch] = held
+    near = _near(rel, W, boxes, np.concatenate(P))
     before = (int(folds(rel, W, pairs).sum()), int(faces_crossing(W, rel.F, moved, near).sum()))
-    after = (int(folds(rel, Wc, pairs).sum()), int(faces_crossing(Wc, rel.F, moved, near).sum()))
+    W[patch] = X
+    try:
+        after = (int(folds(rel, W, pairs).sum()),
+                 int(faces_crossing(W, rel.F, moved, near).sum()))
+    finally:
+        W[patch] = held
     if after[0] > before[0] or after[1] > before[1] or after == before:
         return None
     return 2 * (before[1] - after[1]) + (before[0] - after[0]), X, moved, after
+
+
+def _pose_boxes(rel: JointRelaxation, W) -> MeshBoxes | None:
+    """The chunks' boxes at ``W``: the input's with the chunks of the vertices that moved
+    made again (all of them where more than an eighth moved); None without the input's."""
+    if rel.boxes is None:
+        return None
+    ne = (W.reshape(-1) != rel.V.reshape(-1)).reshape(-1, 3)
+    rows = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
+    if len(rows) > len(W) // 8:
+        return mesh_boxes(W, rel.boxes.groups)
+    return rel.boxes.moved(W, rows)
 
 
 def relaxed(rel: JointRelaxation, U) -> np.ndarray:
@@ -314,13 +352,16 @@ def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     seeds = seeds[rel.movable[seeds]]
     small, large = tol.RELAX_RINGS
     W = np.array(U, dtype=np.float64, copy=True)
+    boxes = _pose_boxes(rel, W)
     for patch in _patches(rel, rel.grown(seeds, small)):
-        best = _try(rel, W, patch)
+        best = _try(rel, W, patch, boxes)
         if best is None or best[3] != (0, 0):            # not mended: try the larger patch
             wider = rel.grown(patch, large - small)
-            other = _try(rel, W, wider)
+            other = _try(rel, W, wider, boxes)
             if other is not None and (best is None or other[0] > best[0]):
                 best, patch = other, wider
         if best is not None:
             W[patch] = best[1]
+            if boxes is not None:
+                boxes = boxes.moved(W, patch)
     return W

@@ -40,7 +40,7 @@ from .refinement import InputOrigin, on_input_vertices, refined_mesh, then
 from .region_of_interest import REGION, RIGID, Region, region_of_interest
 from .relaxation import JointRelaxation, relaxation_precomputation, relaxed
 from .smoothing import drag_basis
-from .spatial import boxes_of
+from .spatial import MeshBoxes, boxes_of
 from .spline import control_spline
 from .stroke import filtered_stroke
 from .topology import AdjacencyCache, vertex_adjacency, weld
@@ -103,6 +103,7 @@ class BendStroke(_SkinnedStroke):
     region: Region
     data: BendData
     F: np.ndarray | None = None          # the faces, for the joint relaxation
+    boxes: MeshBoxes | None = None       # the chunks' boxes at the input, where kept
     _relaxation: JointRelaxation | None = field(default=None, init=False, repr=False)
     _relaxation_lock: Any = field(default_factory=threading.Lock, init=False, repr=False)
 
@@ -118,7 +119,8 @@ class BendStroke(_SkinnedStroke):
                 movable = self.region.labels == REGION
                 if self.region.attached is not None:
                     movable[self.region.attached] = False
-                self._relaxation = relaxation_precomputation(self.data.V, self.F, movable)
+                self._relaxation = relaxation_precomputation(self.data.V, self.F, movable,
+                                                             self.boxes)
         return relaxed(self._relaxation, U)
 
     def vertex_parameters(self) -> np.ndarray:
@@ -328,7 +330,7 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
     return BendStroke(camera, Q, C, plane, region,
                       bend_precomputation(V, C, plane, region, adjacency, smooth, joint),
-                      np.asarray(F))
+                      np.asarray(F), boxes)
 
 
 def _boxes(V, F, adjacency):

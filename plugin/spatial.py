@@ -253,6 +253,23 @@ class MeshBoxes:
         out = np.where(d > slack, 1, 0) | np.where(d < -slack, 2, 0)
         return self._faces(out.astype(np.uint8), np.zeros(len(d), dtype=bool))
 
+    def near_box(self, lo, hi) -> np.ndarray:
+        """The faces (sorted) whose boxes may overlap the closed box ``lo``..``hi`` (3 each):
+        all but those whose vertices' chunks all lie beyond one side of it (every face whose
+        own box overlaps it is among them)."""
+        lo = np.asarray(lo, dtype=np.float64)
+        hi = np.asarray(hi, dtype=np.float64)
+        code = np.zeros(len(self.lo), dtype=np.uint8)
+        for k in range(3):
+            code |= (self.lo[:, k] > hi[k]).astype(np.uint8) << (2 * k)
+            code |= (self.hi[:, k] < lo[k]).astype(np.uint8) << (2 * k + 1)
+        return self._faces(code, np.zeros(len(code), dtype=bool))
+
+    def moved(self, V, rows) -> MeshBoxes:
+        """These boxes with the chunks of the vertices ``rows`` made again at the pose ``V``
+        (the others kept: ``V`` is this pose elsewhere)."""
+        return _boxes_moved(np.asarray(V, dtype=np.float64), self.groups, self, rows)
+
     def in_window(self, camera, lo, hi) -> np.ndarray:
         """The faces (sorted) that may project into the screen rectangle [``lo``, ``hi``] of
         ``camera``: all but those whose vertices' chunks all lie beyond one side of it (a

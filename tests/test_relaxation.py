@@ -107,3 +107,36 @@ def test_the_relaxation_is_the_same_without_the_kernels(monkeypatch):
     slow = relaxation.relaxed(rel, raw)
     assert fast is not raw and np.abs(fast - raw).max() > 1e-6
     assert np.array_equal(fast, slow)
+
+
+@pytest.mark.parametrize("name", ["cow_neck_lower", "bunny_ear_droop"])
+def test_the_relaxation_is_the_same_with_the_face_groups(name, monkeypatch):
+    """With the mesh's face groups (the stroke's, and groups of 16 vertices: many chunks
+    near each patch) the faces a patch can run into are found among the groups near it:
+    the same faces at every patch tried, the same bits in the end."""
+    from sketchdeform.spatial import face_groups, mesh_boxes
+    from sketchdeform.topology import vertex_adjacency
+    e = next(e for e in EDITS if e.name == name)
+    V, F = mesh_of(e)
+    F = np.asarray(F)
+    pre = sketch_bend_precomputation(V, F, e.view.camera(), np.asarray(e.reference, float),
+                                     adjacency=vertex_adjacency(F, len(V)))
+    target = np.asarray(e.target, float)
+    raw = pre.drag(target)
+    movable = pre.region.labels == REGION
+    assert not len(pre.region.attached) and pre.boxes is not None
+    plain = relaxation.relaxed(relaxation.relaxation_precomputation(V, F, movable), raw)
+    assert np.array_equal(pre.solve(target), plain) and np.abs(plain - raw).max() > 1e-6
+    seen = []
+    real = relaxation._near
+
+    def near(rel, W, boxes, P):
+        got = real(rel, W, boxes, P)
+        want = real(rel, W, None, P)
+        seen.append(boxes is not None and np.array_equal(got, want) and len(got) < len(F))
+        return got
+    monkeypatch.setattr(relaxation, "_near", near)
+    for boxes in (pre.boxes, mesh_boxes(V, face_groups(V, F, chunk=16))):
+        rel = relaxation.relaxation_precomputation(V, F, movable, boxes)
+        assert np.array_equal(relaxation.relaxed(rel, raw), plain)
+    assert len(seen) >= 2 and all(seen)

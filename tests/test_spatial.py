@@ -81,6 +81,16 @@ def test_plane_and_window_queries_hold_every_face_the_whole_mesh_finds(order):
                    | np.all(Xf[..., 1] < lo[1], axis=1) | np.all(Xf[..., 1] > hi[1], axis=1))
             need = np.flatnonzero(~out)
             assert np.isin(need, boxes.in_window(cam, lo, hi)).all()
+        from sketchdeform.relaxation import faces_near_numpy
+        rng = np.random.default_rng(4)
+        a, b = pose.min(axis=0), pose.max(axis=0)
+        for size in (0.0, 0.02, 0.2, 2.0):                   # a point .. the whole mesh
+            c = rng.uniform(a, b)
+            lo, hi = c - size * (b - a), c + size * (b - a)
+            got = boxes.near_box(lo, hi)
+            assert np.all(np.diff(got) > 0)
+            need = faces_near_numpy(pose, F, lo, hi)
+            assert np.isin(need, got).all() and (size > 1 or len(got) < len(F) // 2)
 
 
 def test_window_queries_hold_every_face_for_cameras_anywhere():
