@@ -751,10 +751,14 @@ SD_KERNEL int64_t sd_min_cut_source(int64_t n, const int64_t* indptr, const int6
 				v = up;
 			}
 			/* adopt the orphans: a parent in their tree still rooted at its terminal, the
-			 * closest one; else they leave the tree, their children orphans too */
-			while (!orphans.empty()) {
-				const int64_t p2 = orphans.back();
-				orphans.pop_back();
+			 * closest one; else they leave the tree, their children orphans too. In their
+			 * library's order: the path's nearest its roots first, then the children of
+			 * those that left, last (each child after every orphan found before it: an
+			 * orphan tried too soon would see its neighbours' orphaned roots and leave
+			 * the tree when it need not). */
+			std::reverse(orphans.begin(), orphans.end());
+			for (size_t next = 0; next < orphans.size(); ++next) {
+				const int64_t p2 = orphans[next];
 				const int8_t side = tree[p2];
 				int64_t best = NONE, best_d = FAR;
 				for (int64_t a = first[p2]; a >= 0; a = next_arc[a]) {
@@ -808,6 +812,7 @@ SD_KERNEL int64_t sd_min_cut_source(int64_t n, const int64_t* indptr, const int6
 				}
 				tree[p2] = FREE;
 			}
+			orphans.clear();
 		}
 		/* what the source reaches in the residual graph */
 		std::fill(out, out + n, 0);
