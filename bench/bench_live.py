@@ -1,8 +1,10 @@
 """Live-window timings (issue 7): frame time and stroke-release-to-result latency in a real
 Open3D window under Xvfb (llvmpipe here), driven by xdotool, on the cow (5.8k triangles) and
-the cow Loop-subdivided twice (93k triangles).
+the cow Loop-subdivided twice (93k triangles), and with ``--scan`` the latter split three times
+more by MeshLab's midpoint subdivision (5.9M triangles, 3.0M vertices: drawn through the
+window's stand-in of at most ``tolerances.LIVE_DISPLAY_FACES`` triangles).
 
-    python bench/bench_live.py
+    python bench/bench_live.py [--scan]
 
 Frame time: the time between loop steps while the window is idle and while a stroke is drawn
 (every step asks Open3D for a frame). Drag updates per second: while the target stroke is
@@ -32,7 +34,7 @@ from sketchdeform.harness.xdrive import (  # noqa: E402
 )
 
 
-def subdivided_cow(folder) -> Path:
+def subdivided_cow(folder, midpoint=0) -> Path:
     import pymeshlab
 
     from sketchdeform.meshio import load_mesh, save_mesh
@@ -40,8 +42,11 @@ def subdivided_cow(folder) -> Path:
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)))
     ms.meshing_surface_subdivision_loop(iterations=2, threshold=pymeshlab.PercentageValue(0))
+    if midpoint:
+        ms.meshing_surface_subdivision_midpoint(iterations=midpoint,
+                                                threshold=pymeshlab.PercentageValue(0))
     m = ms.current_mesh()
-    path = Path(folder) / "cow_loop2.ply"
+    path = Path(folder) / f"cow_loop2_mid{midpoint}.ply"
     save_mesh(path, m.vertex_matrix(), m.face_matrix())
     return path
 
@@ -75,6 +80,11 @@ def one(display, folder, mesh):
 
 
 def main():
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scan", action="store_true",
+                    help="add the 3M-vertex cow (its stroke, basis and frames take minutes)")
+    args = ap.parse_args()
     miss = missing_tools()
     if miss:
         sys.exit(f"bench_live needs {', '.join(miss)} (apt-get install xvfb xdotool)")
@@ -84,16 +94,19 @@ def main():
         try:
             rows = [one(d, tmp / "cow", "builtin:cow"),
                     one(d, tmp / "cow100k", str(subdivided_cow(tmp)))]
+            if args.scan:
+                rows.append(one(d, tmp / "cow3m", str(subdivided_cow(tmp, 3))))
         finally:
             d.close()
-    print("| triangles | frame median | frame p90 | drag updates per second | "
+    print("| triangles (drawn) | frame median | frame p90 | drag updates per second | "
           "reference release -> region shown | target release -> bend shown | "
           "of which compute |")
     print("|---|---|---|---|---|---|---|")
     for r in rows:
         lat = r["release_to_result_ms"] + [float("nan")] * 2
         comp = (r["compute_ms"] or [float("nan")])[0]
-        print(f"| {r['triangles']} | {r['frame_ms_median']:.1f} ms | {r['frame_ms_p90']:.1f} ms "
+        print(f"| {r['triangles']} ({r['drawn_triangles']}) | {r['frame_ms_median']:.1f} ms "
+              f"| {r['frame_ms_p90']:.1f} ms "
               f"| {r['drag_updates_per_s']:.1f} ({r['drag_updates']} updates) "
               f"| {lat[0]:.0f} ms | {lat[1]:.0f} ms | {comp:.0f} ms |")
 

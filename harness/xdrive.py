@@ -87,7 +87,8 @@ class LiveProcess:
 
     TITLE = "sketchdeform live"
 
-    def __init__(self, display: Display, folder, session, max_seconds=120, screenshots=True):
+    def __init__(self, display: Display, folder, session, max_seconds=120, screenshots=True,
+                 extra=()):
         self.folder = Path(folder)
         self.env = display.env(self.folder)
         self.out = self.folder / "out.strokes.json"
@@ -97,7 +98,7 @@ class LiveProcess:
         self.args = [sys.executable, "-m", "sketchdeform.cli", "live", str(session), "-o",
                      str(self.out), *(["--screenshots", str(self.shots)] if screenshots else []),
                      "--dump-vertices", str(self.shown), "--stats", str(self.stats),
-                     "--max-seconds", str(max_seconds)]
+                     "--max-seconds", str(max_seconds), *map(str, extra)]
         self._start()
         try:
             self.window = self._find_window()

@@ -19,6 +19,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+from . import tolerances as tol
 from .errors import SketchDeformError
 
 DEMO_SESSION = "cow_leg.strokes.json"
@@ -108,6 +109,11 @@ def _parser():
     lv.add_argument("--dump-vertices", help="write the shown vertices to this .npy on exit")
     lv.add_argument("--stats", help="write frame times and latencies to this JSON on exit")
     lv.add_argument("--max-seconds", type=float, help="close the window after this long")
+    lv.add_argument("--display-faces", type=int, metavar="N",
+                    help="draw at most N triangles: a bigger mesh is drawn through a coarser "
+                         "stand-in while strokes and results use the whole mesh (default "
+                         f"{tol.LIVE_DISPLAY_FACES}: about a tenth of a second a frame on a "
+                         "software renderer; raise it on a GPU)")
     b = sub.add_parser("build-plugin", help="build the MeshLab filter plugin (CMake, g++, Qt5 "
                                             "headers) that 'import sketchdeform' loads")
     b.add_argument("--precision", choices=("double", "float"), default="double",
@@ -496,7 +502,8 @@ def _live(args):
                                     f"{MAX_WINDOW_PX} pixels, got {w} x {h}")
         camera = _camera_file(args.camera, (w, h)) if args.camera else framing_camera(V, w, h)
         c = LiveController(V, F, args.input, camera, args.output)
-    run_live(c, args.screenshots, args.dump_vertices, args.stats, args.max_seconds)
+    run_live(c, args.screenshots, args.dump_vertices, args.stats, args.max_seconds,
+             args.display_faces)
 
 
 def _camera_file(path, size):

@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from . import tolerances as tol
 from .colours import STROKE, region_colours
 from .errors import SketchDeformError
 from .keys import KEY_BINDINGS
-from .topology import has_boundary
+from .topology import DisplayProxy, display_proxy, has_boundary
 
 #: Sleep of an idle loop turn (nothing to draw), seconds.
 IDLE_SLEEP_S = 0.002
@@ -89,9 +90,14 @@ class LiveWindow:
     screenshots : path, optional
         Folder for a PNG of the window at start and after every change of the mesh.
     title : str
+    display_faces : int, optional
+        The most triangles drawn (``tolerances.LIVE_DISPLAY_FACES`` by default): a bigger
+        mesh is drawn through a stand-in (``topology.display_proxy``), made again when the
+        mesh's faces change (a refinement). Picking, regions and results use the whole mesh.
     """
 
-    def __init__(self, controller, screenshots=None, title="sketchdeform live"):
+    def __init__(self, controller, screenshots=None, title="sketchdeform live",
+                 display_faces=None):
         check_display()
         o3d = _open3d()
         self.o3d = o3d
@@ -105,6 +111,9 @@ class LiveWindow:
                             "session, or headless under Xvfb: xvfb-run -a sketchdeform live ...")
         self.mesh = o3d.geometry.TriangleMesh()
         self._mesh_key = None
+        self.display_faces = int(tol.LIVE_DISPLAY_FACES if display_faces is None
+                                 else display_faces)
+        self._proxy: tuple | None = None                # (the faces it stands for, proxy)
         self._set_mesh()
         self.vis.add_geometry(self.mesh)
         self.lines = o3d.geometry.LineSet()
@@ -175,15 +184,31 @@ class LiveWindow:
         o3d = self.o3d
         c = self.c
         U = c.shown_positions()
+        proxy = self.proxy()
+        n = len(U)
+        if proxy is not None:
+            U = U[proxy.vertices]
         self.mesh.vertices = o3d.utility.Vector3dVector(np.ascontiguousarray(U))
-        key = (id(c.F), len(U), id(c.colours()))
+        key = (id(c.F), n, id(c.colours()))
         if key != self._mesh_key:
+            faces = c.F if proxy is None else proxy.faces
+            colours = vertex_colours(c.colours(), n)
             self.mesh.triangles = o3d.utility.Vector3iVector(
-                np.ascontiguousarray(c.F, dtype=np.int32))
+                np.ascontiguousarray(faces, dtype=np.int32))
             self.mesh.vertex_colors = o3d.utility.Vector3dVector(
-                vertex_colours(c.colours(), len(U)))
+                colours if proxy is None else colours[proxy.vertices])
             self._mesh_key = key
         self.mesh.compute_vertex_normals()
+
+    def proxy(self) -> DisplayProxy | None:
+        """The stand-in the window draws the controller's mesh through (kept while its faces
+        are the same array), or None where the mesh has at most ``display_faces`` faces."""
+        F = self.c.F
+        if len(F) <= self.display_faces:
+            return None
+        if self._proxy is None or self._proxy[0] is not F:
+            self._proxy = (F, display_proxy(self.c.U, F, self.display_faces))
+        return self._proxy[1]
 
     def _sync_status(self):
         """The status line (mode, next stroke, last error) as text in the view's top-left
@@ -333,12 +358,16 @@ class LiveWindow:
                 break
 
     def shown_vertices(self) -> np.ndarray:
-        """(n, 3) vertex positions of the mesh in the window, as Open3D holds them."""
+        """(n, 3) vertex positions of the mesh in the window, as Open3D holds them (the
+        stand-in's, ``proxy().vertices`` of the mesh's, where it draws one)."""
         return np.asarray(self.mesh.vertices).copy()
 
     def stats(self) -> dict:
         ft = np.asarray(self.frame_times[1:] or [np.nan]) * 1e3      # the first includes setup
-        return {"triangles": int(len(self.c.F)), "frames": len(self.frame_times),
+        proxy = self.proxy()
+        return {"triangles": int(len(self.c.F)),
+                "drawn_triangles": int(len(self.c.F) if proxy is None else len(proxy.faces)),
+                "frames": len(self.frame_times),
                 "frame_ms_median": float(np.median(ft)),
                 "frame_ms_p90": float(np.quantile(ft, 0.9)),
                 "release_to_result_ms": [1e3 * t for t in self.latencies],
@@ -371,10 +400,12 @@ def _short_key_map():
                                 for a, k in first.items())
 
 
-def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=None):
+def run_live(controller, screenshots=None, dump=None, stats=None, max_seconds=None,
+             display_faces=None):
     """Open the window, run until it closes or ``q``, then save the session (and, when asked,
-    write the shown vertices as .npy and the timings as JSON)."""
-    w = LiveWindow(controller, screenshots)
+    write the shown vertices as .npy and the timings as JSON). ``display_faces``: the most
+    triangles drawn (:class:`LiveWindow`)."""
+    w = LiveWindow(controller, screenshots, display_faces=display_faces)
     import signal
     import threading
     main = threading.current_thread() is threading.main_thread()

@@ -187,6 +187,13 @@ BODY_HIT_SHARE = 0.5
 #: that accepts and never answers: without this bound the batch waited forever.
 DASK_CONNECT_SECONDS = 10.0
 
+#: The most triangles the live window draws: a bigger mesh (a scan) is drawn through a
+#: stand-in of at most this many (``topology.display_proxy``: one vertex per grid cell), so a
+#: frame stays about a tenth of a second on a software renderer (llvmpipe: 2.7 s a frame at
+#: 5.9M triangles, 82 ms at 93k). Strokes, regions and the saved session use the whole mesh.
+#: ``sketchdeform live --display-faces`` sets it per window.
+LIVE_DISPLAY_FACES = 300_000
+
 #: Joint relaxation (``relaxation``): the rings of the region's skin round each fold a patch
 #: takes, and the larger patch tried where the first does not mend the joint.
 RELAX_RINGS = (3, 5)

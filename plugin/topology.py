@@ -638,3 +638,76 @@ def weld_exact(V, F) -> Weld:
     rank[order] = np.arange(len(first))
     inverse = rank[inverse.ravel()]
     return Weld(V[first[order]], inverse[F].astype(F.dtype), inverse, merged)
+
+
+@dataclass(frozen=True)
+class DisplayProxy:
+    """A coarse stand-in of a mesh for drawing (:func:`display_proxy`): some of its vertices
+    and faces between them, so that any pose of the mesh draws as ``U[vertices]`` with
+    ``faces``.
+
+    Attributes
+    ----------
+    vertices : (k,) int64 array
+        The mesh's vertices kept, one per grid cell (the first of the cell's), increasing.
+    faces : (g, 3) int32 array
+        Faces over ``vertices`` (indices into it): the mesh's faces whose corners fall in
+        three different cells, each set of three cells once, in the mesh's orientation.
+    cell : float
+        The grid's cell size.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    cell: float
+
+
+def display_proxy(V, F, faces: int) -> DisplayProxy:
+    """A stand-in of at most ``faces`` triangles for the mesh (``V``, ``F``), by vertex
+    clustering: the vertices are binned in a grid of cubic cells, each cell drawn as its first
+    vertex, and each face between three cells kept once (what the live window draws of a scan
+    whose every frame would take seconds in a software renderer). The cell starts where a
+    cell holds about as many vertices as the mesh has faces per allowed face, and grows by a
+    quarter until the faces fit. A mesh with at most ``faces`` faces is its own stand-in."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    limit = max(1, int(faces))
+    if len(F) <= limit:
+        return DisplayProxy(np.arange(len(V), dtype=np.int64), F.astype(np.int32), 0.0)
+    lo, hi = bounds(V)
+    sample = F[:: max(1, len(F) // 20_000)]
+    edge = float(np.median(np.linalg.norm(V[sample[:, 0]] - V[sample[:, 1]], axis=1)))
+    cell = max(edge, 1e-12 * float((hi - lo).max()), 1e-300) * np.sqrt(1.5 * len(F) / limit)
+    while True:
+        q = ((V - lo) / cell).astype(np.int64)          # (>= 0: floor)
+        dims = q.max(axis=0) + 1
+        key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+        del q
+        order = compiled.stable_argsort(key)
+        ks = key[order]
+        new = np.empty(len(ks), dtype=bool)
+        new[:1] = True
+        np.not_equal(ks[1:], ks[:-1], out=new[1:])
+        first = order[new]                              # each cell's first vertex
+        label = np.empty(len(V), dtype=np.int64)
+        label[order] = np.cumsum(new) - 1
+        del key, ks, new, order
+        G = label[F]
+        keep = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 0] != G[:, 2])
+        G = G[keep]
+        a, b, c = G[:, 0], G[:, 1], G[:, 2]
+        small, large = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+        k = len(first)
+        tri = (small * k + (a + b + c - small - large)) * k + large if k < 2**21 else None
+        once = np.unique(tri if tri is not None else np.column_stack(
+            [small, a + b + c - small - large, large]), return_index=True,
+            axis=None if tri is not None else 0)[1]
+        G = G[np.sort(once)]
+        if len(G) <= limit:
+            break
+        cell *= 1.25
+    # the cells in the order of their first vertices, so the kept vertices increase
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    return DisplayProxy(first[order].astype(np.int64), rank[G].astype(np.int32), float(cell))

@@ -197,3 +197,36 @@ def test_the_mesh_follows_the_drag_and_the_last_frame_is_the_replay(display, tmp
     assert np.array_equal(U, np.load(live.shown))
     first = np.asarray(Image.open(sorted(live.shots.glob("*.png"))[0]).convert("RGB"))
     assert (first[4:24, 4:300].max(axis=2) < 80).sum() > 100        # the status line's text
+
+
+def test_a_mesh_over_the_display_budget_is_drawn_through_a_stand_in(display, tmp_path):
+    """``--display-faces``: the cow (5.8k triangles) drawn through a stand-in of at most 1500
+    (what a scan gets by default): the window draws the stand-in's faces over some of the
+    mesh's vertices, the bend is made on the whole mesh, and what the window shows is the
+    replay's positions at those vertices, bitwise."""
+    from sketchdeform.topology import display_proxy
+    live = LiveProcess(display, tmp_path, start_session(tmp_path), extra=["--display-faces",
+                                                                          1500])
+    try:
+        live.draw_leg_bend()
+        live.wait_for_mesh_shots(2)
+        rc = live.quit()
+    finally:
+        live.kill()
+    log = live.read_log()
+    assert rc == 0 and "bend applied" in log, log
+    stats = json.loads(live.stats.read_text())
+    V, F = load_mesh("builtin:cow")
+    assert stats["triangles"] == len(F) and 500 < stats["drawn_triangles"] <= 1500
+    proxy = display_proxy(V, F, 1500)
+    assert len(proxy.faces) == stats["drawn_triangles"]
+    out = tmp_path / "replayed.ply"
+    r = subprocess.run([sys.executable, "-m", "sketchdeform.cli", "apply", str(live.out), "-o",
+                        str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    U, _ = load_mesh(str(out))
+    shown = np.load(live.shown)
+    assert not np.array_equal(U, V)
+    assert np.array_equal(shown, U[proxy.vertices])     # the stand-in of the bent mesh
+    shot = np.asarray(Image.open(sorted(live.shots.glob("*_mesh.png"))[-1]).convert("RGB"))
+    assert (shot.max(axis=2) < 235).mean() > 0.05          # the mesh is drawn, not blank

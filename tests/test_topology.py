@@ -223,3 +223,31 @@ def test_the_hashed_weld_is_the_sort_of_whole_rows(monkeypatch):
         for P, Fp in cases:
             assert _same_weld(weld(P, Fp), weld_exact(P, Fp))
     assert weld(seam, F).merged == 16
+
+
+def test_the_display_proxy_stands_in_for_a_mesh_with_fewer_faces():
+    """``display_proxy``: at most the faces asked, over some of the mesh's own vertices
+    (increasing), no degenerate or repeated face, faces turned as the mesh's (the cow's
+    outward normals stay outward), the whole surface covered (the stand-in's box is the
+    mesh's up to a cell); a mesh within the budget is its own stand-in."""
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.topology import display_proxy, face_normals
+    V, F = load_mesh("builtin:cow")
+    own = display_proxy(V, F, len(F))
+    assert np.array_equal(own.vertices, np.arange(len(V))) and np.array_equal(own.faces, F)
+    for budget in (300, 1500, 4000):
+        p = display_proxy(V, F, budget)
+        assert 0.3 * budget < len(p.faces) <= budget
+        assert np.all(np.diff(p.vertices) > 0) and p.vertices.dtype == np.int64
+        G = p.faces
+        assert G.min() >= 0 and G.max() < len(p.vertices)
+        assert np.all((G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 0] != G[:, 2]))
+        assert len(np.unique(np.sort(G, axis=1), axis=0)) == len(G)
+        X = V[p.vertices]
+        centre = V.mean(axis=0)
+        N = face_normals(X, G)
+        out = ((X[G].mean(axis=1) - centre) * N).sum(axis=1) > 0
+        assert out.mean() > 0.75                         # mostly outward, as the cow's
+        lo, hi = X[np.unique(G)].min(axis=0), X[np.unique(G)].max(axis=0)
+        assert np.all(lo <= V.min(axis=0) + 1.5 * p.cell)
+        assert np.all(hi >= V.max(axis=0) - 1.5 * p.cell)
