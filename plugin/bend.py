@@ -171,10 +171,10 @@ class DragLayout:
     anchor2 : (r,) complex array
         The region rows' curve points R(s) in plane coordinates (x + iy), interpolated as a
         drag interpolates its target (so the reference as target moves nothing, bitwise).
-    rest : (3, r) float array
-        Their rest positions, a coordinate per row.
-    flat : (3, r) int array
-        Where those go in the positions' flat array.
+    rest : (r, 3) float array
+        Their rest positions (the stroke's ``BendData.rest`` itself, not a copy).
+    flat : (r, 3) int array
+        Where those go in the positions' flat array (``BendData.flat_idx`` seen as rows).
     rigid_rest : (q, 3) float array
         The rigid parts' rest rows, part after part.
     rigid_flat : (3 q,) int array
@@ -195,10 +195,10 @@ class DragLayout:
         C2 = data.C2
         anchor2 = np.interp(data.s, arc_length_parameters(data.curve),
                             C2[:, 0] + 1j * C2[:, 1])
-        flat = data.idx[None, :] * 3 + np.arange(3)[:, None]
+        flat = np.ascontiguousarray(data.flat_idx, dtype=np.int64).reshape(-1, 3)
         rows = np.concatenate(data.parts) if data.parts else np.zeros(0, dtype=np.int64)
         starts = np.concatenate([[0], np.cumsum([len(p) for p in data.parts])]).astype(np.int64)
-        return cls(anchor2, np.ascontiguousarray(data.rest.T), flat, data.V[rows],
+        return cls(anchor2, np.ascontiguousarray(data.rest, dtype=np.float64), flat, data.V[rows],
                    (rows[:, None] * 3 + np.arange(3)).ravel(), starts)
 
 
@@ -486,8 +486,8 @@ def _drag_positions(data: BendData, T, theta, angles_of) -> np.ndarray:
         for k in range(3):
             col = a * pl.e1[k]
             col += b * pl.e2[k]
-            col += lay.rest[k, sl]
-            Uf[lay.flat[k, sl]] = col
+            col += lay.rest[sl, k]
+            Uf[lay.flat[sl, k]] = col
 
     def rigid_rows(lo, hi):
         st = lay.rigid_starts

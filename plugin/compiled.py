@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 6
+VERSION = 8
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -55,12 +55,12 @@ def _declare(lib) -> None:
     lib.sd_bend_drag_rows.restype = None
     for kind, ip in (("i32", _i32p), ("i64", _i64p)):
         dots = getattr(lib, f"sd_pair_dots_{kind}")
-        dots.argtypes = [f64p, ip, _i64p, ctypes.c_int64, _i64p, _i64p, ctypes.c_int64, f64p,
+        dots.argtypes = [f64p, ip, ip, ctypes.c_int64, ip, ip, ctypes.c_int64, f64p,
                          ctypes.c_double, ctypes.c_void_p]
         dots.restype = ctypes.c_int64
         faces = getattr(lib, f"sd_region_faces_{kind}")
         faces.argtypes = [ip, ctypes.c_int64, ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8),
-                          _i64p, _i64p, _i64p, _i64p]
+                          ip, _i64p, ip, ip]
         faces.restype = ctypes.c_int64
         near = getattr(lib, f"sd_faces_near_{kind}")
         near.argtypes = [f64p, ip, ctypes.c_int64, f64p, f64p, _i64p]
@@ -210,8 +210,8 @@ def bend_drag_rows(cm1, sn, d1, d2, w, anchor2, e1, e2, rest, flat, lo: int, hi:
             and len(sn) == hi - lo and _is(d1, np.float64, 1) and _is(d2, np.float64, 1)
             and len(d2) == r and _is(w, np.complex128, 1) and len(w) == hi - lo
             and _is(anchor2, np.complex128, 1) and len(anchor2) == r
-            and _is(rest, np.float64, 2) and rest.shape == (3, r)
-            and _is(flat, np.int64, 2) and flat.shape == (3, r) and _is(Uf, np.float64, 1)
+            and _is(rest, np.float64, 2) and rest.shape == (r, 3)
+            and _is(flat, np.int64, 2) and flat.shape == (r, 3) and _is(Uf, np.float64, 1)
             and 0 <= lo <= hi <= r):
         return False
     f64p, f32p = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_float)
@@ -228,21 +228,32 @@ def _faces_kind(F):
     return ("i32", _i32p) if F.dtype == np.int32 else ("i64", _i64p)
 
 
+def pair_index_type(F):
+    """The integer type of the relaxation's face and pair indices beside the faces ``F``
+    (int32 or int64, C order): F's own (int32 below 2**31 faces: half a scan's memory)."""
+    return np.int32 if F.dtype == np.int32 and len(F) < 2**31 - 1 else np.int64
+
+
 def pair_dots(U, F, faces, fa, fb, rest=None, c: float = 0.0) -> np.ndarray | None:
     """``relaxation.pair_dots`` by the kernels, or with ``rest`` the indices of the pairs
-    that fold (``relaxation.folded_pairs``): ``F`` int32 or int64 and ``faces``, ``fa``,
-    ``fb`` int64, all C order. None without the kernels or where their memory ran out (the
-    numpy path then runs)."""
+    that fold (``relaxation.folded_pairs``): ``F`` int32 or int64 (C order), ``faces``,
+    ``fa``, ``fb`` indices (of :func:`pair_index_type` without a copy). None without the
+    kernels or where their memory ran out (the numpy path then runs)."""
     lib = library()
     if lib is None:
         return None
     U = np.ascontiguousarray(U, dtype=np.float64)
     kind, ip = _faces_kind(F)
+    if kind == "i32" and pair_index_type(F) is not np.int32:
+        F = np.ascontiguousarray(F, dtype=np.int64)
+        kind, ip = _faces_kind(F)
+    it = np.int32 if kind == "i32" else np.int64
+    faces, fa, fb = (np.ascontiguousarray(x, dtype=it) for x in (faces, fa, fb))
     f64p = ctypes.POINTER(ctypes.c_double)
     out = np.empty(len(fa), dtype=np.float64 if rest is None else np.int64)
     count = getattr(lib, f"sd_pair_dots_{kind}")(
-        _ptr(U, f64p), _ptr(F, ip), _ptr(faces, _i64p), len(faces), _ptr(fa, _i64p),
-        _ptr(fb, _i64p), len(fa), None if rest is None else _ptr(rest, f64p), c,
+        _ptr(U, f64p), _ptr(F, ip), _ptr(faces, ip), len(faces), _ptr(fa, ip),
+        _ptr(fb, ip), len(fa), None if rest is None else _ptr(rest, f64p), c,
         out.ctypes.data)
     if count < 0:
         return None
@@ -250,21 +261,24 @@ def pair_dots(U, F, faces, fa, fb, rest=None, c: float = 0.0) -> np.ndarray | No
 
 
 def region_faces(F, n: int, movable) -> tuple | None:
-    """(faces, fa, fb): ``relaxation.region_faces`` by the kernels (``F`` (m, 3) int32 or
-    int64, C order, vertices in [0, n); ``movable`` (n,) bool); None without them or where
-    their memory ran out."""
+    """(faces, fa, fb), of :func:`pair_index_type`: ``relaxation.region_faces`` by the
+    kernels (``F`` (m, 3) int32 or int64, C order, vertices in [0, n); ``movable`` (n,)
+    bool); None without them or where their memory ran out."""
     lib = library()
     if lib is None:
         return None
+    if pair_index_type(F) is not F.dtype.type:
+        F = np.ascontiguousarray(F, dtype=np.int64)
     kind, ip = _faces_kind(F)
+    it = pair_index_type(F)
     mv = np.ascontiguousarray(movable, dtype=np.uint8)
-    faces = np.empty(len(F), dtype=np.int64)
+    faces = np.empty(len(F), dtype=it)
     q = np.zeros(1, dtype=np.int64)
-    fa = np.empty(3 * len(F), dtype=np.int64)
-    fb = np.empty(3 * len(F), dtype=np.int64)
+    fa = np.empty(3 * len(F), dtype=it)
+    fb = np.empty(3 * len(F), dtype=it)
     count = getattr(lib, f"sd_region_faces_{kind}")(
-        _ptr(F, ip), len(F), n, _ptr(mv, ctypes.POINTER(ctypes.c_uint8)), _ptr(faces, _i64p),
-        _ptr(q, _i64p), _ptr(fa, _i64p), _ptr(fb, _i64p))
+        _ptr(F, ip), len(F), n, _ptr(mv, ctypes.POINTER(ctypes.c_uint8)), _ptr(faces, ip),
+        _ptr(q, _i64p), _ptr(fa, ip), _ptr(fb, ip))
     if count < 0:
         return None
     # Views of the room: its pages past what was written were never touched (not resident).

@@ -65,7 +65,9 @@ class JointRelaxation:
     faces : (q,) int array
         The faces within one ring of ``movable`` (where a bend can fold).
     fa, fb : (p,) int arrays
-        The pairs of them across an edge, as indices into ``faces``.
+        The pairs of them across an edge, as indices into ``faces``. These three are of
+        ``compiled.pair_index_type(F)``: int32 beside int32 faces (at 5M vertices the
+        pairs are 10M: 84 MB less than int64).
     rest : (p,) float array
         The pairs' normals' dot products in the input.
     boxes : MeshBoxes or None
@@ -123,10 +125,14 @@ def region_faces(F, n: int, movable) -> tuple:
     bool, where a bend of them can fold (indices, in order), and their pairs across each edge
     they share (indices into ``faces``; where more than two share an edge, each with the
     next), in the order of the edges' ends: the kernels' counting sort where they are
-    loaded, else numpy's (the reference, the same arrays)."""
+    loaded, else numpy's (the reference, the same arrays). The indices are of
+    ``compiled.pair_index_type(F)`` (int32 beside int32 faces) either way."""
     F = compiled.faces_array(F)
     fast = compiled.region_faces(F, n, movable) if len(F) else None
-    return fast if fast is not None else region_faces_numpy(F, n, movable)
+    if fast is not None:
+        return fast
+    it = compiled.pair_index_type(F)
+    return tuple(a.astype(it, copy=False) for a in region_faces_numpy(F, n, movable))
 
 
 def region_faces_numpy(F, n: int, movable) -> tuple:

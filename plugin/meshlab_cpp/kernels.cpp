@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 6
+#define SD_KERNELS_VERSION 8
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -200,8 +200,9 @@ SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const doub
  * cosines and sines, numpy's float64 arithmetic in numpy's order): with c = cm1[i] and
  * s = sn[i] (float32, cos - 1 and sin of the angle), w = the target's point at the row's s
  * less its anchor (complex, interleaved), a = c d1 - s d2 + Re w, b = s d1 + c d2 + Im w, and
- * each coordinate k: U[flat[k][i]] = a e1[k] + b e2[k] + rest[k][i]. rest and flat are
- * (3, r) row-major; cm1, sn, w are the block's own (index i - lo). */
+ * each coordinate k: U[flat[i][k]] = a e1[k] + b e2[k] + rest[i][k]. rest and flat are
+ * (r, 3) row-major (the stroke's own rest rows and flat indices: no copy per layout); cm1,
+ * sn, w are the block's own (index i - lo). */
 SD_KERNEL void sd_bend_drag_rows(const float* cm1, const float* sn, const double* d1,
                                  const double* d2, const double* w, const double* anchor2,
                                  const double* e1, const double* e2, const double* rest,
@@ -221,8 +222,8 @@ SD_KERNEL void sd_bend_drag_rows(const float* cm1, const float* sn, const double
 		for (int k = 0; k < 3; ++k) {
 			double col = a * e1[k];
 			col += b * e2[k];
-			col += rest[k * r + i];
-			U[flat[k * r + i]] = col;
+			col += rest[3 * i + k];
+			U[flat[3 * i + k]] = col;
 		}
 	}
 }
@@ -262,11 +263,11 @@ static inline void unit_normal(const double* U, const I* f, double* n)
  * below c, rest's not, the two more than 1e-9 apart, their indices written to out (the
  * return value is their count); without it every dot goes to out (doubles; returns p).
  * relaxation.pair_dots_numpy and folded_pairs_numpy, in their order. -1 where memory ran
- * out. */
+ * out. faces, fa and fb are of F's index type (int32 beside int32 faces: half the memory of
+ * a scan's pairs). */
 template <typename I>
-static int64_t pair_dots(const double* U, const I* F, const int64_t* faces, int64_t q,
-                         const int64_t* fa, const int64_t* fb, int64_t p, const double* rest,
-                         double c, void* out)
+static int64_t pair_dots(const double* U, const I* F, const I* faces, int64_t q, const I* fa,
+                         const I* fb, int64_t p, const double* rest, double c, void* out)
 {
 	std::vector<double> N;
 	try {
@@ -275,11 +276,12 @@ static int64_t pair_dots(const double* U, const I* F, const int64_t* faces, int6
 	catch (...) {
 		return -1;
 	}
-	for (int64_t i = 0; i < q; ++i) unit_normal(U, F + 3 * faces[i], N.data() + 3 * i);
+	for (int64_t i = 0; i < q; ++i)
+		unit_normal(U, F + 3 * static_cast<int64_t>(faces[i]), N.data() + 3 * i);
 	int64_t count = 0;
 	for (int64_t i = 0; i < p; ++i) {
-		const double* x = N.data() + 3 * fa[i];
-		const double* y = N.data() + 3 * fb[i];
+		const double* x = N.data() + 3 * static_cast<int64_t>(fa[i]);
+		const double* y = N.data() + 3 * static_cast<int64_t>(fb[i]);
 		double d = x[0] * y[0];
 		d += x[1] * y[1];
 		d += x[2] * y[2];
@@ -291,8 +293,8 @@ static int64_t pair_dots(const double* U, const I* F, const int64_t* faces, int6
 	return rest == nullptr ? p : count;
 }
 
-SD_KERNEL int64_t sd_pair_dots_i32(const double* U, const int32_t* F, const int64_t* faces,
-                                   int64_t q, const int64_t* fa, const int64_t* fb, int64_t p,
+SD_KERNEL int64_t sd_pair_dots_i32(const double* U, const int32_t* F, const int32_t* faces,
+                                   int64_t q, const int32_t* fa, const int32_t* fb, int64_t p,
                                    const double* rest, double c, void* out)
 {
 	return pair_dots(U, F, faces, q, fa, fb, p, rest, c, out);
@@ -316,8 +318,7 @@ SD_KERNEL int64_t sd_pair_dots_i64(const double* U, const int64_t* F, const int6
 /* region_faces' pairing of the k faces `faces` of F by their sides, with the sides' larger
  * ends and owners held as J (int32 where n and k allow: half the memory). */
 template <typename I, typename J>
-static int64_t pair_sides(const I* F, int64_t n, const int64_t* faces, int64_t k, int64_t* fa,
-                          int64_t* fb)
+static int64_t pair_sides(const I* F, int64_t n, const I* faces, int64_t k, I* fa, I* fb)
 {
 	std::vector<int64_t> start, at;
 	std::vector<J> hi, owner;
@@ -330,7 +331,7 @@ static int64_t pair_sides(const I* F, int64_t n, const int64_t* faces, int64_t k
 		return -1;
 	}
 	for (int64_t i = 0; i < k; ++i) {
-		const I* t = F + 3 * faces[i];
+		const I* t = F + 3 * static_cast<int64_t>(faces[i]);
 		for (int j = 0; j < 3; ++j) ++start[std::min<int64_t>(t[j], t[(j + 1) % 3]) + 1];
 	}
 	for (int64_t v = 0; v < n; ++v) start[v + 1] += start[v];
@@ -341,7 +342,7 @@ static int64_t pair_sides(const I* F, int64_t n, const int64_t* faces, int64_t k
 		return -1;
 	}
 	for (int64_t i = 0; i < k; ++i) {
-		const I* t = F + 3 * faces[i];
+		const I* t = F + 3 * static_cast<int64_t>(faces[i]);
 		for (int j = 0; j < 3; ++j) {
 			const int64_t a = t[j], b = t[(j + 1) % 3];
 			const int64_t slot = at[std::min(a, b)]++;
@@ -365,8 +366,8 @@ static int64_t pair_sides(const I* F, int64_t n, const int64_t* faces, int64_t k
 		}
 		for (int64_t s = lo + 1; s < up; ++s) {
 			if (hi[s] == hi[s - 1]) {
-				fa[count] = owner[s - 1];
-				fb[count] = owner[s];
+				fa[count] = static_cast<I>(owner[s - 1]);
+				fb[count] = static_cast<I>(owner[s]);
 				++count;
 			}
 		}
@@ -381,10 +382,11 @@ static int64_t pair_sides(const I* F, int64_t n, const int64_t* faces, int64_t k
  * faces, written to fa, fb: room for 3 m): the sides (ends sorted) grouped by their smaller
  * end by a counting sort, each group ordered by the larger end (stably: the faces' order,
  * then the sides'), each side paired with the next one of the same edge. Returns the number
- * of pairs, -1 where memory ran out. */
+ * of pairs, -1 where memory ran out. faces, fa and fb are of F's index type (m below 2**31
+ * with int32 faces). */
 template <typename I>
 static int64_t region_faces(const I* F, int64_t m, int64_t n, const uint8_t* movable,
-                            int64_t* faces, int64_t* q, int64_t* fa, int64_t* fb)
+                            I* faces, int64_t* q, I* fa, I* fb)
 {
 	std::vector<uint8_t> near;
 	try {
@@ -401,7 +403,7 @@ static int64_t region_faces(const I* F, int64_t m, int64_t n, const uint8_t* mov
 	int64_t k = 0;
 	for (int64_t f = 0; f < m; ++f) {
 		const I* t = F + 3 * f;
-		if (near[t[0]] || near[t[1]] || near[t[2]]) faces[k++] = f;
+		if (near[t[0]] || near[t[1]] || near[t[2]]) faces[k++] = static_cast<I>(f);
 	}
 	*q = k;
 	std::vector<uint8_t>().swap(near);
@@ -410,8 +412,8 @@ static int64_t region_faces(const I* F, int64_t m, int64_t n, const uint8_t* mov
 }
 
 SD_KERNEL int64_t sd_region_faces_i32(const int32_t* F, int64_t m, int64_t n,
-                                      const uint8_t* movable, int64_t* faces, int64_t* q,
-                                      int64_t* fa, int64_t* fb)
+                                      const uint8_t* movable, int32_t* faces, int64_t* q,
+                                      int32_t* fa, int32_t* fb)
 {
 	return region_faces(F, m, n, movable, faces, q, fa, fb);
 }
