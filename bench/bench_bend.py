@@ -19,8 +19,8 @@ exact drag update (target stroke to positions: what a release and a replay solve
 the live window's update through the per-stroke smoothing basis (``smoothing.drag_basis``,
 built in the background after the first stroke; its build time is given too). Min and
 median of ``--repeat`` runs (at least 20 for the updates). "peak RSS" is the child's peak
-before the phases are timed apart: the mesh, its caches, one stroke, its basis and drag (a
-session's; each timed call's result is let go before the next).
+before the cold call and the phases are timed: the mesh, its caches, one stroke, its basis
+and drag (a session's; each timed call's result is let go before the next).
 
 Peers get the same problem (the long stroke's static vertices fixed, its rigid part moved to
 where our bend put it): Open3D ``deform_as_rigid_as_possible`` with 10 iterations (it factors
@@ -101,8 +101,6 @@ def child_ours(n, stroke, smooth, repeat):
     rep = max(2, repeat // 2) if big else repeat
     out = {"vertices": len(V)}
     with blas_threads():
-        out["cold"], _ = times(lambda: sketch_bend_solve(
-            sketch_bend_precomputation(V, F, cam, ref, smooth=smooth), tgt), rep)
         out["adjacency"], adj = times(lambda: vertex_adjacency(F, len(V)), rep)
         out["face groups"] = times(lambda: face_groups(V, F), rep)[0]
         groups = adj.face_groups(V, F)                         # kept with it, per mesh
@@ -115,15 +113,21 @@ def child_ours(n, stroke, smooth, repeat):
         out["region"] = len(pre.region.region)
         T = target_of(pre, tgt)
         k = max(repeat, 5 if big else 20)
-        out["update"], _ = times(lambda: bend_solve(pre.data, target_of(pre, tgt)), k)
+        out["update"] = times(lambda: bend_solve(pre.data, target_of(pre, tgt)), k)[0]
         if smooth:
-            out["basis build"], _ = times(lambda: pre.prepare_drag(), 1)
-            out["drag"], _ = times(lambda: drag_solve(pre.data, target_of(pre, tgt)), k)
+            out["basis build"] = times(lambda: pre.prepare_drag(), 1)[0]
+            out["drag"] = times(lambda: drag_solve(pre.data, target_of(pre, tgt)), k)[0]
+        # the peak of what a session holds: the mesh's caches, one stroke, its basis and a
+        # drag's positions (the timed results are not kept)
+        out["peak MB"] = peak_mb()
+        if smooth:
             exact, fast = bend_solve(pre.data, T), drag_solve(pre.data, T)
             px = np.linalg.norm(cam.project(exact)[0] - cam.project(fast)[0], axis=1)
             out["drag error px"] = float(px.max())
-        # the peak of what a session holds: the mesh's caches, one stroke and its basis
-        out["peak MB"] = peak_mb()
+            del exact, fast
+        # a one-shot filter call after it (its memory would raise the session's peak)
+        out["cold"], _ = times(lambda: sketch_bend_solve(
+            sketch_bend_precomputation(V, F, cam, ref, smooth=smooth), tgt), rep)
         # phases, as sketch_bend_precomputation runs them
         out["boxes"], boxes = times(lambda: mesh_boxes(V, groups), rep)
         out["lift"], (_, C, plane) = times(lambda: lift_reference(V, F, cam, ref,
