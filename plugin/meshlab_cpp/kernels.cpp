@@ -722,36 +722,31 @@ SD_KERNEL int64_t sd_min_cut_source(int64_t n, const int64_t* indptr, const int6
 			if (meet == NONE) continue;
 			activate(p);                                // it may have more to give
 			++time;
-			/* augment along s .. tail[meet] -> head[meet] .. t by its bottleneck */
+			/* augment along s .. tail[meet] -> head[meet] .. t by its bottleneck: on the
+			 * source's side the flow runs against each node's parent arc (its sister), on
+			 * the sink's side along it; a tree arc it saturates orphans its child */
+			auto used = [&](int64_t v, bool source) {
+				return source ? (parent[v] ^ 1) : parent[v];
+			};
 			int64_t flow = cap[meet];
-			for (int64_t v = tail[meet]; parent[v] != TERMINAL; v = head[parent[v]])
-				flow = std::min(flow, cap[parent[v] ^ 1]);
-			for (int64_t v = head[meet]; parent[v] != TERMINAL; v = head[parent[v]])
-				flow = std::min(flow, cap[parent[v]]);
+			for (const bool source : {true, false})
+				for (int64_t v = source ? tail[meet] : head[meet]; parent[v] != TERMINAL;
+				     v = head[parent[v]])
+					flow = std::min(flow, cap[used(v, source)]);
 			cap[meet] -= flow;
 			cap[meet ^ 1] += flow;
-			for (int64_t v = tail[meet]; parent[v] != TERMINAL;) {
-				const int64_t a = parent[v] ^ 1;
-				const int64_t up = head[parent[v]];
-				cap[a] -= flow;
-				cap[a ^ 1] += flow;
-				if (cap[a] == 0) {
-					parent[v] = ORPHAN;
-					orphans.push_back(v);
+			for (const bool source : {true, false})
+				for (int64_t v = source ? tail[meet] : head[meet]; parent[v] != TERMINAL;) {
+					const int64_t a = used(v, source);
+					const int64_t up = head[parent[v]];
+					cap[a] -= flow;
+					cap[a ^ 1] += flow;
+					if (cap[a] == 0) {
+						parent[v] = ORPHAN;
+						orphans.push_back(v);
+					}
+					v = up;
 				}
-				v = up;
-			}
-			for (int64_t v = head[meet]; parent[v] != TERMINAL;) {
-				const int64_t a = parent[v];
-				const int64_t up = head[a];
-				cap[a] -= flow;
-				cap[a ^ 1] += flow;
-				if (cap[a] == 0) {
-					parent[v] = ORPHAN;
-					orphans.push_back(v);
-				}
-				v = up;
-			}
 			/* adopt the orphans: a parent in their tree still rooted at its terminal, the
 			 * closest one; else they leave the tree, their children orphans too. In their
 			 * library's order: the path's nearest its roots first, then the children of
