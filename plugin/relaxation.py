@@ -31,7 +31,7 @@ from scipy.sparse.linalg import splu
 from . import compiled
 from . import tolerances as tol
 from .quality import FOLD_DEGREES, faces_crossing
-from .spatial import MeshBoxes, mesh_boxes
+from .spatial import MeshBoxes, boxes_at
 from .topology import face_normals, face_sides
 
 
@@ -336,18 +336,6 @@ def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None):
     return 2 * (before[1] - after[1]) + (before[0] - after[0]), X, moved, after
 
 
-def _pose_boxes(rel: JointRelaxation, W) -> MeshBoxes | None:
-    """The chunks' boxes at ``W``: the input's with the chunks of the vertices that moved
-    made again (all of them where more than an eighth moved); None without the input's."""
-    if rel.boxes is None:
-        return None
-    ne = (W.reshape(-1) != rel.V.reshape(-1)).reshape(-1, 3)
-    rows = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
-    if len(rows) > len(W) // 8:
-        return mesh_boxes(W, rel.boxes.groups)
-    return rel.boxes.moved(W, rows)
-
-
 def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
     where that mends it (module docstring); ``U`` itself when it folds nothing."""
@@ -358,7 +346,7 @@ def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     seeds = seeds[rel.movable[seeds]]
     small, large = tol.RELAX_RINGS
     W = np.array(U, dtype=np.float64, copy=True)
-    boxes = _pose_boxes(rel, W)
+    boxes = boxes_at(W, rel.boxes, rel.V) if rel.boxes is not None else None
     for patch in _patches(rel, rel.grown(seeds, small)):
         best = _try(rel, W, patch, boxes)
         if best is None or best[3] != (0, 0):            # not mended: try the larger patch

@@ -344,15 +344,10 @@ def boxes_of(V, F, adjacency) -> MeshBoxes:
         adjacency.work.pose_boxes = (groups, V.copy(), boxes)
         return boxes
     last, boxes = kept[1], kept[2]
-    # a sample of rows first: where much of the mesh moved, every box again, uncompared
-    sample = (V[::61] != last[::61]).any(axis=1)                # NaN counts as moved
-    rows = None
-    if len(sample) == 0 or sample.mean() <= 1 / 8:
-        ne = (V.reshape(-1) != last.reshape(-1)).reshape(-1, 3)
-        rows = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
-        if len(rows) == 0:
-            return boxes
-    if rows is None or len(rows) > len(V) // 8:
+    rows = changed_rows(V, last)
+    if rows is not None and len(rows) == 0:
+        return boxes
+    if rows is None:
         boxes = mesh_boxes(V, groups)
         np.copyto(last, V)
     else:
@@ -361,6 +356,28 @@ def boxes_of(V, F, adjacency) -> MeshBoxes:
         last.reshape(-1)[flat] = V.reshape(-1)[flat]
     adjacency.work.pose_boxes = (groups, last, boxes)
     return boxes
+
+
+def changed_rows(V, last) -> np.ndarray | None:
+    """The rows (increasing) where the pose ``V`` differs from the pose ``last`` (both (n, 3)
+    float64; NaN counts as changed), or None where more than an eighth changed (a sample of
+    the rows is compared first: where much of the mesh moved, nothing more is compared)."""
+    sample = (V[::61] != last[::61]).any(axis=1)
+    if len(sample) and sample.mean() > 1 / 8:
+        return None
+    ne = (V.reshape(-1) != last.reshape(-1)).reshape(-1, 3)
+    rows = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
+    return None if len(rows) > len(V) // 8 else rows
+
+
+def boxes_at(V, boxes: MeshBoxes, last) -> MeshBoxes:
+    """The chunks' boxes at the pose ``V`` from ``boxes``, those at the pose ``last``: the
+    chunks of the rows that changed made again (every chunk where much changed)."""
+    V = np.asarray(V, dtype=np.float64)
+    rows = changed_rows(V, last)
+    if rows is None:
+        return mesh_boxes(V, boxes.groups)
+    return boxes if len(rows) == 0 else _boxes_moved(V, boxes.groups, boxes, rows)
 
 
 def _boxes_moved(V, groups: FaceGroups, boxes: MeshBoxes, rows) -> MeshBoxes:
