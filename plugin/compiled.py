@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 8
+VERSION = 9
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -43,7 +43,7 @@ def _declare(lib) -> None:
     lib.sd_vertex_adjacency.argtypes = [_i32p, ctypes.c_int64, ctypes.c_int64, _i64p, _i32p]
     lib.sd_vertex_adjacency.restype = ctypes.c_int64
     f64p = ctypes.POINTER(ctypes.c_double)
-    lib.sd_smoothing_rows.argtypes = [f64p, f64p, f64p, _i64p, _i32p, _i64p, _i32p,
+    lib.sd_smoothing_rows.argtypes = [f64p, _i64p, _i32p, _i64p, _i32p,
                                       ctypes.c_int64, ctypes.c_int64, ctypes.c_double,
                                       ctypes.c_double, _i64p, f64p, _i32p, f64p, f64p, _i64p,
                                       _i32p, f64p]
@@ -159,8 +159,9 @@ def vertex_adjacency_arrays(F, n: int) -> tuple | None:
 def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: float,
                    ratio: float) -> dict | None:
     """Rows ``lo:hi`` of the smoothing system (``smoothing._system_block``'s dict, the same
-    arrays) by the kernels; None without them, where an index array is not int32 or where
-    the kernel's memory ran out (the caller's numpy code then runs)."""
+    arrays) by the kernels, the positions ``X`` (n, 3) read as they are (float64, C order: no
+    copy); None without them, where an index array is not int32 or where the kernel's memory
+    ran out (the caller's numpy code then runs)."""
     lib = library()
     if lib is None or indices.dtype != np.int32 or local.dtype != np.int32:
         return None
@@ -176,13 +177,12 @@ def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: flo
     ring_cols = np.empty(room, dtype=np.int32)
     ring_w = np.empty(room)
     free = np.ascontiguousarray(free, dtype=np.int64)
-    x, y, z = (np.ascontiguousarray(c, dtype=np.float64) for c in X)
-    nr = lib.sd_smoothing_rows(_ptr(x, f64p), _ptr(y, f64p), _ptr(z, f64p),
-                               _ptr(indptr, _i64p), _ptr(indices, _i32p), _ptr(free, _i64p),
-                               _ptr(local, _i32p), lo, hi, floor, ratio, _ptr(count, _i64p),
-                               _ptr(data, f64p), _ptr(idx, _i32p), _ptr(d, f64p),
-                               _ptr(wc, f64p), _ptr(ring_rows, _i64p), _ptr(ring_cols, _i32p),
-                               _ptr(ring_w, f64p))
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    nr = lib.sd_smoothing_rows(
+        _ptr(X, f64p), _ptr(indptr, _i64p), _ptr(indices, _i32p), _ptr(free, _i64p),
+        _ptr(local, _i32p), lo, hi, floor, ratio, _ptr(count, _i64p), _ptr(data, f64p),
+        _ptr(idx, _i32p), _ptr(d, f64p), _ptr(wc, f64p), _ptr(ring_rows, _i64p),
+        _ptr(ring_cols, _i32p), _ptr(ring_w, f64p))
     if nr < 0:
         return None                               # no memory there: numpy's path says so
     n_in = room - nr

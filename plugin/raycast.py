@@ -357,7 +357,7 @@ def all_hits(V, F, camera: Camera, P, boxes=None):
     split = np.searchsorted(rid, np.arange(len(P) + 1))
     T, den = _plane_hits(V, F, pid, O[rid], D[rid], T)
     front = den < 0
-    merge = tol.HIT_MERGE_RTOL * bbox_diagonal(V)
+    merge = tol.HIT_MERGE_RTOL * (bbox_diagonal(V) if boxes is None else boxes.diagonal())
     for r in range(len(P)):                               # per stroke node, not per vertex
         sl = slice(split[r], split[r + 1])
         t, fr, fc = T[sl], front[sl], pid[sl]

@@ -116,7 +116,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     it = np.int32 if r + len(adjacency.indices) < 2**31 - 1 else np.int64
     local = np.full(adjacency.n, -1, dtype=it)
     local[free] = np.arange(r, dtype=it)
-    X = [np.ascontiguousarray(V[:, k]) for k in range(3)]
+    X = np.ascontiguousarray(V)           # (no copy: V is float64 above, rows as stored)
     # as many blocks at a time as there are workers: a block each up to _BLOCK_ROWS rows in
     # all, else blocks of _LONG_BLOCK rows (their work arrays stay in cache)
     wk = max(1, min(parallel.WORKERS, r // parallel.MIN_ROWS))
@@ -179,8 +179,9 @@ def _system_block_numpy(X, adjacency: VertexAdjacency, free, local, lo: int, hi:
     rows, cols = _rows_of(adjacency, free[lo:hi])
     rows_p, cols_p = rows.astype(np.intp), cols.astype(np.intp)  # numpy gathers by intp
     L2 = np.zeros(len(rows))
-    for x in X:                             # one coordinate at a time: 1-D gathers (take
-        dk = np.take(x[free[lo:hi]], rows_p)  # without out=, which numpy buffers)
+    for k in range(3):                      # one coordinate at a time: 1-D gathers (take
+        x = X[:, k]                         # without out=, which numpy buffers)
+        dk = np.take(x[free[lo:hi]], rows_p)
         dk -= np.take(x, cols_p)
         dk *= dk
         L2 += dk

@@ -253,6 +253,13 @@ class MeshBoxes:
         out = np.where(d > slack, 1, 0) | np.where(d < -slack, 2, 0)
         return self._faces(out.astype(np.uint8), np.zeros(len(d), dtype=bool))
 
+    def diagonal(self) -> float:
+        """The length of the pose's bounding box's diagonal (``topology.bbox_diagonal`` of
+        its positions, the same number: a min and a max of the chunks' are its own)."""
+        if not len(self.lo):
+            return 0.0
+        return float(np.linalg.norm(self.hi.max(axis=0) - self.lo.min(axis=0)))
+
     def near_box(self, lo, hi) -> np.ndarray:
         """The faces (sorted) whose boxes may overlap the closed box ``lo``..``hi`` (3 each):
         all but those whose vertices' chunks all lie beyond one side of it (every face whose

@@ -16,7 +16,7 @@ from sketchdeform.sketch import (
     sketch_bend_precomputation,
     sketch_bend_solve,
 )
-from sketchdeform.topology import vertex_adjacency
+from sketchdeform.topology import bbox_diagonal, vertex_adjacency
 
 
 def shuffled(V, F, seed=0):
@@ -60,6 +60,7 @@ def test_plane_and_window_queries_hold_every_face_the_whole_mesh_finds(order):
     assert np.array_equal(np.sort(groups.faces), np.arange(len(F)))
     for pose in (V0, U):                                     # the rest pose and a bent one
         boxes = spatial.mesh_boxes(pose, groups)
+        assert boxes.diagonal() == bbox_diagonal(pose)       # the same number
         total = 0
         for p, n in planes(pose, 12):
             sd = spatial.plane_distance(pose, p, n)

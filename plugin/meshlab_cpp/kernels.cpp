@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 8
+#define SD_KERNELS_VERSION 9
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -120,14 +120,14 @@ SD_KERNEL int64_t sd_vertex_adjacency(const int32_t* F, int64_t m, int64_t n, in
 /* Rows lo..hi-1 of the smoothing system of the sorted vertices `free` (smoothing.
  * _system_block's arrays, the same arithmetic in the same order): for each row i, vertex
  * v = free[i], its neighbours c in the adjacency (indptr, indices) in order, the weight
- * w = 1 / max(|X_v - X_c|, floor) (the squared length summed x, y, z), d = the sum of the
+ * w = 1 / max(|X_v - X_c|, floor) (X: the mesh's positions, (n, 3) row-major; the squared
+ * length summed x, y, z), d = the sum of the
  * row's w in order, wc = d / ratio. A's row: -w at the local column local[c] of each free
  * neighbour, d + wc at the row's own column lo + i in its sorted place; the others go to the
  * ring (row lo + i, vertex c, w). Sized by the caller: count, d, wc m; data, idx (the row's
  * entries plus one) and the ring arrays the block's adjacency entries plus m. Returns the
  * number of ring entries, -1 where memory ran out. */
-SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const double* z,
-                                    const int64_t* indptr, const int32_t* indices,
+SD_KERNEL int64_t sd_smoothing_rows(const double* X, const int64_t* indptr, const int32_t* indices,
                                     const int64_t* free, const int32_t* local, int64_t lo,
                                     int64_t hi, double floor, double ratio, int64_t* count,
                                     double* data, int32_t* idx, double* d, double* wc,
@@ -151,11 +151,13 @@ SD_KERNEL int64_t sd_smoothing_rows(const double* x, const double* y, const doub
 		for (int64_t j = a; j < b; ++j) {
 			const int32_t c = indices[j];
 			double L2 = 0.0, t;
-			t = x[v] - x[c];
+			const double* p = X + 3 * v;
+			const double* q = X + 3 * static_cast<int64_t>(c);
+			t = p[0] - q[0];
 			L2 += t * t;
-			t = y[v] - y[c];
+			t = p[1] - q[1];
 			L2 += t * t;
-			t = z[v] - z[c];
+			t = p[2] - q[2];
 			L2 += t * t;
 			double len = std::sqrt(L2);
 			if (!(len >= floor)) len = floor;      // np.maximum (no NaN reaches here)
