@@ -8,6 +8,7 @@ system). A session that fails is one row of the table; it does not stop the rest
 from __future__ import annotations
 
 import glob
+import logging
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -305,9 +306,56 @@ def _on_dask(task, items, jobs, address, done):
                                 error=f"on the cluster: {type(e).__name__}: {e}")
             done(i, r)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        undo = quiet_dask_teardown(client if cluster is not None else None)
+        try:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        finally:
+            undo()
+
+
+class _TeardownFilter(logging.Filter):
+    """Lets through only Dask's CRITICAL records."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno >= logging.CRITICAL
+
+
+def _quiet_dask_handlers():
+    """Puts a teardown filter on the handlers of the ``distributed`` logger (Dask's one
+    stderr handler; the loggers below it propagate to it) and gives back its undo."""
+    f = _TeardownFilter()
+    handlers = list(logging.getLogger("distributed").handlers)
+    for h in handlers:
+        h.addFilter(f)
+
+    def undo():
+        for h in handlers:
+            h.removeFilter(f)
+    return undo
+
+
+def _quiet_worker() -> None:
+    """Run on each worker of our own LocalCluster once every result is in: it is closing."""
+    _quiet_dask_handlers()
+
+
+def quiet_dask_teardown(client=None):
+    """Once every result is in, what Dask logs while it shuts down is its own shutdown race,
+    never the batch's: a worker whose heartbeat was in flight when the scheduler closed logs
+    ``Failed to communicate with scheduler during heartbeat`` and a traceback (seen once in CI
+    on a loaded machine, the table all ok). The results' errors are in the table already, so
+    below CRITICAL Dask's records are dropped: in this process (scheduler, nannies, client)
+    until the given undo is called, and on ``client``'s workers (only those of a LocalCluster we
+    started; a scheduler's address is someone else's cluster, left alone) for the rest of their
+    short lives."""
+    if client is not None:
+        try:
+            client.run(_quiet_worker, on_error="ignore")
+        except Exception:                        # noqa: BLE001 - a worker already gone
+            pass
+    return _quiet_dask_handlers()
 
 
 def table(results, seconds, how) -> str:

@@ -233,6 +233,39 @@ def test_render_a_batch_and_batch_errors(tmp_path):
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
+QUIET_TEARDOWN = """
+import logging, distributed
+from sketchdeform.batch import quiet_dask_teardown
+def log(msg):
+    logging.getLogger("distributed.worker").error(msg)
+    logging.getLogger("distributed.worker").critical(msg + "-critical")
+with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                              dashboard_address=None) as c, distributed.Client(c) as cl:
+    cl.run(log, "worker-before")
+    undo = quiet_dask_teardown(cl)
+    cl.run(log, "worker-after")
+    log("here-quiet")
+    undo()
+    log("here-restored")
+"""
+
+
+def test_a_dask_batch_teardown_drops_only_dasks_shutdown_noise(tmp_path):
+    """Once a batch's results are in, Dask's records below CRITICAL are dropped on our
+    LocalCluster's workers and in this process (a worker's heartbeat in flight when the
+    scheduler closes logs a traceback: the race CI met once), until the undo here; before
+    the teardown, and after the undo, they show as ever."""
+    pytest.importorskip("distributed")
+    r = subprocess.run([sys.executable, "-c", QUIET_TEARDOWN], capture_output=True, text=True,
+                       timeout=120, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    for shown in ("worker-before", "worker-before-critical", "worker-after-critical",
+                  "here-quiet-critical", "here-restored"):
+        assert shown in r.stderr, (shown, r.stderr)
+    for dropped in ("worker-after\n", "here-quiet\n"):
+        assert dropped not in r.stderr, (dropped, r.stderr)
+
+
 def test_apply_a_batch_on_a_dask_scheduler(tmp_path):
     """--dask ADDRESS: the sessions run on a cluster that is already up (here a LocalCluster
     this test starts), with the same outputs."""
