@@ -1,8 +1,9 @@
 """Live-window timings (issue 7): frame time and stroke-release-to-result latency in a real
 Open3D window under Xvfb (llvmpipe here), driven by xdotool, on the cow (5.8k triangles) and
-the cow Loop-subdivided twice (93k triangles), and with ``--scan`` the latter split three times
-more by MeshLab's midpoint subdivision (5.9M triangles, 3.0M vertices: drawn through the
-window's stand-in of at most ``tolerances.LIVE_DISPLAY_FACES`` triangles).
+the cow Loop-subdivided twice (93k triangles), and with ``--scan`` the latter split by
+MeshLab's midpoint subdivision to 3.0M vertices (5.9M triangles: three times every edge) and
+to 5.0M (10.0M triangles: then once more its longest edges), drawn through the window's
+stand-in of at most ``tolerances.LIVE_DISPLAY_FACES`` triangles.
 
     python bench/bench_live.py [--scan]
 
@@ -34,7 +35,10 @@ from sketchdeform.harness.xdrive import (  # noqa: E402
 )
 
 
-def subdivided_cow(folder, midpoint=0) -> Path:
+def subdivided_cow(folder, midpoint=0, vertices=0) -> Path:
+    """The cow Loop-subdivided twice, then ``midpoint`` times split at every edge's middle,
+    then (``vertices``) once more at the middle of its edges longer than the length that
+    leaves about that many vertices."""
     import pymeshlab
 
     from sketchdeform.meshio import load_mesh, save_mesh
@@ -46,7 +50,16 @@ def subdivided_cow(folder, midpoint=0) -> Path:
         ms.meshing_surface_subdivision_midpoint(iterations=midpoint,
                                                 threshold=pymeshlab.PercentageValue(0))
     m = ms.current_mesh()
-    path = Path(folder) / f"cow_loop2_mid{midpoint}.ply"
+    if vertices > m.vertex_number():
+        V, F = m.vertex_matrix(), m.face_matrix()
+        E = np.unique(np.sort(np.r_[F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], axis=1), axis=0)
+        length = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+        share = min(1.0, (vertices - len(V)) / len(E))
+        del F, E
+        ms.meshing_surface_subdivision_midpoint(
+            iterations=1, threshold=pymeshlab.PureValue(float(np.quantile(length, 1 - share))))
+        m = ms.current_mesh()
+    path = Path(folder) / f"cow_loop2_mid{midpoint}_{vertices}.ply"
     save_mesh(path, m.vertex_matrix(), m.face_matrix())
     return path
 
@@ -83,7 +96,7 @@ def main():
     import argparse
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scan", action="store_true",
-                    help="add the 3M-vertex cow (its stroke, basis and frames take minutes)")
+                    help="add the cow split to 3.0M and 5.0M vertices (a few minutes)")
     args = ap.parse_args()
     miss = missing_tools()
     if miss:
@@ -96,6 +109,7 @@ def main():
                     one(d, tmp / "cow100k", str(subdivided_cow(tmp)))]
             if args.scan:
                 rows.append(one(d, tmp / "cow3m", str(subdivided_cow(tmp, 3))))
+                rows.append(one(d, tmp / "cow5m", str(subdivided_cow(tmp, 3, 5_000_000))))
         finally:
             d.close()
     print("| triangles (drawn) | frame median | frame p90 | drag updates per second | "

@@ -649,10 +649,12 @@ class DisplayProxy:
     Attributes
     ----------
     vertices : (k,) int64 array
-        The mesh's vertices kept, one per grid cell (the first of the cell's), increasing.
+        The mesh's vertices kept, one per grid cell (the one nearest the mean of the cell's),
+        increasing.
     faces : (g, 3) int32 array
         Faces over ``vertices`` (indices into it): the mesh's faces whose corners fall in
-        three different cells, each set of three cells once, in the mesh's orientation.
+        three different cells, each set of three cells once, in the mesh's orientation, less
+        those turned against the faces they stand for.
     cell : float
         The grid's cell size.
     """
@@ -664,10 +666,14 @@ class DisplayProxy:
 
 def display_proxy(V, F, faces: int) -> DisplayProxy:
     """A stand-in of at most ``faces`` triangles for the mesh (``V``, ``F``), by vertex
-    clustering: the vertices are binned in a grid of cubic cells, each cell drawn as its first
-    vertex, and each face between three cells kept once (what the live window draws of a scan
-    whose every frame would take seconds in a software renderer). The cell starts where a
-    cell holds about as many vertices as the mesh has faces per allowed face, and grows by a
+    clustering: the vertices are binned in a grid of cubic cells, each cell drawn as its vertex
+    nearest the cell's vertices' mean (the first of those equally near), and each face between
+    three cells kept once (what the live window draws of a scan whose every frame would take
+    seconds in a software renderer). A face that turns against the faces it stands for (the
+    sum of their area vectors), or has no area, is left out: it is the back sheet of a fold the
+    clustering made, and drawn it would show as a dark or a see-through speck (3.8 % of the
+    faces on a 5M-vertex cow, before; its other sheets cover the place). The cell starts where
+    a cell holds about as many vertices as the mesh has faces per allowed face, and grows by a
     quarter until the faces fit. A mesh with at most ``faces`` faces is its own stand-in."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
@@ -679,35 +685,74 @@ def display_proxy(V, F, faces: int) -> DisplayProxy:
     edge = float(np.median(np.linalg.norm(V[sample[:, 0]] - V[sample[:, 1]], axis=1)))
     cell = max(edge, 1e-12 * float((hi - lo).max()), 1e-300) * np.sqrt(1.5 * len(F) / limit)
     while True:
-        q = ((V - lo) / cell).astype(np.int64)          # (>= 0: floor)
-        dims = q.max(axis=0) + 1
-        key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
-        del q
-        order = compiled.stable_argsort(key)
-        ks = key[order]
-        new = np.empty(len(ks), dtype=bool)
-        new[:1] = True
-        np.not_equal(ks[1:], ks[:-1], out=new[1:])
-        first = order[new]                              # each cell's first vertex
-        label = np.empty(len(V), dtype=np.int64)
-        label[order] = np.cumsum(new) - 1
-        del key, ks, new, order
+        label, first = _cells(V, lo, cell)
         G = label[F]
         keep = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 0] != G[:, 2])
         G = G[keep]
         a, b, c = G[:, 0], G[:, 1], G[:, 2]
         small, large = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
         k = len(first)
-        tri = (small * k + (a + b + c - small - large)) * k + large if k < 2**21 else None
-        once = np.unique(tri if tri is not None else np.column_stack(
-            [small, a + b + c - small - large, large]), return_index=True,
-            axis=None if tri is not None else 0)[1]
-        G = G[np.sort(once)]
+        tri = (small * k + (a + b + c - small - large)) * k + large if k < 2**21 else \
+            np.column_stack([small, a + b + c - small - large, large])
+        del small, large
+        once, inverse = np.unique(tri, return_index=True, return_inverse=True,
+                                  axis=None if tri.ndim == 1 else 0)[1:]
+        del tri
+        # each face as the sorted cells' turn (+1) or the other (-1), its area vector so turned,
+        # summed over the faces of each set of three cells
+        turn = np.where(((a < b).astype(np.int8) + (b < c) + (c < a)) == 2, 1.0, -1.0)
+        del a, b, c
+        kept = np.flatnonzero(keep)
+        inverse = inverse.ravel()
+        stood = np.zeros((len(once), 3))
+        for s in range(0, len(kept), 1 << 20):           # in blocks: no (faces, 3) copies
+            f = F[kept[s:s + (1 << 20)]]
+            area = np.cross(V[f[:, 1]] - V[f[:, 0]], V[f[:, 2]] - V[f[:, 0]])
+            area *= turn[s:s + len(f), None]
+            for j in range(3):
+                stood[:, j] += np.bincount(inverse[s:s + len(f)], weights=area[:, j],
+                                           minlength=len(once))
+        del kept, inverse
+        G = G[once]
+        X = V[first]
+        drawn = np.cross(X[G[:, 1]] - X[G[:, 0]], X[G[:, 2]] - X[G[:, 0]])
+        agree = np.einsum("ij,ij->i", drawn, stood) * turn[once] > 0
+        G = G[agree][np.argsort(once[agree])]              # in the mesh's order of faces
         if len(G) <= limit:
             break
         cell *= 1.25
-    # the cells in the order of their first vertices, so the kept vertices increase
+    # the cells in the order of their kept vertices, so the kept vertices increase
     order = np.argsort(first, kind="stable")
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
     return DisplayProxy(first[order].astype(np.int64), rank[G].astype(np.int32), float(cell))
+
+
+def _cells(V, lo, cell):
+    """The grid cells of :func:`display_proxy`: each vertex's cell (numbered in the order of
+    the cells' keys) and each cell's vertex nearest the mean of the cell's vertices."""
+    q = ((V - lo) / cell).astype(np.int64)          # (>= 0: floor)
+    dims = q.max(axis=0) + 1
+    key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    del q
+    order = compiled.stable_argsort(key)
+    ks = key[order]
+    new = np.empty(len(ks), dtype=bool)
+    new[:1] = True
+    np.not_equal(ks[1:], ks[:-1], out=new[1:])
+    del key, ks
+    label = np.empty(len(V), dtype=np.int64)
+    label[order] = np.cumsum(new) - 1
+    starts = np.flatnonzero(new)
+    del new
+    count = np.diff(np.r_[starts, len(V)]).astype(np.float64)
+    far = np.zeros(len(V))
+    for j in range(3):                                   # squared distance to the cell's mean
+        mean = np.bincount(label, weights=V[:, j], minlength=len(starts)) / count
+        far += (V[:, j] - mean[label]) ** 2
+    far = far[order]                                     # in cell order, index order within
+    nearest = far == np.minimum.reduceat(far, starts)[label[order]]
+    at = np.flatnonzero(nearest)
+    cells = label[order[at]]
+    first = order[at[np.r_[True, cells[1:] != cells[:-1]]]]
+    return label, first

@@ -251,3 +251,56 @@ def test_the_display_proxy_stands_in_for_a_mesh_with_fewer_faces():
         lo, hi = X[np.unique(G)].min(axis=0), X[np.unique(G)].max(axis=0)
         assert np.all(lo <= V.min(axis=0) + 1.5 * p.cell)
         assert np.all(hi >= V.max(axis=0) - 1.5 * p.cell)
+
+
+def test_the_display_proxy_keeps_no_turned_face_and_covers_the_picture():
+    """Each cell is drawn as its vertex nearest the mean of the cell's vertices; no kept face
+    turns against the mesh's faces it stands for (the sum of their area vectors, worked out
+    here face by face) or has no area; and leaving those out makes no hole: the stand-in,
+    rendered from four sides, covers the mesh's own picture (less an 8 px band at the
+    outline, where a coarser shape may differ)."""
+    from scipy.ndimage import binary_erosion
+
+    from sketchdeform.camera import framing_camera
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.render import render
+    from sketchdeform.spatial import bounds
+    from sketchdeform.topology import display_proxy
+    V, F = load_mesh("builtin:cow")
+    p = display_proxy(V, F, 4000)
+    X, G = V[p.vertices], p.faces.astype(np.int64)
+    q = ((V - bounds(V)[0]) / p.cell).astype(np.int64)
+    cells = {}
+    for i, c in enumerate(map(tuple, q)):
+        cells.setdefault(c, []).append(i)
+    assert len(cells) == len(p.vertices)
+    label = np.empty(len(V), dtype=np.int64)
+    for members in cells.values():
+        m = np.array(members)
+        far = ((V[m] - V[m].mean(axis=0)) ** 2).sum(axis=1)
+        kept = np.intersect1d(m, p.vertices)
+        assert len(kept) == 1 and far[m == kept[0]][0] <= far.min()
+        label[m] = np.searchsorted(p.vertices, kept[0])
+    turn = {}
+    for a, b, c in G:
+        turn[(a, b, c)] = turn[(b, c, a)] = turn[(c, a, b)] = [np.zeros(3)]
+    for f in F:
+        a, b, c = label[f]
+        n = np.cross(V[f[1]] - V[f[0]], V[f[2]] - V[f[0]])
+        if (a, b, c) in turn:
+            turn[(a, b, c)][0] += n
+        elif (a, c, b) in turn:
+            turn[(a, c, b)][0] -= n
+    drawn = np.cross(X[G[:, 1]] - X[G[:, 0]], X[G[:, 2]] - X[G[:, 0]])
+    stood = np.array([turn[tuple(g)][0] for g in G])
+    assert np.all((drawn * stood).sum(axis=1) > 0)
+    red = (1.0, 0.0, 0.0, 1.0)
+
+    def bare(im):
+        return (im[..., 0] == 255) & (im[..., 1] == 0) & (im[..., 2] == 0)
+    for d, up in [((0, 0, 1), (0, 1, 0)), ((1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, 1)),
+                  ((0, 0, -1), (0, 1, 0))]:
+        cam = framing_camera(V, 800, 600, direction=d, up=up)
+        inside = binary_erosion(~bare(render(V, F, cam, background=red)), iterations=8)
+        assert inside.sum() > 10_000
+        assert not np.any(bare(render(X, G, cam, background=red)) & inside), d
