@@ -191,7 +191,7 @@ class LiveWindow:
         self.mesh.vertices = o3d.utility.Vector3dVector(np.ascontiguousarray(U))
         key = (id(c.F), n, id(c.colours()))
         if key != self._mesh_key:
-            faces = c.F if proxy is None else proxy.faces
+            faces = c.F if proxy is None else proxy.triangles()
             colours = vertex_colours(c.colours(), n)
             self.mesh.triangles = o3d.utility.Vector3iVector(
                 np.ascontiguousarray(faces, dtype=np.int32))
@@ -366,7 +366,8 @@ class LiveWindow:
         ft = np.asarray(self.frame_times[1:] or [np.nan]) * 1e3      # the first includes setup
         proxy = self.proxy()
         return {"triangles": int(len(self.c.F)),
-                "drawn_triangles": int(len(self.c.F) if proxy is None else len(proxy.faces)),
+                "drawn_triangles": int(len(self.c.F) if proxy is None else
+                                       len(proxy.faces) + len(proxy.two_sided)),
                 "frames": len(self.frame_times),
                 "frame_ms_median": float(np.median(ft)),
                 "frame_ms_p90": float(np.quantile(ft, 0.9)),

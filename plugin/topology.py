@@ -657,24 +657,39 @@ class DisplayProxy:
         those turned against the faces they stand for.
     cell : float
         The grid's cell size.
+    two_sided : (t,) int array
+        The faces (rows of ``faces``) that turn away from the mesh's own normals at their
+        corners (the area-weighted vertex normals summed): drawn from both sides, as
+        :meth:`triangles` gives them, or a renderer that culls back faces would show the
+        background through them.
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     cell: float
+    two_sided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def triangles(self) -> np.ndarray:
+        """(g + t, 3) int32: what to draw, ``faces`` and each two-sided face again, turned."""
+        if not len(self.two_sided):
+            return self.faces
+        return np.concatenate([self.faces, self.faces[self.two_sided][:, ::-1]])
 
 
 def display_proxy(V, F, faces: int) -> DisplayProxy:
-    """A stand-in of at most ``faces`` triangles for the mesh (``V``, ``F``), by vertex
-    clustering: the vertices are binned in a grid of cubic cells, each cell drawn as its vertex
-    nearest the cell's vertices' mean (the first of those equally near), and each face between
-    three cells kept once (what the live window draws of a scan whose every frame would take
-    seconds in a software renderer). A face that turns against the faces it stands for (the
-    sum of their area vectors), or has no area, is left out: it is the back sheet of a fold the
-    clustering made, and drawn it would show as a dark or a see-through speck (3.8 % of the
-    faces on a 5M-vertex cow, before; its other sheets cover the place). The cell starts where
-    a cell holds about as many vertices as the mesh has faces per allowed face, and grows by a
-    quarter until the faces fit. A mesh with at most ``faces`` faces is its own stand-in."""
+    """A stand-in of at most ``faces`` triangles drawn (two-sided ones twice) for the mesh
+    (``V``, ``F``), by vertex clustering: the vertices are binned in a grid of cubic cells,
+    each cell drawn as its vertex nearest the cell's vertices' mean (the first of those
+    equally near), and each face between three cells kept once (what the live window draws of
+    a scan whose every frame would take seconds in a software renderer). A face that turns
+    against the faces it stands for (the sum of their area vectors), or has no area, is left
+    out: it is the back sheet of a fold the clustering made, and drawn it would show as a dark
+    or a see-through speck (3.8 % of the faces on a 5M-vertex cow, before; its other sheets
+    cover the place). A face that turns away from the mesh's own normals at its corners is
+    drawn from both sides (``two_sided``: culled, it let the background through; 0.6 % of the
+    faces there). The cell starts where a cell holds about as many vertices as the mesh has
+    faces per allowed face, and grows by a quarter until the faces drawn fit. A mesh with at most ``faces`` faces is its own
+    stand-in."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     limit = max(1, int(faces))
@@ -719,13 +734,38 @@ def display_proxy(V, F, faces: int) -> DisplayProxy:
         agree = np.einsum("ij,ij->i", drawn, stood) * turn[once] > 0
         G = G[agree][np.argsort(once[agree])]              # in the mesh's order of faces
         if len(G) <= limit:
-            break
+            two = _turned_from_surface(V, F, first, G)
+            if len(G) + len(two) <= limit:
+                break
         cell *= 1.25
     # the cells in the order of their kept vertices, so the kept vertices increase
     order = np.argsort(first, kind="stable")
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
-    return DisplayProxy(first[order].astype(np.int64), rank[G].astype(np.int32), float(cell))
+    return DisplayProxy(first[order].astype(np.int64), rank[G].astype(np.int32), float(cell),
+                        two)
+
+
+def _turned_from_surface(V, F, kept, G) -> np.ndarray:
+    """The rows of ``G`` (faces over the vertices ``kept``) whose normal points away from the
+    sum of the mesh's own area-weighted vertex normals at their corners (the faces at each
+    kept vertex, in blocks of 1M: only the faces with a kept corner are measured)."""
+    at = np.full(len(V), -1, dtype=np.int64)
+    at[kept] = np.arange(len(kept))
+    N = np.zeros((len(kept), 3))
+    for s in range(0, len(F), 1 << 20):
+        f = np.asarray(F[s:s + (1 << 20)])
+        a = at[f]
+        hit = (a >= 0).any(axis=1)
+        f, a = f[hit], a[hit]
+        area = np.cross(V[f[:, 1]] - V[f[:, 0]], V[f[:, 2]] - V[f[:, 0]])
+        for c in range(3):
+            m = a[:, c] >= 0
+            for j in range(3):
+                N[:, j] += np.bincount(a[m, c], weights=area[m, j], minlength=len(kept))
+    X = V[kept]
+    drawn = np.cross(X[G[:, 1]] - X[G[:, 0]], X[G[:, 2]] - X[G[:, 0]])
+    return np.flatnonzero(np.einsum("ij,ij->i", drawn, N[G].sum(axis=1)) < 0.0)
 
 
 def _cells(V, lo, cell):

@@ -219,7 +219,7 @@ def test_a_mesh_over_the_display_budget_is_drawn_through_a_stand_in(display, tmp
     V, F = load_mesh("builtin:cow")
     assert stats["triangles"] == len(F) and 500 < stats["drawn_triangles"] <= 1500
     proxy = display_proxy(V, F, 1500)
-    assert len(proxy.faces) == stats["drawn_triangles"]
+    assert len(proxy.triangles()) == stats["drawn_triangles"]
     out = tmp_path / "replayed.ply"
     r = subprocess.run([sys.executable, "-m", "sketchdeform.cli", "apply", str(live.out), "-o",
                         str(out)], capture_output=True, text=True)

@@ -304,3 +304,54 @@ def test_the_display_proxy_keeps_no_turned_face_and_covers_the_picture():
         inside = binary_erosion(~bare(render(V, F, cam, background=red)), iterations=8)
         assert inside.sum() > 10_000
         assert not np.any(bare(render(X, G, cam, background=red)) & inside), d
+
+
+def test_the_display_proxy_draws_both_sides_of_faces_turned_from_the_surface():
+    """``two_sided``: exactly the stand-in's faces whose normal points away from the mesh's
+    own area-weighted vertex normals summed at their corners (worked out here from every
+    face), and drawing them from both sides (``triangles()``) leaves, with back faces culled
+    as the live window draws a closed mesh, less than half the see-through pixels inside the
+    mesh's picture that the faces alone leave (the cow Loop-split twice, 93k faces, in a
+    stand-in of 20k, from four sides)."""
+    import pymeshlab
+    from scipy.ndimage import binary_erosion
+
+    from sketchdeform.camera import framing_camera
+    from sketchdeform.meshio import load_mesh
+    from sketchdeform.render import render
+    from sketchdeform.topology import display_proxy
+    V, F = load_mesh("builtin:cow")
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)))
+    ms.meshing_surface_subdivision_loop(iterations=2, threshold=pymeshlab.PercentageValue(0))
+    V, F = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+    p = display_proxy(V, F, 20_000)
+    X, G = V[p.vertices], p.faces.astype(np.int64)
+    area = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    N = np.zeros_like(V)
+    for c in range(3):
+        np.add.at(N, F[:, c], area)
+    drawn = np.cross(X[G[:, 1]] - X[G[:, 0]], X[G[:, 2]] - X[G[:, 0]])
+    away = np.flatnonzero((drawn * N[p.vertices][G].sum(axis=1)).sum(axis=1) < 0)
+    assert 0 < len(away) < 0.02 * len(G) and np.array_equal(p.two_sided, away)
+    T = p.triangles()
+    assert len(T) == len(G) + len(away) and np.array_equal(T[:len(G)], p.faces)
+    assert np.array_equal(T[len(G):], p.faces[away][:, ::-1])
+    red = (1.0, 0.0, 0.0, 1.0)
+
+    def bare(im):
+        return (im[..., 0] == 255) & (im[..., 1] == 0) & (im[..., 2] == 0)
+
+    def front(Y, faces, cam):
+        faces = np.asarray(faces, dtype=np.int64)
+        n = np.cross(Y[faces[:, 1]] - Y[faces[:, 0]], Y[faces[:, 2]] - Y[faces[:, 0]])
+        return faces[(n * (cam.eye - Y[faces].mean(axis=1))).sum(axis=1) > 0]
+    alone = both = 0
+    for d, up in [((0, 0, 1), (0, 1, 0)), ((1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, 1)),
+                  ((0, 0, -1), (0, 1, 0))]:
+        cam = framing_camera(V, 1200, 900, direction=d, up=up)
+        inside = binary_erosion(~bare(render(V, front(V, F, cam), cam, background=red)),
+                                iterations=4)
+        alone += int((bare(render(X, front(X, G, cam), cam, background=red)) & inside).sum())
+        both += int((bare(render(X, front(X, T, cam), cam, background=red)) & inside).sum())
+    assert alone > 40 and both < alone / 2, (alone, both)
