@@ -53,7 +53,9 @@ def _row(e):
     target = np.asarray(e.target, float)
     raw, U = pre.drag(target), pre.solve(target)            # no basis: drag is unrelaxed
     moved = np.flatnonzero((U != raw).any(axis=1))
-    where = pre.region.region[pre.s < 0.2] if not len(moved) else moved
+    # the joint: the vertices relaxed, else the region's first twentieth along the curve
+    where = moved if len(moved) else \
+        pre.region.region[np.argsort(pre.s, kind="stable")[:max(1, len(pre.s) // 20)]]
     near = close_up(cam, U[where].mean(axis=0))
     print(f"{e.name}: {len(moved)} vertices relaxed")
     return side_by_side(*(render(X, F, near, face_colors=colours(V, F, X)) for X in (V, raw, U)))
