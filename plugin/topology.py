@@ -688,8 +688,8 @@ def display_proxy(V, F, faces: int) -> DisplayProxy:
     cover the place). A face that turns away from the mesh's own normals at its corners is
     drawn from both sides (``two_sided``: culled, it let the background through; 0.6 % of the
     faces there). The cell starts where a cell holds about as many vertices as the mesh has
-    faces per allowed face, and grows by a quarter until the faces drawn fit. A mesh with at most ``faces`` faces is its own
-    stand-in."""
+    faces per allowed face, and grows by a quarter until the faces drawn fit. A mesh with at
+    most ``faces`` faces is its own stand-in."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     limit = max(1, int(faces))
@@ -700,13 +700,13 @@ def display_proxy(V, F, faces: int) -> DisplayProxy:
     edge = float(np.median(np.linalg.norm(V[sample[:, 0]] - V[sample[:, 1]], axis=1)))
     cell = max(edge, 1e-12 * float((hi - lo).max()), 1e-300) * np.sqrt(1.5 * len(F) / limit)
     while True:
-        label, first = _cells(V, lo, cell)
+        label, chosen = _cells(V, lo, cell)
         G = label[F]
         keep = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 0] != G[:, 2])
         G = G[keep]
         a, b, c = G[:, 0], G[:, 1], G[:, 2]
         small, large = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
-        k = len(first)
+        k = len(chosen)
         tri = (small * k + (a + b + c - small - large)) * k + large if k < 2**21 else \
             np.column_stack([small, a + b + c - small - large, large])
         del small, large
@@ -729,27 +729,28 @@ def display_proxy(V, F, faces: int) -> DisplayProxy:
                                            minlength=len(once))
         del kept, inverse
         G = G[once]
-        X = V[first]
+        X = V[chosen]
         drawn = np.cross(X[G[:, 1]] - X[G[:, 0]], X[G[:, 2]] - X[G[:, 0]])
         agree = np.einsum("ij,ij->i", drawn, stood) * turn[once] > 0
         G = G[agree][np.argsort(once[agree])]              # in the mesh's order of faces
         if len(G) <= limit:
-            two = _turned_from_surface(V, F, first, G)
+            two = _turned_from_surface(V, F, chosen, G)
             if len(G) + len(two) <= limit:
                 break
         cell *= 1.25
     # the cells in the order of their kept vertices, so the kept vertices increase
-    order = np.argsort(first, kind="stable")
+    order = np.argsort(chosen, kind="stable")
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
-    return DisplayProxy(first[order].astype(np.int64), rank[G].astype(np.int32), float(cell),
+    return DisplayProxy(chosen[order].astype(np.int64), rank[G].astype(np.int32), float(cell),
                         two)
 
 
 def _turned_from_surface(V, F, kept, G) -> np.ndarray:
     """The rows of ``G`` (faces over the vertices ``kept``) whose normal points away from the
-    sum of the mesh's own area-weighted vertex normals at their corners (the faces at each
-    kept vertex, in blocks of 1M: only the faces with a kept corner are measured)."""
+    sum of the mesh's own area-weighted vertex normals at their corners: ``vertex_normals``'
+    sums before their scaling, at the kept vertices only (the faces with a kept corner, in
+    blocks of 1M faces; the whole mesh's would take about 1 GB at 5M vertices)."""
     at = np.full(len(V), -1, dtype=np.int64)
     at[kept] = np.arange(len(kept))
     N = np.zeros((len(kept), 3))
@@ -794,5 +795,5 @@ def _cells(V, lo, cell):
     nearest = far == np.minimum.reduceat(far, starts)[label[order]]
     at = np.flatnonzero(nearest)
     cells = label[order[at]]
-    first = order[at[np.r_[True, cells[1:] != cells[:-1]]]]
-    return label, first
+    chosen = order[at[np.r_[True, cells[1:] != cells[:-1]]]]
+    return label, chosen
