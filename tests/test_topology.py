@@ -253,6 +253,17 @@ def test_the_display_proxy_stands_in_for_a_mesh_with_fewer_faces():
         assert np.all(hi >= V.max(axis=0) - 1.5 * p.cell)
 
 
+#: Four framing directions (and ups) the stand-in's renders are checked from.
+FOUR_SIDES = [((0, 0, 1), (0, 1, 0)), ((1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, 1)),
+              ((0, 0, -1), (0, 1, 0))]
+RED = (1.0, 0.0, 0.0, 1.0)
+
+
+def bare(im):
+    """Where a render shows its red background."""
+    return (im[..., 0] == 255) & (im[..., 1] == 0) & (im[..., 2] == 0)
+
+
 def test_the_display_proxy_keeps_no_turned_face_and_covers_the_picture():
     """Each cell is drawn as its vertex nearest the mean of the cell's vertices; no kept face
     turns against the mesh's faces it stands for (the sum of their area vectors, worked out
@@ -294,16 +305,11 @@ def test_the_display_proxy_keeps_no_turned_face_and_covers_the_picture():
     drawn = np.cross(X[G[:, 1]] - X[G[:, 0]], X[G[:, 2]] - X[G[:, 0]])
     stood = np.array([turn[tuple(g)][0] for g in G])
     assert np.all((drawn * stood).sum(axis=1) > 0)
-    red = (1.0, 0.0, 0.0, 1.0)
-
-    def bare(im):
-        return (im[..., 0] == 255) & (im[..., 1] == 0) & (im[..., 2] == 0)
-    for d, up in [((0, 0, 1), (0, 1, 0)), ((1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, 1)),
-                  ((0, 0, -1), (0, 1, 0))]:
+    for d, up in FOUR_SIDES:
         cam = framing_camera(V, 800, 600, direction=d, up=up)
-        inside = binary_erosion(~bare(render(V, F, cam, background=red)), iterations=8)
+        inside = binary_erosion(~bare(render(V, F, cam, background=RED)), iterations=8)
         assert inside.sum() > 10_000
-        assert not np.any(bare(render(X, G, cam, background=red)) & inside), d
+        assert not np.any(bare(render(X, G, cam, background=RED)) & inside), d
 
 
 def test_the_display_proxy_draws_both_sides_of_faces_turned_from_the_surface():
@@ -337,21 +343,16 @@ def test_the_display_proxy_draws_both_sides_of_faces_turned_from_the_surface():
     T = p.triangles()
     assert len(T) == len(G) + len(away) and np.array_equal(T[:len(G)], p.faces)
     assert np.array_equal(T[len(G):], p.faces[away][:, ::-1])
-    red = (1.0, 0.0, 0.0, 1.0)
-
-    def bare(im):
-        return (im[..., 0] == 255) & (im[..., 1] == 0) & (im[..., 2] == 0)
 
     def front(Y, faces, cam):
         faces = np.asarray(faces, dtype=np.int64)
         n = np.cross(Y[faces[:, 1]] - Y[faces[:, 0]], Y[faces[:, 2]] - Y[faces[:, 0]])
         return faces[(n * (cam.eye - Y[faces].mean(axis=1))).sum(axis=1) > 0]
     alone = both = 0
-    for d, up in [((0, 0, 1), (0, 1, 0)), ((1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, 1)),
-                  ((0, 0, -1), (0, 1, 0))]:
+    for d, up in FOUR_SIDES:
         cam = framing_camera(V, 1200, 900, direction=d, up=up)
-        inside = binary_erosion(~bare(render(V, front(V, F, cam), cam, background=red)),
+        inside = binary_erosion(~bare(render(V, front(V, F, cam), cam, background=RED)),
                                 iterations=4)
-        alone += int((bare(render(X, front(X, G, cam), cam, background=red)) & inside).sum())
-        both += int((bare(render(X, front(X, T, cam), cam, background=red)) & inside).sum())
+        alone += int((bare(render(X, front(X, G, cam), cam, background=RED)) & inside).sum())
+        both += int((bare(render(X, front(X, T, cam), cam, background=RED)) & inside).sum())
     assert alone > 40 and both < alone / 2, (alone, both)
