@@ -203,7 +203,7 @@ class DragLayout:
 
 
 def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None,
-                        smooth=False, joint=0.0) -> BendData:
+                        smooth=False, joint=0.0, diagonal=None) -> BendData:
     """Per-stroke precomputation: skin the region to the reference curve (paper 4.3).
 
     Parameters
@@ -221,12 +221,15 @@ def bend_precomputation(V, C, plane: SketchPlane, region: Region, adjacency=None
         Smooth s now and theta at every update (paper 5.4); default False.
     joint : float, optional
         ``BendData.joint``: the length in s of the joint at the start cut (default 0).
+    diagonal : float, optional
+        The mesh's bounding-box diagonal where the caller has it (``spatial.MeshBoxes``):
+        the smoothing's scale, else computed from ``V``.
 
     Returns
     -------
     BendData
     """
-    skin = skin_region(V, C, region, adjacency, smooth, smooth_s=True)
+    skin = skin_region(V, C, region, adjacency, smooth, smooth_s=True, diagonal=diagonal)
     D = skin.rest - skin.anchors
     d1, d2 = D @ plane.e1, D @ plane.e2
     a_ref = blended_direction(plane.coords(skin.curve), skin.s,

@@ -329,7 +329,8 @@ def sketch_bend_precomputation(V, F, camera: Camera, reference, name="reference"
     if smooth and tol.JOINT_PX > 0:
         joint = tol.JOINT_PX * pixel_size(camera, plane.origin) / max(length(C), 1e-300)
     return BendStroke(camera, Q, C, plane, region,
-                      bend_precomputation(V, C, plane, region, adjacency, smooth, joint),
+                      bend_precomputation(V, C, plane, region, adjacency, smooth, joint,
+                                          _diagonal(boxes)),
                       np.asarray(F), boxes)
 
 
@@ -337,6 +338,12 @@ def _boxes(V, F, adjacency):
     """The faces' boxes at this pose where the caller keeps the mesh's adjacency (the
     grouping is kept with it), else None."""
     return boxes_of(V, F, adjacency) if adjacency is not None else None
+
+
+def _diagonal(boxes) -> float | None:
+    """The pose's bounding-box diagonal from its chunk boxes where there are some (the same
+    number as ``topology.bbox_diagonal``, without a pass over the vertices), else None."""
+    return boxes.diagonal() if boxes is not None and len(boxes.lo) else None
 
 
 def curve_sigma(camera: Camera, point) -> float:
@@ -444,7 +451,8 @@ def sketch_axis_precomputation(V, F, camera: Camera, reference, name="reference"
     body = stroke_body(V, F, camera, filtered_stroke(reference, name=name), adjacency, boxes)
     region = region_of_interest(V, F, A, adjacency, band_width(camera, A[0]), boxes=boxes,
                                 body=body, camera=camera)
-    return AxisStroke(camera, A, axis_precomputation(V, A, region, adjacency, smooth))
+    return AxisStroke(camera, A, axis_precomputation(V, A, region, adjacency, smooth,
+                                                     _diagonal(boxes)))
 
 
 def twist_angle(op: Twist, key="operation") -> float:

@@ -457,12 +457,13 @@ class SkinnedRegion:
 
 
 def skin_region(V, C, region: Region, adjacency=None, smooth=False,
-                smooth_s=False) -> SkinnedRegion:
+                smooth_s=False, diagonal=None) -> SkinnedRegion:
     """Skin the region to the curve ``C`` (k, 3): each vertex's parameter s, its curve point
     and the rigid parts' virtual vertices; with ``smooth`` (which needs the mesh's
     ``adjacency``) the smoothing system of the region's parameters (paper 5.4), and with
     ``smooth_s`` s itself smoothed by it (a bend's, once per stroke). Vertices past the far end
-    hang on the curve's last point: held, not smoothed."""
+    hang on the curve's last point: held, not smoothed. ``diagonal``: the mesh's bounding-box
+    diagonal where the caller has it (``smoothing.smoothing_precomputation``)."""
     V = np.asarray(V, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
     idx = region.region
@@ -475,7 +476,8 @@ def skin_region(V, C, region: Region, adjacency=None, smooth=False,
         if len(bindings) and adjacency is not None:
             # attached pieces: the skin's field (the region's rows: all its system reads)
             adjacency = adjacency.with_edges(bindings, rows=idx)
-        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0)
+        smoothing, ring, free = region_smoothing(V, adjacency, region, idx, s >= 1.0,
+                                                   diagonal)
         if smooth_s:
             s = s.copy()
             s[free] = np.clip(smoothing_solve(smoothing, s[free], ring(s_rigid, s)), 0.0, 1.0)

@@ -83,7 +83,7 @@ def _rows_of(adj: VertexAdjacency, free):
 
 
 def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
-                             method=None) -> SmoothingData:
+                             method=None, diagonal=None) -> SmoothingData:
     """Build (and for "lu", factor) the smoothing system of the vertices ``free``.
 
     Parameters
@@ -97,6 +97,10 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     ratio : float, optional
         sum_j w_ij / w_c,i (default 10, the paper's); larger smooths more.
     method : {"lu", "cg"}, optional
+    diagonal : float, optional
+        The length of ``V``'s bounding box's diagonal (the edge length floor's scale) where
+        the caller has it (``spatial.MeshBoxes.diagonal``, the same number); None: computed
+        here, a pass over the whole mesh.
 
     Returns
     -------
@@ -111,7 +115,7 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     if method not in ("lu", "cg"):
         raise ValueError(f"smoothing method must be 'lu' or 'cg', got {method!r}")
     r = len(free)
-    diag = bbox_diagonal(V) if len(V) else 1.0
+    diag = diagonal if diagonal is not None else bbox_diagonal(V) if len(V) else 1.0
     floor = tol.SMOOTHING_MIN_EDGE_RTOL * diag
     it = np.int32 if r + len(adjacency.indices) < 2**31 - 1 else np.int64
     local = np.full(adjacency.n, -1, dtype=it)
@@ -508,15 +512,15 @@ class RingValues:
         return out
 
 
-def region_smoothing(V, adjacency: VertexAdjacency, region, idx, pinned):
+def region_smoothing(V, adjacency: VertexAdjacency, region, idx, pinned, diagonal=None):
     """The smoothing system of a region (``region_of_interest.Region``; ``idx`` (r,) its
-    sorted vertex indices) with the rows ``pinned`` (r,) bool held fixed; returns
-    (SmoothingData, RingValues, free (r,) bool)."""
+    sorted vertex indices) with the rows ``pinned`` (r,) bool held fixed (``diagonal``: as
+    :func:`smoothing_precomputation`'s); returns (SmoothingData, RingValues, free (r,) bool)."""
     if adjacency is None:
         raise ValueError("smoothing needs the mesh's adjacency (topology.vertex_adjacency(F, "
                          "len(V))); pass adjacency=, or smooth=False")
     free = ~np.asarray(pinned, dtype=bool)
-    data = smoothing_precomputation(V, adjacency, idx[free])
+    data = smoothing_precomputation(V, adjacency, idx[free], diagonal=diagonal)
     lab = np.asarray(region.labels)[data.ring]
     part = np.where(lab == RIGID, region.parts[data.ring], -1)
     pos = np.searchsorted(idx, data.ring)

@@ -84,10 +84,12 @@ class AxisData(SkinnedRegion):
     normal: np.ndarray
 
 
-def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False) -> AxisData:
+def axis_precomputation(V, A, region: Region, adjacency=None, smooth=False,
+                        diagonal=None) -> AxisData:
     """Skin the region to the axis ``A`` (k, 3); with ``smooth`` (which needs the mesh's
-    ``adjacency``) also build the smoothing system of the twist angle (paper 5.4)."""
-    skin = skin_region(V, A, region, adjacency, smooth)
+    ``adjacency``) also build the smoothing system of the twist angle (paper 5.4)
+    (``diagonal``: the mesh's bounding-box diagonal where the caller has it)."""
+    skin = skin_region(V, A, region, adjacency, smooth, diagonal=diagonal)
     K = blended_tangent(skin.curve, skin.s, arc_length_parameters(skin.curve))
     D = skin.rest - skin.anchors
     kd = (K * D).sum(axis=1)

@@ -348,3 +348,31 @@ def test_the_conjugate_gradient_resolves_every_row_where_a_few_weigh_far_more():
             assert np.array_equal(got, scipy_x)
         else:
             assert np.abs(scipy_x - exact).max() > 100 * bound      # scipy's stops early
+
+
+def test_the_diagonal_from_the_boxes_gives_the_same_system(cow):
+    """A stroke on a kept adjacency reads the edge floor's scale from the chunk boxes (no pass
+    over the mesh): with two region edges shorter than the floor, the system is the one built
+    from the vertices' own diagonal, entry for entry, and so is the stroke's."""
+    from sketchdeform.spatial import boxes_of
+    V, F = cow
+    V = V.copy()
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    adj = vertex_adjacency(F, len(V))
+    idx = sketch_bend_precomputation(V, F, op.camera, op.reference).data.idx
+    for i in idx[[len(idx) // 3, len(idx) // 2]]:   # a neighbour 1e-14 of the diagonal away
+        j = adj.indices[adj.indptr[i]]
+        V[i] = V[j] + 1e-14 * (V[i] - V[j]) / np.linalg.norm(V[i] - V[j])
+    boxes = boxes_of(V, F, adj)
+    assert boxes.diagonal() == diag(V)
+    want = smoothing_precomputation(V, adj, idx)
+    got = smoothing_precomputation(V, adj, idx, diagonal=boxes.diagonal())
+    assert np.array_equal(got.A.toarray(), want.A.toarray())
+    assert np.array_equal(got.B.toarray(), want.B.toarray())
+    # another scale changes the two short edges' rows: the system does read it
+    far = smoothing_precomputation(V, adj, idx, diagonal=1e6 * boxes.diagonal())
+    assert not np.array_equal(far.A.toarray(), want.A.toarray())
+    kept = sketch_bend_precomputation(V, F, op.camera, op.reference, adjacency=adj).data
+    alone = sketch_bend_precomputation(V, F, op.camera, op.reference).data
+    assert np.array_equal(kept.s, alone.s)
+    assert np.array_equal(kept.smoothing.A.toarray(), alone.smoothing.A.toarray())
