@@ -186,8 +186,10 @@ def smoothing_rows(X, indptr, indices, free, local, lo: int, hi: int, floor: flo
     if nr < 0:
         return None                               # no memory there: numpy's path says so
     n_in = room - nr
+    # the ring's entries are few: copies, not views that would hold the rooms sized for all
     return {"count": count, "data": data[:n_in + m], "idx": idx[:n_in + m], "d": d, "wc": wc,
-            "ring_rows": ring_rows[:nr], "ring_cols": ring_cols[:nr], "ring_w": ring_w[:nr]}
+            "ring_rows": ring_rows[:nr].copy(), "ring_cols": ring_cols[:nr].copy(),
+            "ring_w": ring_w[:nr].copy()}
 
 
 def _is(a, dtype, ndim) -> bool:

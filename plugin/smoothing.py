@@ -136,11 +136,20 @@ def smoothing_precomputation(V, adjacency: VertexAdjacency, free, ratio=None,
     # every product with A) are those of ``sp.diags(d + wc) - W``; built in blocks of rows,
     # so the per-entry work arrays stay small (measured: docs/SETTINGS.md).
     def cat(k, blocks=blocks):              # one block (most regions): no copy
-        return blocks[0][k] if len(blocks) == 1 else \
-            np.concatenate([b[k] for b in blocks]) if blocks else np.zeros(0)
+        if len(blocks) <= 1:
+            return blocks[0].pop(k) if blocks else np.zeros(0)
+        # np.concatenate's array, each block's part let go once copied in: the blocks and
+        # the whole system are not held at once (on a scan, the command's peak memory)
+        out = np.empty(sum(len(b[k]) for b in blocks), dtype=blocks[0][k].dtype)
+        at = 0
+        for b in blocks:
+            part = b.pop(k)
+            out[at:at + len(part)] = part
+            at += len(part)
+        return out
     indptr = np.zeros(r + 1, dtype=np.int64)
     np.cumsum(cat("count"), out=indptr[1:])
-    A = sp.csr_matrix((cat("data"), cat("idx").astype(it), indptr), shape=(r, r))
+    A = sp.csr_matrix((cat("data"), cat("idx").astype(it, copy=False), indptr), shape=(r, r))
     A.has_sorted_indices = True
     d, wc = cat("d"), cat("wc")
     ring, rc = np.unique(cat("ring_cols").astype(np.int64), return_inverse=True)
