@@ -389,6 +389,12 @@ def _field_angles(data: BendData, theta):
     return angles_of
 
 
+#: Region rows a core moves at a time in :func:`_positions` (elementwise: any split gives the
+#: same positions; a block's work arrays are a few MB, not the region's size, which on a scan
+#: was the command's peak memory).
+_POSITION_ROWS = 1 << 15
+
+
 def _positions(data: BendData, T, theta, angles_of) -> np.ndarray:
     """Eq. 6 over the region (rows split over the cores) and the rigid parts' transforms:
     ``angles_of(sl)`` gives the region rows' angles, a new float64 array."""
@@ -398,7 +404,11 @@ def _positions(data: BendData, T, theta, angles_of) -> np.ndarray:
     flat = data.flat_idx.reshape(-1, 3)
     th_rigid = _rigid_angles(data, theta)
 
-    def part(sl):                         # region rows sl, elementwise throughout
+    def part(sl):                         # in blocks: the work arrays stay small
+        for lo in range(sl.start, sl.stop, _POSITION_ROWS):
+            rows(slice(lo, min(sl.stop, lo + _POSITION_ROWS)))
+
+    def rows(sl):                         # region rows sl, elementwise throughout
         s = data.s[sl]
         th = angles_of(sl)
         cm1 = np.cos(th)

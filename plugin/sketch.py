@@ -112,16 +112,30 @@ class BendStroke(_SkinnedStroke):
         the exact update and the morph's frames go through it where the stroke smooths (paper
         5.4; ``tolerances.RELAX_RINGS`` empty turns it off); ``U`` itself where nothing
         folds."""
-        if not self.smoothed or self.F is None or not tol.RELAX_RINGS:
+        if not self._relaxes():
             return U
         with self._relaxation_lock:
             if self._relaxation is None:
-                movable = self.region.labels == REGION
-                if self.region.attached is not None:
-                    movable[self.region.attached] = False
-                self._relaxation = relaxation_precomputation(self.data.V, self.F, movable,
-                                                             self.boxes)
+                inputs = self.relaxation_inputs()
+                assert inputs is not None
+                self._relaxation = relaxation_precomputation(*inputs)
         return relaxed(self._relaxation, U)
+
+    def _relaxes(self) -> bool:
+        """Whether :meth:`relax` builds a joint relaxation for this stroke."""
+        return self.smoothed and self.F is not None and bool(tol.RELAX_RINGS)
+
+    def relaxation_inputs(self) -> tuple | None:
+        """(V, F, movable, boxes): what the joint relaxation of this stroke is built from
+        (``relaxation.relaxation_precomputation``): the rest positions, the faces, the region's
+        vertices less its attached pieces, the chunk boxes; None where :meth:`relax` leaves a
+        result as it is."""
+        if not self._relaxes():
+            return None
+        movable = self.region.labels == REGION
+        if self.region.attached is not None:
+            movable[self.region.attached] = False
+        return self.data.V, self.F, movable, self.boxes
 
     def vertex_parameters(self) -> np.ndarray:
         """(n,) every vertex's s, the paper's Fig. 3 ramp: 0 on the static part, the curve
@@ -491,9 +505,14 @@ def apply_operation(V, F, op: Operation, key="operation", adjacency=None):
 
 
 @pinned_blas
-def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None):
+def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None,
+                           keep=True):
     """:func:`apply_operation`, and as a fourth result the ``refinement.FaceLineage`` of a
-    refining bend over ``F`` (None for every other operation: its faces are ``F``)."""
+    refining bend over ``F`` (None for every other operation: its faces are ``F``).
+    ``keep`` False: the caller has no use for the third result (a replay), which is then
+    None, and a bend lets its skinning and smoothing system go before its joint relaxation
+    is built (the same positions; the two are not held at once: on a scan, the difference
+    is the command's peak memory)."""
     match op:
         case View():
             return V, F, None, None
@@ -504,20 +523,27 @@ def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None)
             name = field_key(key, "target")
             if op.refine:
                 r = pre.refined(F, op.target, op.turning_offset, name)
-                return checked_result(r.U, key), r.F, pre, r.lineage
-            return (checked_result(pre.solve(op.target, op.turning_offset, name), key), F,
-                    pre, None)
+                return checked_result(r.U, key), r.F, pre if keep else None, r.lineage
+            if keep:
+                return (checked_result(pre.solve(op.target, op.turning_offset, name), key), F,
+                        pre, None)
+            U = bend_solve(pre.data, pre.target_curve(op.target, op.turning_offset, name))
+            inputs = pre.relaxation_inputs()
+            del pre                          # (its skinning, smoothing system and boxes)
+            if inputs is not None:
+                U = relaxed(relaxation_precomputation(*inputs), U)
+            return checked_result(U, key), F, None, None
         case Twist():
             theta = twist_angle(op, key)
             axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               field_key(key, "reference"), adjacency, op.smooth)
             return checked_result(axis.twist(theta, op.speed, name=field_key(key, "speed")),
-                                  key), F, axis, None
+                                  key), F, axis if keep else None, None
         case Scale():
             axis = sketch_axis_precomputation(V, F, op.camera, op.reference,
                                               field_key(key, "reference"), adjacency, op.smooth)
             return (checked_result(axis.scale(op.profile, field_key(key, "profile")), key), F,
-                    axis, None)
+                    axis if keep else None, None)
     raise SketchDeformError(f"{key}: not an operation ({type(op).__name__}); build a Bend, "
                             f"Twist, Scale or View")
 
@@ -591,7 +617,8 @@ def replay_traced(V, F, operations, progress=None, key=None) -> tuple:
         if progress is not None:
             progress(i, op)
         name = f"operations[{i}]" if key is None else key
-        U, F, _, step = apply_operation_traced(U, F, op, name, cache.of(F, len(U)))
+        U, F, _, step = apply_operation_traced(U, F, op, name, cache.of(F, len(U)),
+                                               keep=False)
         lineage = then(lineage, step)
     return U, F, lineage
 

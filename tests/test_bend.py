@@ -262,3 +262,30 @@ def test_a_drag_is_the_same_however_its_rows_are_split(smooth, monkeypatch):
         angles = b.smoothed(theta(pre.data.s, pre.data.a_ref), p)
     assert 0 < screen_distance(op.camera, bend_solve(pre.data, T, angles=angles), split) < 1e-3
     assert np.array_equal(drag_solve(pre.data, pre.C), V)          # the reference as target
+
+
+def test_the_exact_update_is_the_same_in_any_block_of_rows(monkeypatch):
+    """The exact update moves each core's rows in blocks (``bend._POSITION_ROWS``): blocks of
+    a few rows, over three workers, give the positions of one block over one worker,
+    bitwise; a replay, which lets the stroke go before its joint relaxation is built
+    (``apply_operation_traced(keep=False)``), gives the same positions as the kept stroke."""
+    from sketchdeform import bend, parallel
+    from sketchdeform.meshio import load_session
+    from sketchdeform.sketch import apply_operation_traced
+    s, V, F = load_session(STROKES / "quadruped_back.strokes.json")
+    op = s.operations[0]
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference, partition=op.partition)
+    T = target_of(pre, op.target)
+    monkeypatch.setattr(parallel, "WORKERS", 1)
+    monkeypatch.setattr(bend, "_POSITION_ROWS", 1 << 30)
+    whole = bend_solve(pre.data, T)
+    monkeypatch.setattr(parallel, "WORKERS", 3)
+    monkeypatch.setattr(parallel, "MIN_ROWS", 1)
+    monkeypatch.setattr(bend, "_POSITION_ROWS", 7)
+    assert len(pre.region.region) > 3 * 7
+    assert np.array_equal(bend_solve(pre.data, T), whole)
+    monkeypatch.undo()
+    kept, F1, stroke, _ = apply_operation_traced(V, F, op)
+    once, F2, none, _ = apply_operation_traced(V, F, op, keep=False)
+    assert stroke is not None and none is None and F1 is F2
+    assert np.array_equal(once, kept) and not np.array_equal(once, V)
