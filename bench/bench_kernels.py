@@ -70,6 +70,9 @@ def main():
         cases = [
             ("vertex adjacency", lambda: topology.vertex_adjacency(F, len(V)),
              lambda: topology.vertex_adjacency_numpy(F, len(V))),
+            ("connected components (whole mesh)",
+             lambda: topology._components(adj.indptr, adj.indices, adj.n),
+             lambda: topology._components_scipy(adj.indptr, adj.indices, adj.n, True)),
             ("weld (nothing to weld)", lambda: topology.weld(V, F),
              lambda: topology.weld_exact(V, F)),
             (f"smoothing system ({len(band) // 1000}k rows)",

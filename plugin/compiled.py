@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 9
+VERSION = 10
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -69,6 +69,9 @@ def _declare(lib) -> None:
         crossing.argtypes = [f64p, ip, _i64p, ctypes.c_int64, _i64p, ctypes.c_int64,
                              ctypes.POINTER(ctypes.c_uint8)]
         crossing.restype = ctypes.c_int64
+        comps = getattr(lib, f"sd_components_{kind}")
+        comps.argtypes = [_i64p, ip, ctypes.c_int64, ip]
+        comps.restype = ctypes.c_int64
     lib.sd_min_cut_source.argtypes = [ctypes.c_int64, _i64p, _i64p, _i64p, ctypes.c_int64,
                                       ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8)]
     lib.sd_min_cut_source.restype = ctypes.c_int64
@@ -285,6 +288,28 @@ def region_faces(F, n: int, movable) -> tuple | None:
         return None
     # Views of the room: its pages past what was written were never touched (not resident).
     return faces[:int(q[0])], fa[:count], fb[:count]
+
+
+def components(indptr, indices, n: int) -> np.ndarray | None:
+    """(n,) labels of the connected components of the symmetric graph (``indptr`` (n + 1,)
+    int64, ``indices`` int32 or int64), numbered in the order of each component's smallest
+    node: ``topology._components``'s scipy labels (int32, as scipy gives them, below 2**31
+    nodes) by the kernels, which run without the GIL; None without them or where their
+    memory ran out."""
+    lib = library()
+    if lib is None:
+        return None
+    indptr = np.ascontiguousarray(indptr, dtype=np.int64)
+    kind = "i32" if indices.dtype == np.int32 and n < 2**31 - 1 else "i64"
+    it = np.int32 if kind == "i32" else np.int64
+    ip = _i32p if kind == "i32" else _i64p
+    indices = np.ascontiguousarray(indices, dtype=it)
+    out = np.empty(n, dtype=it)
+    count = getattr(lib, f"sd_components_{kind}")(_ptr(indptr, _i64p), _ptr(indices, ip), n,
+                                                  _ptr(out, ip))
+    if count < 0:
+        return None
+    return out if kind == "i32" else out.astype(np.int32) if count < 2**31 - 1 else out
 
 
 def faces_array(F) -> np.ndarray:

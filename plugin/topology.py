@@ -349,7 +349,17 @@ def _sorted_distinct(x) -> np.ndarray:
 def _components(indptr, indices, n: int, sorted_rows: bool = False) -> np.ndarray:
     """Components of the symmetric graph (``indptr``, ``indices``) over ``n`` nodes
     (``sorted_rows``: each row's indices are sorted): scipy's labels, numbered in the order of
-    each component's smallest node."""
+    each component's smallest node. The kernels' union-find where they are loaded (the same
+    labels, without holding the GIL: a live window's frames go on while its warm-up finds
+    them), else :func:`_components_scipy`."""
+    fast = compiled.components(indptr, indices, n) if n else None
+    if fast is not None:
+        return fast
+    return _components_scipy(indptr, indices, n, sorted_rows)
+
+
+def _components_scipy(indptr, indices, n: int, sorted_rows: bool = False) -> np.ndarray:
+    """:func:`_components` by scipy's ``connected_components`` (the reference)."""
     # float64 ones, what connected_components works in (an int8 graph is copied to it), as
     # one value broadcast: the graph's structure is all it reads (less memory and time:
     # docs/SETTINGS.md)

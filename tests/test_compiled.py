@@ -91,6 +91,30 @@ def test_without_the_library_numpy_runs_and_one_warning_says_so(monkeypatch, tmp
 
 
 @needs_kernels
+def test_the_components_kernel_gives_scipys_labels():
+    """Random symmetric graphs (isolated nodes, self-loops, repeated arcs), a mesh's
+    adjacency, one node, int32 and int64 indices: scipy's labels and dtype, bitwise."""
+    import scipy.sparse as sp
+    rng = np.random.default_rng(7)
+    V, F = cylinder_with(20_000)
+    adj = topology.vertex_adjacency(F, len(V))
+    graphs = [(adj.indptr, adj.indices, adj.n)]
+    for n in (1, 2, 17, 300, 5000):
+        m = int(rng.integers(0, 2 * n + 1))
+        a, b = rng.integers(0, n, m), rng.integers(0, n, m)
+        a, b = np.r_[a, b, 0], np.r_[b, a, 0]                      # a self-loop
+        G = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)).tocsr()
+        graphs.append((G.indptr.astype(np.int64), G.indices, n))
+    for indptr, indices, n in graphs:
+        for it in (np.int32, np.int64):
+            ind = indices.astype(it)
+            got = topology._components(indptr, ind, n)
+            want = topology._components_scipy(indptr, ind, n)
+            assert np.array_equal(got, want) and got.dtype == want.dtype
+    assert int(topology._components(adj.indptr, adj.indices, adj.n).max()) == 0   # one piece
+
+
+@needs_kernels
 def test_the_smoothing_rows_kernel_gives_numpys_system(monkeypatch):
     """A band of a cylinder, a region of scattered vertices (rings everywhere), one vertex, a
     tiny edge under the floor: the system's A, B, ring and weights bitwise numpy's."""

@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 9
+#define SD_KERNELS_VERSION 10
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -425,6 +425,59 @@ SD_KERNEL int64_t sd_region_faces_i64(const int64_t* F, int64_t m, int64_t n,
                                       int64_t* fa, int64_t* fb)
 {
 	return region_faces(F, m, n, movable, faces, q, fa, fb);
+}
+
+/* The connected components of the symmetric graph (indptr (n + 1), indices) over n nodes:
+ * out[i] the component of node i, the components numbered in the order of their smallest
+ * node (what scipy's connected_components gives such a graph). A union-find whose root is
+ * always its set's smallest node (the larger root joins the smaller), paths halved. Called
+ * through ctypes, it runs without the GIL (scipy's holds it: a live window's frames stop).
+ * Returns the number of components, -1 where memory ran out. */
+template <typename I>
+static int64_t components(const int64_t* indptr, const I* indices, int64_t n, I* out)
+{
+	std::vector<I> parent;
+	try {
+		parent.resize(static_cast<size_t>(n));
+	}
+	catch (...) {
+		return -1;
+	}
+	for (int64_t i = 0; i < n; ++i) parent[i] = static_cast<I>(i);
+	auto root = [&parent](I x) {
+		while (parent[x] != x) {
+			parent[x] = parent[parent[x]];
+			x = parent[x];
+		}
+		return x;
+	};
+	for (int64_t i = 0; i < n; ++i) {
+		for (int64_t p = indptr[i]; p < indptr[i + 1]; ++p) {
+			I a = root(static_cast<I>(i));
+			I b = root(indices[p]);
+			if (a == b) continue;
+			if (a < b) parent[b] = a;
+			else parent[a] = b;
+		}
+	}
+	int64_t count = 0;
+	for (int64_t i = 0; i < n; ++i) {
+		const I r = root(static_cast<I>(i));
+		out[i] = r == static_cast<I>(i) ? static_cast<I>(count++) : out[r];
+	}
+	return count;
+}
+
+SD_KERNEL int64_t sd_components_i32(const int64_t* indptr, const int32_t* indices, int64_t n,
+                                    int32_t* out)
+{
+	return components(indptr, indices, n, out);
+}
+
+SD_KERNEL int64_t sd_components_i64(const int64_t* indptr, const int64_t* indices, int64_t n,
+                                    int64_t* out)
+{
+	return components(indptr, indices, n, out);
 }
 
 /* The faces of F (m of them) whose boxes at X overlap the closed box lo..hi (3 doubles each),
