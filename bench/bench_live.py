@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -73,14 +74,17 @@ def dense(P, n=120):
             zip(np.interp(u, t, P[:, 0]), np.interp(u, t, P[:, 1]), strict=True)]
 
 
-def one(display, folder, mesh):
+def one(display, folder, mesh, pause=0.0):
     """A bend drawn in a window with no screenshots (they would cost frames): the target is
-    dragged with moves faster than frames, so the window's update rate is what it can do."""
+    dragged with moves faster than frames, so the window's update rate is what it can do.
+    ``pause``: seconds between the window's first frame and the reference stroke (a user
+    looking at the mesh first; the window builds the mesh's caches meanwhile)."""
     folder.mkdir()
     live = LiveProcess(display, folder, start_session(folder, mesh), max_seconds=300,
                        screenshots=False)
     try:
         live.wait_for_log("keys:", timeout=120)
+        time.sleep(pause)
         live.key("b")
         live.drag(LEG_REFERENCE)
         live.wait_for_log("region of", timeout=120)
@@ -97,6 +101,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scan", action="store_true",
                     help="add the cow split to 3.0M and 5.0M vertices (a few minutes)")
+    ap.add_argument("--pause", type=float, default=0.0,
+                    help="seconds between the window's first frame and the first stroke "
+                         "(default 0: drawn at once)")
     args = ap.parse_args()
     miss = missing_tools()
     if miss:
@@ -105,11 +112,12 @@ def main():
         tmp = Path(tmp)
         d = Display()
         try:
-            rows = [one(d, tmp / "cow", "builtin:cow"),
-                    one(d, tmp / "cow100k", str(subdivided_cow(tmp)))]
+            rows = [one(d, tmp / "cow", "builtin:cow", args.pause),
+                    one(d, tmp / "cow100k", str(subdivided_cow(tmp)), args.pause)]
             if args.scan:
-                rows.append(one(d, tmp / "cow3m", str(subdivided_cow(tmp, 3))))
-                rows.append(one(d, tmp / "cow5m", str(subdivided_cow(tmp, 3, 5_000_000))))
+                rows.append(one(d, tmp / "cow3m", str(subdivided_cow(tmp, 3)), args.pause))
+                rows.append(one(d, tmp / "cow5m", str(subdivided_cow(tmp, 3, 5_000_000)),
+                                args.pause))
         finally:
             d.close()
     print("| triangles (drawn) | frame median | frame p90 | drag updates per second | "

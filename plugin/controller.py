@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from . import tolerances as tol
 from .camera import Camera, framing_camera
 from .errors import SketchDeformError
 from .history import History, Step
@@ -51,6 +52,7 @@ from .sketch import (
     sketch_axis_precomputation,
     sketch_bend_precomputation,
 )
+from .spatial import boxes_of
 from .spline_strip import SPLINE_S, SPLINES, STRIP_BOTTOM_PX, SplineEditor
 from .topology import AdjacencyCache
 
@@ -111,6 +113,10 @@ class LiveController:
         self.version = 0                 # bumps whenever the mesh or its colours change
         self.latencies: list[float] = []  # seconds from a second stroke's release to its mesh
         self._adjacency = AdjacencyCache()
+        self._warming: threading.Thread | None = None     # warm_up's thread, while it runs
+        self._warm_left: list | None = None   # what warm_up has still to build
+        self._warm_faces: Any = None          # for the faces it was started on
+        self._warm_stop = threading.Event()
         self._last_view = cam
         self.refine = False              # refine the next bends (key f)
         self.smooth = True               # smooth the next operations' parameters (key o)
@@ -402,7 +408,62 @@ class LiveController:
         self.version += 1
 
     def _adj(self):
-        return self._adjacency.of(self.F, len(self.U))
+        return self._adjacency_of(self.F, len(self.U))
+
+    def _adjacency_of(self, F, n: int):
+        """The kept adjacency of the mesh (``F``, ``n`` vertices), once :meth:`warm_up`'s
+        thread has finished the cache it is building (it stops there: never one built twice
+        beside it)."""
+        t = self._warming
+        if t is not None and t is not threading.current_thread():
+            self._warm_stop.set()
+            t.join()
+            self._warm_stop.clear()
+            self._warming = None
+        return self._adjacency.of(F, n)
+
+    def warm_up(self):
+        """Build the mesh's per-mesh caches on a background thread, as the window opens: the
+        vertex adjacency, its face groups, the chunk boxes at this pose, the components and,
+        from ``tolerances.PATCH_MIN_VERTICES`` vertices on, the cut patches (what the first
+        strokes on a mesh build as they go otherwise). A stroke that comes first stops it
+        after the cache in progress and builds what it needs itself (resuming it then, beside
+        the next drag, made that drag's updates up to ten times slower on two cores). The
+        same results with it or without it. On the cow split to 5.0M vertices, the first
+        reference stroke's release took 4.6 s without it and 0.4 s once it was done (about 5 s
+        of one core, while the user looks at the mesh; docs/SPEED.md)."""
+        if self._warming is not None:
+            return
+        if self._warm_left is None:                    # the mesh the window opened with
+            U, F = self.U, self.F
+
+            def adjacency():
+                return self._adjacency.of(F, len(U))
+            self._warm_left = [adjacency, lambda: adjacency().face_groups(U, F),
+                               lambda: boxes_of(U, F, adjacency()),
+                               lambda: adjacency().components()]
+            if len(U) >= max(1, tol.PATCH_MIN_VERTICES):
+                self._warm_left.append(lambda: adjacency().patches())
+            self._warm_faces = F
+        if not self._warm_left or self.F is not self._warm_faces:
+            return
+        left, stop = self._warm_left, self._warm_stop
+
+        def build():
+            try:                             # below the window's own thread, where it may
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
+            except (AttributeError, OSError):
+                pass
+            try:
+                with blas_threads():
+                    while left and not stop.is_set():
+                        left[0]()
+                        left.pop(0)
+            except Exception:            # noqa: BLE001 (the strokes then build what is missing)
+                left.clear()
+        self._warming = threading.Thread(target=build, name="sketchdeform-warm-up",
+                                         daemon=True)
+        self._warming.start()
 
     def _first_stroke(self, P):
         cam = self.nav.camera
@@ -499,7 +560,7 @@ class LiveController:
         key = f"operations[{len(self.session_operations()) - 1}]"
         try:
             U, F2, pre, step = apply_operation_traced(V, F, op, key,
-                                                      self._adjacency.of(F, len(V)))
+                                                      self._adjacency_of(F, len(V)))
         except SketchDeformError as e:
             self._sync_spline()
             self.version += 1

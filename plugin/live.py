@@ -351,6 +351,7 @@ class LiveWindow:
         self._sync_status()
         self.vis.poll_events()
         self.vis.update_renderer()
+        self.c.warm_up()              # the mesh's caches, while the user looks at the mesh
         self.screenshot("start")
         t_end = None if max_seconds is None else time.perf_counter() + max_seconds
         while self.step():

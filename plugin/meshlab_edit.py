@@ -88,6 +88,7 @@ class EditSession:
                                   camera=camera, output=session, log=self.messages.append,
                                   width=camera.width, height=camera.height)
         self.ctl.set_mode("bend")
+        self.ctl.warm_up()            # the mesh's caches, before the first stroke
         self.ctl.strip_bottom = STRIP_BOTTOM_PX + _inset(start, camera.height)
         # what the tool shows now (kept, so that a new array is never taken for it), and the
         # positions MeshLab holds (a drag sends the rows that differ)

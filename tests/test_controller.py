@@ -407,3 +407,47 @@ def test_the_history_undoes_redoes_and_a_new_step_clears_the_redo():
     while h.undo():
         pass
     assert h.steps == [] and not h.undo()
+
+
+def test_the_caches_warmed_up_ahead_give_the_same_bend_and_are_built_once(cow, leg, tmp_path,
+                                                                        monkeypatch):
+    """``warm_up`` builds the mesh's adjacency, face groups, pose boxes, components and cut
+    patches on a thread (a window opening); a stroke made while it still runs waits for it:
+    the adjacency is built once, not beside it, and the bend is the one a controller without
+    it makes, bitwise (the drag basis off: its thread is the only other one)."""
+    import threading
+    import time
+
+    from sketchdeform import tolerances as tol
+    from sketchdeform import topology
+    monkeypatch.setattr(tol, "PATCH_MIN_VERTICES", 100)
+    V, F = cow
+    op = leg.operations[0]
+    built = []
+    plain = topology.vertex_adjacency
+
+    def slow(F, n):                       # the warm-up still running as the stroke comes
+        built.append(threading.current_thread().name)
+        time.sleep(0.3)
+        return plain(F, n)
+    monkeypatch.setattr(topology, "vertex_adjacency", slow)
+    out = {}
+    for warm in (False, True):
+        built.clear()
+        c = LiveController(V, F, "builtin:cow", leg.camera, tmp_path / f"{warm}.strokes.json",
+                           log=lambda m: None)
+        c.drag_basis = "off"
+        c.key("b")
+        if warm:
+            c.warm_up()
+            c.warm_up()                   # once per controller
+        drag(c, op.reference)
+        drag(c, op.target)
+        assert len(c.steps) == 1
+        out[warm] = c.U
+        if warm:
+            assert built == ["sketchdeform-warm-up"]
+            work = c._adj().work
+            assert work.face_groups is not None and work.patches is not None
+            assert work.components is not None
+    assert np.array_equal(out[True], out[False]) and not np.array_equal(out[True], V)
