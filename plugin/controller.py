@@ -450,7 +450,7 @@ class LiveController:
         left, stop = self._warm_left, self._warm_stop
 
         def build():
-            try:                             # below the window's own thread, where it may
+            try:                     # a lower priority than the window's thread, where allowed
                 os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
             except (AttributeError, OSError):
                 pass

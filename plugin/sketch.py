@@ -529,7 +529,7 @@ def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None,
                         pre, None)
             U = bend_solve(pre.data, pre.target_curve(op.target, op.turning_offset, name))
             inputs = pre.relaxation_inputs()
-            del pre                          # (its skinning, smoothing system and boxes)
+            del pre                  # (its skinning and smoothing system; inputs keep the boxes)
             if inputs is not None:
                 U = relaxed(relaxation_precomputation(*inputs), U)
             return checked_result(U, key), F, None, None
