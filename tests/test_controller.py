@@ -441,6 +441,9 @@ def test_the_caches_warmed_up_ahead_give_the_same_bend_and_are_built_once(cow, l
         if warm:
             c.warm_up()
             c.warm_up()                   # once per controller
+            t0 = time.perf_counter()
+            while not built and time.perf_counter() < t0 + 10:
+                time.sleep(0.01)          # the stroke comes while the adjacency is built
         drag(c, op.reference)
         drag(c, op.target)
         assert len(c.steps) == 1
