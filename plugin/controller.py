@@ -414,13 +414,18 @@ class LiveController:
         """The kept adjacency of the mesh (``F``, ``n`` vertices), once :meth:`warm_up`'s
         thread has finished the cache it is building (it stops there: never one built twice
         beside it)."""
+        self.stop_warm_up()
+        return self._adjacency.of(F, n)
+
+    def stop_warm_up(self):
+        """Stop :meth:`warm_up`'s thread after the cache it is building, and wait for it (a
+        stroke about to use the caches; a window closing)."""
         t = self._warming
         if t is not None and t is not threading.current_thread():
             self._warm_stop.set()
             t.join()
             self._warm_stop.clear()
             self._warming = None
-        return self._adjacency.of(F, n)
 
     def warm_up(self):
         """Build the mesh's per-mesh caches on a background thread, as the window opens: the

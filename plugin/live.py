@@ -378,6 +378,7 @@ class LiveWindow:
                 "drag_updates_per_s": drag_rate(self.drag_frames)}
 
     def close(self):
+        self.c.stop_warm_up()         # no thread left inside numpy as the process ends
         self.vis.destroy_window()
 
 

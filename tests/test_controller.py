@@ -454,3 +454,30 @@ def test_the_caches_warmed_up_ahead_give_the_same_bend_and_are_built_once(cow, l
             assert work.face_groups is not None and work.patches is not None
             assert work.components is not None
     assert np.array_equal(out[True], out[False]) and not np.array_equal(out[True], V)
+
+
+def test_a_closing_window_stops_the_warm_up_after_the_cache_in_progress(cow, tmp_path,
+                                                                        monkeypatch):
+    """``stop_warm_up`` (a window closing) waits for the cache being built and leaves the
+    rest unbuilt: no thread is left working as the process ends."""
+    import threading
+    import time
+
+    from sketchdeform import topology
+    V, F = cow
+    plain, building = topology.vertex_adjacency, threading.Event()
+
+    def slow(F, n):
+        building.set()
+        time.sleep(0.3)
+        return plain(F, n)
+    monkeypatch.setattr(topology, "vertex_adjacency", slow)
+    c = LiveController(V, F, "builtin:cow", None, tmp_path / "s.strokes.json",
+                       log=lambda m: None)
+    c.warm_up()
+    assert building.wait(10)
+    thread = c._warming
+    c.stop_warm_up()
+    assert thread is not None and not thread.is_alive()
+    work = c._adjacency.of(c.F, len(c.U)).work     # built once, by the thread
+    assert work.face_groups is None and work.components is None
