@@ -113,9 +113,7 @@ class LiveController:
         self.version = 0                 # bumps whenever the mesh or its colours change
         self.latencies: list[float] = []  # seconds from a second stroke's release to its mesh
         self._adjacency = AdjacencyCache()
-        self._warming: threading.Thread | None = None     # warm_up's thread, while it runs
-        self._warm_left: list | None = None   # what warm_up has still to build
-        self._warm_faces: Any = None          # for the faces it was started on
+        self._warming: threading.Thread | None = None     # warm_up's thread, once started
         self._warm_stop = threading.Event()
         self._last_view = cam
         self.refine = False              # refine the next bends (key f)
@@ -421,38 +419,31 @@ class LiveController:
         """Stop :meth:`warm_up`'s thread after the cache it is building, and wait for it (a
         stroke about to use the caches; a window closing)."""
         t = self._warming
-        if t is not None and t is not threading.current_thread():
+        if t is not None and t.is_alive() and t is not threading.current_thread():
             self._warm_stop.set()
             t.join()
-            self._warm_stop.clear()
-            self._warming = None
 
     def warm_up(self):
         """Build the mesh's per-mesh caches on a background thread, as the window opens: the
         vertex adjacency, its face groups, the chunk boxes at this pose, the components and,
         from ``tolerances.PATCH_MIN_VERTICES`` vertices on, the cut patches (what the first
-        strokes on a mesh build as they go otherwise). A stroke that comes first stops it
-        after the cache in progress and builds what it needs itself (resuming it then, beside
-        the next drag, made that drag's updates up to ten times slower on two cores). The
-        same results with it or without it. On the cow split to 5.0M vertices, the first
-        reference stroke's release took 4.6 s without it and 0.4 s once it was done (about 5 s
-        of one core, while the user looks at the mesh; docs/SPEED.md)."""
+        strokes on a mesh build as they go otherwise). Once per controller. A stroke that
+        comes first stops it after the cache in progress and builds what it needs itself
+        (resuming it then, beside the next drag, made that drag's updates up to ten times
+        slower on two cores). The same results with it or without it. On the cow split to
+        5.0M vertices, the first reference stroke's release took 4.6 s without it and 0.4 s
+        once it was done (about 5 s of one core, while the user looks at the mesh;
+        docs/SPEED.md)."""
         if self._warming is not None:
             return
-        if self._warm_left is None:                    # the mesh the window opened with
-            U, F = self.U, self.F
+        U, F, stop = self.U, self.F, self._warm_stop
 
-            def adjacency():
-                return self._adjacency.of(F, len(U))
-            self._warm_left = [adjacency, lambda: adjacency().face_groups(U, F),
-                               lambda: boxes_of(U, F, adjacency()),
-                               lambda: adjacency().components()]
-            if len(U) >= max(1, tol.PATCH_MIN_VERTICES):
-                self._warm_left.append(lambda: adjacency().patches())
-            self._warm_faces = F
-        if not self._warm_left or self.F is not self._warm_faces:
-            return
-        left, stop = self._warm_left, self._warm_stop
+        def adjacency():
+            return self._adjacency.of(F, len(U))
+        steps = [adjacency, lambda: adjacency().face_groups(U, F),
+                 lambda: boxes_of(U, F, adjacency()), lambda: adjacency().components()]
+        if len(U) >= max(1, tol.PATCH_MIN_VERTICES):
+            steps.append(lambda: adjacency().patches())
 
         def build():
             try:                     # a lower priority than the window's thread, where allowed
@@ -461,11 +452,12 @@ class LiveController:
                 pass
             try:
                 with blas_threads():
-                    while left and not stop.is_set():
-                        left[0]()
-                        left.pop(0)
+                    for step in steps:
+                        if stop.is_set():
+                            return
+                        step()
             except Exception:            # noqa: BLE001 (the strokes then build what is missing)
-                left.clear()
+                pass
         self._warming = threading.Thread(target=build, name="sketchdeform-warm-up",
                                          daemon=True)
         self._warming.start()
