@@ -12,6 +12,15 @@ inner side back to its rest length (what made an as-rigid-as-possible relaxation
 A patch is kept only when it adds no fold and no face through a face among the faces it
 moves, and removes at least one of either; else the bend stays as it was there.
 
+Where the patches leave folds (a joint sheared along the whole part, as an arm lowered from
+above the head, where each section turns less than the curve it hangs on), the region's skin
+is polished as rigid as possible (:func:`polished`: Sorkine and Alexa's local and global
+steps from the bend, ``tolerances.RELAX_POLISH`` of them), the static part, the rigid parts,
+the attached pieces and a region's tip with no rigid part beyond it (``tolerances.RELAX_TIP``)
+held where the bend put them, so the tip still lands where the target puts it. It is kept by
+the patches' rule over every face it moves, and the patches are then tried again round what
+is left.
+
 Only the region's skin moves: static vertices stay bitwise, rigid parts and the components
 that sit on the region (``Region.attached``) stay exactly where the bend put them. A bend
 that folds nothing is returned unchanged (the same array): an identity target, a rigid
@@ -75,6 +84,10 @@ class JointRelaxation:
         groups kept with its adjacency), where the stroke had them: the faces a patch can run
         into are then looked for among the groups near it, not in a pass over every face
         (the same faces).
+    held : (h,) int array
+        Vertices of ``movable`` the polish (:func:`polished`) keeps where the bend put them:
+        the tip of a region with no rigid part beyond its end (``tolerances.RELAX_TIP``), so
+        that it still lands where the target puts it. Empty by default.
 
     The incidences a patch is grown and measured by (the faces of ``faces`` round each
     vertex, the pairs each face is in: CSR rows) are made on the first bend that folds.
@@ -88,8 +101,10 @@ class JointRelaxation:
     fb: np.ndarray
     rest: np.ndarray
     boxes: MeshBoxes | None = None
+    held: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     _incidence: list = field(default_factory=list, repr=False)
-    _lock: Any = field(default_factory=threading.Lock, repr=False)
+    _polish: list = field(default_factory=list, repr=False)
+    _lock: Any = field(default_factory=threading.RLock, repr=False)
 
     def _rows(self, which: int):
         with self._lock:
@@ -151,17 +166,19 @@ def region_faces_numpy(F, n: int, movable) -> tuple:
     return faces, owner[same], owner[same + 1]
 
 
-def relaxation_precomputation(V, F, movable, boxes: MeshBoxes | None = None
-                               ) -> JointRelaxation:
+def relaxation_precomputation(V, F, movable, boxes: MeshBoxes | None = None,
+                               held=None) -> JointRelaxation:
     """The pairs of faces that can fold when the ``movable`` vertices (n,) bool move
     (:func:`region_faces`), their normals' dot products in ``V``, and the incidences a
-    patch is grown and measured by; ``boxes``: the chunks' boxes at ``V``, where kept."""
+    patch is grown and measured by; ``boxes``: the chunks' boxes at ``V``, where kept;
+    ``held``: the vertices the polish keeps (``JointRelaxation.held``)."""
     V = np.asarray(V, dtype=np.float64)
     F = compiled.faces_array(F)
     movable = np.asarray(movable, dtype=bool)
     faces, fa, fb = region_faces(F, len(V), movable)
+    held = np.zeros(0, dtype=np.int64) if held is None else np.asarray(held, dtype=np.int64)
     return JointRelaxation(V, F, movable, faces, fa, fb, pair_dots(V, F, faces, fa, fb),
-                           boxes)
+                           boxes, held)
 
 
 def pair_dots(U, F, faces, fa, fb) -> np.ndarray:
@@ -227,15 +244,10 @@ def _patches(rel: JointRelaxation, free):
     return np.split(free[order], np.flatnonzero(np.diff(lab[order])) + 1)
 
 
-def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
-    """Positions of the ``patch`` vertices whose displacement from the input is harmonic
-    (clamped cotangent weights) and equals ``W``'s on the patch's border; None where the
-    patch has no border or its system is singular."""
-    V = rel.V
-    n = len(V)
-    inside = np.zeros(n, dtype=bool)
-    inside[patch] = True
-    Fp = rel.F[rel.faces_of(patch)]
+def _cotangents(V, Fp):
+    """(i, j, w): the half-edges of the faces ``Fp`` both ways, each with half the cotangent
+    of the angle opposite it in ``V``, clamped to ``[0, RELAX_MAX_WEIGHT]`` (an edge of two
+    faces appears once per face)."""
     I: list = []
     J: list = []
     w: list = []
@@ -248,7 +260,18 @@ def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
         I += [i, j]
         J += [j, i]
         w += [wk, wk]
-    Ia, Ja, wa = np.concatenate(I), np.concatenate(J), np.concatenate(w)
+    return np.concatenate(I), np.concatenate(J), np.concatenate(w)
+
+
+def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
+    """Positions of the ``patch`` vertices whose displacement from the input is harmonic
+    (clamped cotangent weights) and equals ``W``'s on the patch's border; None where the
+    patch has no border or its system is singular."""
+    V = rel.V
+    n = len(V)
+    inside = np.zeros(n, dtype=bool)
+    inside[patch] = True
+    Ia, Ja, wa = _cotangents(V, rel.F[rel.faces_of(patch)])
     keep = inside[Ia]
     rows, cols, wv = Ia[keep], Ja[keep], wa[keep]
     border = ~inside[cols]
@@ -270,6 +293,111 @@ def _harmonic(rel: JointRelaxation, W, patch) -> np.ndarray | None:
         return None
     out = V[patch] + d
     return out if np.all(np.isfinite(out)) else None
+
+
+@dataclass(frozen=True)
+class _Polish:
+    """The as-rigid-as-possible system of :func:`polished`, made once per stroke (on the
+    first bend the patches leave folded).
+
+    ``free``: the vertices it moves (the region's skin less ``held`` and the pieces of it
+    that touch nothing held). ``ai``, ``aj``, ``ae``: every half-edge of the faces round
+    them (:func:`_cotangents`) and its rest vector; ``rot`` sums their weighted products
+    into their ``ai``'s covariance (a row per vertex of those faces). ``ri``, ``rj``,
+    ``e``: the half-edges from a free vertex, their ends as rows of ``rot`` and their rest
+    vectors; ``inner`` sums them (half weight) into their free vertex's row of the system;
+    ``outer`` and ``held``: the weights of those that end at a vertex that stays, and that
+    vertex. ``lu``: the system's factors."""
+
+    free: np.ndarray
+    ai: np.ndarray
+    aj: np.ndarray
+    ae: np.ndarray
+    rot: Any
+    ri: np.ndarray
+    rj: np.ndarray
+    e: np.ndarray
+    inner: Any
+    outer: Any
+    held: np.ndarray
+    lu: Any
+
+
+def _polish_system(rel: JointRelaxation) -> _Polish | None:
+    """The :class:`_Polish` of ``rel``, made on first use and kept; None where nothing can
+    move or the system is singular."""
+    with rel._lock:
+        if not rel._polish:
+            rel._polish.append(_make_polish(rel))
+    return rel._polish[0]
+
+
+def _make_polish(rel: JointRelaxation) -> _Polish | None:
+    V, n = rel.V, len(rel.V)
+    free = rel.movable.copy()
+    free[rel.held] = False
+    if not free.any():
+        return None
+    Fp = rel.F[rel.faces_of(np.flatnonzero(free))]
+    ai, aj, aw = _cotangents(V, Fp)
+    # A piece of the skin that touches nothing held would float: it stays as the bend put it.
+    both = free[ai] & free[aj]
+    g = sp.coo_matrix((np.ones(int(both.sum())), (ai[both], aj[both])), shape=(n, n))
+    _, label = connected_components(g, directed=False)
+    tied = np.zeros(int(label.max()) + 1, dtype=bool)
+    tied[label[ai[free[ai] & ~free[aj]]]] = True
+    free &= tied[label]
+    rows = free[ai]
+    if not rows.any():
+        return None
+    i, j, w = ai[rows], aj[rows], aw[rows]
+    ring = np.unique(Fp)
+    at = np.full(n, -1, dtype=np.int64)
+    at[ring] = np.arange(len(ring))
+    fv = np.flatnonzero(free)
+    local = np.full(n, -1, dtype=np.int64)
+    local[fv] = np.arange(len(fv))
+    k, h = len(fv), len(i)
+    inn = free[j]
+    diag = np.bincount(local[i], weights=w, minlength=k)
+    A = sp.csc_matrix((np.concatenate([diag, -w[inn]]),
+                       (np.concatenate([np.arange(k), local[i[inn]]]),
+                        np.concatenate([np.arange(k), local[j[inn]]]))), shape=(k, k))
+    try:
+        lu = splu(A)
+    except RuntimeError:                     # singular: a piece cut off by zero weights
+        return None
+    out = ~inn
+    m = int(out.sum())
+    return _Polish(
+        fv, ai, aj, V[ai] - V[aj],
+        sp.csr_matrix((aw, (at[ai], np.arange(len(ai)))), shape=(len(ring), len(ai))),
+        at[i], at[j], V[i] - V[j],
+        sp.csr_matrix((0.5 * w, (local[i], np.arange(h))), shape=(k, h)),
+        sp.csr_matrix((w[out], (local[i[out]], np.arange(m))), shape=(k, m)),
+        j[out], lu)
+
+
+def polished(rel: JointRelaxation, W, iterations: int) -> tuple | None:
+    """(free, positions): the region's skin (less ``rel.held`` and the pieces that touch
+    nothing held) made as rigid as possible (Sorkine and Alexa's local and global steps,
+    ``iterations`` of them, clamped cotangent weights), starting from ``W`` with every other
+    vertex where ``W`` has it; None where nothing can move or the result is not finite."""
+    ps = _polish_system(rel)
+    if ps is None:
+        return None
+    X = np.array(W, dtype=np.float64, copy=True)
+    for _ in range(iterations):
+        d = X[ps.ai] - X[ps.aj]
+        S = np.asarray(ps.rot @ (ps.ae[:, :, None] * d[:, None, :]).reshape(-1, 9))
+        u, _, vt = np.linalg.svd(S.reshape(-1, 3, 3))
+        flip = np.linalg.det(u) * np.linalg.det(vt) < 0
+        u[flip, :, 2] *= -1                    # the nearest rotation, not a reflection
+        R = np.matmul(vt.transpose(0, 2, 1), u.transpose(0, 2, 1))
+        b = np.einsum("hab,hb->ha", R[ps.ri] + R[ps.rj], ps.e)
+        X[ps.free] = ps.lu.solve(ps.inner @ b + ps.outer @ X[ps.held])
+    out = X[ps.free]
+    return (ps.free, out) if np.all(np.isfinite(out)) else None
 
 
 #: Faces whose corners are gathered at a time for their boxes (bounds the temporary).
@@ -305,12 +433,14 @@ def _near(rel: JointRelaxation, W, boxes: MeshBoxes | None, P) -> np.ndarray:
     return maybe[faces_near(W, rel.F[maybe], lo, hi)]
 
 
-def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None):
-    """(gain, positions, moved faces) of relaxing ``patch`` in ``W``, or None where that adds
+def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None, X=None):
+    """(gain, positions, moved faces, (folds, crossings) after) of relaxing ``patch`` in
+    ``W`` (:func:`_harmonic`, or to the positions ``X`` where given), or None where that adds
     a fold or a face through a face among the faces it moves, or mends nothing. ``W`` is
     changed in the patch while the relaxed patch is measured and then given back its own
     values (no copy of the whole mesh per patch)."""
-    X = _harmonic(rel, W, patch)
+    if X is None:
+        X = _harmonic(rel, W, patch)
     if X is None:
         return None
     moved = rel.faces_of(patch)
@@ -338,15 +468,38 @@ def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None):
 
 def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
-    where that mends it (module docstring); ``U`` itself when it folds nothing."""
+    where that mends it; where folds are left, the whole skin polished as rigid as possible
+    (:func:`polished`, ``tolerances.RELAX_POLISH``) where that mends more than it breaks,
+    and the patches round what is left tried again (module docstring); ``U`` itself when it
+    folds nothing."""
     bad = folded_pairs(rel, U)
     if not len(bad):
         return U
+    W = np.array(U, dtype=np.float64, copy=True)
+    boxes = boxes_at(W, rel.boxes, rel.V) if rel.boxes is not None else None
+    boxes = _mend(rel, W, bad, boxes)
+    bad = folded_pairs(rel, W)
+    if not len(bad) or not tol.RELAX_POLISH:
+        return W
+    got = polished(rel, W, tol.RELAX_POLISH)
+    if got is None or _try(rel, W, got[0], boxes, got[1]) is None:
+        return W
+    W[got[0]] = got[1]
+    if boxes is not None:
+        boxes = boxes.moved(W, got[0])
+    bad = folded_pairs(rel, W)
+    if len(bad):
+        _mend(rel, W, bad, boxes)
+    return W
+
+
+def _mend(rel: JointRelaxation, W, bad, boxes: MeshBoxes | None) -> MeshBoxes | None:
+    """Relax, in ``W`` (changed in place), the patch round each of the folded pairs ``bad``
+    where that mends it (the smaller patch, else the larger, ``tolerances.RELAX_RINGS``);
+    returns ``boxes`` moved with it."""
     seeds = np.unique(rel.F[rel.faces[np.concatenate([rel.fa[bad], rel.fb[bad]])]].ravel())
     seeds = seeds[rel.movable[seeds]]
     small, large = tol.RELAX_RINGS
-    W = np.array(U, dtype=np.float64, copy=True)
-    boxes = boxes_at(W, rel.boxes, rel.V) if rel.boxes is not None else None
     for patch in _patches(rel, rel.grown(seeds, small)):
         best = _try(rel, W, patch, boxes)
         if best is None or best[3] != (0, 0):            # not mended: try the larger patch
@@ -358,4 +511,4 @@ def relaxed(rel: JointRelaxation, U) -> np.ndarray:
             W[patch] = best[1]
             if boxes is not None:
                 boxes = boxes.moved(W, patch)
-    return W
+    return boxes

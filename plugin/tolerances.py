@@ -201,3 +201,10 @@ RELAX_RINGS = (3, 5)
 #: The largest cotangent weight of the relaxation (an artist's sliver has cotangents in the
 #: thousands; clamped, its vertices still move with their neighbours).
 RELAX_MAX_WEIGHT = 5.0
+
+#: The polish of a bend whose joints the patches leave folded (``relaxation.polished``): the
+#: as-rigid-as-possible iterations over the region's skin (0 turns it off), and the end of
+#: a region with no rigid part beyond it that it keeps where the bend put it (the last
+#: fraction of s), so that the tip still lands where the target puts it.
+RELAX_POLISH = 10
+RELAX_TIP = 0.05

@@ -140,3 +140,75 @@ def test_the_relaxation_is_the_same_with_the_face_groups(name, monkeypatch):
         rel = relaxation.relaxation_precomputation(V, F, movable, boxes)
         assert np.array_equal(relaxation.relaxed(rel, raw), plain)
     assert len(seen) >= 2 and all(seen)
+
+
+def _polish_only(monkeypatch):
+    """The relaxation with its patches off: what is left of a fold goes to the polish."""
+    monkeypatch.setattr(relaxation, "_mend", lambda rel, W, bad, boxes: boxes)
+
+
+def test_the_polish_mends_a_joint_the_patches_leave_and_moves_only_the_skin(monkeypatch):
+    V, F, pre, target = edit("cow_neck_lower")
+    raw = pre.drag(target)
+    labels = pre.region.labels
+    region = pre.region.region
+    tip = region[pre.s > 0.9]
+    rel = relaxation.relaxation_precomputation(V, F, labels == REGION, held=tip)
+    _polish_only(monkeypatch)
+    U = relaxation.relaxed(rel, raw)
+    assert bad(V, F, raw) == (3, 4) and bad(V, F, U) == (0, 0)
+    assert np.array_equal(U[labels == STATIC], V[labels == STATIC])        # bitwise
+    assert np.array_equal(U[labels == RIGID], raw[labels == RIGID])        # exact
+    assert np.array_equal(U[tip], raw[tip])                                # held
+    changed = np.flatnonzero((U != raw).any(axis=1))
+    assert len(changed) > 100 and (labels[changed] == REGION).all()
+    monkeypatch.setattr(tolerances, "RELAX_POLISH", 0)                     # off
+    assert relaxation.relaxed(rel, raw) is not raw
+    assert np.array_equal(relaxation.relaxed(rel, raw), raw)
+
+
+def test_a_polish_that_adds_faces_through_faces_is_refused(monkeypatch):
+    V, F, pre, target = edit("bunny_ear_droop")
+    raw = pre.drag(target)
+    rel = relaxation.relaxation_precomputation(*pre.relaxation_inputs())
+    free, X = relaxation.polished(rel, raw, tolerances.RELAX_POLISH)
+    W = raw.copy()
+    W[free] = X
+    assert bad(V, F, W)[0] > bad(V, F, raw)[0]       # it would push the ear into the head
+    _polish_only(monkeypatch)
+    assert np.array_equal(relaxation.relaxed(rel, raw), raw)
+
+
+def test_the_polish_keeps_a_rest_pose_and_a_rigid_motion():
+    """As rigid as possible: the input and a rigid motion of it are where it stops (to
+    rounding), whatever it is given to hold."""
+    V, F, pre, _ = edit("cow_neck_lower")
+    rel = relaxation.relaxation_precomputation(*pre.relaxation_inputs())
+    free, X = relaxation.polished(rel, V, 10)
+    scale = np.ptp(V, axis=0).max()
+    assert len(free) == (pre.region.labels == REGION).sum()
+    assert np.abs(X - V[free]).max() < 1e-12 * scale
+    c, s = np.cos(0.7), np.sin(0.7)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ \
+        np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
+    W = V @ R.T + np.array([0.3, -2.0, 5.0]) * scale
+    free, X = relaxation.polished(rel, W, 10)
+    assert np.abs(X - W[free]).max() < 1e-9 * scale
+
+
+def test_a_piece_of_skin_that_touches_nothing_held_stays_where_the_bend_put_it():
+    """A separate component all of whose vertices may move (alone, its system would be
+    singular): the polish leaves it where the bend put it and polishes the rest."""
+    V, F, pre, target = edit("cow_neck_lower")
+    n = len(V)
+    V2 = np.vstack([V, V + [10.0 * np.ptp(V, axis=0).max(), 0.0, 0.0]])
+    F2 = np.vstack([F, F + n])
+    movable = np.concatenate([pre.region.labels == REGION, np.ones(n, bool)])
+    raw = pre.drag(target)
+    W = np.vstack([raw, V2[n:] + 0.01])
+    rel = relaxation.relaxation_precomputation(V2, F2, movable)
+    free, X = relaxation.polished(rel, W, 3)
+    assert np.array_equal(free, np.flatnonzero(pre.region.labels == REGION))
+    assert np.isfinite(X).all()
+    rel = relaxation.relaxation_precomputation(V2, F2, np.ones(2 * n, bool))   # all float
+    assert relaxation.polished(rel, W, 3) is None
