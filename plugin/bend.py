@@ -558,17 +558,17 @@ def bend_points(data: BendData, T, X, s, theta) -> np.ndarray:
     return X + (point_at(T, s) - vr) + r1[:, None] * pl.e1 + r2[:, None] * pl.e2
 
 
-def rotation_field(data: BendData, T):
+def rotation_field(data: BendData, T, ramp=True):
     """theta(s) of the bend into ``T``: blended target direction minus reference direction,
     on the branch where the global rotation theta(0) lies in [-pi, pi] (what the morph turns
-    through)."""
+    through); ``ramp`` False leaves the joint's ramp (:func:`joint_ramp`) out."""
     T2 = data.plane.coords(T)
     C2 = data.C2
     tt2, alpha_t = arc_length_parameters(T2), segment_directions(T2)
     tr2, alpha_r = arc_length_parameters(C2), segment_directions(C2)
     alpha_t = alpha_t - 2 * np.pi * np.round((alpha_t[0] - alpha_r[0]) / (2 * np.pi))
 
-    joint = data.joint
+    joint = data.joint if ramp else 0.0
     if joint > 0:                     # no tighter than the part is thick (JOINT_RADII)
         th0 = float(blended_direction(T2, np.zeros(1), tt2, alpha_t)[0]
                     - blended_direction(C2, np.zeros(1), tr2, alpha_r)[0])

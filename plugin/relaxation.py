@@ -135,6 +135,67 @@ class JointRelaxation:
         return _gather(indptr, pairs, faces)
 
 
+#: ``region_of_interest.REGION`` and ``RIGID`` (a sibling module of this layer).
+_REGION, _RIGID = 1, 2
+
+
+@dataclass(frozen=True)
+class Turns:
+    """How far the bend turns each vertex about the sketch plane's normal, its sections
+    turned with the curve they hang on (the joint's ramp left out): where the polish starts
+    (:func:`polished`), so that a part sheared along its length turns back whole.
+
+    Attributes
+    ----------
+    normal : (3,) float array
+        The sketch plane's unit normal.
+    theta : callable
+        ``theta(s) -> (k,) float array``: the turn at curve parameters ``s``.
+    labels : (n,) int array
+        ``Region.labels``: the static part turns by 0.
+    s : (r,) float array
+        The region vertices' parameters, in the order of their indices.
+    parts : (n,) int array
+        ``Region.parts``: each rigid vertex's part (-1 elsewhere).
+    part_turns : (g,) float array
+        The turn of each rigid part.
+    scale : float
+        A factor on every turn (a morph's in-between frame turns a fraction of the way).
+    """
+
+    normal: np.ndarray
+    theta: Any
+    labels: np.ndarray
+    s: np.ndarray
+    parts: np.ndarray
+    part_turns: np.ndarray
+    scale: float = 1.0
+
+    def at(self, vertices) -> np.ndarray:
+        """(k,) the turn of each of the ``vertices`` (indices)."""
+        v = np.asarray(vertices, dtype=np.int64)
+        out = np.zeros(len(v))
+        lab = self.labels[v]
+        reg = np.flatnonzero(lab == _REGION)
+        if len(reg):
+            region = np.flatnonzero(self.labels == _REGION)
+            out[reg] = np.asarray(self.theta(self.s[np.searchsorted(region, v[reg])]),
+                                  dtype=np.float64)
+        rig = np.flatnonzero(lab == _RIGID)
+        if len(rig) and len(self.part_turns):
+            out[rig] = self.part_turns[self.parts[v[rig]]]
+        return self.scale * out
+
+    def rotations(self, vertices) -> np.ndarray:
+        """(k, 3, 3) the rotations by :meth:`at` about ``normal`` (Rodrigues)."""
+        th = self.at(vertices)
+        n = np.asarray(self.normal, dtype=np.float64)
+        K = np.array([[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]])
+        c, sn = np.cos(th), np.sin(th)
+        return (np.eye(3)[None] + sn[:, None, None] * K[None]
+                + (1.0 - c)[:, None, None] * (K @ K)[None])
+
+
 def region_faces(F, n: int, movable) -> tuple:
     """(faces, fa, fb): the faces of ``F`` within one ring of the ``movable`` vertices (n,)
     bool, where a bend of them can fold (indices, in order), and their pairs across each edge
@@ -307,7 +368,7 @@ class _Polish:
     ``e``: the half-edges from a free vertex, their ends as rows of ``rot`` and their rest
     vectors; ``inner`` sums them (half weight) into their free vertex's row of the system;
     ``outer`` and ``held``: the weights of those that end at a vertex that stays, and that
-    vertex. ``lu``: the system's factors."""
+    vertex. ``ring``: the vertices of ``rot``'s rows. ``lu``: the system's factors."""
 
     free: np.ndarray
     ai: np.ndarray
@@ -320,12 +381,14 @@ class _Polish:
     inner: Any
     outer: Any
     held: np.ndarray
+    ring: np.ndarray
     lu: Any
 
 
 def _polish_system(rel: JointRelaxation) -> _Polish | None:
     """The :class:`_Polish` of ``rel``, made on first use and kept; None where nothing can
-    move or the system is singular."""
+    move, more than ``tolerances.RELAX_POLISH_VERTICES`` could, or the system is
+    singular."""
     with rel._lock:
         if not rel._polish:
             rel._polish.append(_make_polish(rel))
@@ -336,7 +399,7 @@ def _make_polish(rel: JointRelaxation) -> _Polish | None:
     V, n = rel.V, len(rel.V)
     free = rel.movable.copy()
     free[rel.held] = False
-    if not free.any():
+    if not free.any() or free.sum() > tol.RELAX_POLISH_VERTICES:
         return None
     Fp = rel.F[rel.faces_of(np.flatnonzero(free))]
     ai, aj, aw = _cotangents(V, Fp)
@@ -375,23 +438,39 @@ def _make_polish(rel: JointRelaxation) -> _Polish | None:
         at[i], at[j], V[i] - V[j],
         sp.csr_matrix((0.5 * w, (local[i], np.arange(h))), shape=(k, h)),
         sp.csr_matrix((w[out], (local[i[out]], np.arange(m))), shape=(k, m)),
-        j[out], lu)
+        j[out], ring, lu)
 
 
-def polished(rel: JointRelaxation, W, iterations: int) -> tuple | None:
+def _det3(M) -> np.ndarray:
+    """(k,) the determinants of the (k, 3, 3) matrices ``M``, by cofactors (LAPACK's batched
+    determinant is an LU per matrix)."""
+    return (M[:, 0, 0] * (M[:, 1, 1] * M[:, 2, 2] - M[:, 1, 2] * M[:, 2, 1])
+            - M[:, 0, 1] * (M[:, 1, 0] * M[:, 2, 2] - M[:, 1, 2] * M[:, 2, 0])
+            + M[:, 0, 2] * (M[:, 1, 0] * M[:, 2, 1] - M[:, 1, 1] * M[:, 2, 0]))
+
+
+def polished(rel: JointRelaxation, W, iterations: int, turns: Turns | None = None
+             ) -> tuple | None:
     """(free, positions): the region's skin (less ``rel.held`` and the pieces that touch
     nothing held) made as rigid as possible (Sorkine and Alexa's local and global steps,
     ``iterations`` of them, clamped cotangent weights), starting from ``W`` with every other
-    vertex where ``W`` has it; None where nothing can move or the result is not finite."""
+    vertex where ``W`` has it; None where nothing can move or the result is not finite.
+    With ``turns``, the first step's rotations are the bend's (:class:`Turns`), not those
+    that fit ``W`` best."""
     ps = _polish_system(rel)
     if ps is None:
         return None
     X = np.array(W, dtype=np.float64, copy=True)
-    for _ in range(iterations):
+    for k in range(iterations):
+        if k == 0 and turns is not None:
+            R = turns.rotations(ps.ring)
+            b = np.einsum("hab,hb->ha", R[ps.ri] + R[ps.rj], ps.e)
+            X[ps.free] = ps.lu.solve(ps.inner @ b + ps.outer @ X[ps.held])
+            continue
         d = X[ps.ai] - X[ps.aj]
         S = np.asarray(ps.rot @ (ps.ae[:, :, None] * d[:, None, :]).reshape(-1, 9))
         u, _, vt = np.linalg.svd(S.reshape(-1, 3, 3))
-        flip = np.linalg.det(u) * np.linalg.det(vt) < 0
+        flip = _det3(u) * _det3(vt) < 0
         u[flip, :, 2] *= -1                    # the nearest rotation, not a reflection
         R = np.matmul(vt.transpose(0, 2, 1), u.transpose(0, 2, 1))
         b = np.einsum("hab,hb->ha", R[ps.ri] + R[ps.rj], ps.e)
@@ -466,12 +545,12 @@ def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None, X=None)
     return 2 * (before[1] - after[1]) + (before[0] - after[0]), X, moved, after
 
 
-def relaxed(rel: JointRelaxation, U) -> np.ndarray:
+def relaxed(rel: JointRelaxation, U, turns: Turns | None = None) -> np.ndarray:
     """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
     where that mends it; where folds are left, the whole skin polished as rigid as possible
-    (:func:`polished`, ``tolerances.RELAX_POLISH``) where that mends more than it breaks,
-    and the patches round what is left tried again (module docstring); ``U`` itself when it
-    folds nothing."""
+    (:func:`polished`, ``tolerances.RELAX_POLISH``, from the bend's ``turns`` where given)
+    where that mends more than it breaks, and the patches round what is left tried again
+    (module docstring); ``U`` itself when it folds nothing."""
     bad = folded_pairs(rel, U)
     if not len(bad):
         return U
@@ -481,12 +560,20 @@ def relaxed(rel: JointRelaxation, U) -> np.ndarray:
     bad = folded_pairs(rel, W)
     if not len(bad) or not tol.RELAX_POLISH:
         return W
-    got = polished(rel, W, tol.RELAX_POLISH)
-    if got is None or _try(rel, W, got[0], boxes, got[1]) is None:
+    best: tuple | None = None                  # (gain, free, positions, left after)
+    for start in ([turns, None] if turns is not None else [None]):
+        got = polished(rel, W, tol.RELAX_POLISH, start)
+        tried = None if got is None else _try(rel, W, got[0], boxes, got[1])
+        if got is not None and tried is not None and (best is None or tried[0] > best[0]):
+            best = (tried[0], got[0], got[1], tried[3])
+        if best is not None and best[3] == (0, 0):         # mended: the other start can wait
+            break
+    if best is None:
         return W
-    W[got[0]] = got[1]
+    free, X = best[1], best[2]
+    W[free] = X
     if boxes is not None:
-        boxes = boxes.moved(W, got[0])
+        boxes = boxes.moved(W, free)
     bad = folded_pairs(rel, W)
     if len(bad):
         _mend(rel, W, bad, boxes)

@@ -25,6 +25,7 @@ from .bend import (
     bend_solve,
     curvature_limited,
     drag_solve,
+    rotation_field,
     segment_directions,
     turning_angles,
 )
@@ -38,7 +39,7 @@ from .polyline import arc_length_parameters, length, smoothed_curve
 from .reference_curve import reference_curve, target_curve
 from .refinement import InputOrigin, on_input_vertices, refined_mesh, then
 from .region_of_interest import REGION, RIGID, Region, region_of_interest
-from .relaxation import JointRelaxation, relaxation_precomputation, relaxed
+from .relaxation import JointRelaxation, Turns, relaxation_precomputation, relaxed
 from .smoothing import drag_basis
 from .spatial import MeshBoxes, boxes_of
 from .spline import control_spline
@@ -107,11 +108,11 @@ class BendStroke(_SkinnedStroke):
     _relaxation: JointRelaxation | None = field(default=None, init=False, repr=False)
     _relaxation_lock: Any = field(default_factory=threading.Lock, init=False, repr=False)
 
-    def relax(self, U) -> np.ndarray:
-        """``U`` with the folds the bend adds at its joints relaxed (``relaxation.relaxed``):
-        the exact update and the morph's frames go through it where the stroke smooths (paper
-        5.4; ``tolerances.RELAX_RINGS`` empty turns it off); ``U`` itself where nothing
-        folds."""
+    def relax(self, U, turns: Turns | None = None) -> np.ndarray:
+        """``U`` with the folds the bend adds at its joints relaxed (``relaxation.relaxed``;
+        ``turns``: :meth:`turns` of its target): the exact update and the morph's frames go
+        through it where the stroke smooths (paper 5.4; ``tolerances.RELAX_RINGS`` empty
+        turns it off); ``U`` itself where nothing folds."""
         if not self._relaxes():
             return U
         with self._relaxation_lock:
@@ -119,7 +120,18 @@ class BendStroke(_SkinnedStroke):
                 inputs = self.relaxation_inputs()
                 assert inputs is not None
                 self._relaxation = relaxation_precomputation(*inputs)
-        return relaxed(self._relaxation, U)
+        return relaxed(self._relaxation, U, turns)
+
+    def turns(self, T, scale=1.0) -> Turns:
+        """How far the bend into the target curve ``T`` turns each vertex, its joint's ramp
+        left out (``relaxation.Turns``, where the polish starts; ``scale``: a fraction of
+        it, a morph's frame). Small: the rotation field's curves and references to the
+        stroke's arrays."""
+        theta = rotation_field(self.data, T, ramp=False)
+        r = self.region
+        parts = np.asarray(theta(self.data.s_rigid), dtype=np.float64).reshape(-1)
+        return Turns(self.data.plane.n, theta, r.labels, self.s, np.asarray(r.parts), parts,
+                     float(scale))
 
     def _relaxes(self) -> bool:
         """Whether :meth:`relax` builds a joint relaxation for this stroke."""
@@ -163,7 +175,8 @@ class BendStroke(_SkinnedStroke):
     def solve(self, target, turning_offset=None, name="target") -> np.ndarray:
         """The exact update (paper 5.1): positions (n, 3) for a target stroke, what a replay
         gives."""
-        return self.relax(bend_solve(self.data, self.target_curve(target, turning_offset, name)))
+        T = self.target_curve(target, turning_offset, name)
+        return self.relax(bend_solve(self.data, T), self.turns(T))
 
     def drag(self, target, turning_offset=None, name="target") -> np.ndarray:
         """A live drag's preview: through the smoothing basis once :meth:`prepare_drag` has
@@ -180,7 +193,7 @@ class BendStroke(_SkinnedStroke):
         """:meth:`morph`'s frames one at a time (a caller that does not keep them holds one)."""
         T = self.target_curve(target, turning_offset, name)
         for a in fractions:
-            yield self.relax(morph_frame(self.data, T, float(a)))
+            yield self.relax(morph_frame(self.data, T, float(a)), self.turns(T, float(a)))
 
     def refined(self, F, target, turning_offset=None, name="target"):
         """The bend with adaptive refinement (paper 5.5, :func:`refined_bend`): a
@@ -532,11 +545,12 @@ def apply_operation_traced(V, F, op: Operation, key="operation", adjacency=None,
             if keep:
                 return (checked_result(pre.solve(op.target, op.turning_offset, name), key), F,
                         pre, None)
-            U = bend_solve(pre.data, pre.target_curve(op.target, op.turning_offset, name))
-            inputs = pre.relaxation_inputs()
+            T = pre.target_curve(op.target, op.turning_offset, name)
+            U = bend_solve(pre.data, T)
+            inputs, turns = pre.relaxation_inputs(), pre.turns(T)
             del pre                  # (its skinning and smoothing system; inputs keep the boxes)
             if inputs is not None:
-                U = relaxed(relaxation_precomputation(*inputs), U)
+                U = relaxed(relaxation_precomputation(*inputs), U, turns)
             return checked_result(U, key), F, None, None
         case Twist():
             theta = twist_angle(op, key)

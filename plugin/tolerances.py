@@ -208,3 +208,8 @@ RELAX_MAX_WEIGHT = 5.0
 #: fraction of s), so that the tip still lands where the target puts it.
 RELAX_POLISH = 10
 RELAX_TIP = 0.05
+
+#: The most vertices the polish moves: each of its steps fits a rotation per vertex (about
+#: 3 us each here, 10 steps, up to two starts), so a scan's region of half a million
+#: vertices would take half a minute per release; such a region keeps the patches alone.
+RELAX_POLISH_VERTICES = 50_000

@@ -198,7 +198,8 @@ def test_a_bend_tighter_than_the_part_does_not_pass_through_itself(monkeypatch, 
     """A cylinder (radius 37 px on screen) bent into a U of 30 px or an L with a 20 px corner:
     drawn as is, the inner side passes through itself; with the bend held to 1.2 part radii
     (tolerances.BEND_RADII) it does not, and the letter stays where it was drawn (its turn
-    only wider)."""
+    only wider). The polish after the joint's patches is off: on the L it alone mends what
+    the corner drawn as is passes through itself (the U it does not)."""
     from sketchdeform import tolerances
     from sketchdeform.meshio import load_mesh
     from sketchdeform.operations import Bend, parse_camera
@@ -215,6 +216,7 @@ def test_a_bend_tighter_than_the_part_does_not_pass_through_itself(monkeypatch, 
         tgt = _sampled(("line", (300, 128), (300, 328)), ("arc", 320, 328, 20, 180, 90),
                        ("line", (320, 348), (431, 348)))
     op = Bend(cam, reference=ref, target=tgt)
+    monkeypatch.setattr(tolerances, "RELAX_POLISH", 0)
     U = apply_operation(V, F, op)[0]
     monkeypatch.setattr(tolerances, "BEND_RADII", 0.0)
     raw = apply_operation(V, F, op)[0]

@@ -4,7 +4,7 @@ corpus's on the pymeshlab samples (the bunny's ear, the cow's neck), which every
 import numpy as np
 import pytest
 
-from harness.corpus import EDITS, mesh_of
+from harness.corpus import EDITS, available, mesh_of
 from sketchdeform import relaxation, tolerances
 from sketchdeform.bend import bend_solve
 from sketchdeform.quality import (
@@ -212,3 +212,60 @@ def test_a_piece_of_skin_that_touches_nothing_held_stays_where_the_bend_put_it()
     assert np.isfinite(X).all()
     rel = relaxation.relaxation_precomputation(V2, F2, np.ones(2 * n, bool))   # all float
     assert relaxation.polished(rel, W, 3) is None
+
+
+def test_the_turns_are_the_bends_without_the_joints_ramp():
+    from sketchdeform.bend import rotation_field
+    V, F, pre, target = edit("cow_neck_lower")
+    T = pre.target_curve(target)
+    turns = pre.turns(T)
+    labels = pre.region.labels
+    every = np.arange(len(V))
+    th = turns.at(every)
+    assert (th[labels == STATIC] == 0).all()
+    rigid = labels == RIGID
+    assert rigid.any() and np.allclose(th[rigid], th[rigid][0])
+    unramped = rotation_field(pre.data, T, ramp=False)
+    assert np.array_equal(th[pre.region.region], unramped(pre.s))
+    assert pre.data.joint > 0 and not np.allclose(rotation_field(pre.data, T)(pre.s),
+                                                   th[pre.region.region])
+    assert np.array_equal(pre.turns(T, 0.5).at(every), 0.5 * th)
+    # the identity target turns nothing, and the polish from the input stays there
+    rest = pre.turns(pre.C)
+    assert np.abs(rest.at(every)).max() < 1e-12
+    rel = relaxation.relaxation_precomputation(*pre.relaxation_inputs())
+    free, X = relaxation.polished(rel, V, 10, rest)
+    assert np.abs(X - V[free]).max() < 1e-12 * np.ptp(V, axis=0).max()
+
+
+@pytest.mark.skipif(not available(next(e for e in EDITS if e.name == "armadillo_arm_lower")),
+                    reason="../shared/meshes/armadillo.obj is not here")
+def test_a_forearm_sheared_along_its_length_turns_back_whole(monkeypatch):
+    """The armadillo's forearm lowered from above its head: the joint's ramp spans the whole
+    forearm, so each section turns less than the curve it hangs on and the forearm flattens.
+    The polish started from the bend's turns takes most of that out; started from the
+    rotations that fit the sheared forearm, far less."""
+    V, F, pre, target = edit("armadillo_arm_lower")
+    T = pre.target_curve(target)
+    raw = bend_solve(pre.data, T)
+    U = pre.solve(target)
+    assert bad(V, F, raw)[0] > 300
+    got = bad(V, F, U)
+    assert got[0] < 150 and got[1] < 30, got
+    labels = pre.region.labels
+    assert np.array_equal(U[labels == STATIC], V[labels == STATIC])
+    assert np.array_equal(U[labels == RIGID], raw[labels == RIGID])
+    rel = relaxation.relaxation_precomputation(*pre.relaxation_inputs())
+    fit = relaxation.relaxed(rel, raw)                 # no turns: the fitted start only
+    assert bad(V, F, fit)[0] > got[0] + 50
+
+
+def test_a_region_too_large_to_polish_keeps_the_patches_alone(monkeypatch):
+    V, F, pre, target = edit("cow_neck_lower")
+    raw = pre.drag(target)
+    movable = pre.region.labels == REGION
+    monkeypatch.setattr(tolerances, "RELAX_POLISH_VERTICES", int(movable.sum()) - 1)
+    rel = relaxation.relaxation_precomputation(V, F, movable)
+    assert relaxation.polished(rel, raw, 3) is None
+    _polish_only(monkeypatch)
+    assert np.array_equal(relaxation.relaxed(rel, raw), raw)
