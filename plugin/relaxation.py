@@ -88,6 +88,10 @@ class JointRelaxation:
         Vertices of ``movable`` the polish (:func:`polished`) keeps where the bend put them:
         the tip of a region with no rigid part beyond its end (``tolerances.RELAX_TIP``), so
         that it still lands where the target puts it. Empty by default.
+    attached : tuple
+        ``Region.attached``, ``attached_starts`` and ``bindings`` (the separate pieces that
+        sit on the region, and the skin vertices each vertex of theirs is tied to), or ():
+        where the polish moves the skin a piece sits on, the piece follows it rigidly.
 
     The incidences a patch is grown and measured by (the faces of ``faces`` round each
     vertex, the pairs each face is in: CSR rows) are made on the first bend that folds.
@@ -102,6 +106,7 @@ class JointRelaxation:
     rest: np.ndarray
     boxes: MeshBoxes | None = None
     held: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    attached: tuple = ()
     _incidence: list = field(default_factory=list, repr=False)
     _polish: list = field(default_factory=list, repr=False)
     _lock: Any = field(default_factory=threading.RLock, repr=False)
@@ -228,18 +233,21 @@ def region_faces_numpy(F, n: int, movable) -> tuple:
 
 
 def relaxation_precomputation(V, F, movable, boxes: MeshBoxes | None = None,
-                               held=None) -> JointRelaxation:
+                               held=None, attached=()) -> JointRelaxation:
     """The pairs of faces that can fold when the ``movable`` vertices (n,) bool move
     (:func:`region_faces`), their normals' dot products in ``V``, and the incidences a
     patch is grown and measured by; ``boxes``: the chunks' boxes at ``V``, where kept;
-    ``held``: the vertices the polish keeps (``JointRelaxation.held``)."""
+    ``held``, ``attached``: what the polish keeps and the pieces that follow it
+    (``JointRelaxation.held``, ``attached``)."""
     V = np.asarray(V, dtype=np.float64)
     F = compiled.faces_array(F)
     movable = np.asarray(movable, dtype=bool)
     faces, fa, fb = region_faces(F, len(V), movable)
     held = np.zeros(0, dtype=np.int64) if held is None else np.asarray(held, dtype=np.int64)
+    if attached and not len(attached[0]):
+        attached = ()
     return JointRelaxation(V, F, movable, faces, fa, fb, pair_dots(V, F, faces, fa, fb),
-                           boxes, held)
+                           boxes, held, tuple(np.asarray(a, dtype=np.int64) for a in attached))
 
 
 def pair_dots(U, F, faces, fa, fb) -> np.ndarray:
@@ -362,9 +370,11 @@ class _Polish:
     first bend the patches leave folded).
 
     ``free``: the vertices it moves (the region's skin less ``held`` and the pieces of it
-    that touch nothing held). ``ai``, ``aj``, ``ae``: every half-edge of the faces round
-    them (:func:`_cotangents`) and its rest vector; ``rot`` sums their weighted products
-    into their ``ai``'s covariance (a row per vertex of those faces). ``ri``, ``rj``,
+    that touch nothing held). ``ai``, ``aj``: every half-edge of the faces round them
+    (:func:`_cotangents`); ``rot``: three sparse matrices, the k-th summing each
+    half-edge's weight times the k-th coordinate of its rest vector into its ``ai``'s row,
+    so that ``rot[k] @ (X[ai] - X[aj])`` is the k-th row of each vertex's covariance (a row
+    per vertex of those faces). ``ri``, ``rj``,
     ``e``: the half-edges from a free vertex, their ends as rows of ``rot`` and their rest
     vectors; ``inner`` sums them (half weight) into their free vertex's row of the system;
     ``outer`` and ``held``: the weights of those that end at a vertex that stays, and that
@@ -373,8 +383,7 @@ class _Polish:
     free: np.ndarray
     ai: np.ndarray
     aj: np.ndarray
-    ae: np.ndarray
-    rot: Any
+    rot: tuple
     ri: np.ndarray
     rj: np.ndarray
     e: np.ndarray
@@ -432,9 +441,11 @@ def _make_polish(rel: JointRelaxation) -> _Polish | None:
         return None
     out = ~inn
     m = int(out.sum())
+    ae = V[ai] - V[aj]
     return _Polish(
-        fv, ai, aj, V[ai] - V[aj],
-        sp.csr_matrix((aw, (at[ai], np.arange(len(ai)))), shape=(len(ring), len(ai))),
+        fv, ai, aj,
+        tuple(sp.csr_matrix((aw * ae[:, c], (at[ai], np.arange(len(ai)))),
+                            shape=(len(ring), len(ai))) for c in range(3)),
         at[i], at[j], V[i] - V[j],
         sp.csr_matrix((0.5 * w, (local[i], np.arange(h))), shape=(k, h)),
         sp.csr_matrix((w[out], (local[i[out]], np.arange(m))), shape=(k, m)),
@@ -468,8 +479,8 @@ def polished(rel: JointRelaxation, W, iterations: int, turns: Turns | None = Non
             X[ps.free] = ps.lu.solve(ps.inner @ b + ps.outer @ X[ps.held])
             continue
         d = X[ps.ai] - X[ps.aj]
-        S = np.asarray(ps.rot @ (ps.ae[:, :, None] * d[:, None, :]).reshape(-1, 9))
-        u, _, vt = np.linalg.svd(S.reshape(-1, 3, 3))
+        S = np.stack([np.asarray(r @ d) for r in ps.rot], axis=1)
+        u, _, vt = np.linalg.svd(S)
         flip = _det3(u) * _det3(vt) < 0
         u[flip, :, 2] *= -1                    # the nearest rotation, not a reflection
         R = np.matmul(vt.transpose(0, 2, 1), u.transpose(0, 2, 1))
@@ -545,6 +556,44 @@ def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None, X=None)
     return 2 * (before[1] - after[1]) + (before[0] - after[0]), X, moved, after
 
 
+def _followed(rel: JointRelaxation, W, free, X) -> tuple:
+    """(vertices, positions): the polish's ``free`` vertices at ``X`` and, for each attached
+    piece (``rel.attached``) tied to skin among them, the piece moved rigidly as that skin
+    moved from ``W`` (Kabsch's fit of its tied vertices; a translation where fewer than
+    three), so that an eye or a nail stays on the part it sits on."""
+    if not rel.attached:
+        return free, X
+    att, starts, bind = rel.attached
+    n = len(W)
+    at = np.full(n, -1, dtype=np.int64)
+    at[free] = np.arange(len(free))
+    piece_of = np.full(n, -1, dtype=np.int64)
+    piece_of[att] = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    g, skin = piece_of[bind[:, 0]], bind[:, 1]
+    keep = (g >= 0) & (at[skin] >= 0)
+    if not keep.any():
+        return free, X
+    g, skin = g[keep], skin[keep]
+    order = np.argsort(g, kind="stable")
+    g, skin = g[order], skin[order]
+    cuts = np.flatnonzero(np.diff(g)) + 1
+    verts, pos = [free], [X]
+    for gi, sk in zip(g[np.concatenate([[0], cuts])], np.split(skin, cuts), strict=True):
+        sk = np.unique(sk)
+        A, B = W[sk], X[at[sk]]
+        ca, cb = A.mean(axis=0), B.mean(axis=0)
+        R = np.eye(3)
+        if len(sk) >= 3:
+            u, _, vt = np.linalg.svd((A - ca).T @ (B - cb))
+            if np.linalg.det(u) * np.linalg.det(vt) < 0:
+                u[:, 2] *= -1
+            R = (u @ vt).T
+        piece = att[starts[gi]:starts[gi + 1]]
+        verts.append(piece)
+        pos.append((W[piece] - ca) @ R.T + cb)
+    return np.concatenate(verts), np.vstack(pos)
+
+
 def relaxed(rel: JointRelaxation, U, turns: Turns | None = None) -> np.ndarray:
     """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
     where that mends it; where folds are left, the whole skin polished as rigid as possible
@@ -563,6 +612,8 @@ def relaxed(rel: JointRelaxation, U, turns: Turns | None = None) -> np.ndarray:
     best: tuple | None = None                  # (gain, free, positions, left after)
     for start in ([turns, None] if turns is not None else [None]):
         got = polished(rel, W, tol.RELAX_POLISH, start)
+        if got is not None:
+            got = _followed(rel, W, *got)
         tried = None if got is None else _try(rel, W, got[0], boxes, got[1])
         if got is not None and tried is not None and (best is None or tried[0] > best[0]):
             best = (tried[0], got[0], got[1], tried[3])

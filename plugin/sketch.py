@@ -138,11 +138,12 @@ class BendStroke(_SkinnedStroke):
         return self.smoothed and self.F is not None and bool(tol.RELAX_RINGS)
 
     def relaxation_inputs(self) -> tuple | None:
-        """(V, F, movable, boxes, held): what the joint relaxation of this stroke is built
-        from (``relaxation.relaxation_precomputation``): the rest positions, the faces, the
-        region's vertices less its attached pieces, the chunk boxes, and where the region
-        has no rigid part beyond its end, its tip (``tolerances.RELAX_TIP``), which the
-        polish keeps; None where :meth:`relax` leaves a result as it is."""
+        """(V, F, movable, boxes, held, attached): what the joint relaxation of this stroke
+        is built from (``relaxation.relaxation_precomputation``): the rest positions, the
+        faces, the region's vertices less its attached pieces, the chunk boxes, where the
+        region has no rigid part beyond its end its tip (``tolerances.RELAX_TIP``), which
+        the polish keeps, and the attached pieces with their ties to the skin, which follow
+        the polish; None where :meth:`relax` leaves a result as it is."""
         if not self._relaxes():
             return None
         movable = self.region.labels == REGION
@@ -152,7 +153,10 @@ class BendStroke(_SkinnedStroke):
         if self.region.virtual_vertex is None and len(self.s):
             s = self.s
             held = self.region.region[s >= (1.0 - tol.RELAX_TIP) * s.max()]
-        return self.data.V, self.F, movable, self.boxes, held
+        r = self.region
+        attached = ((r.attached, r.attached_starts, r.bindings)
+                    if r.attached is not None and len(r.attached) else ())
+        return self.data.V, self.F, movable, self.boxes, held, attached
 
     def vertex_parameters(self) -> np.ndarray:
         """(n,) every vertex's s, the paper's Fig. 3 ramp: 0 on the static part, the curve

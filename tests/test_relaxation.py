@@ -269,3 +269,32 @@ def test_a_region_too_large_to_polish_keeps_the_patches_alone(monkeypatch):
     assert relaxation.polished(rel, raw, 3) is None
     _polish_only(monkeypatch)
     assert np.array_equal(relaxation.relaxed(rel, raw), raw)
+
+
+def test_a_piece_on_the_skin_follows_the_polish_rigidly():
+    """An eye tied to the skin: where the polish moves that skin rigidly, the eye takes the
+    same motion (to rounding); a piece tied to skin the polish does not move is left out."""
+    V, F, pre, target = edit("cow_neck_lower")
+    n = len(V)
+    region = pre.region.region
+    static = np.flatnonzero(pre.region.labels == STATIC)
+    eye = V[region[:6]] + [0.0, 0.0, 0.01]          # two small pieces near the skin ...
+    far = V[static[:6]] + [0.0, 0.0, 0.01]          # ... one on the static part
+    V2 = np.vstack([V, eye, far])
+    F2 = np.vstack([F, [[n, n + 1, n + 2], [n + 3, n + 4, n + 5]],
+                    [[n + 6, n + 7, n + 8], [n + 9, n + 10, n + 11]]])
+    attached = np.arange(n, n + 12)
+    starts = np.array([0, 6, 12])
+    bind = np.column_stack([attached, np.concatenate([region[:6], static[:6]])])
+    movable = np.concatenate([pre.region.labels == REGION, np.zeros(12, bool)])
+    rel = relaxation.relaxation_precomputation(V2, F2, movable,
+                                               attached=(attached, starts, bind))
+    W = np.vstack([pre.drag(target), eye, far])
+    free = np.flatnonzero(movable)
+    c, s = np.cos(0.4), np.sin(0.4)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    X = W[free] @ R.T + [0.1, 0.2, -0.3]
+    moved, Y = relaxation._followed(rel, W, free, X)
+    assert np.array_equal(moved[:len(free)], free) and np.array_equal(Y[:len(free)], X)
+    assert np.array_equal(moved[len(free):], attached[:6])          # the far piece stays
+    assert np.abs(Y[len(free):] - (eye @ R.T + [0.1, 0.2, -0.3])).max() < 1e-12
