@@ -15,16 +15,19 @@ moves, and removes at least one of either; else the bend stays as it was there.
 Where the patches leave folds (a joint sheared along the whole part, as an arm lowered from
 above the head, where each section turns less than the curve it hangs on), the region's skin
 is polished as rigid as possible (:func:`polished`: Sorkine and Alexa's local and global
-steps from the bend, ``tolerances.RELAX_POLISH`` of them), the static part, the rigid parts,
-the attached pieces and a region's tip with no rigid part beyond it (``tolerances.RELAX_TIP``)
-held where the bend put them, so the tip still lands where the target puts it. It is kept by
-the patches' rule over every face it moves, and the patches are then tried again round what
-is left.
+steps from the bend, ``tolerances.RELAX_POLISH`` of them, started once from the turns of the
+curve each section hangs on, :class:`Turns`, and once from the rotations that fit the bend),
+the static part, the rigid parts and a region's tip with no rigid part beyond it
+(``tolerances.RELAX_TIP``) held where the bend put them, so the tip still lands where the
+target puts it; the components that sit on the region (``Region.attached``) follow the skin
+they are tied to rigidly. The start that mends more is kept by the patches' rule over every
+face it moves, and the patches are then tried again round what is left.
 
-Only the region's skin moves: static vertices stay bitwise, rigid parts and the components
-that sit on the region (``Region.attached``) stay exactly where the bend put them. A bend
-that folds nothing is returned unchanged (the same array): an identity target, a rigid
-motion and every bend that keeps its joints clean are untouched.
+Only the region's skin moves: static vertices stay bitwise, rigid parts exactly where the
+bend put them, and the attached components too unless the polish moves the skin under them
+(then each takes one rigid motion). A bend that folds nothing is returned unchanged (the
+same array): an identity target, a rigid motion and every bend that keeps its joints clean
+are untouched.
 """
 from __future__ import annotations
 
@@ -374,11 +377,11 @@ class _Polish:
     (:func:`_cotangents`); ``rot``: three sparse matrices, the k-th summing each
     half-edge's weight times the k-th coordinate of its rest vector into its ``ai``'s row,
     so that ``rot[k] @ (X[ai] - X[aj])`` is the k-th row of each vertex's covariance (a row
-    per vertex of those faces). ``ri``, ``rj``,
-    ``e``: the half-edges from a free vertex, their ends as rows of ``rot`` and their rest
-    vectors; ``inner`` sums them (half weight) into their free vertex's row of the system;
-    ``outer`` and ``held``: the weights of those that end at a vertex that stays, and that
-    vertex. ``ring``: the vertices of ``rot``'s rows. ``lu``: the system's factors."""
+    per vertex of those faces). ``ri``, ``rj``, ``e``: the half-edges from a free vertex,
+    their ends as rows of ``rot`` and their rest vectors; ``inner`` sums them (half weight)
+    into their free vertex's row of the system; ``outer`` and ``held``: the weights of those
+    that end at a vertex that stays, and that vertex. ``ring``: the vertices of ``rot``'s
+    rows. ``lu``: the system's factors."""
 
     free: np.ndarray
     ai: np.ndarray
@@ -597,9 +600,11 @@ def _followed(rel: JointRelaxation, W, free, X) -> tuple:
 def relaxed(rel: JointRelaxation, U, turns: Turns | None = None) -> np.ndarray:
     """``U`` (n, 3) with its joints relaxed: each patch round the folds it adds harmonic
     where that mends it; where folds are left, the whole skin polished as rigid as possible
-    (:func:`polished`, ``tolerances.RELAX_POLISH``, from the bend's ``turns`` where given)
-    where that mends more than it breaks, and the patches round what is left tried again
-    (module docstring); ``U`` itself when it folds nothing."""
+    (:func:`polished`, ``tolerances.RELAX_POLISH``; with ``turns``, started from them and,
+    unless that mends every fold, from the rotations that fit, the one that mends more
+    kept; the attached pieces following, :func:`_followed`) where that mends more than it
+    breaks, and the patches round what is left tried again (module docstring); ``U`` itself
+    when it folds nothing."""
     bad = folded_pairs(rel, U)
     if not len(bad):
         return U
