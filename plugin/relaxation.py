@@ -43,6 +43,8 @@ from scipy.sparse.linalg import splu
 from . import compiled
 from . import tolerances as tol
 from .quality import FOLD_DEGREES, faces_crossing
+from .region_of_interest import REGION, RIGID
+from .skinning import AttachedPieces
 from .spatial import MeshBoxes, boxes_at
 from .topology import face_normals, face_sides
 
@@ -143,10 +145,6 @@ class JointRelaxation:
         return _gather(indptr, pairs, faces)
 
 
-#: ``region_of_interest.REGION`` and ``RIGID`` (a sibling module of this layer).
-_REGION, _RIGID = 1, 2
-
-
 @dataclass(frozen=True)
 class Turns:
     """How far the bend turns each vertex about the sketch plane's normal, its sections
@@ -184,12 +182,12 @@ class Turns:
         v = np.asarray(vertices, dtype=np.int64)
         out = np.zeros(len(v))
         lab = self.labels[v]
-        reg = np.flatnonzero(lab == _REGION)
+        reg = np.flatnonzero(lab == REGION)
         if len(reg):
-            region = np.flatnonzero(self.labels == _REGION)
+            region = np.flatnonzero(self.labels == REGION)
             out[reg] = np.asarray(self.theta(self.s[np.searchsorted(region, v[reg])]),
                                   dtype=np.float64)
-        rig = np.flatnonzero(lab == _RIGID)
+        rig = np.flatnonzero(lab == RIGID)
         if len(rig) and len(self.part_turns):
             out[rig] = self.part_turns[self.parts[v[rig]]]
         return self.scale * out
@@ -560,41 +558,36 @@ def _try(rel: JointRelaxation, W, patch, boxes: MeshBoxes | None = None, X=None)
 
 
 def _followed(rel: JointRelaxation, W, free, X) -> tuple:
-    """(vertices, positions): the polish's ``free`` vertices at ``X`` and, for each attached
-    piece (``rel.attached``) tied to skin among them, the piece moved rigidly as that skin
-    moved from ``W`` (Kabsch's fit of its tied vertices; a translation where fewer than
-    three), so that an eye or a nail stays on the part it sits on."""
+    """(vertices, positions): the polish's ``free`` vertices at ``X`` and the attached pieces
+    (``rel.attached``) tied to skin among them, each moved by the solves' own rigid fit
+    (``skinning.AttachedPieces.fit``) to where the skin it is tied to takes it (each vertex
+    by the mean displacement of its tied skin vertices), so that an eye or a nail stays on
+    the part it sits on. Pieces tied to skin the polish leaves are left out."""
     if not rel.attached:
         return free, X
     att, starts, bind = rel.attached
     n = len(W)
     at = np.full(n, -1, dtype=np.int64)
     at[free] = np.arange(len(free))
-    piece_of = np.full(n, -1, dtype=np.int64)
-    piece_of[att] = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
-    g, skin = piece_of[bind[:, 0]], bind[:, 1]
-    keep = (g >= 0) & (at[skin] >= 0)
+    row = np.full(n, -1, dtype=np.int64)
+    row[att] = np.arange(len(att))
+    r, skin = row[bind[:, 0]], bind[:, 1]
+    keep = (r >= 0) & (at[skin] >= 0)
     if not keep.any():
         return free, X
-    g, skin = g[keep], skin[keep]
-    order = np.argsort(g, kind="stable")
-    g, skin = g[order], skin[order]
-    cuts = np.flatnonzero(np.diff(g)) + 1
-    verts, pos = [free], [X]
-    for gi, sk in zip(g[np.concatenate([[0], cuts])], np.split(skin, cuts), strict=True):
-        sk = np.unique(sk)
-        A, B = W[sk], X[at[sk]]
-        ca, cb = A.mean(axis=0), B.mean(axis=0)
-        R = np.eye(3)
-        if len(sk) >= 3:
-            u, _, vt = np.linalg.svd((A - ca).T @ (B - cb))
-            if np.linalg.det(u) * np.linalg.det(vt) < 0:
-                u[:, 2] *= -1
-            R = (u @ vt).T
-        piece = att[starts[gi]:starts[gi + 1]]
-        verts.append(piece)
-        pos.append((W[piece] - ca) @ R.T + cb)
-    return np.concatenate(verts), np.vstack(pos)
+    r, skin = r[keep], skin[keep]
+    count = np.maximum(np.bincount(r, minlength=len(att)), 1)
+    d = X[at[skin]] - W[skin]
+    shift = np.column_stack([np.bincount(r, d[:, k], minlength=len(att)) for k in range(3)])
+    before = W[att]
+    Y = before + shift / count[:, None]
+    piece = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    rest = rel.V[att]
+    means = np.column_stack([np.bincount(piece, rest[:, k]) for k in range(3)]) \
+        / np.maximum(np.bincount(piece), 1)[:, None]
+    AttachedPieces(np.arange(len(att)), piece, rest - means[piece]).fit(Y, before)
+    moved = np.flatnonzero((Y != before).any(axis=1))
+    return np.concatenate([free, att[moved]]), np.vstack([X, Y[moved]])
 
 
 def relaxed(rel: JointRelaxation, U, turns: Turns | None = None) -> np.ndarray:

@@ -272,8 +272,9 @@ def test_a_region_too_large_to_polish_keeps_the_patches_alone(monkeypatch):
 
 
 def test_a_piece_on_the_skin_follows_the_polish_rigidly():
-    """An eye tied to the skin: where the polish moves that skin rigidly, the eye takes the
-    same motion (to rounding); a piece tied to skin the polish does not move is left out."""
+    """An eye tied to the skin: where the polish moves that skin rigidly (here from the
+    input), the eye takes the same motion (to rounding); a piece tied to skin the polish
+    does not move is left out."""
     V, F, pre, target = edit("cow_neck_lower")
     n = len(V)
     region = pre.region.region
@@ -289,7 +290,7 @@ def test_a_piece_on_the_skin_follows_the_polish_rigidly():
     movable = np.concatenate([pre.region.labels == REGION, np.zeros(12, bool)])
     rel = relaxation.relaxation_precomputation(V2, F2, movable,
                                                attached=(attached, starts, bind))
-    W = np.vstack([pre.drag(target), eye, far])
+    W = V2
     free = np.flatnonzero(movable)
     c, s = np.cos(0.4), np.sin(0.4)
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
