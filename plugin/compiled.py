@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 10
+VERSION = 11
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -72,6 +72,10 @@ def _declare(lib) -> None:
         comps = getattr(lib, f"sd_components_{kind}")
         comps.argtypes = [_i64p, ip, ctypes.c_int64, ip]
         comps.restype = ctypes.c_int64
+        graph = getattr(lib, f"sd_band_graph_{kind}")
+        graph.argtypes = [ip, ctypes.c_int64, _i64p, ctypes.c_int64, _i64p, ctypes.c_int64,
+                          _i64p, ctypes.c_int64, _i64p, _i64p, _i64p, _i64p, _i64p]
+        graph.restype = ctypes.c_int64
     lib.sd_min_cut_source.argtypes = [ctypes.c_int64, _i64p, _i64p, _i64p, ctypes.c_int64,
                                       ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8)]
     lib.sd_min_cut_source.restype = ctypes.c_int64
@@ -360,6 +364,34 @@ def faces_crossing(V, F, a, b) -> np.ndarray | None:
         _ptr(V, f64p), _ptr(F, ip), _ptr(a, _i64p), len(a), _ptr(b, _i64p), len(b),
         _ptr(out, ctypes.POINTER(ctypes.c_uint8)))
     return None if status < 0 else out.view(bool)
+
+
+def band_graph(F, nv: int, cand, seeds, local) -> tuple | None:
+    """``cuts.band_graph_numpy``'s (band, i, j, e, bf, other, ring) by the kernels: the same
+    band, border (bf, other) and ring, and the same arcs (i, j, e) in another order (by their
+    first entry's face, not by their side); None without them or where their memory ran
+    out."""
+    lib = library()
+    if lib is None:
+        return None
+    F = faces_array(F)
+    kind, ip = _faces_kind(F)
+    cand, seeds, local = (np.ascontiguousarray(a, dtype=np.int64) for a in (cand, seeds, local))
+    nc = len(cand)
+    band = np.empty(nc, dtype=np.int64)
+    arcs = np.empty((3 * nc, 4), dtype=np.int64)
+    border = np.empty((3 * nc, 2), dtype=np.int64)
+    ring = np.empty(len(local), dtype=np.int64)
+    counts = np.zeros(4, dtype=np.int64)
+    status = getattr(lib, f"sd_band_graph_{kind}")(
+        _ptr(F, ip), nv, _ptr(cand, _i64p), nc, _ptr(seeds, _i64p), len(seeds),
+        _ptr(local, _i64p), len(local), _ptr(band, _i64p), _ptr(arcs, _i64p),
+        _ptr(border, _i64p), _ptr(ring, _i64p), _ptr(counts, _i64p))
+    if status < 0:
+        return None
+    nb, na, nbd, nr = (int(c) for c in counts)
+    a, b = arcs[:na], border[:nbd]
+    return band[:nb], a[:, 0], a[:, 1], a[:, 2:], b[:, 0], b[:, 1], ring[:nr]
 
 
 def min_cut_source(C, s: int, t: int) -> np.ndarray | None:

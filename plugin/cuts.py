@@ -10,7 +10,9 @@ the cut is short and runs where the surface bends little (a smooth boundary), an
 keeps it short on flat ground. The minimum cut is what the source still reaches in the
 residual graph of a maximum flow (:func:`min_cut_source`: the compiled kernels' Boykov and
 Kolmogorov flow, scipy's ``maximum_flow`` the reference; the set is the same for every
-maximum flow).
+maximum flow). The band's graph (its faces, arcs, border and the faces around it) is the
+compiled kernels' too where they are built (:func:`band_graph`; numpy's
+:func:`band_graph_numpy` the reference).
 
 Crossing triangles of the plane's other loops are left out of the band, so a limb that touches
 the body at the plane still gets a cut around the limb alone.
@@ -338,6 +340,44 @@ def _dual_arcs(F, faces, nv):
     return i, j, e, fi[~inner], np.column_stack([lo[~inner], hi[~inner]])
 
 
+def band_graph_numpy(F, nv: int, cand, seeds, local):
+    """The fuzzy cut's band graph: of the candidate faces ``cand`` (increasing), the band (the
+    candidates joined by shared sides to those at positions ``seeds``), its arcs (i, j:
+    band-local faces sharing the side e (a, 2)), its border sides (the band-local face ``bf``
+    of each side no other candidate shares and ``other``, the first face of ``local``
+    (increasing) beside it, -1 if none) and the ring (the faces of ``local`` with a corner on
+    a band face). The reference of :func:`band_graph`."""
+    i, j, e, bf, be = _dual_arcs(F, cand, nv)
+    G = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(len(cand), len(cand)))
+    _, comp = connected_components(G, directed=False)
+    keep = np.isin(comp, np.unique(comp[seeds]))
+    band = cand[keep]
+    ids = np.full(len(keep), -1)
+    ids[keep] = np.arange(len(band))
+    m = keep[i] & keep[j]
+    i, j, e = ids[i[m]], ids[j[m]], e[m]
+    mb = keep[bf]
+    bf, be = ids[bf[mb]], be[mb]
+    # the faces around the band (sharing a vertex with it): the band's border sides' other
+    # faces are among them, and so are all edges the cut can remove
+    inband = np.zeros(nv, dtype=bool)
+    inband[np.take(F, band, axis=0).ravel()] = True
+    ring = local[inband[np.take(F, local, axis=0)].any(axis=1)]
+    # a border side's other face is the first face of the ring beside it outside the band
+    isband = np.zeros(len(F), dtype=bool)
+    isband[band] = True
+    other, _ = edge_faces(F, ring[~isband[ring]], be, nv)
+    return band, i, j, e, bf, other, ring
+
+
+def band_graph(F, nv: int, cand, seeds, local):
+    """:func:`band_graph_numpy`'s arrays by the compiled kernels (``compiled.band_graph``:
+    the same band, border and ring, the same arcs in another order, which no capacity or cut
+    depends on), else by numpy."""
+    fast = compiled.band_graph(F, nv, cand, seeds, local)
+    return fast if fast is not None else band_graph_numpy(F, nv, cand, seeds, local)
+
+
 def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     """The minimum cut through the band of width ``width`` around loop ``label``.
 
@@ -391,29 +431,9 @@ def fuzzy_cut(V, F, loops, label, p, n, width, boxes=None) -> Cut:
     near[lf] = True
     near[loops.faces[loops.loop != label]] = False
     cand = np.flatnonzero(near)
-    i, j, e, bf, be = _dual_arcs(F, cand, nv)
-    # the band: the candidates connected to the chosen loop
-    G = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(len(cand), len(cand)))
-    _, comp = connected_components(G, directed=False)
-    seed = np.searchsorted(cand, lf)
-    keep = np.isin(comp, np.unique(comp[seed]))
-    band = cand[keep]
-    local = np.full(len(keep), -1)
-    local[keep] = np.arange(len(band))
-    m = keep[i] & keep[j]
-    i, j, e = local[i[m]], local[j[m]], e[m]
-    mb = keep[bf]
-    bf, be = local[bf[mb]], be[mb]
-    # the faces around the band (sharing a vertex with it): the band's border edges' other
-    # faces are among them, and so are all edges the cut can remove
-    inband = np.zeros(nv, dtype=bool)
+    band, i, j, e, bf, other, ring = band_graph(F, nv, cand, np.searchsorted(cand, lf),
+                                                local_f)
     vb = np.take(F, band, axis=0)
-    inband[vb.ravel()] = True
-    ring = local_f[inband[Fl].any(axis=1)]
-    # a border edge's other face is the first face of the ring beside it outside the band
-    isband = np.zeros(len(F), dtype=bool)
-    isband[band] = True
-    other, _ = edge_faces(F, ring[~isband[ring]], be, nv)
     has = other >= 0
     side = plane_distance(np.take(V, np.take(F, other[has], axis=0).ravel(), axis=0), p, n)
     side = side.reshape(-1, 3).mean(axis=1) >= 0.0

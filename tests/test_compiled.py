@@ -335,3 +335,48 @@ def test_the_fuzzy_cut_is_the_same_with_and_without_the_min_cut_kernel(monkeypat
     assert len(graphs) == 12 and min(C.shape[0] for C, _, _ in graphs) > 100
     for C, s, t in graphs:
         assert np.array_equal(compiled.min_cut_source(C, s, t), cuts.min_cut_source_scipy(C, s, t))
+
+
+def _arc_rows(i, j, e):
+    """The arcs (i, j, e) as sorted rows: a set, whatever their order."""
+    rows = np.column_stack([i, j, np.asarray(e).reshape(-1, 2)]).astype(np.int64)
+    return rows[np.lexsort(rows.T[::-1])]
+
+
+@needs_kernels
+def test_the_band_graph_kernel_gives_the_numpy_band_arcs_border_and_ring():
+    """The fuzzy cut's band graph (``cuts.band_graph_numpy``): a ring of a cylinder with its
+    loop's faces as seeds, the same with holes in the candidates (pieces not joined to the
+    seeds left out), random faces with sides of three faces and more and degenerate sides,
+    int32 and int64: the same band, border sides, other faces and ring, in order, and the
+    same arcs (as a set: the kernel gives them in its own order)."""
+    from sketchdeform import cuts
+    rng = np.random.default_rng(9)
+    V, F = cylinder_with(20_000)
+    y = V[F].mean(axis=1)[:, 1]
+    local = np.flatnonzero(np.abs(y - 0.5) < 0.08)
+    slab = np.flatnonzero(np.abs(y - 0.5) < 0.05)
+    seeds_of = np.flatnonzero(np.abs(y[slab] - 0.5) < 0.004)
+    holed = np.sort(rng.choice(slab, len(slab) // 2, replace=False))
+    cases = [(F, len(V), slab, seeds_of, local),
+             (F, len(V), holed, np.arange(0, len(holed), 97), local)]
+    for n in (4, 30, 400):
+        Fr = rng.integers(0, n, (6 * n, 3))
+        cand = np.sort(rng.choice(len(Fr), 3 * n, replace=False))
+        cases.append((Fr, n, cand, rng.choice(len(cand), 2, replace=False),
+                      np.arange(len(Fr))))
+    sizes = []
+    for faces_of, n, cand, seeds, loc in cases:
+        for dtype in (np.int32, np.int64):
+            Fd = np.ascontiguousarray(faces_of, dtype=dtype)
+            got = compiled.band_graph(Fd, n, cand, seeds, loc)
+            want = cuts.band_graph_numpy(Fd, n, cand, seeds, loc)
+            assert got is not None
+            band, i, j, e, bf, other, ring = got
+            wband, wi, wj, we, wbf, wother, wring = want
+            for g, w in ((band, wband), (bf, wbf), (other, wother), (ring, wring)):
+                assert np.array_equal(g, w)
+            assert np.array_equal(_arc_rows(i, j, e), _arc_rows(wi, wj, we))
+            sizes.append((len(wband), len(cand), int((wother >= 0).sum())))
+    assert sizes[0][0] == sizes[0][1] and sizes[0][2] > 100          # the whole ring, bordered
+    assert 0 < sizes[2][0] < sizes[2][1]                              # pieces left out

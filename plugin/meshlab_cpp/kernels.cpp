@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 10
+#define SD_KERNELS_VERSION 11
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -884,4 +884,177 @@ SD_KERNEL int64_t sd_min_cut_source(int64_t n, const int64_t* indptr, const int6
 		return -1;
 	}
 	return 0;
+}
+
+/* An open-addressing table from a side's key (lo * nv + hi, below 2**63) to a slot value
+ * (an int64 >= 0; -1: none), sized a power of two at least twice the keys it takes. */
+struct SideTable {
+	std::vector<uint64_t> key;
+	std::vector<int64_t> value;
+	uint64_t mask = 0;
+	int shift = 64;
+	explicit SideTable(int64_t count)
+	{
+		uint64_t size = 16;
+		int bits = 4;
+		while (size < 2 * static_cast<uint64_t>(count)) {
+			size <<= 1;
+			++bits;
+		}
+		key.assign(size, UINT64_MAX);
+		value.assign(size, -1);
+		mask = size - 1;
+		shift = 64 - bits;
+	}
+	/* the slot of k: where it is, or the empty slot where it goes */
+	uint64_t slot(uint64_t k) const
+	{
+		uint64_t h = (k * 0x9E3779B97F4A7C15ull) >> shift;
+		while (key[h] != UINT64_MAX && key[h] != k) h = (h + 1) & mask;
+		return h;
+	}
+};
+
+/* The fuzzy cut's band graph (cuts.band_graph_numpy, the same sets): of the nc candidate
+ * faces `cand` of F (vertices in [0, nv)), the dual arcs (two faces sharing a side: an arc
+ * from each side's entry to the next entry of the same side, entries in the faces' order,
+ * sides in order), the band (the candidates connected by arcs to one of the `ns` candidates
+ * at positions `seeds`, in cand's order), its arcs (band-local ends i, j and the side's ends
+ * lo, hi: arcs[4 a .. 4 a + 3]), its border sides (the entries no arc has, in entry order:
+ * the band-local face and the first face of `local` (nl faces, increasing) other than that
+ * face with the same side, -1 if none: border[2 b], border[2 b + 1]) and the ring (the faces
+ * of `local` with a corner on a band face, in order). Rooms: band nc, arcs 4 * 3 nc, border
+ * 2 * 3 nc, ring nl; counts[0..3] = their lengths. Returns 0, -1 where memory ran out. */
+template <typename I>
+static int64_t band_graph(const I* F, int64_t nv, const int64_t* cand, int64_t nc,
+                          const int64_t* seeds, int64_t ns, const int64_t* local, int64_t nl,
+                          int64_t* band, int64_t* arcs, int64_t* border, int64_t* ring,
+                          int64_t* counts)
+{
+	try {
+		const int64_t ne = 3 * nc;
+		auto side = [&](int64_t e, int64_t* lo, int64_t* hi) {
+			const I* t = F + 3 * cand[e / 3];
+			const int j = static_cast<int>(e % 3);
+			const int64_t a = t[j], b = t[(j + 1) % 3];
+			*lo = std::min(a, b);
+			*hi = std::max(a, b);
+		};
+		std::vector<uint8_t> inner(static_cast<size_t>(ne), 0);
+		std::vector<int64_t> pair_a, pair_b;        // entries: the arc from a to b
+		pair_a.reserve(static_cast<size_t>(ne / 2 + 1));
+		pair_b.reserve(static_cast<size_t>(ne / 2 + 1));
+		{
+			SideTable last(ne);
+			for (int64_t e = 0; e < ne; ++e) {
+				int64_t lo, hi;
+				side(e, &lo, &hi);
+				const uint64_t h = last.slot(static_cast<uint64_t>(lo * nv + hi));
+				if (last.value[h] >= 0) {
+					pair_a.push_back(last.value[h]);
+					pair_b.push_back(e);
+					inner[last.value[h]] = inner[e] = 1;
+				}
+				last.key[h] = static_cast<uint64_t>(lo * nv + hi);
+				last.value[h] = e;
+			}
+		}
+		/* the candidates' components (union-find, roots their smallest member) */
+		std::vector<int64_t> parent(static_cast<size_t>(nc));
+		for (int64_t c = 0; c < nc; ++c) parent[c] = c;
+		auto root = [&parent](int64_t x) {
+			while (parent[x] != x) {
+				parent[x] = parent[parent[x]];
+				x = parent[x];
+			}
+			return x;
+		};
+		const int64_t na_all = static_cast<int64_t>(pair_a.size());
+		for (int64_t k = 0; k < na_all; ++k) {
+			const int64_t a = root(pair_a[k] / 3), b = root(pair_b[k] / 3);
+			if (a < b) parent[b] = a;
+			else if (b < a) parent[a] = b;
+		}
+		std::vector<uint8_t> seeded(static_cast<size_t>(nc), 0);
+		for (int64_t k = 0; k < ns; ++k) seeded[root(seeds[k])] = 1;
+		std::vector<int64_t> id(static_cast<size_t>(nc), -1);
+		int64_t nb = 0;
+		for (int64_t c = 0; c < nc; ++c)
+			if (seeded[root(c)]) {
+				id[c] = nb;
+				band[nb++] = cand[c];
+			}
+		int64_t na = 0;
+		for (int64_t k = 0; k < na_all; ++k) {
+			const int64_t a = id[pair_a[k] / 3];
+			if (a < 0) continue;
+			int64_t lo, hi;
+			side(pair_a[k], &lo, &hi);
+			arcs[4 * na] = a;
+			arcs[4 * na + 1] = id[pair_b[k] / 3];
+			arcs[4 * na + 2] = lo;
+			arcs[4 * na + 3] = hi;
+			++na;
+		}
+		/* the border sides, and the band's corners */
+		std::vector<uint8_t> corner(static_cast<size_t>(nv), 0);
+		for (int64_t b = 0; b < nb; ++b) {
+			const I* t = F + 3 * band[b];
+			corner[t[0]] = corner[t[1]] = corner[t[2]] = 1;
+		}
+		int64_t nbd = 0;
+		std::vector<int64_t> owner;
+		SideTable open(ne);
+		for (int64_t e = 0; e < ne; ++e) {
+			if (inner[e] || id[e / 3] < 0) continue;
+			int64_t lo, hi;
+			side(e, &lo, &hi);
+			const uint64_t h = open.slot(static_cast<uint64_t>(lo * nv + hi));
+			open.key[h] = static_cast<uint64_t>(lo * nv + hi);
+			open.value[h] = nbd;
+			border[2 * nbd] = id[e / 3];
+			border[2 * nbd + 1] = -1;
+			owner.push_back(cand[e / 3]);
+			++nbd;
+		}
+		int64_t nr = 0;
+		for (int64_t k = 0; k < nl; ++k) {
+			const int64_t f = local[k];
+			const I* t = F + 3 * f;
+			if (!(corner[t[0]] || corner[t[1]] || corner[t[2]])) continue;
+			ring[nr++] = f;
+			for (int j = 0; j < 3; ++j) {
+				const int64_t a = t[j], b = t[(j + 1) % 3];
+				const uint64_t k2 = static_cast<uint64_t>(std::min(a, b) * nv + std::max(a, b));
+				const int64_t at = open.value[open.slot(k2)];
+				if (at >= 0 && border[2 * at + 1] < 0 && owner[at] != f) border[2 * at + 1] = f;
+			}
+		}
+		counts[0] = nb;
+		counts[1] = na;
+		counts[2] = nbd;
+		counts[3] = nr;
+	}
+	catch (...) {
+		return -1;
+	}
+	return 0;
+}
+
+SD_KERNEL int64_t sd_band_graph_i32(const int32_t* F, int64_t nv, const int64_t* cand,
+                                    int64_t nc, const int64_t* seeds, int64_t ns,
+                                    const int64_t* local, int64_t nl, int64_t* band,
+                                    int64_t* arcs, int64_t* border, int64_t* ring,
+                                    int64_t* counts)
+{
+	return band_graph(F, nv, cand, nc, seeds, ns, local, nl, band, arcs, border, ring, counts);
+}
+
+SD_KERNEL int64_t sd_band_graph_i64(const int64_t* F, int64_t nv, const int64_t* cand,
+                                    int64_t nc, const int64_t* seeds, int64_t ns,
+                                    const int64_t* local, int64_t nl, int64_t* band,
+                                    int64_t* arcs, int64_t* border, int64_t* ring,
+                                    int64_t* counts)
+{
+	return band_graph(F, nv, cand, nc, seeds, ns, local, nl, band, arcs, border, ring, counts);
 }
