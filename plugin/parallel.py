@@ -41,6 +41,24 @@ def _submit(job):
     return _pool().submit(run)
 
 
+class _Done:
+    """A job's result, already there (what :func:`submit` gives where it runs the job)."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def result(self):
+        return self.value
+
+
+def submit(job):
+    """``job`` started on the pool; its ``.result()`` waits for it. Where :func:`run_all`
+    would run jobs in turn (one worker, or inside a pool job) it runs now."""
+    if WORKERS <= 1 or getattr(_LOCAL, "inside", False):
+        return _Done(job())
+    return _submit(job)
+
+
 def run_all(*jobs) -> list:
     """The results of the independent callables ``jobs``, in order: the first in the calling
     thread, the others on the pool at the same time (in turn with one worker, or inside a

@@ -8,8 +8,11 @@ the whole process (a second current context breaks the first one's objects).
 """
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
+from . import parallel
 from .camera import Camera
 from .errors import SketchDeformError
 from .topology import face_normals  # noqa: F401  (render.face_normals stays importable)
@@ -21,6 +24,8 @@ BACKGROUND = (1.0, 1.0, 1.0, 1.0)
 #: Faces a render draws at a time (bounds its temporaries and the driver's buffers; in one
 #: piece a big mesh's render held several times the mesh: docs/SPEED.md).
 RENDER_FACES = 1 << 17
+#: Chunks whose arrays are made ahead of the one drawn, on the workers' threads.
+RENDER_AHEAD = 2
 from .colours import BASE as BASE_COLOR  # noqa: E402,F401  (render.s_colors stays)
 
 _VS = """
@@ -104,6 +109,29 @@ def clip_coordinates(X, camera: Camera, near: float, far: float) -> np.ndarray:
     return out
 
 
+def _chunk_arrays(V, F, clip, eye, vc, fc, a: int) -> tuple:
+    """The clip coordinates of the corners of faces ``a`` .. ``a + RENDER_FACES`` of ``F``
+    and their colours, shaded (float32, one row a corner)."""
+    f = F[a:a + RENDER_FACES]
+    corners = tuple(np.take(V, f[:, k], axis=0) for k in range(3))
+    N = face_normals(V, f, corners)
+    cen = corners[0] + corners[1]
+    cen += corners[2]
+    cen /= 3.0
+    del corners
+    to_eye = eye - cen
+    to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-300)
+    shade = 0.18 + 0.82 * np.abs(np.einsum("ij,ij->i", N, to_eye))   # two-sided head-light
+    del N, cen, to_eye
+    colors = np.empty((len(f), 3, 3), dtype=np.float32)
+    if vc is not None:
+        colors[:] = np.take(vc, f, axis=0) * shade[:, None, None]
+    else:
+        part = fc if len(fc) == 1 else fc[a:a + RENDER_FACES]
+        colors[:] = (part * shade[:, None])[:, None, :]
+    return np.take(clip, f.ravel(), axis=0), colors
+
+
 def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
            background=BACKGROUND) -> np.ndarray:
     """Render a flat-shaded mesh.
@@ -155,27 +183,19 @@ def render(V, F, camera: Camera, vertex_colors=None, face_colors=None,
     # Non-indexed: three corners a face, positions and colours in two buffers, drawn
     # RENDER_FACES faces at a time: the float64 temporaries and the driver's buffers are a
     # chunk's, not the mesh's, and draws in order rasterize as one draw does (ties in depth
-    # go to the earlier face either way: the same image).
-    for a in range(0, len(F), RENDER_FACES):
-        f = F[a:a + RENDER_FACES]
-        corners = tuple(V[f[:, k]] for k in range(3))
-        N = face_normals(V, f, corners)
-        cen = corners[0] + corners[1]
-        cen += corners[2]
-        cen /= 3.0
-        del corners
-        to_eye = eye - cen
-        to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-300)
-        shade = 0.18 + 0.82 * np.abs(np.einsum("ij,ij->i", N, to_eye))   # two-sided head-light
-        del N, cen, to_eye
-        colors = np.empty((len(f), 3, 3), dtype=np.float32)
-        if vc is not None:
-            colors[:] = vc[f] * shade[:, None, None]
-        else:
-            part = fc if len(fc) == 1 else fc[a:a + RENDER_FACES]
-            colors[:] = (part * shade[:, None])[:, None, :]
-        vbo = ctx.buffer(np.ascontiguousarray(clip[f.ravel()]))
+    # go to the earlier face either way: the same image). The next chunks' arrays are made on
+    # the workers while this thread (the context's) draws one (at most RENDER_AHEAD at once).
+    chunks = range(0, len(F), RENDER_FACES)
+    pending: deque = deque()
+    for a in chunks:
+        while len(pending) <= RENDER_AHEAD and a + len(pending) * RENDER_FACES < len(F):
+            b = a + len(pending) * RENDER_FACES
+            pending.append(parallel.submit(
+                lambda b=b: _chunk_arrays(V, F, clip, eye, vc, fc, b)))
+        corners, colors = pending.popleft().result()
+        vbo = ctx.buffer(corners)
         cbo = ctx.buffer(colors)
+        del corners, colors
         vao = ctx.vertex_array(_PROG, [(vbo, "4f", "in_clip"), (cbo, "3f", "in_color")])
         try:
             vao.render()

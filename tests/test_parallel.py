@@ -1,6 +1,7 @@
 """The threaded path of parallel.for_chunks gives bitwise what one worker gives (every kernel
 that uses it is elementwise), and tolerances are read at call time."""
 import numpy as np
+import pytest
 
 from helpers import STROKES
 from sketchdeform import parallel
@@ -84,6 +85,26 @@ def test_run_all_keeps_order_and_nests_without_waiting_on_itself(monkeypatch):
     assert np.array_equal(out, np.repeat(np.arange(4.0)[:, None], 64, axis=1))
     monkeypatch.setattr(parallel, "WORKERS", 1)
     assert parallel.run_all(lambda: 1, lambda: 2) == [1, 2]
+
+
+def test_submit_runs_a_job_on_the_pool_or_at_once(monkeypatch):
+    """A job submitted from outside the pool runs on a worker; one submitted inside a pool
+    job runs at once in that job's thread (no job waits on the pool it holds a worker of),
+    and with one worker every job runs at once, in the caller's thread; an error comes back
+    from ``result``."""
+    import threading
+    monkeypatch.setattr(parallel, "WORKERS", 2)
+    monkeypatch.setattr(parallel, "_POOL", None)
+
+    def name():
+        return threading.current_thread().name
+    assert parallel.submit(name).result().startswith("sketchdeform")
+    outer, inner = parallel.submit(lambda: (name(), parallel.submit(name).result())).result()
+    assert outer == inner and outer.startswith("sketchdeform")
+    with pytest.raises(ZeroDivisionError):
+        parallel.submit(lambda: 1 / 0).result()
+    monkeypatch.setattr(parallel, "WORKERS", 1)
+    assert parallel.submit(name).result() == name()
 
 
 _FAULTS = r"""
