@@ -461,16 +461,28 @@ def smoothing_basis(data: SmoothingData, ring: RingValues, s, free, n_rigid: int
         M[:] = 0.0
         M[rows] = lu.solve(data.wc[:, None] * X0 + BR) - X0
         return SmoothingBasis(nodes, M)
-    for k in range(G + g):                  # one solve per column, warm from the spline
-        x0 = M[rows, k].astype(np.float64)  # (the rigid parts' columns: zero)
-        b = data.wc * x0
-        if len(ring.pos):                   # the ring's column (not all columns at once:
-            b += data.B @ R[:, k]           # a dense (r, G + g) float64 array)
-        M[rows, k] = 0.0 if not b.any() else \
-            conjugate_gradient(data, b, x0, tol.SMOOTHING_CG_RTOL) - x0
+    # one solve per column, warm from the spline (the rigid parts' columns: zero), the
+    # columns taken out of M and put back _BASIS_GROUP at a time: a column of M alone is
+    # one float in every row's cache line (read and written whole)
+    rtol = tol.DRAG_BASIS_CG_RTOL
+    for k0 in range(0, G + g, _BASIS_GROUP):
+        k1 = min(G + g, k0 + _BASIS_GROUP)
+        X0 = np.ascontiguousarray(M[rows, k0:k1].T)      # (k1 - k0, free rows) float32
+        for c, k in enumerate(range(k0, k1)):
+            x0 = X0[c].astype(np.float64)
+            b = data.wc * x0
+            if len(ring.pos):               # the ring's column (not all columns at once:
+                b += data.B @ R[:, k]       # a dense (r, G + g) float64 array)
+            X0[c] = 0.0 if not b.any() else conjugate_gradient(data, b, x0, rtol) - x0
+        M[rows, k0:k1] = X0.T
+        del X0
     M[~free] = 0.0                          # held rows: no correction
     return SmoothingBasis(nodes, M)
 
+
+#: Columns of the basis taken out of its (r, G + g) array and solved at a time (measured:
+#: docs/SETTINGS.md).
+_BASIS_GROUP = 8
 
 #: Rows whose cardinal splines the basis evaluates at a time (in float64, kept as float32: the
 #: whole region's float64 values at once were 1.3 GB on a 3.5M-vertex region).

@@ -116,6 +116,12 @@ SMOOTHING_CG_ROW_FACTOR = 10.0
 #: solve exactly; the preview is within a fraction of a pixel of them.
 DRAG_NODES = 24
 
+#: Relative residual at which the drag basis's solves stop (one "cg" solve per column, once
+#: per stroke; the release and every replay still solve to ``SMOOTHING_CG_RTOL``). The
+#: preview's error is the spline's between the nodes, not the solves' (measured:
+#: docs/SETTINGS.md).
+DRAG_BASIS_CG_RTOL = 1e-4
+
 #: Adaptive refinement (paper 5.5): split an edge whose deformed length exceeds this many times
 #: its rest length (and the mesh's local edge length) ...
 REFINE_STRETCH = 1.5

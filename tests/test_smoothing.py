@@ -204,6 +204,37 @@ def test_the_drag_basis_is_the_same_in_any_block_of_rows(cow, monkeypatch):
     assert np.abs(lu).max() > 1e-3 and np.abs(cg - lu).max() < 1e-4 * np.abs(lu).max()
 
 
+def test_the_drag_basis_solves_to_its_own_tolerance(cow, monkeypatch):
+    """The basis's CG solves (``_BASIS_LU_ROWS`` 0: a scan's region) stop at
+    ``DRAG_BASIS_CG_RTOL``, in fewer steps than at the release's ``SMOOTHING_CG_RTOL``, and a
+    drag through that basis is as close to the exact bend (solved at the release's
+    tolerance) as through one solved to it, within a thousandth of a pixel."""
+    from sketchdeform import smoothing
+    from sketchdeform import tolerances as tol
+    from sketchdeform.bend import bend_solve, drag_solve
+    from sketchdeform.sketch import target_of
+    V, F = cow
+    op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
+    pre = sketch_bend_precomputation(V, F, op.camera, op.reference)
+    T = target_of(pre, op.target)
+    exact = bend_solve(pre.data, T)
+    monkeypatch.setattr(smoothing, "_BASIS_LU_ROWS", 0)
+    steps = []
+    real = smoothing._product_into
+    monkeypatch.setattr(smoothing, "_product_into",
+                        lambda *a: steps.__setitem__(-1, steps[-1] + 1) or real(*a))
+    assert tol.DRAG_BASIS_CG_RTOL > tol.SMOOTHING_CG_RTOL
+    errors = []
+    for rtol in (tol.SMOOTHING_CG_RTOL, tol.DRAG_BASIS_CG_RTOL):
+        monkeypatch.setattr(tol, "DRAG_BASIS_CG_RTOL", rtol)
+        pre.data.basis = None
+        steps.append(0)
+        smoothing.drag_basis(pre.data, pre.data.joint)
+        errors.append(screen_distance(op.camera, exact, drag_solve(pre.data, T)))
+    assert steps[1] < 0.8 * steps[0]
+    assert 0 < errors[1] < 0.1 and abs(errors[1] - errors[0]) < 0.01 * errors[0] + 1e-3
+
+
 def test_a_drag_previews_within_a_fraction_of_a_pixel(cow):
     """A live drag's bend and twist through the basis are within 0.1 px of the exact ones
     (which the release applies); static vertices stay bitwise, an identity target changes
