@@ -6,10 +6,10 @@ Per size (the generated cylinder, the bench's long stroke's band for the smoothi
 the vertex adjacency, the weld of a mesh with nothing to weld (hashed against the sort of
 whole rows), the smoothing system's rows, a stable sort of random keys, the long stroke's
 drag through its smoothing basis, and the joint relaxation's faces and pairs near the region
-and its fold check of the bend (which folds nothing); then the short stroke's joint
-relaxation (its bend folds the cap's rim: the patches' crossing tests and the faces near
-them); min and median of ``--repeat`` runs each, the kernel's and numpy's alternating.
-Nothing here gates a test.
+and its fold check of the bend (which folds nothing); then the band graph of the short
+stroke's larger fuzzy cut and its joint relaxation (its bend folds the cap's rim: the
+patches' crossing tests and the faces near them); min and median of ``--repeat`` runs each,
+the kernel's and numpy's alternating. Nothing here gates a test.
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def main():
     a = ap.parse_args()
     from bench_bend import case
 
-    from sketchdeform import compiled, parallel, relaxation, topology
+    from sketchdeform import compiled, cuts, parallel, relaxation, topology
     from sketchdeform.bend import drag_solve
     from sketchdeform.sketch import sketch_bend_precomputation, target_of
     from sketchdeform.smoothing import smoothing_precomputation
@@ -90,7 +90,16 @@ def main():
              lambda: np.flatnonzero(relaxation.folds(rel, U))),
         ]
         sV, sF, scam, sref, stgt = case(n, "short")
-        short = sketch_bend_precomputation(sV, sF, scam, sref)
+        graphs: list = []                   # the short stroke's fuzzy cuts' band graphs
+        real = cuts.band_graph
+        cuts.band_graph = lambda *g: graphs.append(g) or real(*g)
+        try:
+            short = sketch_bend_precomputation(sV, sF, scam, sref)
+        finally:
+            cuts.band_graph = real
+        g = max(graphs, key=lambda g: len(g[2]))
+        cases.append((f"a fuzzy cut's band graph ({len(g[2]) // 1000}k candidate faces)",
+                      lambda: compiled.band_graph(*g), lambda: cuts.band_graph_numpy(*g)))
         srel = relaxation.relaxation_precomputation(sV, sF, short.region.labels == 1)
         raw = short.drag(stgt)
         cases.append((f"the short stroke's joint relaxation "
