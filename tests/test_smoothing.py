@@ -180,8 +180,9 @@ def test_the_drag_basis_is_exact_for_a_spline_through_its_nodes(cow):
 
 def test_the_drag_basis_is_the_same_in_any_block_of_rows(cow, monkeypatch):
     """The basis's splines evaluated a few rows at a time (``smoothing._BASIS_ROWS``) give the
-    same bits, through one factorization and through a CG solve per column; the two solvers
-    agree."""
+    same bits, through one factorization and through a CG solve per column, and so do the
+    CG's columns taken out of the basis one or a few at a time (``_BASIS_GROUP``); the two
+    solvers agree."""
     from sketchdeform import smoothing
     V, F = cow
     op = read_session(STROKES / "cow_leg.strokes.json").operations[0]
@@ -201,6 +202,10 @@ def test_the_drag_basis_is_the_same_in_any_block_of_rows(cow, monkeypatch):
             got[lu_rows > 0, rows] = basis()
     lu, cg = got[True, rows_default], got[False, rows_default]
     assert np.array_equal(lu, got[True, 37]) and np.array_equal(cg, got[False, 37])
+    monkeypatch.setattr(smoothing, "_BASIS_ROWS", rows_default)
+    for group in (1, 5):                # the CG's columns taken out of M a few at a time
+        monkeypatch.setattr(smoothing, "_BASIS_GROUP", group)
+        assert np.array_equal(basis(), cg)
     assert np.abs(lu).max() > 1e-3 and np.abs(cg - lu).max() < 1e-4 * np.abs(lu).max()
 
 
