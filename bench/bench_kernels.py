@@ -7,9 +7,9 @@ the vertex adjacency, the weld of a mesh with nothing to weld (hashed against th
 whole rows), the smoothing system's rows, a stable sort of random keys, the long stroke's
 drag through its smoothing basis, and the joint relaxation's faces and pairs near the region
 and its fold check of the bend (which folds nothing); then the band graph of the short
-stroke's larger fuzzy cut and its joint relaxation (its bend folds the cap's rim: the
-patches' crossing tests and the faces near them); min and median of ``--repeat`` runs each,
-the kernel's and numpy's alternating. Nothing here gates a test.
+stroke's larger fuzzy cut, its pieces through the patches and its joint relaxation (its bend
+folds the cap's rim: the patches' crossing tests and the faces near them); min and median of
+``--repeat`` runs each, the kernel's and numpy's alternating. Nothing here gates a test.
 """
 from __future__ import annotations
 
@@ -91,15 +91,24 @@ def main():
         ]
         sV, sF, scam, sref, stgt = case(n, "short")
         graphs: list = []                   # the short stroke's fuzzy cuts' band graphs
-        real = cuts.band_graph
+        pieces: list = []                   # and its pieces through the patches
+        real, real_pieces = cuts.band_graph, topology._components_of_patches
         cuts.band_graph = lambda *g: graphs.append(g) or real(*g)
+        topology._components_of_patches = lambda *c: pieces.append(c) or real_pieces(*c)
+        sadj = topology.vertex_adjacency(sF, len(sV))
+        sadj.patches()                      # (a session's second stroke on: kept per mesh)
         try:
-            short = sketch_bend_precomputation(sV, sF, scam, sref)
+            short = sketch_bend_precomputation(sV, sF, scam, sref, adjacency=sadj)
         finally:
-            cuts.band_graph = real
+            cuts.band_graph, topology._components_of_patches = real, real_pieces
         g = max(graphs, key=lambda g: len(g[2]))
         cases.append((f"a fuzzy cut's band graph ({len(g[2]) // 1000}k candidate faces)",
                       lambda: compiled.band_graph(*g), lambda: cuts.band_graph_numpy(*g)))
+        if pieces:
+            c = pieces[0]
+            cases.append((f"the pieces through the patches ({len(c[2])} cut pairs)",
+                          lambda: real_pieces(*c),
+                          lambda: topology._components_of_patches_numpy(*c)))
         srel = relaxation.relaxation_precomputation(sV, sF, short.region.labels == 1)
         raw = short.drag(stgt)
         cases.append((f"the short stroke's joint relaxation "

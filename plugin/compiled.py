@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 #: The version of the kernels' C interface (``SD_KERNELS_VERSION`` in ``kernels.cpp``).
-VERSION = 11
+VERSION = 12
 LIBRARY = "libsketchdeform_kernels.so"
 _HERE = Path(__file__).resolve().parent
 #: Where the library is looked for: the package's (a wheel's, or an editable install's in a
@@ -76,6 +76,10 @@ def _declare(lib) -> None:
         graph.argtypes = [ip, ctypes.c_int64, _i64p, ctypes.c_int64, _i64p, ctypes.c_int64,
                           _i64p, ctypes.c_int64, _i64p, _i64p, _i64p, _i64p, _i64p]
         graph.restype = ctypes.c_int64
+        pieces = getattr(lib, f"sd_patch_components_{kind}")
+        pieces.argtypes = [ctypes.c_int64, _i64p, ip, ctypes.c_int64, ip, ip, ip, _i64p, ip,
+                           ctypes.c_int64, _i64p, ctypes.c_int64, ip]
+        pieces.restype = ctypes.c_int64
     lib.sd_min_cut_source.argtypes = [ctypes.c_int64, _i64p, _i64p, _i64p, ctypes.c_int64,
                                       ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8)]
     lib.sd_min_cut_source.restype = ctypes.c_int64
@@ -392,6 +396,33 @@ def band_graph(F, nv: int, cand, seeds, local) -> tuple | None:
     nb, na, nbd, nr = (int(c) for c in counts)
     a, b = arcs[:na], border[:nbd]
     return band[:nb], a[:, 0], a[:, 1], a[:, 2:], b[:, 0], b[:, 1], ring[:nr]
+
+
+def patch_components(indptr, indices, of, members, position, start, edges, E) -> \
+        np.ndarray | None:
+    """``topology._components_of_patches_numpy``'s labels (n,) by the kernels: the vertex
+    graph (``indptr``, ``indices``) less the pairs ``E`` (k, 2), through its patches (their
+    arrays as ``topology.VertexPatches`` holds them); None without the kernels or where
+    their memory ran out."""
+    lib = library()
+    if lib is None:
+        return None
+    it = np.int32 if indices.dtype == np.int32 else np.int64
+    kind, ip = ("i32", _i32p) if it is np.int32 else ("i64", _i64p)
+    indices, of, members, position, edges = (np.ascontiguousarray(a, dtype=it) for a in
+                                             (indices, of, members, position, edges))
+    indptr = np.ascontiguousarray(indptr, dtype=np.int64)
+    start = np.ascontiguousarray(start, dtype=np.int64)
+    E = np.ascontiguousarray(E, dtype=np.int64).reshape(-1, 2)
+    n = len(of)
+    out = np.empty(n, dtype=it)
+    count = getattr(lib, f"sd_patch_components_{kind}")(
+        n, _ptr(indptr, _i64p), _ptr(indices, ip), len(start) - 1, _ptr(of, ip),
+        _ptr(members, ip), _ptr(position, ip), _ptr(start, _i64p), _ptr(edges, ip),
+        len(edges), _ptr(E, _i64p), len(E), _ptr(out, ip))
+    if count < 0:
+        return None
+    return out if it is np.int32 or count >= 2**31 - 1 else out.astype(np.int32)
 
 
 def min_cut_source(C, s: int, t: int) -> np.ndarray | None:

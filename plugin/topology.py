@@ -400,6 +400,15 @@ def components_without_edges(adj: VertexAdjacency, E) -> np.ndarray:
 
 
 def _components_of_patches(adj: VertexAdjacency, pt: VertexPatches, E) -> np.ndarray:
+    """:func:`_components_of_patches_numpy`'s labels by the compiled kernels (a union-find
+    over the patches and the touched ones' vertices: ``compiled.patch_components``, the same
+    labels), else by numpy."""
+    fast = compiled.patch_components(adj.indptr, adj.indices, pt.of, pt.members, pt.position,
+                                     pt.start, pt.edges, E)
+    return fast if fast is not None else _components_of_patches_numpy(adj, pt, E)
+
+
+def _components_of_patches_numpy(adj: VertexAdjacency, pt: VertexPatches, E) -> np.ndarray:
     """``components_without_edges`` through the patches: nodes 0 .. p-1 are the patches (those
     a cut edge touches stand alone, their vertices being nodes p .. p+d-1), arcs the patch
     pairs between whole patches and every uncut adjacency entry of the touched ones."""

@@ -380,3 +380,37 @@ def test_the_band_graph_kernel_gives_the_numpy_band_arcs_border_and_ring():
             sizes.append((len(wband), len(cand), int((wother >= 0).sum())))
     assert sizes[0][0] == sizes[0][1] and sizes[0][2] > 100          # the whole ring, bordered
     assert 0 < sizes[2][0] < sizes[2][1]                              # pieces left out
+
+
+@needs_kernels
+def test_the_patch_components_kernel_gives_the_numpy_labels():
+    """The pieces a stroke's cuts leave, through the patches (``topology.
+    _components_of_patches_numpy``): a cylinder cut round by a plane's crossing edges (two
+    pieces) and at random (pairs that are no edges, repeats, both directions, none at all),
+    patches of 5 and 64 vertices, the arrays as int32 and as int64: the same labels."""
+    from sketchdeform.spatial import morton_order
+    rng = np.random.default_rng(10)
+    V, F = cylinder_with(20_000)
+    adj = topology.vertex_adjacency(F, len(V))
+    rows = np.repeat(np.arange(adj.n), np.diff(adj.indptr))
+    up = V[:, 1] > 0.5
+    ring = np.flatnonzero(up[rows] != up[adj.indices])
+    cuts = [np.column_stack([rows[ring], adj.indices[ring]]), np.zeros((0, 2), np.int64)]
+    for p in (0.01, 0.3):
+        pick = rng.random(len(rows)) < p
+        E = np.column_stack([rows[pick], adj.indices[pick]])
+        cuts.append(np.vstack([E, E[::-1, ::-1], rng.integers(0, adj.n, (5, 2))]))
+    counts = []
+    for size in (5, 64):
+        pt = topology.vertex_patches(adj, morton_order(V), size)
+        for E in cuts:
+            want = topology._components_of_patches_numpy(adj, pt, E)
+            for it in (np.int32, np.int64):
+                got = compiled.patch_components(
+                    adj.indptr, adj.indices.astype(it), pt.of.astype(it),
+                    pt.members.astype(it), pt.position.astype(it), pt.start,
+                    pt.edges.astype(it), E)
+                assert got is not None and got.dtype == want.dtype
+                assert np.array_equal(got, want)
+            counts.append(int(want.max()) + 1)
+    assert counts[0] == 2 and counts[1] == 1 and max(counts) > 100

@@ -12,7 +12,7 @@
 #include <vector>
 
 #define SD_KERNEL extern "C" __attribute__((visibility("default")))
-#define SD_KERNELS_VERSION 11
+#define SD_KERNELS_VERSION 12
 
 SD_KERNEL int sd_kernels_version(void) { return SD_KERNELS_VERSION; }
 
@@ -1057,4 +1057,106 @@ SD_KERNEL int64_t sd_band_graph_i64(const int64_t* F, int64_t nv, const int64_t*
                                     int64_t* counts)
 {
 	return band_graph(F, nv, cand, nc, seeds, ns, local, nl, band, arcs, border, ring, counts);
+}
+
+/* The connected components of a mesh's vertex graph (CSR rows indptr (n + 1), indices) once
+ * the k vertex pairs `cut` (k x 2) are taken out of it, through its patches
+ * (topology.VertexPatches: `of` (n), `members` (n), `position` (n), `start` (P + 1) and the
+ * ne patch pairs `edges` (ne x 2)): topology._components_of_patches_numpy's labels. A
+ * union-find over the P patches (those a cut pair touches stand for nothing) and the vertices
+ * of the touched ones: the whole patches joined by their pairs, each touched vertex to each
+ * neighbour it keeps; then every vertex in order takes its root's label, numbered as first
+ * seen (the components in the order of their smallest vertex, as scipy numbers the whole
+ * graph's). out: n labels. Returns their count, -1 where memory ran out. */
+template <typename I>
+static int64_t patch_components(int64_t n, const int64_t* indptr, const I* indices, int64_t P,
+                                const I* of, const I* members, const I* position,
+                                const int64_t* start, const I* edges, int64_t ne,
+                                const int64_t* cut, int64_t k, I* out)
+{
+	try {
+		std::vector<uint8_t> touched(static_cast<size_t>(P), 0);
+		for (int64_t c = 0; c < 2 * k; ++c) touched[of[cut[c]]] = 1;
+		std::vector<int64_t> at(static_cast<size_t>(P), -1);
+		int64_t d = 0;
+		for (int64_t p = 0; p < P; ++p)
+			if (touched[p]) {
+				at[p] = P + d;
+				d += start[p + 1] - start[p];
+			}
+		auto node = [&](int64_t v) -> int64_t {
+			const int64_t p = of[v];
+			return touched[p] ? at[p] + position[v] - start[p] : p;
+		};
+		std::vector<int64_t> parent(static_cast<size_t>(P + d));
+		for (int64_t x = 0; x < P + d; ++x) parent[x] = x;
+		auto root = [&parent](int64_t x) {
+			while (parent[x] != x) {
+				parent[x] = parent[parent[x]];
+				x = parent[x];
+			}
+			return x;
+		};
+		auto unite = [&](int64_t a, int64_t b) {
+			a = root(a);
+			b = root(b);
+			if (a < b) parent[b] = a;
+			else if (b < a) parent[a] = b;
+		};
+		for (int64_t e = 0; e < ne; ++e) {
+			const int64_t a = edges[2 * e], b = edges[2 * e + 1];
+			if (!touched[a] && !touched[b]) unite(a, b);
+		}
+		SideTable removed(k);
+		for (int64_t c = 0; c < k; ++c) {
+			const int64_t a = cut[2 * c], b = cut[2 * c + 1];
+			const uint64_t key = static_cast<uint64_t>(std::min(a, b) * n + std::max(a, b));
+			removed.key[removed.slot(key)] = key;
+		}
+		for (int64_t p = 0; p < P; ++p) {
+			if (!touched[p]) continue;
+			for (int64_t m = start[p]; m < start[p + 1]; ++m) {
+				const int64_t v = members[m];
+				for (int64_t q = indptr[v]; q < indptr[v + 1]; ++q) {
+					const int64_t w = indices[q];
+					const uint64_t key = static_cast<uint64_t>(std::min(v, w) * n + std::max(v, w));
+					if (removed.key[removed.slot(key)] == key) continue;
+					unite(at[p] + m - start[p], node(w));
+				}
+			}
+		}
+		std::vector<int64_t> label(static_cast<size_t>(P + d), -1);
+		int64_t count = 0;
+		for (int64_t v = 0; v < n; ++v) {
+			const int64_t r = root(node(v));
+			if (label[r] < 0) label[r] = count++;
+			out[v] = static_cast<I>(label[r]);
+		}
+		return count;
+	}
+	catch (...) {
+		return -1;
+	}
+}
+
+SD_KERNEL int64_t sd_patch_components_i32(int64_t n, const int64_t* indptr,
+                                          const int32_t* indices, int64_t P, const int32_t* of,
+                                          const int32_t* members, const int32_t* position,
+                                          const int64_t* start, const int32_t* edges,
+                                          int64_t ne, const int64_t* cut, int64_t k,
+                                          int32_t* out)
+{
+	return patch_components(n, indptr, indices, P, of, members, position, start, edges, ne,
+	                        cut, k, out);
+}
+
+SD_KERNEL int64_t sd_patch_components_i64(int64_t n, const int64_t* indptr,
+                                          const int64_t* indices, int64_t P, const int64_t* of,
+                                          const int64_t* members, const int64_t* position,
+                                          const int64_t* start, const int64_t* edges,
+                                          int64_t ne, const int64_t* cut, int64_t k,
+                                          int64_t* out)
+{
+	return patch_components(n, indptr, indices, P, of, members, position, start, edges, ne,
+	                        cut, k, out);
 }
