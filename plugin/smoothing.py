@@ -390,10 +390,12 @@ class SmoothingBasis:
     ``p`` (G + g,), give the smoothed field as ``f(s) + M @ p``.
 
     The correction ``M`` is the smoothing's effect on the cubic spline through the nodes (one
-    solve per column, once per stroke), so the result is exact for such an f and for any other
-    f off only by what the smoothing would change in the spline's interpolation error (a few
-    hundredths of the interpolation error where f is smooth on the mesh's scale). A drag then
-    costs one small matrix product instead of a solve; the release solves exactly.
+    solve per column, once per stroke: a factorization for all of them on a small region, else
+    a CG solve per column to ``tolerances.DRAG_BASIS_CG_RTOL``), so the result is exact for
+    such an f (to that tolerance) and for any other f off only by what the smoothing would
+    change in the spline's interpolation error (a few hundredths of the interpolation error
+    where f is smooth on the mesh's scale). A drag then costs one small matrix product instead
+    of a solve; the release solves exactly.
 
     Attributes
     ----------
