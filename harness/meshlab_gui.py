@@ -391,6 +391,21 @@ class MeshLabGUI:
         self.key("Return", window=box)
         return box
 
+    def quit_by_key(self, key="ctrl+q", tries=3, timeout=30.0) -> int:
+        """Quit MeshLab as a user does, with ``key`` in its main window; its exit status. The
+        key is pressed again while MeshLab still runs after ``timeout / tries`` seconds: sent
+        just after a dialog closed, it can reach Qt while no window of it is active, and the
+        window's shortcut then does nothing (seen: a second press quit in 0.2 s). Raises
+        ``subprocess.TimeoutExpired`` if MeshLab still runs after the last."""
+        for k in range(tries):
+            self.key(key)
+            try:
+                return self.proc.wait(timeout / tries)
+            except subprocess.TimeoutExpired:
+                if k == tries - 1:
+                    raise
+        raise ValueError(f"tries must be at least 1, got {tries}")
+
     def quit(self, timeout=30.0) -> int:
         self.proc.terminate()
         try:

@@ -225,8 +225,7 @@ def test_the_sketch_deform_tool_turns_the_view_and_twists_the_neck_without_leavi
 
     tmp = Path(gui.env["TMPDIR"])                       # the tool's copy of the mesh ...
     assert [p.name for p in tmp.iterdir() if (p / "mesh.sdmesh").is_file()]
-    gui.key("ctrl+q")                                   # ... goes when MeshLab quits with it on
-    assert gui.proc.wait(30) == 0
+    assert gui.quit_by_key("ctrl+q") == 0               # ... goes when MeshLab quits with it on
     assert not [p.name for p in tmp.iterdir() if (p / "mesh.sdmesh").is_file()]
 
 
